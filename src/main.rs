@@ -1,0 +1,226 @@
+//! `idmp`: the command-line front end (a thin layer over the library).
+
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+use anyhow::{Context, Result};
+use clap::{Parser, Subcommand};
+
+use idmp::manifest::load_experiment;
+use idmp::run::run_experiment;
+use idmp::sim::{AGENT_NAMES, SessionOutcome, StopReason};
+use idmp::stability::{
+    StabilityInput, StabilityReport, eigenvalue_mismatch, fixed_point_state, numerical_eigenvalues,
+};
+
+/// Batch experiments with interactive dynamic movement primitives
+/// (Kulvicius et al. 2013).
+#[derive(Parser, Debug)]
+#[command(name = "idmp", version, about)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Run a single-experiment manifest and write its tables and plots.
+    Run {
+        /// The JSON manifest.
+        manifest: PathBuf,
+        /// Run folder (default: results/<name>).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Overwrite a run folder that already holds results.
+        #[arg(long)]
+        force: bool,
+    },
+    /// Redraw every plot of a run folder from its tables.
+    Plot {
+        /// The run folder.
+        run_dir: PathBuf,
+    },
+    /// Appendix A: fixed points, (A.5) oscillators and critical damping,
+    /// checked against a numerically linearised 12×12 system.
+    Stability {
+        /// α of Eq. (1).
+        #[arg(long, default_value_t = 0.75)]
+        alpha: f64,
+        /// β of Eq. (1) (default α/4).
+        #[arg(long)]
+        beta: Option<f64>,
+        /// Spring constant k, N/cm.
+        #[arg(long, default_value_t = 0.95)]
+        k: f64,
+        /// Spring rest length d, cm.
+        #[arg(long, default_value_t = 50.0)]
+        d: f64,
+        /// Goal separation a along y, cm.
+        #[arg(long, default_value_t = 30.0)]
+        a: f64,
+        /// Mass m of both agents.
+        #[arg(long, default_value_t = 1.0)]
+        m: f64,
+    },
+}
+
+fn main() -> ExitCode {
+    match run(Cli::parse()) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(error) => {
+            eprintln!("error: {error:#}");
+            ExitCode::from(2)
+        }
+    }
+}
+
+fn run(cli: Cli) -> Result<()> {
+    match cli.command {
+        Command::Run {
+            manifest,
+            out,
+            force,
+        } => run_manifest(&manifest, out, force),
+        Command::Plot { run_dir } => {
+            let title = run_dir
+                .file_name()
+                .map(|n| n.to_string_lossy().into_owned())
+                .unwrap_or_default();
+            for file in idmp::plots::plot_run(&run_dir, &title)? {
+                println!("wrote {}", file.display());
+            }
+            Ok(())
+        }
+        Command::Stability {
+            alpha,
+            beta,
+            k,
+            d,
+            a,
+            m,
+        } => {
+            let input = StabilityInput {
+                alpha,
+                beta: beta.unwrap_or(alpha / 4.0),
+                spring_constant: k,
+                rest_length: d,
+                goal_separation: a,
+                mass: m,
+            };
+            print_stability(&input)
+        }
+    }
+}
+
+fn run_manifest(manifest: &Path, out: Option<PathBuf>, force: bool) -> Result<()> {
+    let experiment = load_experiment(manifest)?;
+    let text = std::fs::read_to_string(manifest)
+        .with_context(|| format!("reading {}", manifest.display()))?;
+    let out_dir = out.unwrap_or_else(|| PathBuf::from("results").join(&experiment.name));
+    let summary = run_experiment(&experiment, manifest, &text, &out_dir, force)?;
+    print_summary(&experiment.name, &summary.outcome);
+    println!(
+        "wrote {} files to {}",
+        summary.files.len(),
+        summary.out_dir.display()
+    );
+    Ok(())
+}
+
+fn print_summary(name: &str, outcome: &SessionOutcome) {
+    let stop = match outcome.stop {
+        StopReason::Converged => "both agents converged".to_string(),
+        StopReason::MaxTrials => "trial cap reached".to_string(),
+        StopReason::Diverged(d) => format!("DIVERGED in trial {} at sample {}", d.trial, d.sample),
+    };
+    println!(
+        "{name}: {} learning trials run, {stop}",
+        outcome.learning_trials_run()
+    );
+    println!(
+        "{:<6} {:<14} {:>15} {:>18} {:>16} {:>14} {:>12}",
+        "agent",
+        "status",
+        "trials_to_learn",
+        "peak_force_control",
+        "peak_force_final",
+        "touch_control",
+        "touch_final"
+    );
+    let control = outcome.control();
+    let last = outcome.final_trial();
+    let number = |v: Option<f64>| v.map(|v| format!("{v:.4}")).unwrap_or_else(|| "-".into());
+    let count = |v: Option<u32>| v.map(|v| v.to_string()).unwrap_or_else(|| "-".into());
+    for (j, agent) in AGENT_NAMES.iter().enumerate() {
+        println!(
+            "{:<6} {:<14} {:>15} {:>18} {:>16} {:>14} {:>12}",
+            agent,
+            outcome.status(j).as_str(),
+            match outcome.status(j) {
+                idmp::sim::AgentStatus::Converged =>
+                    count(outcome.trials_to_learn[j].map(|t| t as u32)),
+                _ => "-".into(),
+            },
+            number(control.map(|t| t.agents[j].peak_force)),
+            number(last.map(|t| t.agents[j].peak_force)),
+            count(control.map(|t| t.agents[j].touch_samples)),
+            count(last.map(|t| t.agents[j].touch_samples)),
+        );
+    }
+}
+
+fn print_stability(input: &StabilityInput) -> Result<()> {
+    let report = StabilityReport::new(*input);
+    println!(
+        "Appendix A for alpha = {}, beta = {}, k = {}, d = {}, a = {}, m = {}",
+        input.alpha,
+        input.beta,
+        input.spring_constant,
+        input.rest_length,
+        input.goal_separation,
+        input.mass
+    );
+    println!(
+        "FP1 (A.3): r_y* = {:.12} (stable; agents at y = ±{:.6} cm)",
+        report.fp1, report.fp1
+    );
+    match report.fp2 {
+        Some(fp2) => println!("FP2 (A.4): r_y* = {fp2:.12} (unstable)"),
+        None => println!("FP2 (A.4): none (a·m·α·β >= 2dk)"),
+    }
+    println!("(A.5) linearised at FP1, q'' = -w2 q - c q':");
+    for o in &report.oscillators {
+        let [l1, l2] = o.eigenvalues();
+        println!(
+            "  {:<4} w2 = {:<14.10} c = {:<6} eigenvalues {:+.6}{:+.6}i, {:+.6}{:+.6}i",
+            o.name, o.stiffness, o.damping, l1.re, l1.im, l2.re, l2.im
+        );
+    }
+    println!(
+        "critical damping: beta_c^R = {:.10}",
+        report.beta_critical_centre
+    );
+    println!(
+        "                  beta_c^y = {:.10} (needs alpha > sqrt(8k/m) = {:.6})",
+        report.beta_critical_y, report.alpha_minimum
+    );
+    println!(
+        "                  beta_c^xz = {:.10}",
+        report.beta_critical_xz
+    );
+    let numerical = numerical_eigenvalues(input, &fixed_point_state(report.fp1));
+    let mismatch = eigenvalue_mismatch(&report.eigenvalues(), &numerical);
+    println!("numerical 12x12 linearisation at FP1: largest eigenvalue mismatch {mismatch:.3e}");
+    if let Some(fp2) = report.fp2 {
+        let growth = numerical_eigenvalues(input, &fixed_point_state(fp2))
+            .iter()
+            .map(|l| l.re)
+            .fold(f64::NEG_INFINITY, f64::max);
+        println!("numerical linearisation at FP2: largest real part {growth:+.6} (> 0: unstable)");
+    }
+    anyhow::ensure!(
+        mismatch < 1e-5,
+        "closed forms and numerical linearisation disagree by {mismatch:.3e}"
+    );
+    Ok(())
+}

@@ -1,0 +1,705 @@
+//! Single-experiment manifests: raw JSON structs close to the input
+//! (`deny_unknown_fields`), validated into an [`Experiment`]. Every error
+//! names the file, the field and the reason.
+
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+
+use crate::sim::{
+    AGENT_NAMES, AgentSpec, Bump, DIMENSIONS, Kernels, Parameters, Scenario, Vector3,
+    uncoupled_path_position, weights_from_bumps,
+};
+
+/// A manifest that could not be read or is not valid.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{}: field `{field}`: {reason}", file.display())]
+pub struct ManifestError {
+    /// The manifest file.
+    pub file: PathBuf,
+    /// Dotted path of the offending field (`agents.P.mass`), or `(root)`.
+    pub field: String,
+    /// What is wrong, and what is expected.
+    pub reason: String,
+}
+
+/// Largest trial length accepted, in samples (about 14 h at 200 Hz).
+pub const MAX_TRIAL_SAMPLES: usize = 10_000_000;
+/// Largest cap on learning trials accepted.
+pub const MAX_LEARNING_TRIALS: usize = 100_000;
+/// Largest number of kernels accepted.
+pub const MAX_KERNELS: usize = 1_000;
+
+/// Global constants as written in a manifest; absent fields take the
+/// paper's values, and an absent β is α/4 (critical damping, Sec. 4.1).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawParameters {
+    /// α of Eq. (1).
+    pub alpha: Option<f64>,
+    /// β of Eq. (1); default α/4.
+    pub beta: Option<f64>,
+    /// α_ξ of Eq. (4).
+    pub alpha_xi: Option<f64>,
+    /// α_w of Eq. (5).
+    pub alpha_w: Option<f64>,
+    /// T of Eq. (3), samples.
+    pub ramp_samples: Option<usize>,
+    /// Samples per trial.
+    pub trial_samples: Option<usize>,
+    /// k of Eq. (8), N/cm.
+    pub spring_constant: Option<f64>,
+    /// d of Eq. (8), cm.
+    pub rest_length: Option<f64>,
+    /// a of Eqs. (14), (17).
+    pub filter: Option<f64>,
+    /// Θ_T of Eq. (12), cm.
+    pub touch_threshold: Option<f64>,
+    /// Θ_V of Eq. (13), cm.
+    pub vision_threshold: Option<f64>,
+    /// Θ_D of Eq. (15), cm.
+    pub displacement_threshold: Option<f64>,
+    /// ε of Eq. (15).
+    pub inhibition_epsilon: Option<f64>,
+}
+
+/// Kernels of Eq. (6): `count` evenly spaced on [0, 1] of one `width`, or
+/// explicit `centres` and `widths`.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawKernels {
+    /// Number of evenly spaced kernels (default 10).
+    pub count: Option<usize>,
+    /// Width σ of every kernel (default 0.1).
+    pub width: Option<f64>,
+    /// Explicit centres (with `widths`, instead of count/width).
+    pub centres: Option<Vec<f64>>,
+    /// Explicit widths, one per centre.
+    pub widths: Option<Vec<f64>>,
+}
+
+/// A number for all three coordinates, or one per coordinate `[x, y, z]`.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum PerCoordinate {
+    /// The same value on x, y and z.
+    All(f64),
+    /// One value per coordinate.
+    Each(Vector3),
+}
+
+impl PerCoordinate {
+    /// The value per coordinate.
+    pub fn values(self) -> Vector3 {
+        match self {
+            Self::All(v) => [v; DIMENSIONS],
+            Self::Each(v) => v,
+        }
+    }
+}
+
+impl Default for PerCoordinate {
+    fn default() -> Self {
+        Self::All(0.0)
+    }
+}
+
+/// A coordinate name.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Coordinate {
+    /// x, index 0.
+    X,
+    /// y, index 1.
+    Y,
+    /// z, index 2.
+    Z,
+}
+
+/// DMP weights of one coordinate: the ω_i directly (`values`, one per
+/// kernel) or a sum of offset bumps (`bumps`, SPEC.md §2).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawWeights {
+    /// ω_i, one per kernel.
+    pub values: Option<Vec<f64>>,
+    /// Offset bumps whose sum shifts the path; ω_i = αβ·Σp(c_i).
+    pub bumps: Option<Vec<Bump>>,
+}
+
+/// Weights per coordinate; an absent coordinate has zero weights.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawAgentWeights {
+    /// x weights.
+    pub x: Option<RawWeights>,
+    /// y weights.
+    pub y: Option<RawWeights>,
+    /// z weights.
+    pub z: Option<RawWeights>,
+}
+
+fn one() -> f64 {
+    1.0
+}
+
+/// One agent as written in a manifest.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawAgent {
+    /// Start s, cm.
+    pub start: Vector3,
+    /// Goal g, cm.
+    pub goal: Vector3,
+    /// DMP weights (Eq. 5).
+    #[serde(default)]
+    pub weights: RawAgentWeights,
+    /// Mass m (default 1).
+    #[serde(default = "one")]
+    pub mass: f64,
+    /// Γ_T of Eq. (14).
+    #[serde(default)]
+    pub gamma_touch: PerCoordinate,
+    /// Γ_V of Eq. (14).
+    #[serde(default)]
+    pub gamma_vision: PerCoordinate,
+    /// μ of Eq. (18).
+    #[serde(default)]
+    pub learning_rate: PerCoordinate,
+    /// Coordinates that learn, e.g. `["y"]`.
+    #[serde(default)]
+    pub learns: Vec<Coordinate>,
+}
+
+/// Agents P and Q.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawAgents {
+    /// Agent P.
+    #[serde(rename = "P")]
+    pub p: RawAgent,
+    /// Agent Q.
+    #[serde(rename = "Q")]
+    pub q: RawAgent,
+}
+
+/// "On the uncoupled planned path of `agent` at sample round(fraction·T)".
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct OnPlannedPath {
+    /// "P" or "Q".
+    pub agent: String,
+    /// f, in units of the ramp length T.
+    pub fraction: f64,
+}
+
+/// A point obstacle: coordinates `at`, or `on_planned_path`.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawObstacle {
+    /// Coordinates, cm.
+    pub at: Option<Vector3>,
+    /// Placed on an agent's uncoupled planned path (SPEC.md §5).
+    pub on_planned_path: Option<OnPlannedPath>,
+}
+
+/// Per-trial jitter of start and goal: each shift drawn U[−half_width,
+/// half_width] cm per coordinate before every trial (the control trial too).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawJitter {
+    /// Half width of the start shift, cm.
+    pub start: f64,
+    /// Half width of the goal shift, cm.
+    pub goal: f64,
+    /// Independent shifts per agent instead of one shared by both (SPEC.md §5 warns).
+    #[serde(default)]
+    pub per_agent: bool,
+    /// Seed of the random stream.
+    #[serde(default)]
+    pub seed: u64,
+}
+
+fn default_cap() -> usize {
+    100
+}
+
+fn default_window() -> usize {
+    5
+}
+
+/// A single-experiment manifest as written.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawExperiment {
+    /// Short name, used for the output folder.
+    #[serde(default)]
+    pub name: Option<String>,
+    /// Free text.
+    #[serde(default)]
+    pub description: Option<String>,
+    /// Global constants.
+    #[serde(default)]
+    pub parameters: RawParameters,
+    /// Kernels of Eq. (6).
+    #[serde(default)]
+    pub kernels: RawKernels,
+    /// P and Q.
+    pub agents: RawAgents,
+    /// Point obstacles.
+    #[serde(default)]
+    pub obstacles: Vec<RawObstacle>,
+    /// Cap on learning trials (default 100).
+    #[serde(default = "default_cap")]
+    pub max_learning_trials: usize,
+    /// Unchanged trials in a row that mean convergence (default 5).
+    #[serde(default = "default_window")]
+    pub convergence_window: usize,
+    /// Record per-sample traces (traces.parquet).
+    #[serde(default)]
+    pub traces: bool,
+    /// Per-trial jitter of start and goal.
+    #[serde(default)]
+    pub jitter: Option<RawJitter>,
+}
+
+/// Per-trial jitter, validated.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Jitter {
+    /// Half width of the start shift, cm.
+    pub start: f64,
+    /// Half width of the goal shift, cm.
+    pub goal: f64,
+    /// Independent shifts per agent.
+    pub per_agent: bool,
+    /// Seed.
+    pub seed: u64,
+}
+
+/// A validated single experiment.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Experiment {
+    /// Name for the output folder.
+    pub name: String,
+    /// The model.
+    pub scenario: Scenario,
+    /// Record per-sample traces.
+    pub traces: bool,
+    /// Per-trial jitter, if any.
+    pub jitter: Option<Jitter>,
+}
+
+/// Collects the file name for error messages.
+pub(crate) struct Checker<'a> {
+    pub file: &'a Path,
+}
+
+impl Checker<'_> {
+    pub(crate) fn error(
+        &self,
+        field: impl Into<String>,
+        reason: impl Into<String>,
+    ) -> ManifestError {
+        ManifestError {
+            file: self.file.to_path_buf(),
+            field: field.into(),
+            reason: reason.into(),
+        }
+    }
+
+    pub(crate) fn finite(&self, field: &str, value: f64) -> Result<f64, ManifestError> {
+        if value.is_finite() {
+            Ok(value)
+        } else {
+            Err(self.error(field, format!("must be a finite number, got {value}")))
+        }
+    }
+
+    pub(crate) fn positive(&self, field: &str, value: f64) -> Result<f64, ManifestError> {
+        if value.is_finite() && value > 0.0 {
+            Ok(value)
+        } else {
+            Err(self.error(field, format!("must be a finite number > 0, got {value}")))
+        }
+    }
+
+    pub(crate) fn non_negative(&self, field: &str, value: f64) -> Result<f64, ManifestError> {
+        if value.is_finite() && value >= 0.0 {
+            Ok(value)
+        } else {
+            Err(self.error(field, format!("must be a finite number >= 0, got {value}")))
+        }
+    }
+
+    pub(crate) fn vector(&self, field: &str, value: Vector3) -> Result<Vector3, ManifestError> {
+        for (i, v) in value.iter().enumerate() {
+            self.finite(&format!("{field}[{i}]"), *v)?;
+        }
+        Ok(value)
+    }
+
+    pub(crate) fn count(
+        &self,
+        field: &str,
+        value: usize,
+        low: usize,
+        high: usize,
+    ) -> Result<usize, ManifestError> {
+        if (low..=high).contains(&value) {
+            Ok(value)
+        } else {
+            Err(self.error(
+                field,
+                format!("must be between {low} and {high}, got {value}"),
+            ))
+        }
+    }
+}
+
+/// Parses JSON text into `T`, naming the failing field (via
+/// `serde_path_to_error`) or the line and column of broken JSON.
+pub fn parse_json<T: serde::de::DeserializeOwned>(
+    file: &Path,
+    text: &str,
+) -> Result<T, ManifestError> {
+    let deserializer = &mut serde_json::Deserializer::from_str(text);
+    serde_path_to_error::deserialize(deserializer).map_err(|e| {
+        let path = e.path().to_string();
+        let inner = e.into_inner();
+        let field = if path == "." || path.is_empty() {
+            "(root)".to_string()
+        } else {
+            path
+        };
+        ManifestError {
+            file: file.to_path_buf(),
+            field,
+            reason: inner.to_string(),
+        }
+    })
+}
+
+/// Reads a file's text, turning I/O errors into a [`ManifestError`].
+pub fn read_text(file: &Path) -> Result<String, ManifestError> {
+    std::fs::read_to_string(file).map_err(|e| ManifestError {
+        file: file.to_path_buf(),
+        field: "(file)".into(),
+        reason: format!("cannot read the manifest: {e}"),
+    })
+}
+
+/// Reads and validates a single-experiment manifest.
+pub fn load_experiment(file: &Path) -> Result<Experiment, ManifestError> {
+    let text = read_text(file)?;
+    let raw: RawExperiment = parse_json(file, &text)?;
+    raw.validate(file)
+}
+
+impl RawParameters {
+    /// Validates and fills defaults (β = α/4 unless given).
+    pub(crate) fn validate(&self, check: &Checker<'_>) -> Result<Parameters, ManifestError> {
+        let d = Parameters::default();
+        let alpha = check.positive("parameters.alpha", self.alpha.unwrap_or(d.alpha))?;
+        let beta = check.positive("parameters.beta", self.beta.unwrap_or(alpha / 4.0))?;
+        let ramp_samples = check.count(
+            "parameters.ramp_samples",
+            self.ramp_samples.unwrap_or(d.ramp_samples),
+            1,
+            MAX_TRIAL_SAMPLES,
+        )?;
+        let trial_samples = check.count(
+            "parameters.trial_samples",
+            self.trial_samples.unwrap_or(d.trial_samples),
+            1,
+            MAX_TRIAL_SAMPLES,
+        )?;
+        let filter = check.non_negative("parameters.filter", self.filter.unwrap_or(d.filter))?;
+        if filter >= 1.0 {
+            return Err(check.error(
+                "parameters.filter",
+                format!("must be in [0, 1), got {filter}"),
+            ));
+        }
+        Ok(Parameters {
+            alpha,
+            beta,
+            alpha_xi: check.positive("parameters.alpha_xi", self.alpha_xi.unwrap_or(d.alpha_xi))?,
+            alpha_w: check.finite("parameters.alpha_w", self.alpha_w.unwrap_or(d.alpha_w))?,
+            ramp_samples,
+            trial_samples,
+            spring_constant: check.non_negative(
+                "parameters.spring_constant",
+                self.spring_constant.unwrap_or(d.spring_constant),
+            )?,
+            rest_length: check.non_negative(
+                "parameters.rest_length",
+                self.rest_length.unwrap_or(d.rest_length),
+            )?,
+            filter,
+            touch_threshold: check.non_negative(
+                "parameters.touch_threshold",
+                self.touch_threshold.unwrap_or(d.touch_threshold),
+            )?,
+            vision_threshold: check.positive(
+                "parameters.vision_threshold",
+                self.vision_threshold.unwrap_or(d.vision_threshold),
+            )?,
+            displacement_threshold: check.non_negative(
+                "parameters.displacement_threshold",
+                self.displacement_threshold
+                    .unwrap_or(d.displacement_threshold),
+            )?,
+            inhibition_epsilon: check.positive(
+                "parameters.inhibition_epsilon",
+                self.inhibition_epsilon.unwrap_or(d.inhibition_epsilon),
+            )?,
+        })
+    }
+}
+
+impl RawKernels {
+    pub(crate) fn validate(&self, check: &Checker<'_>) -> Result<Kernels, ManifestError> {
+        match (&self.centres, &self.widths) {
+            (None, None) => {
+                let count =
+                    check.count("kernels.count", self.count.unwrap_or(10), 1, MAX_KERNELS)?;
+                let width = check.positive("kernels.width", self.width.unwrap_or(0.1))?;
+                Ok(Kernels::evenly_spaced(count, width))
+            }
+            (Some(centres), Some(widths)) => {
+                if self.count.is_some() || self.width.is_some() {
+                    return Err(check.error(
+                        "kernels",
+                        "give either count/width or centres/widths, not both",
+                    ));
+                }
+                check.count("kernels.centres", centres.len(), 1, MAX_KERNELS)?;
+                if widths.len() != centres.len() {
+                    return Err(check.error(
+                        "kernels.widths",
+                        format!(
+                            "needs one width per centre ({}), got {}",
+                            centres.len(),
+                            widths.len()
+                        ),
+                    ));
+                }
+                for (i, c) in centres.iter().enumerate() {
+                    check.finite(&format!("kernels.centres[{i}]"), *c)?;
+                }
+                for (i, w) in widths.iter().enumerate() {
+                    check.positive(&format!("kernels.widths[{i}]"), *w)?;
+                }
+                Ok(Kernels {
+                    centres: centres.clone(),
+                    widths: widths.clone(),
+                })
+            }
+            (Some(_), None) => {
+                Err(check.error("kernels.widths", "is required with kernels.centres"))
+            }
+            (None, Some(_)) => {
+                Err(check.error("kernels.centres", "is required with kernels.widths"))
+            }
+        }
+    }
+}
+
+impl RawWeights {
+    fn validate(
+        &self,
+        check: &Checker<'_>,
+        field: &str,
+        parameters: &Parameters,
+        kernels: &Kernels,
+    ) -> Result<Vec<f64>, ManifestError> {
+        match (&self.values, &self.bumps) {
+            (Some(values), None) => {
+                if values.len() != kernels.len() {
+                    return Err(check.error(
+                        format!("{field}.values"),
+                        format!(
+                            "needs one weight per kernel ({}), got {}",
+                            kernels.len(),
+                            values.len()
+                        ),
+                    ));
+                }
+                for (i, v) in values.iter().enumerate() {
+                    check.finite(&format!("{field}.values[{i}]"), *v)?;
+                }
+                Ok(values.clone())
+            }
+            (None, Some(bumps)) => {
+                for (i, b) in bumps.iter().enumerate() {
+                    check.finite(&format!("{field}.bumps[{i}].height"), b.height)?;
+                    check.finite(&format!("{field}.bumps[{i}].centre"), b.centre)?;
+                    check.positive(&format!("{field}.bumps[{i}].width"), b.width)?;
+                }
+                Ok(weights_from_bumps(parameters, kernels, bumps))
+            }
+            _ => Err(check.error(field, "give exactly one of `values` or `bumps`")),
+        }
+    }
+}
+
+impl RawAgent {
+    pub(crate) fn validate(
+        &self,
+        check: &Checker<'_>,
+        field: &str,
+        parameters: &Parameters,
+        kernels: &Kernels,
+    ) -> Result<AgentSpec, ManifestError> {
+        let weights = [&self.weights.x, &self.weights.y, &self.weights.z];
+        let names = ["x", "y", "z"];
+        let mut resolved: [Vec<f64>; DIMENSIONS] = Default::default();
+        for i in 0..DIMENSIONS {
+            resolved[i] = match weights[i] {
+                Some(w) => w.validate(
+                    check,
+                    &format!("{field}.weights.{}", names[i]),
+                    parameters,
+                    kernels,
+                )?,
+                None => vec![0.0; kernels.len()],
+            };
+        }
+        let mut learns = [false; DIMENSIONS];
+        for c in &self.learns {
+            learns[*c as usize] = true;
+        }
+        let learning_rate = check.vector(
+            &format!("{field}.learning_rate"),
+            self.learning_rate.values(),
+        )?;
+        for (i, mu) in learning_rate.iter().enumerate() {
+            check.non_negative(&format!("{field}.learning_rate[{i}]"), *mu)?;
+        }
+        Ok(AgentSpec {
+            start: check.vector(&format!("{field}.start"), self.start)?,
+            goal: check.vector(&format!("{field}.goal"), self.goal)?,
+            weights: resolved,
+            mass: check.positive(&format!("{field}.mass"), self.mass)?,
+            gamma_touch: check
+                .vector(&format!("{field}.gamma_touch"), self.gamma_touch.values())?,
+            gamma_vision: check
+                .vector(&format!("{field}.gamma_vision"), self.gamma_vision.values())?,
+            learning_rate,
+            learns,
+        })
+    }
+}
+
+/// Resolves obstacles, placing `on_planned_path` ones on the agent's
+/// uncoupled planned path at sample round(fraction·T) (SPEC.md §5).
+pub(crate) fn resolve_obstacles(
+    check: &Checker<'_>,
+    raw: &[RawObstacle],
+    parameters: &Parameters,
+    kernels: &Kernels,
+    agents: &[AgentSpec; 2],
+) -> Result<Vec<Vector3>, ManifestError> {
+    raw.iter()
+        .enumerate()
+        .map(|(i, o)| {
+            let field = format!("obstacles[{i}]");
+            match (&o.at, &o.on_planned_path) {
+                (Some(at), None) => check.vector(&format!("{field}.at"), *at),
+                (None, Some(path)) => {
+                    let agent = AGENT_NAMES
+                        .iter()
+                        .position(|n| *n == path.agent)
+                        .ok_or_else(|| {
+                            check.error(
+                                format!("{field}.on_planned_path.agent"),
+                                format!("must be \"P\" or \"Q\", got {:?}", path.agent),
+                            )
+                        })?;
+                    let fraction = check.non_negative(
+                        &format!("{field}.on_planned_path.fraction"),
+                        path.fraction,
+                    )?;
+                    let sample = (fraction * parameters.ramp_samples as f64).round();
+                    if sample > MAX_TRIAL_SAMPLES as f64 {
+                        return Err(check.error(
+                            format!("{field}.on_planned_path.fraction"),
+                            format!(
+                                "places the obstacle at sample {sample}, beyond {MAX_TRIAL_SAMPLES}"
+                            ),
+                        ));
+                    }
+                    Ok(uncoupled_path_position(
+                        parameters,
+                        kernels,
+                        &agents[agent],
+                        sample as usize,
+                    ))
+                }
+                _ => Err(check.error(field, "give exactly one of `at` or `on_planned_path`")),
+            }
+        })
+        .collect()
+}
+
+impl RawJitter {
+    pub(crate) fn validate(&self, check: &Checker<'_>) -> Result<Jitter, ManifestError> {
+        Ok(Jitter {
+            start: check.non_negative("jitter.start", self.start)?,
+            goal: check.non_negative("jitter.goal", self.goal)?,
+            per_agent: self.per_agent,
+            seed: self.seed,
+        })
+    }
+}
+
+impl RawExperiment {
+    /// Validates every field, resolving bumps and on-path obstacles.
+    pub fn validate(&self, file: &Path) -> Result<Experiment, ManifestError> {
+        let check = Checker { file };
+        let parameters = self.parameters.validate(&check)?;
+        let kernels = self.kernels.validate(&check)?;
+        let agents = [
+            self.agents
+                .p
+                .validate(&check, "agents.P", &parameters, &kernels)?,
+            self.agents
+                .q
+                .validate(&check, "agents.Q", &parameters, &kernels)?,
+        ];
+        let obstacles = resolve_obstacles(&check, &self.obstacles, &parameters, &kernels, &agents)?;
+        let max_learning_trials = check.count(
+            "max_learning_trials",
+            self.max_learning_trials,
+            1,
+            MAX_LEARNING_TRIALS,
+        )?;
+        let convergence_window = check.count(
+            "convergence_window",
+            self.convergence_window,
+            1,
+            max_learning_trials,
+        )?;
+        let name = self.name.clone().unwrap_or_else(|| {
+            file.file_stem()
+                .map(|s| s.to_string_lossy().into_owned())
+                .unwrap_or_else(|| "experiment".into())
+        });
+        if name.is_empty() || name.contains(['/', '\\']) || name.starts_with('.') {
+            return Err(check.error("name", format!("must be a plain folder name, got {name:?}")));
+        }
+        Ok(Experiment {
+            name,
+            scenario: Scenario {
+                parameters,
+                kernels,
+                agents,
+                obstacles,
+                max_learning_trials,
+                convergence_window,
+            },
+            traces: self.traces,
+            jitter: self.jitter.map(|j| j.validate(&check)).transpose()?,
+        })
+    }
+}

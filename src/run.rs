@@ -1,0 +1,228 @@
+//! Runs a validated single experiment and writes its run folder: tables,
+//! manifest, `run.json` and plots.
+
+use std::path::{Path, PathBuf};
+
+use crate::jitter::ShiftGenerator;
+use crate::manifest::Experiment;
+use crate::plots::{PlotError, plot_run};
+use crate::sim::{SessionOutcome, TrialShift, run_session};
+use crate::tables::{
+    SessionRows, TableError, TraceRecorder, TrialRows, obstacle_frame, write_parquet,
+};
+
+/// Errors while running or writing a run folder.
+#[derive(Debug, thiserror::Error)]
+pub enum RunError {
+    /// The run folder already holds results.
+    #[error(
+        "{0} already holds a run (sessions.parquet); pass --force to overwrite it or choose another --out"
+    )]
+    Exists(PathBuf),
+    /// A file or folder could not be written.
+    #[error("{path}: {source}")]
+    Io {
+        /// The path concerned.
+        path: PathBuf,
+        /// The I/O error.
+        source: std::io::Error,
+    },
+    /// A table could not be written.
+    #[error(transparent)]
+    Table(#[from] TableError),
+    /// A plot could not be drawn.
+    #[error(transparent)]
+    Plot(#[from] PlotError),
+}
+
+/// Where a run came from: written to `run.json` and to every parquet file's
+/// key-value metadata.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Provenance {
+    /// Crate version.
+    pub crate_version: String,
+    /// Git commit the binary was built from, if known.
+    pub git_commit: Option<String>,
+    /// FNV-1a 64 hash (hex) of the normalised manifest (parsed JSON, keys sorted).
+    pub manifest_hash: String,
+    /// Time of the run, UTC, RFC 3339.
+    pub created_utc: String,
+}
+
+impl Provenance {
+    /// Provenance of a run of `manifest_text`, now.
+    pub fn new(manifest_text: &str) -> Self {
+        Self {
+            crate_version: env!("CARGO_PKG_VERSION").to_string(),
+            git_commit: option_env!("IDMP_GIT_COMMIT")
+                .filter(|c| !c.is_empty())
+                .map(str::to_string),
+            manifest_hash: manifest_hash(manifest_text),
+            created_utc: utc_now(),
+        }
+    }
+
+    /// As parquet key-value pairs (`idmp.*`).
+    pub fn key_values(&self) -> Vec<(String, String)> {
+        vec![
+            ("idmp.crate_version".into(), self.crate_version.clone()),
+            (
+                "idmp.git_commit".into(),
+                self.git_commit.clone().unwrap_or_default(),
+            ),
+            ("idmp.manifest_hash".into(), self.manifest_hash.clone()),
+            ("idmp.created_utc".into(), self.created_utc.clone()),
+        ]
+    }
+}
+
+/// FNV-1a 64-bit hash of the normalised manifest: the JSON re-serialised
+/// with sorted keys and no whitespace, so formatting does not change it.
+pub fn manifest_hash(manifest_text: &str) -> String {
+    let normalised = serde_json::from_str::<serde_json::Value>(manifest_text)
+        .map(|v| v.to_string())
+        .unwrap_or_else(|_| manifest_text.to_string());
+    let mut hash: u64 = 0xcbf2_9ce4_8422_2325;
+    for byte in normalised.bytes() {
+        hash ^= u64::from(byte);
+        hash = hash.wrapping_mul(0x0000_0100_0000_01b3);
+    }
+    format!("{hash:016x}")
+}
+
+/// The current UTC time as `YYYY-MM-DDTHH:MM:SSZ`.
+pub fn utc_now() -> String {
+    let seconds = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map(|d| d.as_secs() as i64)
+        .unwrap_or(0);
+    let (days, rest) = (seconds.div_euclid(86_400), seconds.rem_euclid(86_400));
+    // Civil date from days since 1970-01-01 (H. Hinnant's algorithm).
+    let z = days + 719_468;
+    let era = z.div_euclid(146_097);
+    let doe = z - era * 146_097;
+    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
+    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+    let mp = (5 * doy + 2) / 153;
+    let day = doy - (153 * mp + 2) / 5 + 1;
+    let month = if mp < 10 { mp + 3 } else { mp - 9 };
+    let year = yoe + era * 400 + i64::from(month <= 2);
+    format!(
+        "{year:04}-{month:02}-{day:02}T{:02}:{:02}:{:02}Z",
+        rest / 3600,
+        rest % 3600 / 60,
+        rest % 60
+    )
+}
+
+/// What a finished run produced.
+#[derive(Clone, Debug)]
+pub struct RunSummary {
+    /// The session's outcome.
+    pub outcome: SessionOutcome,
+    /// The run folder.
+    pub out_dir: PathBuf,
+    /// Files written.
+    pub files: Vec<PathBuf>,
+}
+
+fn io_error(path: &Path) -> impl FnOnce(std::io::Error) -> RunError + '_ {
+    move |source| RunError::Io {
+        path: path.to_path_buf(),
+        source,
+    }
+}
+
+/// Prepares `out_dir`: refuses a folder that already holds a run unless `force`.
+pub fn prepare_out_dir(out_dir: &Path, force: bool) -> Result<(), RunError> {
+    if out_dir.join("sessions.parquet").exists() && !force {
+        return Err(RunError::Exists(out_dir.to_path_buf()));
+    }
+    std::fs::create_dir_all(out_dir).map_err(io_error(out_dir))
+}
+
+/// Runs session 0 of `experiment` (jitter stream 0), recording traces if asked.
+pub fn simulate(experiment: &Experiment) -> (SessionOutcome, Option<TraceRecorder>) {
+    let mut shifts = experiment
+        .jitter
+        .map(|j| ShiftGenerator::new(j.seed, 0, j.start, j.goal, j.per_agent));
+    let shift_for = |_trial: usize| shifts.as_mut().map(|g| g.next_shift()).unwrap_or_default();
+    if experiment.traces {
+        let mut recorder = TraceRecorder::default();
+        let outcome = run_session(&experiment.scenario, shift_for, &mut recorder);
+        (outcome, Some(recorder))
+    } else {
+        (run_session(&experiment.scenario, shift_for, &mut ()), None)
+    }
+}
+
+/// Runs `experiment` and writes `out_dir`: `sessions.parquet`,
+/// `trials.parquet`, `obstacles.parquet`, `traces.parquet` (if traces are
+/// on), `manifest.json`, `run.json` and the plots.
+pub fn run_experiment(
+    experiment: &Experiment,
+    manifest_file: &Path,
+    manifest_text: &str,
+    out_dir: &Path,
+    force: bool,
+) -> Result<RunSummary, RunError> {
+    prepare_out_dir(out_dir, force)?;
+    let provenance = Provenance::new(manifest_text);
+    let metadata = provenance.key_values();
+    let (outcome, traces) = simulate(experiment);
+    let mut files = Vec::new();
+    let mut write = |name: &str,
+                     frame: polars::prelude::PolarsResult<polars::prelude::DataFrame>|
+     -> Result<(), RunError> {
+        let path = out_dir.join(name);
+        let mut frame = frame.map_err(|source| TableError::Polars {
+            path: path.display().to_string(),
+            source,
+        })?;
+        write_parquet(&path, &mut frame, &metadata)?;
+        files.push(path);
+        Ok(())
+    };
+    let mut sessions = SessionRows::default();
+    sessions.push(0, &outcome);
+    let mut trials = TrialRows::default();
+    trials.push(0, &outcome);
+    write("sessions.parquet", sessions.to_frame())?;
+    write("trials.parquet", trials.to_frame())?;
+    write(
+        "obstacles.parquet",
+        obstacle_frame(&experiment.scenario.obstacles),
+    )?;
+    if let Some(traces) = &traces {
+        write("traces.parquet", traces.to_frame())?;
+    }
+    let manifest_copy = out_dir.join("manifest.json");
+    std::fs::write(&manifest_copy, manifest_text).map_err(io_error(&manifest_copy))?;
+    files.push(manifest_copy);
+    let run_json = out_dir.join("run.json");
+    let info = serde_json::json!({
+        "crate_version": provenance.crate_version,
+        "git_commit": provenance.git_commit,
+        "created_utc": provenance.created_utc,
+        "manifest_file": manifest_file.display().to_string(),
+        "manifest_hash": provenance.manifest_hash,
+        "name": experiment.name,
+    });
+    std::fs::write(
+        &run_json,
+        serde_json::to_string_pretty(&info).unwrap_or_default() + "\n",
+    )
+    .map_err(io_error(&run_json))?;
+    files.push(run_json);
+    files.extend(plot_run(out_dir, &experiment.name)?);
+    Ok(RunSummary {
+        outcome,
+        out_dir: out_dir.to_path_buf(),
+        files,
+    })
+}
+
+/// Shift source for a plain scenario with no jitter.
+pub fn no_shift(_trial: usize) -> TrialShift {
+    TrialShift::default()
+}

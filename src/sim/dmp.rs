@@ -1,0 +1,116 @@
+//! The modified DMP of Eqs. (1)–(6): goal ramp, canonical system, kernels
+//! and the forcing term f, precomputed per session.
+
+use super::params::{AgentSpec, DIMENSIONS, Kernels, Parameters, Vector3};
+
+/// Eq. (3) integrated: `r(n) = s + (g − s)·min(n/T, 1)`, n counted from 0.
+#[inline]
+pub fn goal_ramp(start: f64, goal: f64, sample: usize, ramp_samples: usize) -> f64 {
+    let progress = (sample as f64 / ramp_samples as f64).min(1.0);
+    start + (goal - start) * progress
+}
+
+/// σ(x)(1 − σ(x)) for the logistic σ, computed without overflow for any x
+/// (it equals `e^{−|x|}/(1 + e^{−|x|})²`, symmetric in x).
+#[inline]
+fn logistic_slope(x: f64) -> f64 {
+    let e = (-x.abs()).exp();
+    e / ((1.0 + e) * (1.0 + e))
+}
+
+/// Eq. (4) Euler-integrated per sample (SPEC.md §2): ξ(0) = 1,
+/// `ξ(n+1) = ξ(n) − α_ξ·σ(n)(1 − σ(n))` with σ(n) = logistic(α_ξ(T − n)).
+/// Returns ξ(0..samples).
+pub fn canonical_phase(parameters: &Parameters, samples: usize) -> Vec<f64> {
+    let ramp = parameters.ramp_samples as f64;
+    let mut xi = Vec::with_capacity(samples);
+    let mut value = 1.0;
+    for n in 0..samples {
+        xi.push(value);
+        value -= parameters.alpha_xi * logistic_slope(parameters.alpha_xi * (ramp - n as f64));
+    }
+    xi
+}
+
+/// Eq. (6): kernel activations ψ_i(n) = exp(−(n/T − c_i)²/(2σ_i²)).
+pub fn kernel_activations(kernels: &Kernels, sample: usize, ramp_samples: usize) -> Vec<f64> {
+    let t = sample as f64 / ramp_samples as f64;
+    kernels
+        .centres
+        .iter()
+        .zip(&kernels.widths)
+        .map(|(&c, &w)| {
+            let u = t - c;
+            (-(u * u) / (2.0 * w * w)).exp()
+        })
+        .collect()
+}
+
+/// Eq. (5): `f = α_w·Σψ_i ω_i ξ / Σψ_i` for one coordinate at one sample.
+/// Returns 0 when there are no kernels or all activations underflow.
+pub fn forcing_at(parameters: &Parameters, activations: &[f64], weights: &[f64], xi: f64) -> f64 {
+    let total: f64 = activations.iter().sum();
+    if total == 0.0 {
+        return 0.0;
+    }
+    let weighted: f64 = activations
+        .iter()
+        .zip(weights)
+        .map(|(p, w)| p * w * xi)
+        .sum();
+    parameters.alpha_w * weighted / total
+}
+
+/// Forcing term f of Eq. (5) for both agents, every coordinate and every
+/// sample of a trial: `table[n][agent][coordinate]`. f depends only on n and
+/// the weights, so it is computed once per session. Cost: O(samples·kernels).
+#[derive(Clone, Debug, PartialEq)]
+pub struct ForcingTable {
+    /// f per sample, agent and coordinate.
+    pub values: Vec<[Vector3; 2]>,
+}
+
+impl ForcingTable {
+    /// Builds the table for `agents` over `parameters.trial_samples` samples.
+    pub fn new(parameters: &Parameters, kernels: &Kernels, agents: &[AgentSpec; 2]) -> Self {
+        let samples = parameters.trial_samples;
+        let xi = canonical_phase(parameters, samples);
+        let values = (0..samples)
+            .map(|n| {
+                let activations = kernel_activations(kernels, n, parameters.ramp_samples);
+                std::array::from_fn(|j| {
+                    std::array::from_fn(|i| {
+                        forcing_at(parameters, &activations, &agents[j].weights[i], xi[n])
+                    })
+                })
+            })
+            .collect();
+        Self { values }
+    }
+}
+
+/// Position of one agent on its *uncoupled planned path* after `samples`
+/// integration steps from its start (SPEC.md §5): only its DMP (Eqs. 1–6,
+/// semi-implicit Euler, dt = 1 sample), no spring, no sensors, no learning.
+/// Eq. (5) is evaluated for any n, also past the trial length. Cost: O(samples·kernels).
+pub fn uncoupled_path_position(
+    parameters: &Parameters,
+    kernels: &Kernels,
+    agent: &AgentSpec,
+    samples: usize,
+) -> Vector3 {
+    let xi = canonical_phase(parameters, samples);
+    let mut position = agent.start;
+    let mut velocity = [0.0; DIMENSIONS];
+    for (n, &phase) in xi.iter().enumerate() {
+        let activations = kernel_activations(kernels, n, parameters.ramp_samples);
+        for i in 0..DIMENSIONS {
+            let r = goal_ramp(agent.start[i], agent.goal[i], n, parameters.ramp_samples);
+            let f = forcing_at(parameters, &activations, &agent.weights[i], phase);
+            let acc = parameters.alpha * (parameters.beta * (r - position[i]) - velocity[i]) + f;
+            velocity[i] += acc;
+            position[i] += velocity[i];
+        }
+    }
+    position
+}

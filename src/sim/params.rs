@@ -1,0 +1,205 @@
+//! Model parameters (paper Sec. 2 and 3, SPEC.md §1) and the per-agent
+//! description of a scenario.
+
+use serde::{Deserialize, Serialize};
+
+/// Number of spatial coordinates (x, y, z).
+pub const DIMENSIONS: usize = 3;
+
+/// The two agents of the paper, P (index 0) and Q (index 1).
+pub const AGENT_NAMES: [&str; 2] = ["P", "Q"];
+
+/// Names of the coordinates, in index order.
+pub const COORDINATE_NAMES: [&str; DIMENSIONS] = ["x", "y", "z"];
+
+/// A point or vector in task space, in cm.
+pub type Vector3 = [f64; DIMENSIONS];
+
+/// Global model constants. All rates are **per sample** (5 ms, SPEC.md §1);
+/// the integration step is one sample. Defaults are the paper's values.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Parameters {
+    /// α of Eq. (1), per sample. Paper: 0.75.
+    pub alpha: f64,
+    /// β of Eq. (1). Paper: α/4 = 0.1875.
+    pub beta: f64,
+    /// α_ξ of Eq. (4), steepness of the canonical sigmoid. Paper: 1.
+    pub alpha_xi: f64,
+    /// α_w of Eq. (5), scaling of all DMP weights. Paper: 1.
+    pub alpha_w: f64,
+    /// T of Eq. (3): duration of the goal ramp, in samples. SPEC: 800.
+    pub ramp_samples: usize,
+    /// Length of one trial, in samples. SPEC: 1000 (5 s at 200 Hz).
+    pub trial_samples: usize,
+    /// k of Eq. (8), spring constant in N/cm. Paper: 0.95.
+    pub spring_constant: f64,
+    /// d of Eq. (8), spring rest length in cm. Paper: 50.
+    pub rest_length: f64,
+    /// a of Eqs. (14) and (17), filter constant. Paper: 0.98.
+    pub filter: f64,
+    /// Θ_T of Eq. (12), touch threshold in cm. Paper: 5.
+    pub touch_threshold: f64,
+    /// Θ_V of Eq. (13), radius of the visual field in cm. Paper: 20.
+    pub vision_threshold: f64,
+    /// Θ_D of Eq. (15), dead zone of the displacement sensor in cm. Paper: 1.
+    pub displacement_threshold: f64,
+    /// ε of Eq. (15): an agent is inhibited (η = 0) unless ‖u^A‖ < ε. Paper: 1e-4.
+    pub inhibition_epsilon: f64,
+}
+
+impl Default for Parameters {
+    fn default() -> Self {
+        Self {
+            alpha: 0.75,
+            beta: 0.75 / 4.0,
+            alpha_xi: 1.0,
+            alpha_w: 1.0,
+            ramp_samples: 800,
+            trial_samples: 1000,
+            spring_constant: 0.95,
+            rest_length: 50.0,
+            filter: 0.98,
+            touch_threshold: 5.0,
+            vision_threshold: 20.0,
+            displacement_threshold: 1.0,
+            inhibition_epsilon: 1e-4,
+        }
+    }
+}
+
+/// Gaussian kernels of Eq. (6), shared by every agent and coordinate.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Kernels {
+    /// Centres c_i in normalised time t/T.
+    pub centres: Vec<f64>,
+    /// Widths σ_i in normalised time.
+    pub widths: Vec<f64>,
+}
+
+impl Kernels {
+    /// `count` centres evenly spaced on [0, 1], both ends included, all of
+    /// width `width` (SPEC.md §2: 10 kernels, σ = 0.1). One kernel sits at 0.
+    pub fn evenly_spaced(count: usize, width: f64) -> Self {
+        let centres = (0..count)
+            .map(|i| {
+                if count > 1 {
+                    i as f64 / (count - 1) as f64
+                } else {
+                    0.0
+                }
+            })
+            .collect();
+        Self {
+            centres,
+            widths: vec![width; count],
+        }
+    }
+
+    /// Number of kernels.
+    pub fn len(&self) -> usize {
+        self.centres.len()
+    }
+
+    /// True when there are no kernels (then f ≡ 0).
+    pub fn is_empty(&self) -> bool {
+        self.centres.is_empty()
+    }
+}
+
+impl Default for Kernels {
+    fn default() -> Self {
+        Self::evenly_spaced(10, 0.1)
+    }
+}
+
+/// One agent: its DMP (Eqs. 1–6), avoidance weights Γ (Eq. 14), learning
+/// rate μ (Eq. 18) and which coordinates learn.
+#[derive(Clone, Debug, PartialEq)]
+pub struct AgentSpec {
+    /// Start s of Eq. (3), cm.
+    pub start: Vector3,
+    /// Goal g of Eq. (3), cm.
+    pub goal: Vector3,
+    /// DMP weights ω_i of Eq. (5), one list per coordinate, one entry per kernel.
+    pub weights: [Vec<f64>; DIMENSIONS],
+    /// Mass m of Eq. (7). Paper: 1.
+    pub mass: f64,
+    /// Γ_T of Eq. (14), per coordinate.
+    pub gamma_touch: Vector3,
+    /// Γ_V of Eq. (14), per coordinate.
+    pub gamma_vision: Vector3,
+    /// μ of Eq. (18), per coordinate (0 never learns: a master, Fig. 2C).
+    pub learning_rate: Vector3,
+    /// Coordinates whose interaction weight ρ learns; D is 0 on the others.
+    pub learns: [bool; DIMENSIONS],
+}
+
+impl AgentSpec {
+    /// An agent moving from `start` to `goal` with zero weights, no avoidance
+    /// and no learning, on the given number of kernels.
+    pub fn straight(start: Vector3, goal: Vector3, kernel_count: usize) -> Self {
+        Self {
+            start,
+            goal,
+            weights: std::array::from_fn(|_| vec![0.0; kernel_count]),
+            mass: 1.0,
+            gamma_touch: [0.0; DIMENSIONS],
+            gamma_vision: [0.0; DIMENSIONS],
+            learning_rate: [0.0; DIMENSIONS],
+            learns: [false; DIMENSIONS],
+        }
+    }
+}
+
+/// A complete single experiment: two agents, point obstacles and the
+/// session's stopping rule (SPEC.md §4).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Scenario {
+    /// Global constants.
+    pub parameters: Parameters,
+    /// Kernels of Eq. (6).
+    pub kernels: Kernels,
+    /// Agents P and Q.
+    pub agents: [AgentSpec; 2],
+    /// Point obstacles, cm. Every agent senses every obstacle; the nearest counts.
+    pub obstacles: Vec<Vector3>,
+    /// Cap on the number of learning trials (the control trial not counted). SPEC: 100.
+    pub max_learning_trials: usize,
+    /// Consecutive unchanged learning trials that mean convergence. SPEC: 5.
+    pub convergence_window: usize,
+}
+
+/// Offset bump `p(c) = h·exp(−(c − c0)²/(2w²))` (SPEC.md §2) used to
+/// hand-set a path shift of height `height` cm.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Bump {
+    /// h, cm.
+    pub height: f64,
+    /// c0, normalised time.
+    pub centre: f64,
+    /// w, normalised time.
+    pub width: f64,
+}
+
+impl Bump {
+    /// The offset p(c) at normalised time `c`.
+    pub fn offset(&self, c: f64) -> f64 {
+        let u = c - self.centre;
+        self.height * (-(u * u) / (2.0 * self.width * self.width)).exp()
+    }
+}
+
+/// DMP weights that shift a path by the sum of `bumps` (SPEC.md §2):
+/// `ω_i = α·β·p(c_i)`, since quasi-statically the DMP sits at r + f/(αβ).
+pub fn weights_from_bumps(parameters: &Parameters, kernels: &Kernels, bumps: &[Bump]) -> Vec<f64> {
+    kernels
+        .centres
+        .iter()
+        .map(|&c| {
+            let offset: f64 = bumps.iter().map(|b| b.offset(c)).sum();
+            parameters.alpha * parameters.beta * offset
+        })
+        .collect()
+}

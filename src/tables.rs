@@ -1,0 +1,369 @@
+//! Tidy output tables (one row per session and agent, per trial and agent,
+//! per sample and agent) and their parquet files with provenance metadata.
+
+use std::fs::File;
+use std::path::Path;
+
+use polars::prelude::*;
+
+use crate::sim::{
+    AGENT_NAMES, AgentSignals, CoupledState, DIMENSIONS, SampleObserver, SessionOutcome,
+    StopReason, Vector3,
+};
+
+/// Seconds per sample (200 Hz, paper Sec. 2.1).
+pub const SAMPLE_SECONDS: f64 = 0.005;
+
+/// Errors of the output layer.
+#[derive(Debug, thiserror::Error)]
+pub enum TableError {
+    /// polars failed to build, write or read a table.
+    #[error("{path}: {source}")]
+    Polars {
+        /// The file concerned.
+        path: String,
+        /// The polars error.
+        source: PolarsError,
+    },
+    /// The file could not be opened or created.
+    #[error("{path}: {source}")]
+    Io {
+        /// The file concerned.
+        path: String,
+        /// The I/O error.
+        source: std::io::Error,
+    },
+}
+
+fn polars_error(path: &Path) -> impl FnOnce(PolarsError) -> TableError + '_ {
+    move |source| TableError::Polars {
+        path: path.display().to_string(),
+        source,
+    }
+}
+
+fn xyz(prefix: &str) -> [String; DIMENSIONS] {
+    ["x", "y", "z"].map(|c| format!("{prefix}_{c}"))
+}
+
+fn vector_columns(prefix: &str, values: &[Vec<f64>; DIMENSIONS]) -> Vec<Column> {
+    xyz(prefix)
+        .into_iter()
+        .zip(values)
+        .map(|(name, v)| Column::new(name.into(), v))
+        .collect()
+}
+
+fn optional_vector_columns(prefix: &str, values: &[Vec<Option<f64>>; DIMENSIONS]) -> Vec<Column> {
+    xyz(prefix)
+        .into_iter()
+        .zip(values)
+        .map(|(name, v)| Column::new(name.into(), v))
+        .collect()
+}
+
+fn push_vector(into: &mut [Vec<f64>; DIMENSIONS], value: &Vector3) {
+    for (column, v) in into.iter_mut().zip(value) {
+        column.push(*v);
+    }
+}
+
+/// Rows of `sessions.parquet`: one per (session, agent).
+#[derive(Clone, Debug, Default)]
+pub struct SessionRows {
+    session: Vec<u32>,
+    agent: Vec<&'static str>,
+    status: Vec<&'static str>,
+    trials_to_learn: Vec<Option<u32>>,
+    trials_run: Vec<u32>,
+    rho: [Vec<Option<f64>>; DIMENSIONS],
+    peak_force_control: Vec<Option<f64>>,
+    peak_force_final: Vec<Option<f64>>,
+    touch_samples_control: Vec<Option<u32>>,
+    touch_samples_final: Vec<Option<u32>>,
+    diverged_trial: Vec<Option<u32>>,
+    diverged_sample: Vec<Option<u32>>,
+}
+
+impl SessionRows {
+    /// Appends both agents of one session. Final figures are null for a
+    /// diverged session; trials-to-learn is null unless converged.
+    pub fn push(&mut self, session: u32, outcome: &SessionOutcome) {
+        let control = outcome.control();
+        let last = outcome.final_trial();
+        let divergence = match outcome.stop {
+            StopReason::Diverged(d) => Some(d),
+            _ => None,
+        };
+        for j in 0..2 {
+            let status = outcome.status(j);
+            self.session.push(session);
+            self.agent.push(AGENT_NAMES[j]);
+            self.status.push(status.as_str());
+            self.trials_to_learn.push(match status {
+                crate::sim::AgentStatus::Converged => outcome.trials_to_learn[j].map(|t| t as u32),
+                _ => None,
+            });
+            self.trials_run.push(outcome.learning_trials_run() as u32);
+            for i in 0..DIMENSIONS {
+                self.rho[i].push(last.map(|t| t.agents[j].interaction_weight[i]));
+            }
+            self.peak_force_control
+                .push(control.map(|t| t.agents[j].peak_force));
+            self.peak_force_final
+                .push(last.map(|t| t.agents[j].peak_force));
+            self.touch_samples_control
+                .push(control.map(|t| t.agents[j].touch_samples));
+            self.touch_samples_final
+                .push(last.map(|t| t.agents[j].touch_samples));
+            self.diverged_trial.push(divergence.map(|d| d.trial as u32));
+            self.diverged_sample
+                .push(divergence.map(|d| d.sample as u32));
+        }
+    }
+
+    /// Number of rows.
+    pub fn len(&self) -> usize {
+        self.session.len()
+    }
+
+    /// True when no session was pushed.
+    pub fn is_empty(&self) -> bool {
+        self.session.is_empty()
+    }
+
+    /// The table as a DataFrame.
+    pub fn to_frame(&self) -> PolarsResult<DataFrame> {
+        let mut columns = vec![
+            Column::new("session".into(), &self.session),
+            Column::new("agent".into(), &self.agent),
+            Column::new("status".into(), &self.status),
+            Column::new("trials_to_learn".into(), &self.trials_to_learn),
+            Column::new("trials_run".into(), &self.trials_run),
+        ];
+        columns.extend(optional_vector_columns("rho", &self.rho));
+        columns.extend([
+            Column::new("peak_force_control".into(), &self.peak_force_control),
+            Column::new("peak_force_final".into(), &self.peak_force_final),
+            Column::new("touch_samples_control".into(), &self.touch_samples_control),
+            Column::new("touch_samples_final".into(), &self.touch_samples_final),
+            Column::new("diverged_trial".into(), &self.diverged_trial),
+            Column::new("diverged_sample".into(), &self.diverged_sample),
+        ]);
+        DataFrame::new(self.len(), columns)
+    }
+}
+
+/// Rows of `trials.parquet`: one per (session, trial, agent).
+#[derive(Clone, Debug, Default)]
+pub struct TrialRows {
+    session: Vec<u32>,
+    trial: Vec<u32>,
+    agent: Vec<&'static str>,
+    weights_changed: Vec<bool>,
+    peak_force: Vec<f64>,
+    touch_samples: Vec<u32>,
+    min_obstacle_distance: Vec<Option<f64>>,
+    max_abs_displacement: Vec<f64>,
+    rho: [Vec<f64>; DIMENSIONS],
+}
+
+impl TrialRows {
+    /// Appends every completed trial of one session. The minimum obstacle
+    /// distance is null when there are no obstacles.
+    pub fn push(&mut self, session: u32, outcome: &SessionOutcome) {
+        for record in &outcome.trials {
+            for (j, a) in record.agents.iter().enumerate() {
+                self.session.push(session);
+                self.trial.push(record.trial as u32);
+                self.agent.push(AGENT_NAMES[j]);
+                self.weights_changed.push(a.weights_changed);
+                self.peak_force.push(a.peak_force);
+                self.touch_samples.push(a.touch_samples);
+                self.min_obstacle_distance.push(
+                    a.min_obstacle_distance
+                        .is_finite()
+                        .then_some(a.min_obstacle_distance),
+                );
+                self.max_abs_displacement.push(a.max_abs_displacement);
+                push_vector(&mut self.rho, &a.interaction_weight);
+            }
+        }
+    }
+
+    /// Number of rows.
+    pub fn len(&self) -> usize {
+        self.session.len()
+    }
+
+    /// True when empty.
+    pub fn is_empty(&self) -> bool {
+        self.session.is_empty()
+    }
+
+    /// The table as a DataFrame.
+    pub fn to_frame(&self) -> PolarsResult<DataFrame> {
+        let mut columns = vec![
+            Column::new("session".into(), &self.session),
+            Column::new("trial".into(), &self.trial),
+            Column::new("agent".into(), &self.agent),
+            Column::new("weights_changed".into(), &self.weights_changed),
+            Column::new("peak_force".into(), &self.peak_force),
+            Column::new("touch_samples".into(), &self.touch_samples),
+            Column::new("min_obstacle_distance".into(), &self.min_obstacle_distance),
+            Column::new("max_abs_displacement".into(), &self.max_abs_displacement),
+        ];
+        columns.extend(vector_columns("rho", &self.rho));
+        DataFrame::new(self.len(), columns)
+    }
+}
+
+/// Records `traces.parquet`: one row per (trial, sample, agent). Positions
+/// are those the sensors saw (start of the sample); u^A, u^I and ρ are the
+/// values after the sample's update.
+#[derive(Clone, Debug, Default)]
+pub struct TraceRecorder {
+    trial: Vec<u32>,
+    sample: Vec<u32>,
+    agent: Vec<&'static str>,
+    time: Vec<f64>,
+    position: [Vec<f64>; DIMENSIONS],
+    planned: [Vec<f64>; DIMENSIONS],
+    spring_force: [Vec<f64>; DIMENSIONS],
+    displacement: [Vec<f64>; DIMENSIONS],
+    force: [Vec<f64>; DIMENSIONS],
+    avoidance: [Vec<f64>; DIMENSIONS],
+    interaction: [Vec<f64>; DIMENSIONS],
+    rho: [Vec<f64>; DIMENSIONS],
+    touch: Vec<bool>,
+    eta: Vec<f64>,
+}
+
+impl SampleObserver for TraceRecorder {
+    fn observe(
+        &mut self,
+        trial: usize,
+        sample: usize,
+        before: &CoupledState,
+        after: &CoupledState,
+        signals: &[AgentSignals; 2],
+    ) {
+        for j in 0..2 {
+            let (b, a, s) = (&before.agents[j], &after.agents[j], &signals[j]);
+            self.trial.push(trial as u32);
+            self.sample.push(sample as u32);
+            self.agent.push(AGENT_NAMES[j]);
+            self.time.push(sample as f64 * SAMPLE_SECONDS);
+            push_vector(&mut self.position, &b.position);
+            push_vector(&mut self.planned, &b.planned_position);
+            push_vector(&mut self.spring_force, &s.spring_force);
+            push_vector(&mut self.displacement, &s.displacement);
+            push_vector(&mut self.force, &s.force);
+            push_vector(&mut self.avoidance, &a.avoidance);
+            push_vector(&mut self.interaction, &a.interaction);
+            push_vector(&mut self.rho, &a.interaction_weight);
+            self.touch.push(s.touch);
+            self.eta.push(s.eta);
+        }
+    }
+}
+
+impl TraceRecorder {
+    /// Number of rows.
+    pub fn len(&self) -> usize {
+        self.trial.len()
+    }
+
+    /// True when empty.
+    pub fn is_empty(&self) -> bool {
+        self.trial.is_empty()
+    }
+
+    /// The table as a DataFrame.
+    pub fn to_frame(&self) -> PolarsResult<DataFrame> {
+        let mut columns = vec![
+            Column::new("trial".into(), &self.trial),
+            Column::new("sample".into(), &self.sample),
+            Column::new("agent".into(), &self.agent),
+            Column::new("time_s".into(), &self.time),
+        ];
+        for (prefix, values) in [
+            ("position", &self.position),
+            ("planned", &self.planned),
+            ("spring_force", &self.spring_force),
+            ("displacement", &self.displacement),
+            ("force", &self.force),
+            ("avoidance", &self.avoidance),
+            ("interaction", &self.interaction),
+            ("rho", &self.rho),
+        ] {
+            columns.extend(vector_columns(prefix, values));
+        }
+        columns.push(Column::new("touch".into(), &self.touch));
+        columns.push(Column::new("eta".into(), &self.eta));
+        DataFrame::new(self.len(), columns)
+    }
+}
+
+/// `obstacles.parquet`: one row per obstacle (index, x, y, z in cm), so
+/// plots can be drawn from tables alone.
+pub fn obstacle_frame(obstacles: &[Vector3]) -> PolarsResult<DataFrame> {
+    let mut values: [Vec<f64>; DIMENSIONS] = Default::default();
+    for o in obstacles {
+        push_vector(&mut values, o);
+    }
+    let index: Vec<u32> = (0..obstacles.len() as u32).collect();
+    let mut columns = vec![Column::new("obstacle".into(), index)];
+    columns.extend(
+        ["x", "y", "z"]
+            .into_iter()
+            .zip(&values)
+            .map(|(n, v)| Column::new(n.into(), v)),
+    );
+    DataFrame::new(obstacles.len(), columns)
+}
+
+/// Writes `frame` to `path` (zstd) with `metadata` as key-value pairs.
+pub fn write_parquet(
+    path: &Path,
+    frame: &mut DataFrame,
+    metadata: &[(String, String)],
+) -> Result<(), TableError> {
+    let file = File::create(path).map_err(|source| TableError::Io {
+        path: path.display().to_string(),
+        source,
+    })?;
+    ParquetWriter::new(file)
+        .with_compression(ParquetCompression::Zstd(None))
+        .with_key_value_metadata(Some(KeyValueMetadata::from_static(metadata.to_vec())))
+        .finish(frame)
+        .map_err(polars_error(path))?;
+    Ok(())
+}
+
+/// Reads a parquet file into a DataFrame.
+pub fn read_parquet(path: &Path) -> Result<DataFrame, TableError> {
+    let file = File::open(path).map_err(|source| TableError::Io {
+        path: path.display().to_string(),
+        source,
+    })?;
+    ParquetReader::new(file)
+        .finish()
+        .map_err(polars_error(path))
+}
+
+/// The key-value metadata of a parquet file.
+pub fn read_parquet_metadata(path: &Path) -> Result<Vec<(String, String)>, TableError> {
+    let file = File::open(path).map_err(|source| TableError::Io {
+        path: path.display().to_string(),
+        source,
+    })?;
+    let mut reader = ParquetReader::new(file);
+    let metadata = reader.get_metadata().map_err(polars_error(path))?;
+    Ok(metadata
+        .key_value_metadata()
+        .iter()
+        .flatten()
+        .map(|kv| (kv.key.clone(), kv.value.clone().unwrap_or_default()))
+        .collect())
+}
