@@ -218,8 +218,10 @@ fn print_stability(input: &StabilityInput) -> Result<()> {
             .fold(f64::NEG_INFINITY, f64::max);
         println!("numerical linearisation at FP2: largest real part {growth:+.6} (> 0: unstable)");
     }
+    // Central differences err by ~1e-10; at a double (critically damped) root
+    // that becomes ~1e-5 in the eigenvalues.
     anyhow::ensure!(
-        mismatch < 1e-5,
+        mismatch < 1e-4,
         "closed forms and numerical linearisation disagree by {mismatch:.3e}"
     );
     Ok(())

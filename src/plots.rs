@@ -139,11 +139,10 @@ fn padded_range(values: impl Iterator<Item = f64>) -> std::ops::Range<f64> {
 fn line_panel(
     area: &DrawingArea<BitMapBackend<'_>, Shift>,
     path: &Path,
-    caption: &str,
-    x_label: &str,
-    y_label: &str,
+    (caption, x_label, y_label): (&str, &str, &str),
     lines: &[Line],
     markers: &[(f64, f64)],
+    legend: SeriesLabelPosition,
 ) -> Result<(), PlotError> {
     let err = draw_error(path);
     let all = || {
@@ -204,7 +203,7 @@ fn line_panel(
     if lines.iter().any(|l| !l.label.is_empty()) || !markers.is_empty() {
         chart
             .configure_series_labels()
-            .position(SeriesLabelPosition::UpperRight)
+            .position(legend)
             .label_font((FAMILY, 12))
             .background_style(WHITE.mix(0.85))
             .border_style(BLACK)
@@ -298,29 +297,38 @@ pub fn plot_learning(run_dir: &Path, title: &str) -> Result<PathBuf, PlotError> 
     line_panel(
         &panels[0],
         &path,
-        "Peak spring force |F^S| per trial",
-        "trial (0 = control)",
-        "peak force [N]",
+        (
+            "Peak spring force |F^S| per trial",
+            "trial (0 = control)",
+            "peak force [N]",
+        ),
         &force_lines,
         &[],
+        SeriesLabelPosition::UpperRight,
     )?;
     line_panel(
         &panels[1],
         &path,
-        "Interaction weight ρ after each trial",
-        "trial (0 = control)",
-        "ρ",
+        (
+            "Interaction weight ρ after each trial",
+            "trial (0 = control)",
+            "ρ",
+        ),
         &rho_lines,
         &[],
+        SeriesLabelPosition::LowerRight,
     )?;
     line_panel(
         &panels[2],
         &path,
-        "Samples touching an obstacle (A_T = 1)",
-        "trial (0 = control)",
-        "touch samples",
+        (
+            "Samples touching an obstacle (A_T = 1)",
+            "trial (0 = control)",
+            "touch samples",
+        ),
         &touch_lines,
         &[],
+        SeriesLabelPosition::UpperRight,
     )?;
     root.present()
         .map_err(|e| draw_error(&path)(e.to_string()))?;
@@ -413,11 +421,14 @@ pub fn plot_trajectories(run_dir: &Path, title: &str) -> Result<PathBuf, PlotErr
         line_panel(
             panel,
             &path,
-            &format!("Paths in the x–{axis_name} plane"),
-            "x [cm]",
-            &format!("{axis_name} [cm]"),
+            (
+                &format!("Paths in the x–{axis_name} plane"),
+                "x [cm]",
+                &format!("{axis_name} [cm]"),
+            ),
             &lines,
             &markers,
+            SeriesLabelPosition::MiddleMiddle,
         )?;
     }
     root.present()
@@ -473,11 +484,14 @@ pub fn plot_signals(run_dir: &Path, title: &str) -> Result<PathBuf, PlotError> {
             line_panel(
                 &panels[row * 2 + j],
                 &path,
-                &format!("Agent {name}: {caption}"),
-                "time [s] (trials of 5 s end to end; 0–5 s control)",
-                unit,
+                (
+                    &format!("Agent {name}: {caption}"),
+                    "time [s] (trials of 5 s end to end; 0–5 s control)",
+                    unit,
+                ),
                 &lines,
                 &[],
+                SeriesLabelPosition::UpperRight,
             )?;
         }
     }

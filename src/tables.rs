@@ -95,10 +95,10 @@ impl SessionRows {
             StopReason::Diverged(d) => Some(d),
             _ => None,
         };
-        for j in 0..2 {
+        for (j, name) in AGENT_NAMES.iter().enumerate() {
             let status = outcome.status(j);
             self.session.push(session);
-            self.agent.push(AGENT_NAMES[j]);
+            self.agent.push(name);
             self.status.push(status.as_str());
             self.trials_to_learn.push(match status {
                 crate::sim::AgentStatus::Converged => outcome.trials_to_learn[j].map(|t| t as u32),

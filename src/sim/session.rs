@@ -320,3 +320,28 @@ pub fn run_session(
         trials_to_learn: trackers.map(|t| t.trials_to_learn()),
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::ConvergenceTracker;
+
+    fn trials_to_learn(changes: &[bool]) -> Option<usize> {
+        let mut tracker = ConvergenceTracker::new(5);
+        for (i, changed) in changes.iter().enumerate() {
+            tracker.record(i + 1, *changed);
+        }
+        tracker.trials_to_learn()
+    }
+
+    #[test]
+    fn converges_after_five_unchanged_trials() {
+        let t = true;
+        let f = false;
+        assert_eq!(trials_to_learn(&[t, t, f, f, f, f]), None);
+        assert_eq!(trials_to_learn(&[t, t, f, f, f, f, f]), Some(2));
+        assert_eq!(trials_to_learn(&[t, f, f, t, f, f, f, f, f]), Some(4));
+        assert_eq!(trials_to_learn(&[f, f, f, f, f]), Some(0), "never changed");
+        // Fixed once set, even if the weights change again later.
+        assert_eq!(trials_to_learn(&[t, f, f, f, f, f, t, t]), Some(1));
+    }
+}

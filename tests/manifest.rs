@@ -1,0 +1,139 @@
+//! Bad manifests are rejected with the file and the field named.
+
+use std::path::{Path, PathBuf};
+
+use idmp::manifest::{RawExperiment, load_experiment, parse_json};
+use serde_json::{Value, json};
+
+fn fig2() -> Value {
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("experiments/fig2.json");
+    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
+}
+
+/// Validates `manifest` as if read from `bad.json`; returns the error's field and message.
+fn rejection(manifest: &Value) -> (String, String) {
+    let file = Path::new("bad.json");
+    let result =
+        parse_json::<RawExperiment>(file, &manifest.to_string()).and_then(|raw| raw.validate(file));
+    let error = result.expect_err("manifest must be rejected");
+    let message = error.to_string();
+    assert!(
+        message.starts_with("bad.json: "),
+        "names the file: {message}"
+    );
+    (error.field, message)
+}
+
+/// Sets the field at `pointer` (object keys are created, array items must exist).
+fn with(mut manifest: Value, pointer: &str, value: Value) -> Value {
+    let mut target = &mut manifest;
+    for part in pointer.trim_start_matches('/').split('/') {
+        target = match part.parse::<usize>() {
+            Ok(index) => &mut target[index],
+            Err(_) => &mut target[part],
+        };
+    }
+    *target = value;
+    manifest
+}
+
+#[test]
+fn the_shipped_manifests_are_valid() {
+    for name in ["fig1", "fig2", "fig2_master_slave", "fig3"] {
+        let path = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+            .join("experiments")
+            .join(format!("{name}.json"));
+        let experiment = load_experiment(&path).unwrap_or_else(|e| panic!("{e}"));
+        assert_eq!(experiment.name, name);
+    }
+}
+
+#[test]
+fn out_of_range_values_name_their_field() {
+    let cases = [
+        ("/agents/P/mass", json!(-1.0), "agents.P.mass"),
+        ("/agents/Q/mass", json!(0.0), "agents.Q.mass"),
+        (
+            "/agents/P/learning_rate",
+            json!(-0.1),
+            "agents.P.learning_rate[0]",
+        ),
+        (
+            "/agents/Q/learning_rate",
+            json!([0, -1, 0]),
+            "agents.Q.learning_rate[1]",
+        ),
+        (
+            "/obstacles/0/on_planned_path/agent",
+            json!("R"),
+            "obstacles[0].on_planned_path.agent",
+        ),
+        (
+            "/obstacles/1/on_planned_path/fraction",
+            json!(-0.5),
+            "obstacles[1].on_planned_path.fraction",
+        ),
+        ("/max_learning_trials", json!(0), "max_learning_trials"),
+    ];
+    for (pointer, value, field) in cases {
+        let (got, message) = rejection(&with(fig2(), pointer, value));
+        assert_eq!(got, field, "{message}");
+    }
+    let mut m = fig2();
+    m["parameters"] = json!({ "filter": 1.5 });
+    assert_eq!(rejection(&m).0, "parameters.filter");
+    m["parameters"] = json!({ "alpha": 0 });
+    assert_eq!(rejection(&m).0, "parameters.alpha");
+    m["parameters"] = json!({ "trial_samples": 0 });
+    assert_eq!(rejection(&m).0, "parameters.trial_samples");
+    let mut m = fig2();
+    m["agents"]["P"]["weights"] = json!({ "y": { "values": [1, 2, 3] } });
+    let (field, message) = rejection(&m);
+    assert_eq!(field, "agents.P.weights.y.values");
+    assert!(message.contains("one weight per kernel (10)"), "{message}");
+    m["agents"]["P"]["weights"] = json!({ "y": { "values": [1,2,3,4,5,6,7,8,9,10], "bumps": [] } });
+    assert_eq!(rejection(&m).0, "agents.P.weights.y");
+    m["agents"]["P"]["weights"] =
+        json!({ "y": { "bumps": [{ "height": 1, "centre": 0.5, "width": 0 }] } });
+    assert_eq!(rejection(&m).0, "agents.P.weights.y.bumps[0].width");
+    let mut m = fig2();
+    m["obstacles"] =
+        json!([{ "at": [1, 2, 3], "on_planned_path": { "agent": "P", "fraction": 0.1 } }]);
+    assert_eq!(rejection(&m).0, "obstacles[0]");
+    m["kernels"] = json!({ "count": 0 });
+    assert_eq!(rejection(&m).0, "kernels.count");
+    m["kernels"] = json!({ "centres": [0, 1], "widths": [0.1] });
+    assert_eq!(rejection(&m).0, "kernels.widths");
+}
+
+#[test]
+fn unknown_fields_and_wrong_types_name_their_path() {
+    let mut m = fig2();
+    m["agents"]["P"]["masss"] = json!(1.0);
+    let (field, message) = rejection(&m);
+    assert_eq!(field, "agents.P.masss");
+    assert!(message.contains("unknown field"), "{message}");
+    let (field, _) = rejection(&with(fig2(), "/agents/Q/start", json!([0, "a", 0])));
+    assert_eq!(field, "agents.Q.start[1]");
+    let (field, _) = rejection(&with(fig2(), "/traces", json!("yes")));
+    assert_eq!(field, "traces");
+    let mut m = fig2();
+    m["agents"]["P"]["learns"] = json!(["w"]);
+    assert_eq!(rejection(&m).0, "agents.P.learns[0]");
+    let mut m = fig2();
+    m.as_object_mut().unwrap().remove("agents");
+    assert!(rejection(&m).1.contains("missing field `agents`"));
+}
+
+#[test]
+fn broken_json_names_line_and_column() {
+    let file = Path::new("broken.json");
+    let error =
+        parse_json::<RawExperiment>(file, "{\n  \"agents\": {\n    \"P\": { \"start\": [1, 2,\n")
+            .unwrap_err();
+    let message = error.to_string();
+    assert!(message.starts_with("broken.json"), "{message}");
+    assert!(message.contains("line 4"), "{message}");
+    let missing = load_experiment(Path::new("/nonexistent/idmp.json")).unwrap_err();
+    assert!(missing.to_string().contains("cannot read the manifest"));
+}
