@@ -68,3 +68,25 @@ impl ShiftGenerator {
         }
     }
 }
+
+/// Purpose tag of the per-trial jitter streams.
+pub const JITTER_PURPOSE: u64 = 0x6a69_7474_6572;
+/// Purpose tag of the per-session sweep draws (random axes, session shifts).
+pub const DRAW_PURPOSE: u64 = 0x0064_7261_7773;
+
+/// A seed for one purpose derived from the master seed (SplitMix64 of
+/// `master ^ purpose`), so different purposes never share a stream.
+pub fn derive_seed(master: u64, purpose: u64) -> u64 {
+    let mut z = (master ^ purpose).wrapping_add(0x9e37_79b9_7f4a_7c15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+    z ^ (z >> 31)
+}
+
+/// ChaCha8 for `purpose`, seeded from `master`, on stream `stream` (a
+/// session index): its numbers depend on these three values only.
+pub fn stream_rng(master: u64, purpose: u64, stream: u64) -> ChaCha8Rng {
+    let mut rng = ChaCha8Rng::seed_from_u64(derive_seed(master, purpose));
+    rng.set_stream(stream);
+    rng
+}

@@ -7,6 +7,8 @@
 //! - [`manifest`]: JSON manifests validated into experiments;
 //! - [`jitter`]: seeded per-trial start and goal shifts (outside the core);
 //! - [`run`]: runs an experiment into tables;
+//! - [`sweep`]: sweep manifests, plans and the parallel executor;
+//! - [`stats`]: sample statistics and confidence intervals;
 //! - [`tables`]: the tidy parquet tables;
 //! - [`plots`]: PNG plots drawn from those tables.
 
@@ -16,4 +18,6 @@ pub mod plots;
 pub mod run;
 pub mod sim;
 pub mod stability;
+pub mod stats;
+pub mod sweep;
 pub mod tables;

@@ -12,6 +12,7 @@ use idmp::sim::{AGENT_NAMES, SessionOutcome, StopReason};
 use idmp::stability::{
     StabilityInput, StabilityReport, eigenvalue_mismatch, fixed_point_state, numerical_eigenvalues,
 };
+use idmp::sweep::{Plan, SweepOptions, load_plan, run_sweep};
 
 /// Batch experiments with interactive dynamic movement primitives
 /// (Kulvicius et al. 2013).
@@ -24,7 +25,7 @@ struct Cli {
 
 #[derive(Subcommand, Debug)]
 enum Command {
-    /// Run a single-experiment manifest and write its tables and plots.
+    /// Run a manifest (a single experiment or a sweep) and write its tables and plots.
     Run {
         /// The JSON manifest.
         manifest: PathBuf,
@@ -34,7 +35,20 @@ enum Command {
         /// Overwrite a run folder that already holds results.
         #[arg(long)]
         force: bool,
+        /// Worker threads for a sweep (default: one per core).
+        #[arg(long)]
+        threads: Option<usize>,
     },
+    /// Validate a manifest and print its plan: sessions, grid, estimated run time.
+    Plan {
+        /// The JSON manifest.
+        manifest: PathBuf,
+        /// Threads the estimate assumes (default: one per core).
+        #[arg(long)]
+        threads: Option<usize>,
+    },
+    /// Print the JSON Schema of manifests.
+    Schema,
     /// Redraw every plot of a run folder from its tables.
     Plot {
         /// The run folder.
@@ -80,7 +94,20 @@ fn run(cli: Cli) -> Result<()> {
             manifest,
             out,
             force,
-        } => run_manifest(&manifest, out, force),
+            threads,
+        } => {
+            if is_sweep(&manifest)? {
+                run_sweep_manifest(&manifest, out, force, threads)
+            } else {
+                run_manifest(&manifest, out, force)
+            }
+        }
+        Command::Plan { manifest, threads } => print_plan(&manifest, threads),
+        Command::Schema => {
+            let schema = schemars::schema_for!(idmp::manifest::RawExperiment);
+            println!("{}", serde_json::to_string_pretty(&schema)?);
+            Ok(())
+        }
         Command::Plot { run_dir } => {
             let title = run_dir
                 .file_name()
@@ -123,6 +150,194 @@ fn run_manifest(manifest: &Path, out: Option<PathBuf>, force: bool) -> Result<()
         "wrote {} files to {}",
         summary.files.len(),
         summary.out_dir.display()
+    );
+    Ok(())
+}
+
+/// True when the manifest has a top-level `sweep` section.
+fn is_sweep(manifest: &Path) -> Result<bool> {
+    let text = idmp::manifest::read_text(manifest)?;
+    let value: serde_json::Value = idmp::manifest::parse_json(manifest, &text)?;
+    Ok(value.get("sweep").is_some())
+}
+
+fn run_sweep_manifest(
+    manifest: &Path,
+    out: Option<PathBuf>,
+    force: bool,
+    threads: Option<usize>,
+) -> Result<()> {
+    let plan = load_plan(manifest)?;
+    let out_dir = out.unwrap_or_else(|| PathBuf::from("results").join(&plan.name));
+    eprintln!(
+        "[idmp] {}: {} sessions ({} grid cells x {} replicates) into {}",
+        plan.name,
+        plan.sessions(),
+        plan.cell_count(),
+        plan.replicates,
+        out_dir.display()
+    );
+    let options = SweepOptions {
+        threads,
+        force,
+        ..SweepOptions::default()
+    };
+    let result = run_sweep(&plan, &out_dir, &options)?;
+    print_sweep_summary(&plan, &result.summary)?;
+    println!(
+        "{} sessions in {:.2} s; wrote {} files to {}",
+        result.sessions,
+        result.seconds,
+        result.files.len(),
+        result.out_dir.display()
+    );
+    Ok(())
+}
+
+/// Prints summary.parquet as a table: grid values, agent, n, converged, mean and CIs.
+fn print_sweep_summary(plan: &Plan, summary: &polars::prelude::DataFrame) -> Result<()> {
+    use polars::prelude::DataType;
+    let names = plan.grid_names();
+    let text = |name: &str| -> Result<Vec<String>> {
+        let column = summary.column(name)?;
+        Ok(match column.dtype() {
+            DataType::String => column
+                .str()?
+                .iter()
+                .map(|v| v.unwrap_or("").to_string())
+                .collect(),
+            _ => column
+                .cast(&DataType::Float64)?
+                .f64()?
+                .iter()
+                .map(|v| v.map(|v| format!("{v}")).unwrap_or_else(|| "-".into()))
+                .collect(),
+        })
+    };
+    let float = |name: &str| -> Result<Vec<String>> {
+        Ok(summary
+            .column(name)?
+            .cast(&DataType::Float64)?
+            .f64()?
+            .iter()
+            .map(|v| v.map(|v| format!("{v:.3}")).unwrap_or_else(|| "-".into()))
+            .collect())
+    };
+    let mut header: Vec<String> = names.clone();
+    header.extend(
+        [
+            "agent",
+            "n",
+            "converged",
+            "mean",
+            "ci_low",
+            "ci_high",
+            "boot_low",
+            "boot_high",
+        ]
+        .map(String::from),
+    );
+    let mut columns: Vec<Vec<String>> = names.iter().map(|n| text(n)).collect::<Result<_>>()?;
+    columns.push(text("agent")?);
+    columns.push(text("n")?);
+    columns.push(text("n_converged")?);
+    for name in [
+        "mean",
+        "ci_low",
+        "ci_high",
+        "bootstrap_low",
+        "bootstrap_high",
+    ] {
+        columns.push(float(name)?);
+    }
+    let widths: Vec<usize> = header
+        .iter()
+        .zip(&columns)
+        .map(|(h, c)| {
+            c.iter()
+                .map(String::len)
+                .chain([h.len()])
+                .max()
+                .unwrap_or(0)
+        })
+        .collect();
+    let line = |cells: Vec<&str>| -> String {
+        cells
+            .iter()
+            .zip(&widths)
+            .map(|(c, w)| format!("{c:>w$}"))
+            .collect::<Vec<_>>()
+            .join("  ")
+    };
+    println!("{}", line(header.iter().map(String::as_str).collect()));
+    for r in 0..summary.height() {
+        println!("{}", line(columns.iter().map(|c| c[r].as_str()).collect()));
+    }
+    Ok(())
+}
+
+fn print_plan(manifest: &Path, threads: Option<usize>) -> Result<()> {
+    let plan = load_plan(manifest)?;
+    println!(
+        "{}: {} sessions = {} grid cells x {} replicates, master seed {}",
+        plan.name,
+        plan.sessions(),
+        plan.cell_count(),
+        plan.replicates,
+        plan.seed
+    );
+    for g in &plan.grid {
+        let values: Vec<String> = g.values.iter().map(|v| v.to_string()).collect();
+        println!(
+            "  grid   {} ({}): {} values: {}",
+            g.axis.name,
+            g.axis.parameter,
+            g.values.len(),
+            values.join(", ")
+        );
+    }
+    for r in &plan.random {
+        println!(
+            "  random {} ({}): {:?}",
+            r.axis.name, r.axis.parameter, r.draw
+        );
+    }
+    if let Some(s) = plan.session_shift {
+        println!(
+            "  session shift: start ±{} cm, goal ±{} cm, per agent: {}",
+            s.start, s.goal, s.per_agent
+        );
+    }
+    // Estimate from a few sessions spread over the plan, run here on one thread.
+    let probes: Vec<u64> = (0..4u64)
+        .map(|k| k * plan.sessions() / 4)
+        .collect::<std::collections::BTreeSet<_>>()
+        .into_iter()
+        .collect();
+    let started = std::time::Instant::now();
+    let mut trials = 0usize;
+    for &index in &probes {
+        trials += plan.session(index)?.run(plan.seed).trials.len();
+    }
+    let per_session = started.elapsed().as_secs_f64() / probes.len() as f64;
+    let threads = threads.unwrap_or_else(|| {
+        std::thread::available_parallelism()
+            .map(|n| n.get())
+            .unwrap_or(1)
+    });
+    let estimate = per_session * plan.sessions() as f64 / threads as f64;
+    println!(
+        "estimate: {:.2} ms per session ({:.1} trials on average in {} probe sessions), about {:.1} s on {} threads (this build: {})",
+        per_session * 1e3,
+        trials as f64 / probes.len() as f64,
+        probes.len(),
+        estimate,
+        threads,
+        if cfg!(debug_assertions) {
+            "debug"
+        } else {
+            "release"
+        }
     );
     Ok(())
 }

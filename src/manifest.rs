@@ -4,6 +4,7 @@
 
 use std::path::{Path, PathBuf};
 
+use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 
 use crate::sim::{
@@ -32,7 +33,7 @@ pub const MAX_KERNELS: usize = 1_000;
 
 /// Global constants as written in a manifest; absent fields take the
 /// paper's values, and an absent β is α/4 (critical damping, Sec. 4.1).
-#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct RawParameters {
     /// α of Eq. (1).
@@ -65,7 +66,7 @@ pub struct RawParameters {
 
 /// Kernels of Eq. (6): `count` evenly spaced on [0, 1] of one `width`, or
 /// explicit `centres` and `widths`.
-#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct RawKernels {
     /// Number of evenly spaced kernels (default 10).
@@ -79,7 +80,7 @@ pub struct RawKernels {
 }
 
 /// A number for all three coordinates, or one per coordinate `[x, y, z]`.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(untagged)]
 pub enum PerCoordinate {
     /// The same value on x, y and z.
@@ -105,7 +106,7 @@ impl Default for PerCoordinate {
 }
 
 /// A coordinate name.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
 #[serde(rename_all = "lowercase")]
 pub enum Coordinate {
     /// x, index 0.
@@ -118,17 +119,29 @@ pub enum Coordinate {
 
 /// DMP weights of one coordinate: the ω_i directly (`values`, one per
 /// kernel) or a sum of offset bumps (`bumps`, SPEC.md §2).
-#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct RawWeights {
     /// ω_i, one per kernel.
     pub values: Option<Vec<f64>>,
     /// Offset bumps whose sum shifts the path; ω_i = αβ·Σp(c_i).
-    pub bumps: Option<Vec<Bump>>,
+    pub bumps: Option<Vec<RawBump>>,
+}
+
+/// An offset bump `p(c) = h·exp(−(c − c0)²/(2w²))` (SPEC.md §2).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct RawBump {
+    /// h, cm.
+    pub height: f64,
+    /// c0, normalised time.
+    pub centre: f64,
+    /// w, normalised time (> 0).
+    pub width: f64,
 }
 
 /// Weights per coordinate; an absent coordinate has zero weights.
-#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct RawAgentWeights {
     /// x weights.
@@ -144,7 +157,7 @@ fn one() -> f64 {
 }
 
 /// One agent as written in a manifest.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct RawAgent {
     /// Start s, cm.
@@ -172,7 +185,7 @@ pub struct RawAgent {
 }
 
 /// Agents P and Q.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct RawAgents {
     /// Agent P.
@@ -184,7 +197,7 @@ pub struct RawAgents {
 }
 
 /// "On the uncoupled planned path of `agent` at sample round(fraction·T)".
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct OnPlannedPath {
     /// "P" or "Q".
@@ -194,7 +207,7 @@ pub struct OnPlannedPath {
 }
 
 /// A point obstacle: coordinates `at`, or `on_planned_path`.
-#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct RawObstacle {
     /// Coordinates, cm.
@@ -205,7 +218,7 @@ pub struct RawObstacle {
 
 /// Per-trial jitter of start and goal: each shift drawn U[−half_width,
 /// half_width] cm per coordinate before every trial (the control trial too).
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct RawJitter {
     /// Half width of the start shift, cm.
@@ -215,7 +228,7 @@ pub struct RawJitter {
     /// Independent shifts per agent instead of one shared by both (SPEC.md §5 warns).
     #[serde(default)]
     pub per_agent: bool,
-    /// Seed of the random stream.
+    /// Seed of the random stream (single experiments; a sweep uses its master seed).
     #[serde(default)]
     pub seed: u64,
 }
@@ -229,7 +242,7 @@ fn default_window() -> usize {
 }
 
 /// A single-experiment manifest as written.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct RawExperiment {
     /// Short name, used for the output folder.
@@ -261,6 +274,9 @@ pub struct RawExperiment {
     /// Per-trial jitter of start and goal.
     #[serde(default)]
     pub jitter: Option<RawJitter>,
+    /// Present in sweep manifests: the axes to vary (see [`crate::sweep`]).
+    #[serde(default)]
+    pub sweep: Option<crate::sweep::RawSweep>,
 }
 
 /// Per-trial jitter, validated.
@@ -375,6 +391,25 @@ pub fn parse_json<T: serde::de::DeserializeOwned>(
             file: file.to_path_buf(),
             field,
             reason: inner.to_string(),
+        }
+    })
+}
+
+/// Deserializes an already parsed JSON value into `T`, naming the failing field.
+pub fn from_value<T: serde::de::DeserializeOwned>(
+    file: &Path,
+    value: serde_json::Value,
+) -> Result<T, ManifestError> {
+    serde_path_to_error::deserialize(value).map_err(|e| {
+        let path = e.path().to_string();
+        ManifestError {
+            file: file.to_path_buf(),
+            field: if path == "." || path.is_empty() {
+                "(root)".to_string()
+            } else {
+                path
+            },
+            reason: e.into_inner().to_string(),
         }
     })
 }
@@ -536,7 +571,15 @@ impl RawWeights {
                     check.finite(&format!("{field}.bumps[{i}].centre"), b.centre)?;
                     check.positive(&format!("{field}.bumps[{i}].width"), b.width)?;
                 }
-                Ok(weights_from_bumps(parameters, kernels, bumps))
+                let bumps: Vec<Bump> = bumps
+                    .iter()
+                    .map(|b| Bump {
+                        height: b.height,
+                        centre: b.centre,
+                        width: b.width,
+                    })
+                    .collect();
+                Ok(weights_from_bumps(parameters, kernels, &bumps))
             }
             _ => Err(check.error(field, "give exactly one of `values` or `bumps`")),
         }

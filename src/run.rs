@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 use crate::jitter::ShiftGenerator;
 use crate::manifest::Experiment;
 use crate::plots::{PlotError, plot_run};
-use crate::sim::{SessionOutcome, TrialShift, run_session};
+use crate::sim::{SessionOutcome, run_session};
 use crate::tables::{
     SessionRows, TableError, TraceRecorder, TrialRows, obstacle_frame, write_parquet,
 };
@@ -33,6 +33,12 @@ pub enum RunError {
     /// A plot could not be drawn.
     #[error(transparent)]
     Plot(#[from] PlotError),
+    /// A session's manifest was invalid (caught at plan time; kept for safety).
+    #[error(transparent)]
+    Manifest(#[from] crate::manifest::ManifestError),
+    /// The thread pool or the writer thread failed.
+    #[error("threads: {0}")]
+    Threads(String),
 }
 
 /// Where a run came from: written to `run.json` and to every parquet file's
@@ -196,24 +202,13 @@ pub fn run_experiment(
     if let Some(traces) = &traces {
         write("traces.parquet", traces.to_frame())?;
     }
-    let manifest_copy = out_dir.join("manifest.json");
-    std::fs::write(&manifest_copy, manifest_text).map_err(io_error(&manifest_copy))?;
-    files.push(manifest_copy);
-    let run_json = out_dir.join("run.json");
-    let info = serde_json::json!({
-        "crate_version": provenance.crate_version,
-        "git_commit": provenance.git_commit,
-        "created_utc": provenance.created_utc,
-        "manifest_file": manifest_file.display().to_string(),
-        "manifest_hash": provenance.manifest_hash,
-        "name": experiment.name,
-    });
-    std::fs::write(
-        &run_json,
-        serde_json::to_string_pretty(&info).unwrap_or_default() + "\n",
-    )
-    .map_err(io_error(&run_json))?;
-    files.push(run_json);
+    files.extend(write_run_files(
+        out_dir,
+        manifest_file,
+        manifest_text,
+        &experiment.name,
+        &provenance,
+    )?);
     files.extend(plot_run(out_dir, &experiment.name)?);
     Ok(RunSummary {
         outcome,
@@ -222,7 +217,30 @@ pub fn run_experiment(
     })
 }
 
-/// Shift source for a plain scenario with no jitter.
-pub fn no_shift(_trial: usize) -> TrialShift {
-    TrialShift::default()
+/// Writes `manifest.json` (the manifest as given) and `run.json` (crate
+/// version, git commit, time, manifest file and hash, name).
+pub fn write_run_files(
+    out_dir: &Path,
+    manifest_file: &Path,
+    manifest_text: &str,
+    name: &str,
+    provenance: &Provenance,
+) -> Result<Vec<PathBuf>, RunError> {
+    let manifest_copy = out_dir.join("manifest.json");
+    std::fs::write(&manifest_copy, manifest_text).map_err(io_error(&manifest_copy))?;
+    let run_json = out_dir.join("run.json");
+    let info = serde_json::json!({
+        "crate_version": provenance.crate_version,
+        "git_commit": provenance.git_commit,
+        "created_utc": provenance.created_utc,
+        "manifest_file": manifest_file.display().to_string(),
+        "manifest_hash": provenance.manifest_hash,
+        "name": name,
+    });
+    std::fs::write(
+        &run_json,
+        serde_json::to_string_pretty(&info).unwrap_or_default() + "\n",
+    )
+    .map_err(io_error(&run_json))?;
+    Ok(vec![manifest_copy, run_json])
 }

@@ -1,8 +1,6 @@
 //! Model parameters (paper Sec. 2 and 3, SPEC.md §1) and the per-agent
 //! description of a scenario.
 
-use serde::{Deserialize, Serialize};
-
 /// Number of spatial coordinates (x, y, z).
 pub const DIMENSIONS: usize = 3;
 
@@ -17,8 +15,7 @@ pub type Vector3 = [f64; DIMENSIONS];
 
 /// Global model constants. All rates are **per sample** (5 ms, SPEC.md §1);
 /// the integration step is one sample. Defaults are the paper's values.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Parameters {
     /// α of Eq. (1), per sample. Paper: 0.75.
     pub alpha: f64,
@@ -172,8 +169,7 @@ pub struct Scenario {
 
 /// Offset bump `p(c) = h·exp(−(c − c0)²/(2w²))` (SPEC.md §2) used to
 /// hand-set a path shift of height `height` cm.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Bump {
     /// h, cm.
     pub height: f64,

@@ -1,0 +1,171 @@
+//! Per (grid cell, agent) statistics of a sweep, accumulated as sessions
+//! finish and written to `summary.parquet`.
+
+use polars::prelude::*;
+use serde_json::Value;
+
+use crate::jitter::{DRAW_PURPOSE, derive_seed};
+use crate::sim::{AGENT_NAMES, AgentStatus, SessionOutcome};
+use crate::stats::{Sample, mean};
+
+/// Confidence level of every interval.
+pub const LEVEL: f64 = 0.95;
+/// Bootstrap resamples per group.
+pub const BOOTSTRAP_RESAMPLES: usize = 2000;
+
+/// What is kept of the sessions of one (cell, agent) group: O(sessions) numbers.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct GroupSummary {
+    /// Sessions in the group.
+    pub n: u32,
+    /// Trials-to-learn of the converged ones.
+    pub trials_to_learn: Vec<f64>,
+    /// Sessions that did not converge within the cap.
+    pub not_converged: u32,
+    /// Sessions that diverged.
+    pub diverged: u32,
+    /// Peak force of the control trial, per session that completed it.
+    pub peak_force_control: Vec<f64>,
+    /// Peak force of the final trial, per session that did not diverge.
+    pub peak_force_final: Vec<f64>,
+}
+
+/// Accumulates [`GroupSummary`]s for every cell and agent.
+#[derive(Clone, Debug)]
+pub struct SummaryAccumulator {
+    groups: Vec<[GroupSummary; 2]>,
+}
+
+impl SummaryAccumulator {
+    /// Empty groups for `cells` cells.
+    pub fn new(cells: usize) -> Self {
+        Self {
+            groups: vec![Default::default(); cells],
+        }
+    }
+
+    /// Adds one session of `cell`. Cost: O(1).
+    pub fn add(&mut self, cell: usize, outcome: &SessionOutcome) {
+        for (j, group) in self.groups[cell].iter_mut().enumerate() {
+            group.n += 1;
+            match outcome.status(j) {
+                AgentStatus::Converged => group
+                    .trials_to_learn
+                    .push(outcome.trials_to_learn[j].unwrap_or_default() as f64),
+                AgentStatus::NotConverged => group.not_converged += 1,
+                AgentStatus::Diverged => group.diverged += 1,
+            }
+            if let Some(control) = outcome.control() {
+                group.peak_force_control.push(control.agents[j].peak_force);
+            }
+            if let Some(last) = outcome.final_trial() {
+                group.peak_force_final.push(last.agents[j].peak_force);
+            }
+        }
+    }
+
+    /// The groups, per cell and agent.
+    pub fn groups(&self) -> &[[GroupSummary; 2]] {
+        &self.groups
+    }
+
+    /// `summary.parquet`: one row per (cell, agent) with the grid values
+    /// (`grid_columns`), `agent, n, n_converged, n_not_converged, n_diverged,
+    /// converged_fraction, mean, sd, ci_low, ci_high` (Student-t 95 % of the
+    /// mean over converged sessions), `bootstrap_low, bootstrap_high`
+    /// (percentile bootstrap, 2000 resamples, seeded from the master seed and
+    /// the cell), `mean_peak_force_control, mean_peak_force_final`. Statistics
+    /// that need two converged sessions are null with fewer.
+    /// Cost: O(sessions · 2000) for the bootstrap.
+    pub fn to_frame(
+        &self,
+        grid_columns: &[(String, bool, Vec<&Value>)],
+        master_seed: u64,
+    ) -> PolarsResult<DataFrame> {
+        let rows = self.groups.len() * 2;
+        let mut agent = Vec::with_capacity(rows);
+        let mut n = Vec::with_capacity(rows);
+        let mut converged = Vec::with_capacity(rows);
+        let mut not_converged = Vec::with_capacity(rows);
+        let mut diverged = Vec::with_capacity(rows);
+        let mut fraction = Vec::with_capacity(rows);
+        let mut means = Vec::with_capacity(rows);
+        let mut sds = Vec::with_capacity(rows);
+        let (mut ci_low, mut ci_high, mut boot_low, mut boot_high) =
+            (vec![], vec![], vec![], vec![]);
+        let (mut force_control, mut force_final) = (vec![], vec![]);
+        for (cell, pair) in self.groups.iter().enumerate() {
+            for (j, group) in pair.iter().enumerate() {
+                agent.push(AGENT_NAMES[j]);
+                n.push(group.n);
+                converged.push(group.trials_to_learn.len() as u32);
+                not_converged.push(group.not_converged);
+                diverged.push(group.diverged);
+                fraction.push(group.trials_to_learn.len() as f64 / group.n.max(1) as f64);
+                means.push(
+                    (!group.trials_to_learn.is_empty()).then(|| mean(&group.trials_to_learn)),
+                );
+                let sample = Sample::new(group.trials_to_learn.clone());
+                sds.push(sample.as_ref().map(Sample::standard_deviation));
+                let t = sample.as_ref().map(|s| s.t_interval(LEVEL));
+                ci_low.push(t.map(|t| t.0));
+                ci_high.push(t.map(|t| t.1));
+                let seed = derive_seed(master_seed ^ DRAW_PURPOSE, (cell * 2 + j) as u64);
+                let b = sample
+                    .as_ref()
+                    .map(|s| s.bootstrap_interval(LEVEL, BOOTSTRAP_RESAMPLES, seed));
+                boot_low.push(b.map(|b| b.0));
+                boot_high.push(b.map(|b| b.1));
+                force_control.push(
+                    (!group.peak_force_control.is_empty()).then(|| mean(&group.peak_force_control)),
+                );
+                force_final.push(
+                    (!group.peak_force_final.is_empty()).then(|| mean(&group.peak_force_final)),
+                );
+            }
+        }
+        let mut columns: Vec<Column> = grid_columns
+            .iter()
+            .map(|(name, numeric, values)| {
+                let doubled: Vec<&Value> = values.iter().flat_map(|v| [*v, *v]).collect();
+                value_column(name, *numeric, &doubled)
+            })
+            .collect();
+        columns.extend([
+            Column::new("agent".into(), agent),
+            Column::new("n".into(), n),
+            Column::new("n_converged".into(), converged),
+            Column::new("n_not_converged".into(), not_converged),
+            Column::new("n_diverged".into(), diverged),
+            Column::new("converged_fraction".into(), fraction),
+            Column::new("mean".into(), means),
+            Column::new("sd".into(), sds),
+            Column::new("ci_low".into(), ci_low),
+            Column::new("ci_high".into(), ci_high),
+            Column::new("bootstrap_low".into(), boot_low),
+            Column::new("bootstrap_high".into(), boot_high),
+            Column::new("mean_peak_force_control".into(), force_control),
+            Column::new("mean_peak_force_final".into(), force_final),
+        ]);
+        DataFrame::new(rows, columns)
+    }
+}
+
+/// A column of swept values: Float64 for a numeric axis, else the values'
+/// JSON text.
+pub fn value_column(name: &str, numeric: bool, values: &[&Value]) -> Column {
+    if numeric {
+        Column::new(
+            name.into(),
+            values
+                .iter()
+                .map(|v| v.as_f64().unwrap_or(f64::NAN))
+                .collect::<Vec<_>>(),
+        )
+    } else {
+        Column::new(
+            name.into(),
+            values.iter().map(|v| v.to_string()).collect::<Vec<_>>(),
+        )
+    }
+}
