@@ -1,0 +1,375 @@
+//! The sweep engine: determinism, row counts, the summary against an
+//! independent computation, and validation of every sweep field.
+
+use std::path::{Path, PathBuf};
+
+use idmp::sweep::{Plan, SweepOptions, plan_from_text, run_sweep};
+use idmp::tables::read_parquet;
+use polars::prelude::*;
+use serde_json::{Value, json};
+
+fn fig3d() -> Value {
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("experiments/fig3d.json");
+    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
+}
+
+/// fig3d reduced to `mus` × `replicates` sessions.
+fn small(mus: &[f64], replicates: usize) -> Value {
+    let mut m = fig3d();
+    m["sweep"]["grid"][0]["values"] = json!(mus);
+    m["sweep"]["replicates"] = json!(replicates);
+    m
+}
+
+fn plan(manifest: &Value) -> Plan {
+    plan_from_text(Path::new("sweep.json"), &manifest.to_string()).unwrap_or_else(|e| panic!("{e}"))
+}
+
+fn run(plan: &Plan, dir: &Path, threads: usize, block_size: usize) -> PathBuf {
+    let out = dir.join(format!("t{threads}-b{block_size}"));
+    let options = SweepOptions {
+        threads: Some(threads),
+        force: false,
+        block_size,
+        progress: false,
+    };
+    run_sweep(plan, &out, &options).unwrap_or_else(|e| panic!("{e}"));
+    out
+}
+
+fn floats(frame: &DataFrame, name: &str) -> Vec<Option<f64>> {
+    frame
+        .column(name)
+        .unwrap()
+        .cast(&DataType::Float64)
+        .unwrap()
+        .f64()
+        .unwrap()
+        .iter()
+        .collect()
+}
+
+fn strings(frame: &DataFrame, name: &str) -> Vec<String> {
+    frame
+        .column(name)
+        .unwrap()
+        .str()
+        .unwrap()
+        .iter()
+        .map(|s| s.unwrap().to_string())
+        .collect()
+}
+
+#[test]
+fn tables_do_not_depend_on_threads_or_blocks() {
+    let plan = plan(&small(&[0.2, 0.8], 4));
+    let dir = tempfile::tempdir().unwrap();
+    let one = run(&plan, dir.path(), 1, 1024);
+    let two = run(&plan, dir.path(), 2, 3);
+    let three = run(&plan, dir.path(), 3, 1);
+    for table in ["sessions.parquet", "trials.parquet", "summary.parquet"] {
+        let reference = read_parquet(&one.join(table)).unwrap();
+        for other in [&two, &three] {
+            let frame = read_parquet(&other.join(table)).unwrap();
+            assert!(
+                reference.equals_missing(&frame),
+                "{table} differs with other threads or blocks"
+            );
+        }
+    }
+    // A session's row depends only on the manifest and its index: rerun
+    // session 5 alone and compare.
+    let sessions = read_parquet(&one.join("sessions.parquet")).unwrap();
+    let alone = plan.session(5).unwrap().run(plan.seed);
+    let rows: Vec<usize> = (0..sessions.height())
+        .filter(|&r| floats(&sessions, "session")[r] == Some(5.0))
+        .collect();
+    assert_eq!(rows.len(), 2);
+    for (j, r) in rows.iter().enumerate() {
+        assert_eq!(
+            floats(&sessions, "trials_to_learn")[*r],
+            alone.trials_to_learn[j].map(|t| t as f64)
+        );
+        assert_eq!(
+            floats(&sessions, "rho_y")[*r],
+            alone
+                .final_trial()
+                .map(|t| t.agents[j].interaction_weight[1])
+        );
+    }
+}
+
+#[test]
+fn a_sweep_of_n_sessions_writes_two_rows_per_session() {
+    let plan = plan(&small(&[0.1, 0.4, 0.8], 3));
+    assert_eq!(plan.sessions(), 9);
+    let dir = tempfile::tempdir().unwrap();
+    let out = run(&plan, dir.path(), 2, 4);
+    let sessions = read_parquet(&out.join("sessions.parquet")).unwrap();
+    assert_eq!(sessions.height(), 2 * 9);
+    let runs: f64 = floats(&sessions, "trials_run")
+        .iter()
+        .step_by(2)
+        .map(|v| v.unwrap() + 1.0)
+        .sum();
+    let trials = read_parquet(&out.join("trials.parquet")).unwrap();
+    assert_eq!(
+        trials.height() as f64,
+        2.0 * runs,
+        "two rows per trial, control included"
+    );
+    let mu = floats(&trials, "mu");
+    assert!(
+        mu.iter().all(|m| [0.1, 0.4, 0.8].contains(&m.unwrap())),
+        "swept column on trials"
+    );
+    let summary = read_parquet(&out.join("summary.parquet")).unwrap();
+    assert_eq!(summary.height(), 2 * 3);
+    assert!(out.join("summary.png").exists());
+    let metadata = idmp::tables::read_parquet_metadata(&out.join("trials.parquet")).unwrap();
+    for key in [
+        "idmp.manifest_hash",
+        "idmp.master_seed",
+        "idmp.crate_version",
+        "idmp.git_commit",
+    ] {
+        assert!(metadata.iter().any(|(k, _)| k == key), "{key}");
+    }
+}
+
+#[test]
+fn summary_equals_an_independent_computation_from_sessions() {
+    // Two-sided 95 % Student-t quantile for 9 degrees of freedom (standard tables).
+    const T_975_9: f64 = 2.262_157_16;
+    let plan = plan(&small(&[0.05, 0.2], 10));
+    let dir = tempfile::tempdir().unwrap();
+    let out = run(&plan, dir.path(), 2, 1024);
+    let sessions = read_parquet(&out.join("sessions.parquet")).unwrap();
+    let summary = read_parquet(&out.join("summary.parquet")).unwrap();
+    let (mu, agent, status, ttl) = (
+        floats(&sessions, "mu"),
+        strings(&sessions, "agent"),
+        strings(&sessions, "status"),
+        floats(&sessions, "trials_to_learn"),
+    );
+    let (s_mu, s_agent) = (floats(&summary, "mu"), strings(&summary, "agent"));
+    for row in 0..summary.height() {
+        let values: Vec<f64> = (0..sessions.height())
+            .filter(|&r| mu[r] == s_mu[row] && agent[r] == s_agent[row] && status[r] == "converged")
+            .map(|r| ttl[r].unwrap())
+            .collect();
+        assert_eq!(values.len(), 10, "all converge in fig3d");
+        let n = values.len() as f64;
+        let mean = values.iter().sum::<f64>() / n;
+        let sd = (values.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1.0)).sqrt();
+        let half = T_975_9 * sd / n.sqrt();
+        let close = |a: Option<f64>, b: f64| (a.unwrap() - b).abs() < 1e-6 * (1.0 + b.abs());
+        assert!(close(floats(&summary, "mean")[row], mean));
+        assert!(close(floats(&summary, "sd")[row], sd));
+        assert!(close(floats(&summary, "ci_low")[row], mean - half));
+        assert!(close(floats(&summary, "ci_high")[row], mean + half));
+        let (low, high) = (
+            floats(&summary, "bootstrap_low")[row].unwrap(),
+            floats(&summary, "bootstrap_high")[row].unwrap(),
+        );
+        let (min, max) = values
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
+                (a.min(*v), b.max(*v))
+            });
+        assert!(min <= low && low <= mean + 1e-12 && mean - 1e-12 <= high && high <= max);
+        assert_eq!(floats(&summary, "n_converged")[row], Some(10.0));
+    }
+}
+
+#[test]
+fn diverging_sessions_are_rows_and_are_counted() {
+    let mut m = small(&[0.2], 2);
+    m["sweep"]["grid"].as_array_mut().unwrap().push(
+        json!({ "parameter": "parameters.spring_constant", "name": "k", "values": [0.95, 5.0] }),
+    );
+    let plan = plan(&m);
+    let dir = tempfile::tempdir().unwrap();
+    let out = run(&plan, dir.path(), 2, 1024);
+    let sessions = read_parquet(&out.join("sessions.parquet")).unwrap();
+    let (k, status) = (floats(&sessions, "k"), strings(&sessions, "status"));
+    for r in 0..sessions.height() {
+        assert_eq!(status[r] == "diverged", k[r] == Some(5.0), "row {r}");
+    }
+    assert!(
+        floats(&sessions, "rho_y")
+            .iter()
+            .zip(&k)
+            .all(|(rho, k)| rho.is_none() == (*k == Some(5.0))),
+        "null, never NaN"
+    );
+    let summary = read_parquet(&out.join("summary.parquet")).unwrap();
+    let (k, diverged) = (floats(&summary, "k"), floats(&summary, "n_diverged"));
+    for r in 0..summary.height() {
+        assert_eq!(diverged[r], Some(if k[r] == Some(5.0) { 2.0 } else { 0.0 }));
+    }
+}
+
+/// The error for `manifest` as `sweep.json`: (field, message).
+fn rejection(manifest: &Value) -> (String, String) {
+    let error = plan_from_text(Path::new("sweep.json"), &manifest.to_string())
+        .expect_err("must be rejected");
+    let message = error.to_string();
+    assert!(message.starts_with("sweep.json: "), "{message}");
+    (error.field, message)
+}
+
+#[test]
+fn every_sweep_field_is_validated() {
+    let axis = |a: Value| {
+        let mut m = fig3d();
+        m["sweep"]["grid"][0] = a;
+        m
+    };
+    let random = |r: Value| {
+        let mut m = fig3d();
+        m["sweep"]["random"] = json!([r]);
+        m
+    };
+    let cases: Vec<(Value, &str, &str)> = vec![
+        (
+            axis(json!({ "parameter": "agents..x", "values": [1] })),
+            "sweep.grid[0].parameter",
+            "empty step",
+        ),
+        (
+            axis(json!({ "parameter": "agents.P.start[9]", "values": [1] })),
+            "sweep.grid[0].parameter",
+            "out of range",
+        ),
+        (
+            axis(json!({ "parameter": "parameters.sprng", "values": [1] })),
+            "parameters.sprng",
+            "unknown field",
+        ),
+        (
+            axis(json!({ "parameter": "agents.*.mass", "values": [1, -1] })),
+            "agents.P.mass",
+            "sweep.grid[0] = -1",
+        ),
+        (
+            axis(json!({ "parameter": "agents.*.mass", "values": [] })),
+            "sweep.grid[0].values",
+            "empty",
+        ),
+        (
+            axis(
+                json!({ "parameter": "agents.*.mass", "values": [1], "range": { "start": 1, "stop": 2, "steps": 2 } }),
+            ),
+            "sweep.grid[0]",
+            "exactly one",
+        ),
+        (
+            axis(
+                json!({ "parameter": "agents.*.mass", "range": { "start": 1, "stop": 2, "steps": 0 } }),
+            ),
+            "sweep.grid[0].range.steps",
+            "between",
+        ),
+        (
+            axis(
+                json!({ "parameter": "agents.*.mass", "range": { "start": 0, "stop": 2, "steps": 3, "log": true } }),
+            ),
+            "sweep.grid[0].range.log",
+            "> 0",
+        ),
+        (
+            axis(json!({ "parameter": "agents.*.mass", "values": [1], "add": true, "name": "" })),
+            "sweep.grid[0].name",
+            "empty",
+        ),
+        (
+            axis(json!({ "parameter": "agents.P.mass", "values": [1], "add": true })),
+            "sweep.grid[0].parameter",
+            "not in the base",
+        ),
+        (
+            axis(json!({ "parameter": "sweep.seed", "values": [1] })),
+            "sweep.grid[0].parameter",
+            "cannot sweep",
+        ),
+        (
+            axis(json!({ "parameter": "agents.*.mass", "values": [1], "colour": 1 })),
+            "sweep.grid[0].colour",
+            "unknown field",
+        ),
+        (
+            random(json!({ "parameter": "agents.*.mass", "uniform": [2, 1] })),
+            "sweep.random[0].uniform",
+            "low <= high",
+        ),
+        (
+            random(json!({ "parameter": "agents.*.mass", "normal": { "mean": 1, "sd": -1 } })),
+            "sweep.random[0].normal.sd",
+            ">= 0",
+        ),
+        (
+            random(json!({ "parameter": "agents.*.mass", "choice": [] })),
+            "sweep.random[0].choice",
+            "empty",
+        ),
+        (
+            random(
+                json!({ "parameter": "agents.*.mass", "uniform": [0, 1], "normal": { "mean": 1, "sd": 1 } }),
+            ),
+            "sweep.random[0]",
+            "exactly one",
+        ),
+        (
+            random(json!({ "parameter": "agents.*.mass", "normal": { "mean": 0.001, "sd": 1 } })),
+            "agents.P.mass",
+            "session",
+        ),
+        (
+            random(json!({ "parameter": "agents.P.start[0]", "name": "mu", "uniform": [0, 1] })),
+            "sweep",
+            "share the column name",
+        ),
+    ];
+    for (manifest, field, reason) in cases {
+        let (got, message) = rejection(&manifest);
+        assert_eq!(got, field, "{message}");
+        assert!(message.contains(reason), "{message} should say {reason:?}");
+    }
+    let mut m = fig3d();
+    m["sweep"]["replicates"] = json!(0);
+    assert_eq!(rejection(&m).0, "sweep.replicates");
+    m["sweep"]["replicates"] = json!(1_000_000);
+    m["sweep"]["grid"][0]["range"] = json!({ "start": 0.1, "stop": 1, "steps": 1_000_000 });
+    m["sweep"]["grid"][0]
+        .as_object_mut()
+        .unwrap()
+        .remove("values");
+    let (field, message) = rejection(&m);
+    assert_eq!(field, "sweep");
+    assert!(message.contains("1000000000000 sessions"), "{message}");
+    let mut m = fig3d();
+    m["sweep"]["session_shift"] = json!({ "start": -1, "goal": 1 });
+    assert_eq!(rejection(&m).0, "sweep.session_shift.start");
+    let mut m = fig3d();
+    m["sweep"]["grdi"] = json!([]);
+    assert_eq!(rejection(&m).0, "sweep.grdi");
+    let mut m = fig3d();
+    m["traces"] = json!(true);
+    assert_eq!(rejection(&m).0, "traces");
+}
+
+#[test]
+fn shipped_sweeps_plan() {
+    for (name, sessions) in [
+        ("fig3d", 500),
+        ("spring_x_mu", 360),
+        ("obstacle_position", 140),
+    ] {
+        let path = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+            .join("experiments")
+            .join(format!("{name}.json"));
+        let plan = idmp::sweep::load_plan(&path).unwrap_or_else(|e| panic!("{e}"));
+        assert_eq!(plan.sessions(), sessions, "{name}");
+    }
+}
