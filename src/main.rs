@@ -298,7 +298,7 @@ fn print_plan(manifest: &Path, threads: Option<usize>) -> Result<()> {
     }
     for r in &plan.random {
         println!(
-            "  random {} ({}): {:?}",
+            "  random {} ({}): {}",
             r.axis.name, r.axis.parameter, r.draw
         );
     }

@@ -241,7 +241,7 @@ fn default_window() -> usize {
     5
 }
 
-/// A single-experiment manifest as written.
+/// A manifest as written: a single experiment, or a sweep when `sweep` is present.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct RawExperiment {

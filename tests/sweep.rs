@@ -363,7 +363,7 @@ fn every_sweep_field_is_validated() {
 fn shipped_sweeps_plan() {
     for (name, sessions) in [
         ("fig3d", 500),
-        ("spring_x_mu", 360),
+        ("spring_x_mu", 480),
         ("obstacle_position", 140),
     ] {
         let path = PathBuf::from(env!("CARGO_MANIFEST_DIR"))

@@ -302,11 +302,24 @@ impl GridAxis {
 #[derive(Clone, Debug, PartialEq)]
 pub enum Draw {
     /// U[low, high].
-    Uniform(Uniform<f64>),
+    Uniform(Uniform<f64>, [f64; 2]),
     /// N(mean, sd²).
     Normal(Normal<f64>),
     /// One of the values.
     Choice(Vec<Value>),
+}
+
+impl std::fmt::Display for Draw {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Self::Uniform(_, [low, high]) => write!(f, "uniform on [{low}, {high}]"),
+            Self::Normal(n) => write!(f, "normal, mean {}, sd {}", n.mean(), n.std_dev()),
+            Self::Choice(values) => {
+                let values: Vec<String> = values.iter().map(Value::to_string).collect();
+                write!(f, "one of {}", values.join(", "))
+            }
+        }
+    }
 }
 
 /// A random axis.
@@ -520,12 +533,13 @@ pub fn plan_from_text(file: &Path, text: &str) -> Result<Plan, ManifestError> {
             (Some([low, high]), None, None) => {
                 check.finite(&format!("{field}.uniform[0]"), *low)?;
                 check.finite(&format!("{field}.uniform[1]"), *high)?;
-                Draw::Uniform(Uniform::new_inclusive(*low, *high).map_err(|_| {
+                let uniform = Uniform::new_inclusive(*low, *high).map_err(|_| {
                     check.error(
                         format!("{field}.uniform"),
                         format!("needs low <= high, got [{low}, {high}]"),
                     )
-                })?)
+                })?;
+                Draw::Uniform(uniform, [*low, *high])
             }
             (None, Some(n), None) => {
                 check.finite(&format!("{field}.normal.mean"), n.mean)?;
@@ -753,7 +767,7 @@ impl Plan {
 
 fn draw(draw: &Draw, rng: &mut ChaCha8Rng) -> Value {
     match draw {
-        Draw::Uniform(u) => Value::from(u.sample(rng)),
+        Draw::Uniform(u, _) => Value::from(u.sample(rng)),
         Draw::Normal(n) => Value::from(n.sample(rng)),
         Draw::Choice(values) => {
             let pick = Uniform::new(0, values.len()).expect("validated: not empty");
