@@ -117,6 +117,29 @@ fn appendix_a_coupled_pair_comes_to_rest_at_fp1() {
 }
 
 #[test]
+fn unequal_masses_rest_where_spring_and_dmps_balance() {
+    // At rest each agent satisfies αβ(g − y) + F^S/m = 0 (Eqs. 9–10, f = 0).
+    // With s = k(d − L) the tension: s = k(d − a)/(1 + k(1/m_P + 1/m_Q)/(αβ)).
+    let parameters = Parameters {
+        trial_samples: 8000,
+        ramp_samples: 1,
+        ..Parameters::default()
+    };
+    let (a, m_p, m_q) = (30.0, 1.0, 3.0);
+    let mut scenario = appendix_pair(parameters, a, m_p);
+    scenario.agents[1].mass = m_q;
+    let state = run_to_end(&scenario);
+    let ab = parameters.alpha * parameters.beta;
+    let k = parameters.spring_constant;
+    let tension = k * (parameters.rest_length - a) / (1.0 + k * (1.0 / m_p + 1.0 / m_q) / ab);
+    let expected_p = a / 2.0 + tension / (m_p * ab);
+    let expected_q = -a / 2.0 - tension / (m_q * ab);
+    assert!((state.agents[0].position[1] - expected_p).abs() < 1e-9);
+    assert!((state.agents[1].position[1] - expected_q).abs() < 1e-9);
+    assert!((expected_p + expected_q).abs() > 1.0, "the lighter agent moves further");
+}
+
+#[test]
 fn appendix_a_fp2_is_an_unstable_fixed_point() {
     let parameters = Parameters::default();
     let input = input_for(&parameters, 30.0, 1.0);
