@@ -136,7 +136,10 @@ fn unequal_masses_rest_where_spring_and_dmps_balance() {
     let expected_q = -a / 2.0 - tension / (m_q * ab);
     assert!((state.agents[0].position[1] - expected_p).abs() < 1e-9);
     assert!((state.agents[1].position[1] - expected_q).abs() < 1e-9);
-    assert!((expected_p + expected_q).abs() > 1.0, "the lighter agent moves further");
+    assert!(
+        (expected_p + expected_q).abs() > 1.0,
+        "the lighter agent moves further"
+    );
 }
 
 #[test]

@@ -32,6 +32,7 @@ fn run(plan: &Plan, dir: &Path, threads: usize, block_size: usize) -> PathBuf {
         force: false,
         block_size,
         progress: false,
+        reference_path: false,
     };
     run_sweep(plan, &out, &options).unwrap_or_else(|e| panic!("{e}"));
     out

@@ -3,6 +3,7 @@
 //! ambiguous equations follow `SPEC.md`.
 
 pub mod dmp;
+pub mod lanes;
 pub mod params;
 pub mod session;
 pub mod step;

@@ -15,7 +15,7 @@ use rayon::prelude::*;
 use serde_json::Value;
 
 use super::summary::{SummaryAccumulator, value_column};
-use super::{Plan, SessionSpec};
+use super::{Plan, SessionSpec, run_specs_fast};
 use crate::run::{Provenance, RunError, prepare_out_dir};
 use crate::sim::{AgentStatus, DIMENSIONS, SessionOutcome};
 use crate::tables::{SessionRows, TableError, TrialRows, write_parquet};
@@ -31,6 +31,8 @@ pub struct SweepOptions {
     pub block_size: usize,
     /// Show progress on stderr (a bar on a terminal, log lines otherwise).
     pub progress: bool,
+    /// Run on the scalar reference path instead of the SIMD lanes.
+    pub reference_path: bool,
 }
 
 impl Default for SweepOptions {
@@ -38,8 +40,9 @@ impl Default for SweepOptions {
         Self {
             threads: None,
             force: false,
-            block_size: 1024,
+            block_size: 4096,
             progress: true,
+            reference_path: false,
         }
     }
 }
@@ -143,6 +146,13 @@ impl Progress {
             eprintln!("[idmp] done: {}", self.line());
         }
     }
+}
+
+/// Sessions per rayon task: large enough that scheduling is invisible and
+/// the lanes stay full (≥ 16 sessions per lane), small enough that every
+/// thread gets several tasks per block.
+fn chunk_size(sessions: usize, threads: usize, lanes: usize) -> usize {
+    (sessions / (threads.max(1) * 4)).max(lanes * 16).max(1)
 }
 
 /// The swept columns of one block: per grid axis, random axis and session
@@ -305,19 +315,32 @@ pub fn run_sweep(
         std::thread::spawn(move || write_blocks(&out_dir, &metadata, receiver))
     };
     let block = options.block_size.max(1) as u64;
+    let lanes = crate::sim::lanes::lane_count();
     let mut failure = None;
     for start in (0..total).step_by(block as usize) {
         let end = (start + block).min(total);
         let results = pool.install(|| {
-            (start..end)
-                .into_par_iter()
-                .map(|index| {
-                    let spec = plan.session(index)?;
-                    let outcome = spec.run(plan.seed);
-                    progress.record(&outcome);
-                    Ok((spec, outcome))
+            let indices: Vec<u64> = (start..end).collect();
+            let chunk = chunk_size(indices.len(), pool.current_num_threads(), lanes);
+            indices
+                .par_chunks(chunk)
+                .map(|chunk| {
+                    let specs = chunk
+                        .iter()
+                        .map(|&i| plan.session(i))
+                        .collect::<Result<Vec<_>, _>>()?;
+                    let outcomes = if options.reference_path {
+                        specs.iter().map(|s| s.run(plan.seed)).collect()
+                    } else {
+                        run_specs_fast(&specs, plan.seed, lanes)
+                    };
+                    for outcome in &outcomes {
+                        progress.record(outcome);
+                    }
+                    Ok(specs.into_iter().zip(outcomes).collect::<Vec<_>>())
                 })
                 .collect::<Result<Vec<_>, crate::manifest::ManifestError>>()
+                .map(|chunks| chunks.into_iter().flatten().collect::<Vec<_>>())
         });
         let results = match results {
             Ok(r) => r,

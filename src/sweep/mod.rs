@@ -21,7 +21,8 @@ use serde_json::Value;
 
 use crate::jitter::{DRAW_PURPOSE, ShiftGenerator, stream_rng};
 use crate::manifest::{Checker, Experiment, ManifestError, RawExperiment, parse_json};
-use crate::sim::{DIMENSIONS, SessionOutcome, TrialShift, Vector3, run_session};
+use crate::sim::lanes::{LaneJob, run_sessions_with_lanes};
+use crate::sim::{DIMENSIONS, ForcingTable, SessionOutcome, TrialShift, Vector3, run_session};
 
 /// Largest number of sessions a plan accepts.
 pub const MAX_SESSIONS: u64 = 10_000_000;
@@ -375,7 +376,7 @@ pub struct Plan {
     /// Log-scale x in the summary plot.
     pub log_x: bool,
     base: Value,
-    cells: Vec<Arc<Experiment>>,
+    cells: Vec<(Arc<Experiment>, Arc<ForcingTable>)>,
 }
 
 /// One session of a plan, ready to run.
@@ -387,30 +388,74 @@ pub struct SessionSpec {
     pub cell: usize,
     /// The experiment (shared by the cell unless random axes apply).
     pub experiment: Arc<Experiment>,
+    /// Its forcing table f (Eq. 5), shared likewise.
+    pub forcing: Arc<ForcingTable>,
     /// Values drawn for the random axes, in order.
     pub random_values: Vec<Value>,
     /// Per-session shift added to every trial.
     pub session_shift: TrialShift,
 }
 
-impl SessionSpec {
-    /// Runs the session: per-trial jitter from the master seed on this
-    /// session's stream, plus the session shift. Pure in (plan, index).
-    pub fn run(&self, master_seed: u64) -> SessionOutcome {
-        let mut jitter = self
-            .experiment
+/// The shifts of one session's trials: per-trial jitter plus the session shift.
+#[derive(Clone, Debug)]
+pub struct ShiftSource {
+    jitter: Option<ShiftGenerator>,
+    base: TrialShift,
+}
+
+impl ShiftSource {
+    /// The next trial's shift.
+    pub fn next_shift(&mut self) -> TrialShift {
+        let trial = self
             .jitter
-            .map(|j| ShiftGenerator::new(master_seed, self.index, j.start, j.goal, j.per_agent));
-        let base = self.session_shift;
-        let shift_for = |_trial: usize| {
-            let trial = jitter.as_mut().map(|g| g.next_shift()).unwrap_or_default();
-            TrialShift {
-                start: add_pairs(trial.start, base.start),
-                goal: add_pairs(trial.goal, base.goal),
-            }
-        };
-        run_session(&self.experiment.scenario, shift_for, &mut ())
+            .as_mut()
+            .map(|g| g.next_shift())
+            .unwrap_or_default();
+        TrialShift {
+            start: add_pairs(trial.start, self.base.start),
+            goal: add_pairs(trial.goal, self.base.goal),
+        }
     }
+}
+
+impl SessionSpec {
+    /// The session's shift source: per-trial jitter from the master seed on
+    /// this session's stream, plus the session shift.
+    pub fn shifts(&self, master_seed: u64) -> ShiftSource {
+        ShiftSource {
+            jitter: self.experiment.jitter.map(|j| {
+                ShiftGenerator::new(master_seed, self.index, j.start, j.goal, j.per_agent)
+            }),
+            base: self.session_shift,
+        }
+    }
+
+    /// Runs the session on the scalar reference path. Pure in (plan, index).
+    pub fn run(&self, master_seed: u64) -> SessionOutcome {
+        let mut shifts = self.shifts(master_seed);
+        run_session(&self.experiment.scenario, |_| shifts.next_shift(), &mut ())
+    }
+}
+
+/// Runs `specs` on the fast SIMD-lane path ([`crate::sim::lanes`]) and
+/// returns their outcomes in order, identical to [`SessionSpec::run`]'s.
+pub fn run_specs_fast(
+    specs: &[SessionSpec],
+    master_seed: u64,
+    lanes: usize,
+) -> Vec<SessionOutcome> {
+    let jobs = specs
+        .iter()
+        .map(|spec| {
+            let mut shifts = spec.shifts(master_seed);
+            LaneJob {
+                scenario: &spec.experiment.scenario,
+                forcing: &spec.forcing,
+                shifts: move |_trial: usize| shifts.next_shift(),
+            }
+        })
+        .collect();
+    run_sessions_with_lanes(jobs, lanes)
 }
 
 fn add_pairs(a: [Vector3; 2], b: [Vector3; 2]) -> [Vector3; 2] {
@@ -624,7 +669,13 @@ pub fn plan_from_text(file: &Path, text: &str) -> Result<Plan, ManifestError> {
     let cells = plan.cell_count();
     plan.cells = (0..cells)
         .into_par_iter()
-        .map(|cell| plan.cell_experiment(cell).map(Arc::new))
+        .map(|cell| {
+            plan.cell_experiment(cell).map(|e| {
+                let s = &e.scenario;
+                let forcing = Arc::new(ForcingTable::new(&s.parameters, &s.kernels, &s.agents));
+                (Arc::new(e), forcing)
+            })
+        })
         .collect::<Result<_, _>>()?;
     if !plan.random.is_empty() {
         (0..plan.sessions())
@@ -729,14 +780,15 @@ impl Plan {
             .session_shift
             .map(|s| draw_shift(&s, &mut rng))
             .unwrap_or_default();
-        let experiment = if self.random.is_empty() {
-            Arc::clone(&self.cells[cell])
+        let (experiment, forcing) = if self.random.is_empty() {
+            let (e, f) = &self.cells[cell];
+            (Arc::clone(e), Arc::clone(f))
         } else {
             let mut value = self.cell_value(cell)?;
             for (axis, v) in self.random.iter().zip(&random_values) {
                 self.apply(&mut value, &axis.axis, v, "draw")?;
             }
-            Arc::new(self.validate_with(&value, || {
+            let experiment = self.validate_with(&value, || {
                 let draws: Vec<String> = self
                     .random
                     .iter()
@@ -748,12 +800,16 @@ impl Plan {
                     self.describe_cell(cell),
                     draws.join(", ")
                 )
-            })?)
+            })?;
+            let s = &experiment.scenario;
+            let forcing = Arc::new(ForcingTable::new(&s.parameters, &s.kernels, &s.agents));
+            (Arc::new(experiment), forcing)
         };
         Ok(SessionSpec {
             index,
             cell,
             experiment,
+            forcing,
             random_values,
             session_shift,
         })

@@ -1,0 +1,645 @@
+//! The fast path: several independent sessions advanced in lock-step, one
+//! per SIMD lane (structure of arrays over sessions), with a lane refilled
+//! as soon as its session ends. It performs exactly the arithmetic of
+//! [`coupled_step`](super::step::coupled_step), in the same order and
+//! without fused multiply-adds, so its results are bit-for-bit those of the
+//! scalar reference path (tests check every fig3d session).
+//!
+//! The lane count is chosen at run time from the CPU: 8 with AVX-512F, 4
+//! with AVX2, else 2 (SSE2); the default build needs no `target-cpu`.
+//!
+//! Floating-point operations per coupled sample, counted from
+//! [`step_lanes`] for 3 coordinates and `obstacles` obstacles (a sqrt or
+//! division counts as one, a comparison or select as none):
+//! spring 15 (3 differences, 3 squares, 2 sums, sqrt, difference, product,
+//! division, 3 products); force norm for the peak 6; per agent: obstacle
+//! distances 8 per obstacle, sqrt 1, vision 2, u^A filter 3·6 + 1 = 19,
+//! ‖u^A‖ 6, then per coordinate force 1, u^I 4, Δ 1, D 1 (|Δ| and η·Δ),
+//! ρ 3, r 3, actual path 11, planned path 9: 34 × 3 = 102. Total
+//! `FLOPS_PER_SAMPLE_BASE + FLOPS_PER_OBSTACLE · obstacles`.
+
+// Lane loops index several arrays by the same lane, agent and coordinate,
+// as the equations do; that is what lets them vectorise.
+#![allow(clippy::needless_range_loop)]
+
+use super::dmp::ForcingTable;
+use super::params::{DIMENSIONS, Scenario, Vector3};
+use super::session::{
+    AgentTrialSummary, ConvergenceTracker, SessionOutcome, StopReason, TrialRecord, TrialShift,
+    run_session,
+};
+
+/// Floating-point operations per coupled sample without obstacles
+/// (see the module documentation): 15 + 6 + 2 × (1 + 2 + 19 + 6 + 102).
+pub const FLOPS_PER_SAMPLE_BASE: u64 = 15 + 6 + 2 * (1 + 2 + 19 + 6 + 102);
+/// Floating-point operations per coupled sample per obstacle (both agents).
+pub const FLOPS_PER_OBSTACLE: u64 = 2 * 8;
+
+/// Distance of the padding obstacles of lanes with fewer obstacles: their
+/// squared distance (1e300) stays finite and never wins the minimum.
+const FAR_AWAY: f64 = 1e150;
+
+/// A session for the fast path: its scenario, its forcing table and its
+/// source of per-trial shifts (called once before every trial).
+pub struct LaneJob<'a, S: FnMut(usize) -> TrialShift + Clone> {
+    /// The model.
+    pub scenario: &'a Scenario,
+    /// f of Eq. (5), computed once per scenario.
+    pub forcing: &'a ForcingTable,
+    /// Per-trial shifts.
+    pub shifts: S,
+}
+
+type Lanes<const L: usize> = [f64; L];
+type LaneVectors<const L: usize> = [[Lanes<L>; DIMENSIONS]; 2];
+
+/// Per-lane constants of the sessions in the lanes.
+struct Constants<const L: usize> {
+    alpha: Lanes<L>,
+    beta: Lanes<L>,
+    spring_constant: Lanes<L>,
+    rest_length: Lanes<L>,
+    filter: Lanes<L>,
+    touch_threshold: Lanes<L>,
+    vision_threshold: Lanes<L>,
+    displacement_threshold: Lanes<L>,
+    inhibition_epsilon: Lanes<L>,
+    mass: [Lanes<L>; 2],
+    gamma_touch: LaneVectors<L>,
+    gamma_vision: LaneVectors<L>,
+    learns: LaneVectors<L>,
+    /// μ for the current trial (0 in the control trial).
+    learning_rate: LaneVectors<L>,
+    start: LaneVectors<L>,
+    goal: LaneVectors<L>,
+    /// Obstacles, padded to the largest count.
+    obstacles: Vec<[Lanes<L>; DIMENSIONS]>,
+}
+
+/// The integrated state, per agent, coordinate and lane.
+#[derive(Clone, Copy)]
+struct State<const L: usize> {
+    position: LaneVectors<L>,
+    velocity: LaneVectors<L>,
+    planned_position: LaneVectors<L>,
+    planned_velocity: LaneVectors<L>,
+    avoidance: LaneVectors<L>,
+    interaction: LaneVectors<L>,
+    interaction_weight: LaneVectors<L>,
+}
+
+/// Per-trial figures, per agent and lane.
+#[derive(Clone, Copy)]
+struct Summary<const L: usize> {
+    peak_force: Lanes<L>,
+    touch_samples: [Lanes<L>; 2],
+    min_obstacle_distance: [Lanes<L>; 2],
+    max_abs_displacement: [Lanes<L>; 2],
+    weights_changed: [Lanes<L>; 2],
+}
+
+impl<const L: usize> Summary<L> {
+    fn new() -> Self {
+        Self {
+            peak_force: [0.0; L],
+            touch_samples: [[0.0; L]; 2],
+            min_obstacle_distance: [[f64::INFINITY; L]; 2],
+            max_abs_displacement: [[0.0; L]; 2],
+            weights_changed: [[0.0; L]; 2],
+        }
+    }
+}
+
+/// One coupled sample of every lane: the arithmetic of `coupled_step`,
+/// lane by lane, written branch-free so that it vectorises. `forcing` and
+/// `progress` are this sample's f and min(n/T, 1) per lane.
+#[inline(always)]
+fn step_lanes<const L: usize>(
+    c: &Constants<L>,
+    s: &mut State<L>,
+    sum: &mut Summary<L>,
+    forcing: &LaneVectors<L>,
+    progress: &Lanes<L>,
+) {
+    // Eq. (8), from the positions at the start of the sample.
+    let mut force = [[0.0; L]; DIMENSIONS];
+    for l in 0..L {
+        let dx = s.position[0][0][l] - s.position[1][0][l];
+        let dy = s.position[0][1][l] - s.position[1][1][l];
+        let dz = s.position[0][2][l] - s.position[1][2][l];
+        let length = (dx * dx + dy * dy + dz * dz).sqrt();
+        let scale = c.spring_constant[l] * (c.rest_length[l] - length) / length;
+        force[0][l] = dx * scale;
+        force[1][l] = dy * scale;
+        force[2][l] = dz * scale;
+        let norm =
+            (force[0][l] * force[0][l] + force[1][l] * force[1][l] + force[2][l] * force[2][l])
+                .sqrt();
+        sum.peak_force[l] = sum.peak_force[l].max(norm);
+    }
+    for j in 0..2 {
+        let sign = if j == 0 { 1.0 } else { -1.0 };
+        // Eqs. (12)–(14).
+        let mut nearest = [f64::INFINITY; L];
+        for obstacle in &c.obstacles {
+            for l in 0..L {
+                let dx = s.position[j][0][l] - obstacle[0][l];
+                let dy = s.position[j][1][l] - obstacle[1][l];
+                let dz = s.position[j][2][l] - obstacle[2][l];
+                nearest[l] = nearest[l].min(dx * dx + dy * dy + dz * dz);
+            }
+        }
+        let mut eta = [0.0; L];
+        for l in 0..L {
+            let distance = nearest[l].sqrt();
+            let touch = if distance < c.touch_threshold[l] {
+                1.0
+            } else {
+                0.0
+            };
+            let vision = if distance < c.vision_threshold[l] {
+                1.0 - distance / c.vision_threshold[l]
+            } else {
+                0.0
+            };
+            let a = c.filter[l];
+            let mut squares = 0.0;
+            for i in 0..DIMENSIONS {
+                let u = a * s.avoidance[j][i][l]
+                    + (1.0 - a)
+                        * (c.gamma_touch[j][i][l] * touch + c.gamma_vision[j][i][l] * vision);
+                s.avoidance[j][i][l] = u;
+                squares += u * u;
+            }
+            eta[l] = if squares.sqrt() < c.inhibition_epsilon[l] {
+                1.0
+            } else {
+                0.0
+            };
+            sum.touch_samples[j][l] += touch;
+            sum.min_obstacle_distance[j][l] = sum.min_obstacle_distance[j][l].min(distance);
+        }
+        for i in 0..DIMENSIONS {
+            for l in 0..L {
+                let a = c.filter[l];
+                let spring = sign * force[i][l];
+                let sensed = eta[l] * spring;
+                let weight = s.interaction_weight[j][i][l];
+                let u_i = a * s.interaction[j][i][l] + (1.0 - a) * weight * sensed;
+                s.interaction[j][i][l] = u_i;
+                let y = s.position[j][i][l];
+                let y_p = s.planned_position[j][i][l];
+                let raw = y - y_p;
+                let learning = c.learns[j][i][l] != 0.0 && raw.abs() > c.displacement_threshold[l];
+                let displacement = if learning { eta[l] * raw } else { 0.0 };
+                let change = c.learning_rate[j][i][l] * displacement * sensed;
+                s.interaction_weight[j][i][l] = weight + change;
+                if change != 0.0 {
+                    sum.weights_changed[j][l] = 1.0;
+                }
+                sum.max_abs_displacement[j][l] = sum.max_abs_displacement[j][l].max(raw.abs());
+                let start = c.start[j][i][l];
+                let r = start + (c.goal[j][i][l] - start) * progress[l];
+                let (f, u_a) = (forcing[j][i][l], s.avoidance[j][i][l]);
+                let (alpha, beta) = (c.alpha[l], c.beta[l]);
+                let acceleration = alpha * (beta * (r - y) - s.velocity[j][i][l])
+                    + f
+                    + u_a
+                    + u_i
+                    + spring / c.mass[j][l];
+                let z = s.velocity[j][i][l] + acceleration;
+                s.velocity[j][i][l] = z;
+                s.position[j][i][l] = y + z;
+                let planned_acceleration =
+                    alpha * (beta * (r - y_p) - s.planned_velocity[j][i][l]) + f + u_a + u_i;
+                let z_p = s.planned_velocity[j][i][l] + planned_acceleration;
+                s.planned_velocity[j][i][l] = z_p;
+                s.planned_position[j][i][l] = y_p + z_p;
+            }
+        }
+    }
+}
+
+/// What a lane is running.
+struct Slot<'a, S: FnMut(usize) -> TrialShift + Clone> {
+    job: LaneJob<'a, S>,
+    /// The shift source as it was before trial 0, for a replay.
+    initial_shifts: S,
+    index: usize,
+    trial: usize,
+    trackers: [ConvergenceTracker; 2],
+    trials: Vec<TrialRecord>,
+}
+
+/// Copies per-lane values of one session into lane `l`.
+fn set_vector<const L: usize>(target: &mut LaneVectors<L>, l: usize, values: [Vector3; 2]) {
+    for j in 0..2 {
+        for i in 0..DIMENSIONS {
+            target[j][i][l] = values[j][i];
+        }
+    }
+}
+
+/// The lane engine: tables and constants of every lane.
+struct Engine<const L: usize> {
+    constants: Constants<L>,
+    state: State<L>,
+    forcing: Vec<LaneVectors<L>>,
+    progress: Vec<Lanes<L>>,
+    samples: usize,
+}
+
+impl<const L: usize> Engine<L> {
+    fn new(samples: usize, obstacles: usize) -> Self {
+        let zero = [[[0.0; L]; DIMENSIONS]; 2];
+        let ones = [1.0; L];
+        Self {
+            constants: Constants {
+                alpha: ones,
+                beta: ones,
+                spring_constant: ones,
+                rest_length: ones,
+                filter: [0.0; L],
+                touch_threshold: ones,
+                vision_threshold: ones,
+                displacement_threshold: ones,
+                inhibition_epsilon: ones,
+                mass: [ones; 2],
+                gamma_touch: zero,
+                gamma_vision: zero,
+                learns: zero,
+                learning_rate: zero,
+                start: zero,
+                goal: zero,
+                obstacles: vec![[[FAR_AWAY; L]; DIMENSIONS]; obstacles],
+            },
+            state: State {
+                position: zero,
+                velocity: zero,
+                planned_position: zero,
+                planned_velocity: zero,
+                avoidance: zero,
+                interaction: zero,
+                interaction_weight: zero,
+            },
+            forcing: vec![zero; samples],
+            progress: vec![[0.0; L]; samples],
+            samples,
+        }
+    }
+
+    /// Loads a new session's constants and tables into lane `l`.
+    fn load(&mut self, l: usize, scenario: &Scenario, forcing: &ForcingTable) {
+        let p = &scenario.parameters;
+        let c = &mut self.constants;
+        c.alpha[l] = p.alpha;
+        c.beta[l] = p.beta;
+        c.spring_constant[l] = p.spring_constant;
+        c.rest_length[l] = p.rest_length;
+        c.filter[l] = p.filter;
+        c.touch_threshold[l] = p.touch_threshold;
+        c.vision_threshold[l] = p.vision_threshold;
+        c.displacement_threshold[l] = p.displacement_threshold;
+        c.inhibition_epsilon[l] = p.inhibition_epsilon;
+        let agents = &scenario.agents;
+        for j in 0..2 {
+            c.mass[j][l] = agents[j].mass;
+        }
+        set_vector(
+            &mut c.gamma_touch,
+            l,
+            [agents[0].gamma_touch, agents[1].gamma_touch],
+        );
+        set_vector(
+            &mut c.gamma_vision,
+            l,
+            [agents[0].gamma_vision, agents[1].gamma_vision],
+        );
+        let learns = |j: usize| agents[j].learns.map(|b| if b { 1.0 } else { 0.0 });
+        set_vector(&mut c.learns, l, [learns(0), learns(1)]);
+        for (k, obstacle) in c.obstacles.iter_mut().enumerate() {
+            let at = scenario
+                .obstacles
+                .get(k)
+                .copied()
+                .unwrap_or([FAR_AWAY; DIMENSIONS]);
+            for i in 0..DIMENSIONS {
+                obstacle[i][l] = at[i];
+            }
+        }
+        for (n, (f, progress)) in self.forcing.iter_mut().zip(&mut self.progress).enumerate() {
+            for j in 0..2 {
+                for i in 0..DIMENSIONS {
+                    f[j][i][l] = forcing.values[n][j][i];
+                }
+            }
+            progress[l] = (n as f64 / p.ramp_samples as f64).min(1.0);
+        }
+    }
+
+    /// Starts a trial in lane `l`: shifted start and goal, at rest, ρ kept.
+    fn start_trial(&mut self, l: usize, scenario: &Scenario, shift: &TrialShift, learning: bool) {
+        let shifted =
+            |base: Vector3, by: Vector3| -> Vector3 { std::array::from_fn(|i| base[i] + by[i]) };
+        let start = [0, 1].map(|j| shifted(scenario.agents[j].start, shift.start[j]));
+        let goal = [0, 1].map(|j| shifted(scenario.agents[j].goal, shift.goal[j]));
+        self.place(l, start, goal, learning.then_some(scenario));
+    }
+
+    /// Puts lane `l` at rest at `start` heading for `goal`, keeping ρ; μ
+    /// from `learning` (none: μ = 0).
+    fn place(
+        &mut self,
+        l: usize,
+        start: [Vector3; 2],
+        goal: [Vector3; 2],
+        learning: Option<&Scenario>,
+    ) {
+        let rate = [0, 1].map(|j| {
+            learning
+                .map(|s| s.agents[j].learning_rate)
+                .unwrap_or([0.0; DIMENSIONS])
+        });
+        set_vector(&mut self.constants.start, l, start);
+        set_vector(&mut self.constants.goal, l, goal);
+        set_vector(&mut self.constants.learning_rate, l, rate);
+        let s = &mut self.state;
+        set_vector(&mut s.position, l, start);
+        set_vector(&mut s.planned_position, l, start);
+        for field in [
+            &mut s.velocity,
+            &mut s.planned_velocity,
+            &mut s.avoidance,
+            &mut s.interaction,
+        ] {
+            set_vector(field, l, [[0.0; DIMENSIONS]; 2]);
+        }
+    }
+
+    /// Parks an idle lane in a benign state (agents at rest at spring
+    /// length, nothing learning) so it neither diverges nor decays into
+    /// subnormal numbers while the other lanes finish.
+    fn park(&mut self, l: usize) {
+        let rest = [[0.0, 25.0, 0.0], [0.0, -25.0, 0.0]];
+        set_vector(
+            &mut self.state.interaction_weight,
+            l,
+            [[0.0; DIMENSIONS]; 2],
+        );
+        self.place(l, rest, rest, None);
+        self.constants.rest_length[l] = 50.0;
+    }
+
+    fn weights(&self, l: usize) -> [Vector3; 2] {
+        std::array::from_fn(|j| std::array::from_fn(|i| self.state.interaction_weight[j][i][l]))
+    }
+
+    fn lane_is_finite(&self, l: usize) -> bool {
+        let s = &self.state;
+        [
+            &s.position,
+            &s.velocity,
+            &s.planned_position,
+            &s.planned_velocity,
+            &s.avoidance,
+            &s.interaction,
+            &s.interaction_weight,
+        ]
+        .iter()
+        .all(|field| field.iter().flatten().all(|lanes| lanes[l].is_finite()))
+    }
+
+    /// Runs one trial of every lane.
+    #[inline(always)]
+    fn run_trial(&mut self) -> Summary<L> {
+        let mut summary = Summary::new();
+        for n in 0..self.samples {
+            step_lanes(
+                &self.constants,
+                &mut self.state,
+                &mut summary,
+                &self.forcing[n],
+                &self.progress[n],
+            );
+        }
+        summary
+    }
+}
+
+/// Takes the next job into lane `l`: loads it and starts its control trial.
+fn fill<'a, const L: usize, S: FnMut(usize) -> TrialShift + Clone>(
+    engine: &mut Engine<L>,
+    queue: &mut impl Iterator<Item = (usize, LaneJob<'a, S>)>,
+    l: usize,
+) -> Option<Slot<'a, S>> {
+    let Some((index, mut job)) = queue.next() else {
+        engine.park(l);
+        return None;
+    };
+    let initial_shifts = job.shifts.clone();
+    engine.load(l, job.scenario, job.forcing);
+    set_vector(
+        &mut engine.state.interaction_weight,
+        l,
+        [[0.0; DIMENSIONS]; 2],
+    );
+    let shift = (job.shifts)(0);
+    engine.start_trial(l, job.scenario, &shift, false);
+    Some(Slot {
+        trackers: [ConvergenceTracker::new(job.scenario.convergence_window); 2],
+        job,
+        initial_shifts,
+        index,
+        trial: 0,
+        trials: Vec::with_capacity(32),
+    })
+}
+
+/// Books the trial lane `l` just finished; returns the outcome if its
+/// session is over, else starts the next trial.
+fn finish_trial<const L: usize, S: FnMut(usize) -> TrialShift + Clone>(
+    engine: &mut Engine<L>,
+    summary: &Summary<L>,
+    slot: &mut Slot<'_, S>,
+    l: usize,
+) -> Option<SessionOutcome> {
+    let scenario = slot.job.scenario;
+    if !engine.lane_is_finite(l) {
+        // Rare: replay the session on the reference path, which stops at
+        // the exact sample (the arithmetic is the same).
+        return Some(run_session(scenario, slot.initial_shifts.clone(), &mut ()));
+    }
+    let weights = engine.weights(l);
+    let record = TrialRecord {
+        trial: slot.trial,
+        agents: std::array::from_fn(|j| AgentTrialSummary {
+            weights_changed: summary.weights_changed[j][l] != 0.0,
+            peak_force: summary.peak_force[l],
+            touch_samples: summary.touch_samples[j][l] as u32,
+            min_obstacle_distance: if scenario.obstacles.is_empty() {
+                f64::INFINITY
+            } else {
+                summary.min_obstacle_distance[j][l]
+            },
+            max_abs_displacement: summary.max_abs_displacement[j][l],
+            interaction_weight: weights[j],
+        }),
+    };
+    if slot.trial > 0 {
+        for (tracker, agent) in slot.trackers.iter_mut().zip(&record.agents) {
+            tracker.record(slot.trial, agent.weights_changed);
+        }
+    }
+    slot.trials.push(record);
+    let stop = if slot.trackers.iter().all(|t| t.trials_to_learn().is_some()) {
+        Some(StopReason::Converged)
+    } else if slot.trial >= scenario.max_learning_trials {
+        Some(StopReason::MaxTrials)
+    } else {
+        None
+    };
+    if let Some(stop) = stop {
+        return Some(SessionOutcome {
+            stop,
+            trials: std::mem::take(&mut slot.trials),
+            trials_to_learn: slot.trackers.map(|t| t.trials_to_learn()),
+        });
+    }
+    slot.trial += 1;
+    let shift = (slot.job.shifts)(slot.trial);
+    engine.start_trial(l, scenario, &shift, true);
+    None
+}
+
+/// Runs every job on `L` lanes, all jobs having `samples` samples per
+/// trial. Returns outcomes in job order, identical to [`run_session`]'s.
+#[inline(always)]
+fn run_lanes<const L: usize, S: FnMut(usize) -> TrialShift + Clone>(
+    jobs: Vec<LaneJob<'_, S>>,
+    samples: usize,
+) -> Vec<SessionOutcome> {
+    let obstacles = jobs
+        .iter()
+        .map(|j| j.scenario.obstacles.len())
+        .max()
+        .unwrap_or(0);
+    let mut outcomes: Vec<Option<SessionOutcome>> = (0..jobs.len()).map(|_| None).collect();
+    let mut engine = Engine::<L>::new(samples, obstacles);
+    let mut queue = jobs.into_iter().enumerate();
+    let mut slots: Vec<Option<Slot<'_, S>>> =
+        (0..L).map(|l| fill(&mut engine, &mut queue, l)).collect();
+    while slots.iter().any(Option::is_some) {
+        let summary = engine.run_trial();
+        for (l, entry) in slots.iter_mut().enumerate() {
+            let Some(slot) = entry else { continue };
+            if let Some(outcome) = finish_trial(&mut engine, &summary, slot, l) {
+                outcomes[slot.index] = Some(outcome);
+                *entry = fill(&mut engine, &mut queue, l);
+            }
+        }
+    }
+    outcomes.into_iter().flatten().collect()
+}
+
+/// Lanes the fast path uses on this CPU: 8 (AVX-512F), 4 (AVX2) or 2.
+pub fn lane_count() -> usize {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::arch::is_x86_feature_detected!("avx512f") {
+            return 8;
+        }
+        if std::arch::is_x86_feature_detected!("avx2") {
+            return 4;
+        }
+    }
+    2
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+fn run_avx512<S: FnMut(usize) -> TrialShift + Clone>(
+    jobs: Vec<LaneJob<'_, S>>,
+    samples: usize,
+) -> Vec<SessionOutcome> {
+    run_lanes::<8, S>(jobs, samples)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn run_avx2<S: FnMut(usize) -> TrialShift + Clone>(
+    jobs: Vec<LaneJob<'_, S>>,
+    samples: usize,
+) -> Vec<SessionOutcome> {
+    run_lanes::<4, S>(jobs, samples)
+}
+
+/// Runs `jobs` on the fast path with `lanes` lanes (8, 4 or 2; a count the
+/// CPU lacks falls back to 2) and returns their outcomes in job order,
+/// bit-for-bit those of [`run_session`]. Jobs may differ in every
+/// parameter; those with other trial lengths than the first run in their
+/// own pass. Cost: O(Σ trials · samples · obstacles / lanes).
+pub fn run_sessions_with_lanes<S: FnMut(usize) -> TrialShift + Clone>(
+    jobs: Vec<LaneJob<'_, S>>,
+    lanes: usize,
+) -> Vec<SessionOutcome> {
+    let Some(first) = jobs.first() else {
+        return Vec::new();
+    };
+    let samples = first.scenario.parameters.trial_samples;
+    if jobs
+        .iter()
+        .any(|j| j.scenario.parameters.trial_samples != samples)
+    {
+        // Group by trial length, keeping job order in the result.
+        let mut order: Vec<usize> = (0..jobs.len()).collect();
+        order.sort_by_key(|&k| jobs[k].scenario.parameters.trial_samples);
+        let mut slots: Vec<Option<LaneJob<'_, S>>> = jobs.into_iter().map(Some).collect();
+        let mut results: Vec<Option<SessionOutcome>> = (0..slots.len()).map(|_| None).collect();
+        let mut start = 0;
+        while start < order.len() {
+            let length = slots[order[start]]
+                .as_ref()
+                .map(|j| j.scenario.parameters.trial_samples);
+            let end = order[start..]
+                .iter()
+                .position(|&k| {
+                    slots[k]
+                        .as_ref()
+                        .map(|j| j.scenario.parameters.trial_samples)
+                        != length
+                })
+                .map_or(order.len(), |p| start + p);
+            let group: Vec<LaneJob<'_, S>> = order[start..end]
+                .iter()
+                .filter_map(|&k| slots[k].take())
+                .collect();
+            for (&k, outcome) in order[start..end]
+                .iter()
+                .zip(run_sessions_with_lanes(group, lanes))
+            {
+                results[k] = Some(outcome);
+            }
+            start = end;
+        }
+        return results.into_iter().flatten().collect();
+    }
+    #[cfg(target_arch = "x86_64")]
+    {
+        if lanes >= 8 && std::arch::is_x86_feature_detected!("avx512f") {
+            // SAFETY: the CPU supports AVX-512F (checked above).
+            return unsafe { run_avx512(jobs, samples) };
+        }
+        if lanes >= 4 && std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU supports AVX2 (checked above).
+            return unsafe { run_avx2(jobs, samples) };
+        }
+    }
+    run_lanes::<2, S>(jobs, samples)
+}
+
+/// [`run_sessions_with_lanes`] with this CPU's [`lane_count`].
+pub fn run_sessions_fast<S: FnMut(usize) -> TrialShift + Clone>(
+    jobs: Vec<LaneJob<'_, S>>,
+) -> Vec<SessionOutcome> {
+    run_sessions_with_lanes(jobs, lane_count())
+}
