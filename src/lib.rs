@@ -2,7 +2,9 @@
 //! (Kulvicius et al., 2013, "Interaction learning for dynamic movement
 //! primitives used in cooperative robotic tasks").
 //!
-//! - [`sim`]: the pure simulation core (Eqs. 1–18, SPEC.md §§1–4);
+//! - [`sim`]: the pure simulation core (Eqs. 1–18, SPEC.md §§1–4), with a
+//!   scalar reference path and a SIMD-lane fast path;
+//! - [`bench`]: the measurements behind `idmp bench`;
 //! - [`stability`]: Appendix A closed forms and their numerical check;
 //! - [`manifest`]: JSON manifests validated into experiments;
 //! - [`jitter`]: seeded per-trial start and goal shifts (outside the core);
@@ -12,6 +14,7 @@
 //! - [`tables`]: the tidy parquet tables;
 //! - [`plots`]: PNG plots drawn from those tables.
 
+pub mod bench;
 pub mod jitter;
 pub mod manifest;
 pub mod plots;

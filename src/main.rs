@@ -49,6 +49,19 @@ enum Command {
     },
     /// Print the JSON Schema of manifests.
     Schema,
+    /// Measure ns per coupled sample, FLOP/s against the CPU's peak, the
+    /// 1 → all cores speed-up on the fig3d sweep and peak memory.
+    Bench {
+        /// Single-experiment manifest for the per-sample figures (3D, two obstacles).
+        #[arg(long, default_value = "experiments/fig3.json")]
+        experiment: PathBuf,
+        /// Sweep manifest for the throughput figures.
+        #[arg(long, default_value = "experiments/fig3d.json")]
+        sweep: PathBuf,
+        /// Repeats per measurement (the median is reported).
+        #[arg(long, default_value_t = 7)]
+        repeats: usize,
+    },
     /// Redraw every plot of a run folder from its tables.
     Plot {
         /// The run folder.
@@ -103,6 +116,11 @@ fn run(cli: Cli) -> Result<()> {
             }
         }
         Command::Plan { manifest, threads } => print_plan(&manifest, threads),
+        Command::Bench {
+            experiment,
+            sweep,
+            repeats,
+        } => print_bench(&experiment, &sweep, repeats),
         Command::Schema => {
             let schema = schemars::schema_for!(idmp::manifest::RawExperiment);
             println!("{}", serde_json::to_string_pretty(&schema)?);
@@ -272,6 +290,72 @@ fn print_sweep_summary(plan: &Plan, summary: &polars::prelude::DataFrame) -> Res
     println!("{}", line(header.iter().map(String::as_str).collect()));
     for r in 0..summary.height() {
         println!("{}", line(columns.iter().map(|c| c[r].as_str()).collect()));
+    }
+    Ok(())
+}
+
+fn print_bench(experiment: &Path, sweep: &Path, repeats: usize) -> Result<()> {
+    use idmp::bench::*;
+    let experiment = load_experiment(experiment)?;
+    let plan = load_plan(sweep)?;
+    let obstacles = experiment.scenario.obstacles.len();
+    println!(
+        "CPU: {} ({} cores, {} build)",
+        cpu_model(),
+        rayon::current_num_threads(),
+        if cfg!(debug_assertions) {
+            "dev"
+        } else {
+            "release"
+        }
+    );
+    let reference = reference_ns_per_sample(&experiment, repeats);
+    let (fast, lanes) = lanes_ns_per_sample(&experiment, repeats);
+    let flops = flops_per_sample(obstacles);
+    println!(
+        "coupled sample ({}, 3D, {obstacles} obstacles), one core, median of {repeats}:",
+        experiment.name
+    );
+    println!(
+        "  scalar reference path: {reference:8.2} ns per coupled sample, {:8.2} us per 1000-sample trial",
+        reference,
+    );
+    println!(
+        "  SIMD lanes ({lanes} f64):   {fast:8.2} ns per coupled sample, {:8.2} us per 1000-sample trial ({:.1}x faster)",
+        fast,
+        reference / fast
+    );
+    let achieved = flops as f64 / fast;
+    match cpu_ghz() {
+        Some(ghz) => {
+            let peak = ghz * peak_flops_per_cycle();
+            println!(
+                "  {flops} FLOP per coupled sample -> {achieved:.2} GFLOP/s per core; peak {peak:.1} GFLOP/s per core ({ghz:.2} GHz x {} FLOP/cycle) = {:.1} % of peak",
+                peak_flops_per_cycle(),
+                100.0 * achieved / peak
+            );
+        }
+        None => println!(
+            "  {flops} FLOP per coupled sample -> {achieved:.2} GFLOP/s per core (clock unknown)"
+        ),
+    }
+    let threads = rayon::current_num_threads();
+    let one = sweep_seconds(&plan, 1, repeats.min(3));
+    let all = sweep_seconds(&plan, threads, repeats.min(3));
+    let sessions = plan.sessions() as f64;
+    println!(
+        "sweep {} ({} sessions, simulation only):",
+        plan.name,
+        plan.sessions()
+    );
+    println!("  1 thread:  {one:.3} s, {:.0} sessions/s", sessions / one);
+    println!(
+        "  {threads} threads: {all:.3} s, {:.0} sessions/s, speed-up {:.2}x",
+        sessions / all,
+        one / all
+    );
+    if let Some(mib) = peak_memory_mib() {
+        println!("peak memory of this process: {mib:.1} MiB");
     }
     Ok(())
 }

@@ -85,5 +85,5 @@ fn every_lane_count_diverging_sessions_and_mixed_trial_lengths_match() {
       }
     }"#;
     let plan = plan_from_text(Path::new("mixed.json"), manifest).unwrap();
-    check_plan(&plan, &[1, 2, 4, 8]);
+    check_plan(&plan, &[1, 4, 8, 16]);
 }

@@ -5,18 +5,24 @@
 //! without fused multiply-adds, so its results are bit-for-bit those of the
 //! scalar reference path (tests check every fig3d session).
 //!
-//! The lane count is chosen at run time from the CPU: 8 with AVX-512F, 4
-//! with AVX2, else 2 (SSE2); the default build needs no `target-cpu`.
+//! The lane count is chosen at run time from the CPU: two registers' worth,
+//! 16 with AVX-512F, 8 with AVX2, else 4 (SSE2); the default build needs no
+//! `target-cpu`.
 //!
 //! Floating-point operations per coupled sample, counted from
-//! [`step_lanes`] for 3 coordinates and `obstacles` obstacles (a sqrt or
-//! division counts as one, a comparison or select as none):
-//! spring 15 (3 differences, 3 squares, 2 sums, sqrt, difference, product,
-//! division, 3 products); force norm for the peak 6; per agent: obstacle
-//! distances 8 per obstacle, sqrt 1, vision 2, u^A filter 3·6 + 1 = 19,
-//! ‖u^A‖ 6, then per coordinate force 1, u^I 4, Δ 1, D 1 (|Δ| and η·Δ),
-//! ρ 3, r 3, actual path 11, planned path 9: 34 × 3 = 102. Total
-//! `FLOPS_PER_SAMPLE_BASE + FLOPS_PER_OBSTACLE · obstacles`.
+//! [`step_lanes`] for its common case (no obstacle within sensing range,
+//! which skips 2 sqrt, 2 divisions and 4 operations per agent; m = 1, which
+//! skips 6 divisions), 3 coordinates; a sqrt or division counts as one, a
+//! comparison, min/max, select or sign flip as none:
+//! - spring (Eq. 8): 3 differences, 3 squares, 2 sums, sqrt, d − L, × k,
+//!   ÷ L, 3 products = 15; squared force norm for the peak: 5;
+//! - per agent: 8 per obstacle (3 differences, 3 squares, 2 sums); u^A
+//!   filter a·u + quiet input, 2 per coordinate = 6; ‖u^A‖² 6 (2 per
+//!   coordinate); then per coordinate: η·F 1, u^I 4, Δ 1, η·Δ 1, μ·D·F 2,
+//!   ρ + change 1, r 3, actual path 10 (r − y, ×β, −z, ×α, +f, +u^A, +u^I,
+//!   +F, z + acc, y + z), planned path 9: 32 per coordinate, 96 per agent.
+//!
+//! Total [`FLOPS_PER_SAMPLE_BASE`] + [`FLOPS_PER_OBSTACLE`] × obstacles.
 
 // Lane loops index several arrays by the same lane, agent and coordinate,
 // as the equations do; that is what lets them vectorise.
@@ -30,8 +36,8 @@ use super::session::{
 };
 
 /// Floating-point operations per coupled sample without obstacles
-/// (see the module documentation): 15 + 6 + 2 × (1 + 2 + 19 + 6 + 102).
-pub const FLOPS_PER_SAMPLE_BASE: u64 = 15 + 6 + 2 * (1 + 2 + 19 + 6 + 102);
+/// (see the module documentation): 15 + 5 + 2 × (6 + 6 + 96).
+pub const FLOPS_PER_SAMPLE_BASE: u64 = 15 + 5 + 2 * (6 + 6 + 96);
 /// Floating-point operations per coupled sample per obstacle (both agents).
 pub const FLOPS_PER_OBSTACLE: u64 = 2 * 8;
 
@@ -60,10 +66,19 @@ struct Constants<const L: usize> {
     spring_constant: Lanes<L>,
     rest_length: Lanes<L>,
     filter: Lanes<L>,
+    /// 1 − a, the same value the reference computes each time.
+    one_minus_filter: Lanes<L>,
+    /// (1 − a)(Γ_T·0 + Γ_V·0): the reference's avoidance input with no
+    /// sensor firing, exactly (its sign of zero included).
+    quiet_drive: LaneVectors<L>,
     touch_threshold: Lanes<L>,
     vision_threshold: Lanes<L>,
     displacement_threshold: Lanes<L>,
     inhibition_epsilon: Lanes<L>,
+    /// ε²(1 ∓ MARGIN): below the first η = 1 surely, above the second η = 0.
+    epsilon_squared_band: [(f64, f64); L],
+    /// (max(Θ_T, Θ_V))²(1 + MARGIN): farther than this, no sensor fires.
+    sensing_range_squared: Lanes<L>,
     mass: [Lanes<L>; 2],
     gamma_touch: LaneVectors<L>,
     gamma_vision: LaneVectors<L>,
@@ -110,11 +125,26 @@ impl<const L: usize> Summary<L> {
     }
 }
 
+/// Relative margin of the squared-distance and squared-norm shortcuts:
+/// outside [x(1 − m), x(1 + m)] a squared comparison decides exactly what
+/// the square root's comparison decides (sqrt is correctly rounded), so the
+/// shortcut never changes a result; inside it the square root is taken.
+const MARGIN: f64 = 1e-12;
+
 /// One coupled sample of every lane: the arithmetic of `coupled_step`,
-/// lane by lane, written branch-free so that it vectorises. `forcing` and
-/// `progress` are this sample's f and min(n/T, 1) per lane.
+/// lane by lane, written branch-free so that it vectorises, with three
+/// shortcuts that leave every result bit-for-bit unchanged:
+/// - obstacle distances are compared squared; the square root (and the
+///   division of Eq. 13) is taken only when some lane is inside the larger
+///   of Θ_T and Θ_V;
+/// - η compares ‖u^A‖² with ε², taking the square root only within a
+///   relative 1e-12 of the threshold;
+/// - peak force and minimum distance are tracked squared (sqrt is monotone,
+///   so the square root of the extreme is the extreme of the square roots);
+/// - with `UNIT_MASS` (every lane has m = 1) F^S/m is F^S exactly, so the
+///   division is skipped.
 #[inline(always)]
-fn step_lanes<const L: usize>(
+fn step_lanes<const L: usize, const UNIT_MASS: bool>(
     c: &Constants<L>,
     s: &mut State<L>,
     sum: &mut Summary<L>,
@@ -132,10 +162,9 @@ fn step_lanes<const L: usize>(
         force[0][l] = dx * scale;
         force[1][l] = dy * scale;
         force[2][l] = dz * scale;
-        let norm =
-            (force[0][l] * force[0][l] + force[1][l] * force[1][l] + force[2][l] * force[2][l])
-                .sqrt();
-        sum.peak_force[l] = sum.peak_force[l].max(norm);
+        let squared =
+            force[0][l] * force[0][l] + force[1][l] * force[1][l] + force[2][l] * force[2][l];
+        sum.peak_force[l] = sum.peak_force[l].max(squared);
     }
     for j in 0..2 {
         let sign = if j == 0 { 1.0 } else { -1.0 };
@@ -149,35 +178,63 @@ fn step_lanes<const L: usize>(
                 nearest[l] = nearest[l].min(dx * dx + dy * dy + dz * dz);
             }
         }
-        let mut eta = [0.0; L];
+        let mut near = false;
         for l in 0..L {
-            let distance = nearest[l].sqrt();
-            let touch = if distance < c.touch_threshold[l] {
-                1.0
-            } else {
-                0.0
-            };
-            let vision = if distance < c.vision_threshold[l] {
-                1.0 - distance / c.vision_threshold[l]
-            } else {
-                0.0
-            };
-            let a = c.filter[l];
-            let mut squares = 0.0;
-            for i in 0..DIMENSIONS {
-                let u = a * s.avoidance[j][i][l]
-                    + (1.0 - a)
-                        * (c.gamma_touch[j][i][l] * touch + c.gamma_vision[j][i][l] * vision);
-                s.avoidance[j][i][l] = u;
-                squares += u * u;
+            sum.min_obstacle_distance[j][l] = sum.min_obstacle_distance[j][l].min(nearest[l]);
+            near |= nearest[l] < c.sensing_range_squared[l];
+        }
+        let mut squares = [0.0; L];
+        if near {
+            let mut touch = [0.0; L];
+            let mut vision = [0.0; L];
+            for l in 0..L {
+                let distance = nearest[l].sqrt();
+                touch[l] = if distance < c.touch_threshold[l] {
+                    1.0
+                } else {
+                    0.0
+                };
+                vision[l] = if distance < c.vision_threshold[l] {
+                    1.0 - distance / c.vision_threshold[l]
+                } else {
+                    0.0
+                };
+                sum.touch_samples[j][l] += touch[l];
             }
-            eta[l] = if squares.sqrt() < c.inhibition_epsilon[l] {
-                1.0
-            } else {
-                0.0
-            };
-            sum.touch_samples[j][l] += touch;
-            sum.min_obstacle_distance[j][l] = sum.min_obstacle_distance[j][l].min(distance);
+            for i in 0..DIMENSIONS {
+                for l in 0..L {
+                    let u = c.filter[l] * s.avoidance[j][i][l]
+                        + c.one_minus_filter[l]
+                            * (c.gamma_touch[j][i][l] * touch[l]
+                                + c.gamma_vision[j][i][l] * vision[l]);
+                    s.avoidance[j][i][l] = u;
+                    squares[l] += u * u;
+                }
+            }
+        } else {
+            for i in 0..DIMENSIONS {
+                for l in 0..L {
+                    let u = c.filter[l] * s.avoidance[j][i][l] + c.quiet_drive[j][i][l];
+                    s.avoidance[j][i][l] = u;
+                    squares[l] += u * u;
+                }
+            }
+        }
+        let mut eta = [0.0; L];
+        let mut undecided = false;
+        for l in 0..L {
+            let (low, high) = c.epsilon_squared_band[l];
+            eta[l] = if squares[l] < low { 1.0 } else { 0.0 };
+            undecided |= squares[l] >= low && squares[l] <= high;
+        }
+        if undecided {
+            for l in 0..L {
+                eta[l] = if squares[l].sqrt() < c.inhibition_epsilon[l] {
+                    1.0
+                } else {
+                    0.0
+                };
+            }
         }
         for i in 0..DIMENSIONS {
             for l in 0..L {
@@ -185,7 +242,7 @@ fn step_lanes<const L: usize>(
                 let spring = sign * force[i][l];
                 let sensed = eta[l] * spring;
                 let weight = s.interaction_weight[j][i][l];
-                let u_i = a * s.interaction[j][i][l] + (1.0 - a) * weight * sensed;
+                let u_i = a * s.interaction[j][i][l] + c.one_minus_filter[l] * weight * sensed;
                 s.interaction[j][i][l] = u_i;
                 let y = s.position[j][i][l];
                 let y_p = s.planned_position[j][i][l];
@@ -202,11 +259,13 @@ fn step_lanes<const L: usize>(
                 let r = start + (c.goal[j][i][l] - start) * progress[l];
                 let (f, u_a) = (forcing[j][i][l], s.avoidance[j][i][l]);
                 let (alpha, beta) = (c.alpha[l], c.beta[l]);
-                let acceleration = alpha * (beta * (r - y) - s.velocity[j][i][l])
-                    + f
-                    + u_a
-                    + u_i
-                    + spring / c.mass[j][l];
+                let push = if UNIT_MASS {
+                    spring
+                } else {
+                    spring / c.mass[j][l]
+                };
+                let acceleration =
+                    alpha * (beta * (r - y) - s.velocity[j][i][l]) + f + u_a + u_i + push;
                 let z = s.velocity[j][i][l] + acceleration;
                 s.velocity[j][i][l] = z;
                 s.position[j][i][l] = y + z;
@@ -260,10 +319,14 @@ impl<const L: usize> Engine<L> {
                 spring_constant: ones,
                 rest_length: ones,
                 filter: [0.0; L],
+                one_minus_filter: ones,
+                quiet_drive: zero,
                 touch_threshold: ones,
                 vision_threshold: ones,
                 displacement_threshold: ones,
                 inhibition_epsilon: ones,
+                epsilon_squared_band: [(1.0, 1.0); L],
+                sensing_range_squared: ones,
                 mass: [ones; 2],
                 gamma_touch: zero,
                 gamma_vision: zero,
@@ -297,10 +360,18 @@ impl<const L: usize> Engine<L> {
         c.spring_constant[l] = p.spring_constant;
         c.rest_length[l] = p.rest_length;
         c.filter[l] = p.filter;
+        c.one_minus_filter[l] = 1.0 - p.filter;
         c.touch_threshold[l] = p.touch_threshold;
         c.vision_threshold[l] = p.vision_threshold;
         c.displacement_threshold[l] = p.displacement_threshold;
         c.inhibition_epsilon[l] = p.inhibition_epsilon;
+        let epsilon_squared = p.inhibition_epsilon * p.inhibition_epsilon;
+        c.epsilon_squared_band[l] = (
+            epsilon_squared * (1.0 - MARGIN),
+            epsilon_squared * (1.0 + MARGIN),
+        );
+        let range = p.touch_threshold.max(p.vision_threshold);
+        c.sensing_range_squared[l] = range * range * (1.0 + MARGIN);
         let agents = &scenario.agents;
         for j in 0..2 {
             c.mass[j][l] = agents[j].mass;
@@ -388,6 +459,8 @@ impl<const L: usize> Engine<L> {
         );
         self.place(l, rest, rest, None);
         self.constants.rest_length[l] = 50.0;
+        self.constants.mass[0][l] = 1.0;
+        self.constants.mass[1][l] = 1.0;
     }
 
     fn weights(&self, l: usize) -> [Vector3; 2] {
@@ -413,14 +486,19 @@ impl<const L: usize> Engine<L> {
     #[inline(always)]
     fn run_trial(&mut self) -> Summary<L> {
         let mut summary = Summary::new();
+        let unit_mass = self.constants.mass.iter().flatten().all(|m| *m == 1.0);
         for n in 0..self.samples {
-            step_lanes(
+            let (c, s, f, p) = (
                 &self.constants,
                 &mut self.state,
-                &mut summary,
                 &self.forcing[n],
                 &self.progress[n],
             );
+            if unit_mass {
+                step_lanes::<L, true>(c, s, &mut summary, f, p);
+            } else {
+                step_lanes::<L, false>(c, s, &mut summary, f, p);
+            }
         }
         summary
     }
@@ -474,12 +552,12 @@ fn finish_trial<const L: usize, S: FnMut(usize) -> TrialShift + Clone>(
         trial: slot.trial,
         agents: std::array::from_fn(|j| AgentTrialSummary {
             weights_changed: summary.weights_changed[j][l] != 0.0,
-            peak_force: summary.peak_force[l],
+            peak_force: summary.peak_force[l].sqrt(),
             touch_samples: summary.touch_samples[j][l] as u32,
             min_obstacle_distance: if scenario.obstacles.is_empty() {
                 f64::INFINITY
             } else {
-                summary.min_obstacle_distance[j][l]
+                summary.min_obstacle_distance[j][l].sqrt()
             },
             max_abs_displacement: summary.max_abs_displacement[j][l],
             interaction_weight: weights[j],
@@ -541,8 +619,8 @@ fn run_lanes<const L: usize, S: FnMut(usize) -> TrialShift + Clone>(
     outcomes.into_iter().flatten().collect()
 }
 
-/// Lanes the fast path uses on this CPU: 8 (AVX-512F), 4 (AVX2) or 2.
-pub fn lane_count() -> usize {
+/// f64 values per SIMD register on this CPU: 8 (AVX-512F), 4 (AVX2) or 2 (SSE2).
+pub fn simd_width() -> usize {
     #[cfg(target_arch = "x86_64")]
     {
         if std::arch::is_x86_feature_detected!("avx512f") {
@@ -555,13 +633,20 @@ pub fn lane_count() -> usize {
     2
 }
 
+/// Lanes the fast path uses on this CPU: two registers' worth (16, 8 or
+/// 4), so two independent dependency chains hide the latency of sqrt and
+/// division.
+pub fn lane_count() -> usize {
+    2 * simd_width()
+}
+
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f")]
 fn run_avx512<S: FnMut(usize) -> TrialShift + Clone>(
     jobs: Vec<LaneJob<'_, S>>,
     samples: usize,
 ) -> Vec<SessionOutcome> {
-    run_lanes::<8, S>(jobs, samples)
+    run_lanes::<16, S>(jobs, samples)
 }
 
 #[cfg(target_arch = "x86_64")]
@@ -570,11 +655,11 @@ fn run_avx2<S: FnMut(usize) -> TrialShift + Clone>(
     jobs: Vec<LaneJob<'_, S>>,
     samples: usize,
 ) -> Vec<SessionOutcome> {
-    run_lanes::<4, S>(jobs, samples)
+    run_lanes::<8, S>(jobs, samples)
 }
 
-/// Runs `jobs` on the fast path with `lanes` lanes (8, 4 or 2; a count the
-/// CPU lacks falls back to 2) and returns their outcomes in job order,
+/// Runs `jobs` on the fast path with `lanes` lanes (16 with AVX-512F, 8
+/// with AVX2, else 4; a count the CPU lacks falls back to the next) and returns their outcomes in job order,
 /// bit-for-bit those of [`run_session`]. Jobs may differ in every
 /// parameter; those with other trial lengths than the first run in their
 /// own pass. Cost: O(Σ trials · samples · obstacles / lanes).
@@ -625,16 +710,16 @@ pub fn run_sessions_with_lanes<S: FnMut(usize) -> TrialShift + Clone>(
     }
     #[cfg(target_arch = "x86_64")]
     {
-        if lanes >= 8 && std::arch::is_x86_feature_detected!("avx512f") {
+        if lanes >= 16 && std::arch::is_x86_feature_detected!("avx512f") {
             // SAFETY: the CPU supports AVX-512F (checked above).
             return unsafe { run_avx512(jobs, samples) };
         }
-        if lanes >= 4 && std::arch::is_x86_feature_detected!("avx2") {
+        if lanes >= 8 && std::arch::is_x86_feature_detected!("avx2") {
             // SAFETY: the CPU supports AVX2 (checked above).
             return unsafe { run_avx2(jobs, samples) };
         }
     }
-    run_lanes::<2, S>(jobs, samples)
+    run_lanes::<4, S>(jobs, samples)
 }
 
 /// [`run_sessions_with_lanes`] with this CPU's [`lane_count`].
@@ -642,4 +727,65 @@ pub fn run_sessions_fast<S: FnMut(usize) -> TrialShift + Clone>(
     jobs: Vec<LaneJob<'_, S>>,
 ) -> Vec<SessionOutcome> {
     run_sessions_with_lanes(jobs, lane_count())
+}
+
+#[inline(always)]
+fn repeat_trials<const L: usize>(
+    scenario: &Scenario,
+    forcing: &ForcingTable,
+    trials: usize,
+) -> f64 {
+    let mut engine = Engine::<L>::new(scenario.parameters.trial_samples, scenario.obstacles.len());
+    for l in 0..L {
+        engine.load(l, scenario, forcing);
+    }
+    let mut checksum = 0.0;
+    for _ in 0..trials {
+        for l in 0..L {
+            engine.start_trial(l, scenario, &TrialShift::default(), true);
+        }
+        let summary = engine.run_trial();
+        checksum += summary.peak_force.iter().sum::<f64>();
+    }
+    checksum
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+fn repeat_trials_avx512(scenario: &Scenario, forcing: &ForcingTable, trials: usize) -> f64 {
+    repeat_trials::<16>(scenario, forcing, trials)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn repeat_trials_avx2(scenario: &Scenario, forcing: &ForcingTable, trials: usize) -> f64 {
+    repeat_trials::<8>(scenario, forcing, trials)
+}
+
+/// For benchmarks: runs `trials` learning trials of `scenario` in every one
+/// of `lanes` lanes (8, 4 or 2, as [`run_sessions_with_lanes`] chooses),
+/// i.e. `trials · trial_samples · lanes` coupled samples, and returns a
+/// checksum of the peak forces (so the work cannot be optimised away) and
+/// the lane count used.
+pub fn run_trials_in_lanes(
+    scenario: &Scenario,
+    forcing: &ForcingTable,
+    lanes: usize,
+    trials: usize,
+) -> (f64, usize) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if lanes >= 16 && std::arch::is_x86_feature_detected!("avx512f") {
+            // SAFETY: the CPU supports AVX-512F (checked above).
+            return (
+                unsafe { repeat_trials_avx512(scenario, forcing, trials) },
+                16,
+            );
+        }
+        if lanes >= 8 && std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU supports AVX2 (checked above).
+            return (unsafe { repeat_trials_avx2(scenario, forcing, trials) }, 8);
+        }
+    }
+    (repeat_trials::<4>(scenario, forcing, trials), 4)
 }
