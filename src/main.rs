@@ -12,7 +12,7 @@ use idmp::sim::{AGENT_NAMES, SessionOutcome, StopReason};
 use idmp::stability::{
     StabilityInput, StabilityReport, eigenvalue_mismatch, fixed_point_state, numerical_eigenvalues,
 };
-use idmp::sweep::{Plan, SweepOptions, load_plan, run_sweep};
+use idmp::sweep::{Plan, Shard, SweepOptions, load_plan, run_sweep};
 
 /// Batch experiments with interactive dynamic movement primitives
 /// (Kulvicius et al. 2013).
@@ -38,6 +38,36 @@ enum Command {
         /// Worker threads for a sweep (default: one per core).
         #[arg(long)]
         threads: Option<usize>,
+        /// Continue an interrupted sweep in --out, recomputing only uncommitted chunks.
+        #[arg(long)]
+        resume: bool,
+        /// Run only shard I of N (chunks k with k mod N = I). Also read from
+        /// SLURM_ARRAY_TASK_ID/SLURM_ARRAY_TASK_COUNT or
+        /// JOB_COMPLETION_INDEX/IDMP_SHARD_COUNT when not given.
+        #[arg(long, value_name = "I/N")]
+        shard: Option<String>,
+        /// Sessions per committed chunk (the unit of resume and sharding).
+        #[arg(long, default_value_t = 1024)]
+        chunk_size: usize,
+    },
+    /// Merge shard folders of one sweep into the tables and plots of an unsharded run.
+    Merge {
+        /// Shard folders (written by `idmp run --shard`).
+        #[arg(required = true)]
+        shards: Vec<PathBuf>,
+        /// Output run folder.
+        #[arg(long)]
+        out: PathBuf,
+        /// Overwrite an output folder that already holds results.
+        #[arg(long)]
+        force: bool,
+    },
+    /// Compare the tables of two run folders; exit 0 if identical, 1 if not.
+    Compare {
+        /// First run folder.
+        a: PathBuf,
+        /// Second run folder.
+        b: PathBuf,
     },
     /// Validate a manifest and print its plan: sessions, grid, estimated run time.
     Plan {
@@ -91,12 +121,61 @@ enum Command {
     },
 }
 
+/// Exit code for bad input: a manifest, a flag, a folder that does not fit.
+const EXIT_BAD_INPUT: u8 = 2;
+/// Exit code for a run that failed (I/O, a write error, a plot).
+const EXIT_RUN_FAILED: u8 = 3;
+/// Exit code for a run stopped by Ctrl-C or SIGTERM (resumable).
+const EXIT_INTERRUPTED: u8 = 4;
+/// Exit code of `compare` when the tables differ.
+const EXIT_DIFFERENT: u8 = 1;
+
+/// A comparison that found differences (exit code 1).
+#[derive(Debug)]
+struct Different(String);
+
+impl std::fmt::Display for Different {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl std::error::Error for Different {}
+
+fn exit_code(error: &anyhow::Error) -> u8 {
+    use idmp::run::RunError;
+    if error.downcast_ref::<Different>().is_some() {
+        return EXIT_DIFFERENT;
+    }
+    if error
+        .downcast_ref::<idmp::manifest::ManifestError>()
+        .is_some()
+    {
+        return EXIT_BAD_INPUT;
+    }
+    match error.downcast_ref::<RunError>() {
+        Some(RunError::Interrupted { .. }) => EXIT_INTERRUPTED,
+        Some(RunError::Manifest(_) | RunError::Exists(_) | RunError::Folder(_)) => EXIT_BAD_INPUT,
+        Some(_) => EXIT_RUN_FAILED,
+        None => EXIT_RUN_FAILED,
+    }
+}
+
 fn main() -> ExitCode {
+    // Ctrl-C and SIGTERM (Slurm preemption) stop a sweep after its chunks in flight are committed.
+    let _ = ctrlc::set_handler(|| {
+        if idmp::sweep::INTERRUPTED.swap(true, std::sync::atomic::Ordering::SeqCst) {
+            std::process::exit(i32::from(EXIT_INTERRUPTED));
+        }
+        eprintln!(
+            "\n[idmp] interrupted: committing finished chunks (press Ctrl-C again to quit at once)"
+        );
+    });
     match run(Cli::parse()) {
         Ok(()) => ExitCode::SUCCESS,
         Err(error) => {
             eprintln!("error: {error:#}");
-            ExitCode::from(2)
+            ExitCode::from(exit_code(&error))
         }
     }
 }
@@ -108,13 +187,45 @@ fn run(cli: Cli) -> Result<()> {
             out,
             force,
             threads,
+            resume,
+            shard,
+            chunk_size,
         } => {
             if is_sweep(&manifest)? {
-                run_sweep_manifest(&manifest, out, force, threads)
+                let shard = shard_from(shard.as_deref())?;
+                let options = SweepOptions {
+                    threads,
+                    force,
+                    resume,
+                    block_size: chunk_size.max(1),
+                    shard,
+                    ..SweepOptions::default()
+                };
+                run_sweep_manifest(&manifest, out, options)
             } else {
+                anyhow::ensure!(
+                    !resume && shard.is_none(),
+                    idmp::run::RunError::Folder(format!(
+                        "{}: --resume and --shard apply to sweep manifests (with a `sweep` section); a single experiment runs in well under a second",
+                        manifest.display()
+                    ))
+                );
                 run_manifest(&manifest, out, force)
             }
         }
+        Command::Merge { shards, out, force } => {
+            let result = idmp::sweep::merge_shards(&shards, &out, force)?;
+            let plan = load_plan(&out.join("manifest.json"))?;
+            print_sweep_summary(&plan, &result.summary)?;
+            println!(
+                "merged {} shard folders ({} sessions) into {}",
+                shards.len(),
+                result.sessions,
+                out.display()
+            );
+            Ok(())
+        }
+        Command::Compare { a, b } => compare_runs(&a, &b),
         Command::Plan { manifest, threads } => print_plan(&manifest, threads),
         Command::Bench {
             experiment,
@@ -179,14 +290,82 @@ fn is_sweep(manifest: &Path) -> Result<bool> {
     Ok(value.get("sweep").is_some())
 }
 
-fn run_sweep_manifest(
-    manifest: &Path,
-    out: Option<PathBuf>,
-    force: bool,
-    threads: Option<usize>,
-) -> Result<()> {
+/// The shard from --shard, else from Slurm job arrays or Kubernetes Indexed Jobs.
+fn shard_from(flag: Option<&str>) -> Result<Option<Shard>> {
+    let bad = |source: &str, reason: String| {
+        idmp::run::RunError::Folder(format!(
+            "{source}: {reason}; give --shard I/N with 0 <= I < N"
+        ))
+    };
+    if let Some(text) = flag {
+        return Ok(Some(Shard::parse(text).map_err(|r| bad("--shard", r))?));
+    }
+    let var = |name: &str| std::env::var(name).ok().filter(|v| !v.is_empty());
+    let pairs = [
+        ("SLURM_ARRAY_TASK_ID", "SLURM_ARRAY_TASK_COUNT"),
+        ("JOB_COMPLETION_INDEX", "IDMP_SHARD_COUNT"),
+    ];
+    for (index, count) in pairs {
+        match (var(index), var(count)) {
+            (Some(i), Some(n)) => {
+                let shard = Shard::parse(&format!("{i}/{n}"))
+                    .map_err(|r| bad(&format!("{index}/{count}"), r))?;
+                return Ok(Some(shard));
+            }
+            (Some(_), None) if index == "JOB_COMPLETION_INDEX" => {
+                return Err(bad(
+                    index,
+                    "is set but IDMP_SHARD_COUNT (the number of completions) is not".into(),
+                )
+                .into());
+            }
+            _ => {}
+        }
+    }
+    Ok(None)
+}
+
+fn compare_runs(a: &Path, b: &Path) -> Result<()> {
+    let mut differences = Vec::new();
+    for table in ["sessions.parquet", "trials.parquet", "summary.parquet"] {
+        let (pa, pb) = (a.join(table), b.join(table));
+        if !pa.exists() && !pb.exists() {
+            continue;
+        }
+        let fa = idmp::tables::read_parquet(&pa)?;
+        let fb = idmp::tables::read_parquet(&pb)?;
+        if fa.equals_missing(&fb) {
+            println!("{table}: identical ({} rows)", fa.height());
+        } else {
+            differences.push(format!(
+                "{table}: {} rows vs {} rows, values differ",
+                fa.height(),
+                fb.height()
+            ));
+        }
+    }
+    if differences.is_empty() {
+        Ok(())
+    } else {
+        Err(Different(format!(
+            "{} and {} differ: {}",
+            a.display(),
+            b.display(),
+            differences.join("; ")
+        ))
+        .into())
+    }
+}
+
+fn run_sweep_manifest(manifest: &Path, out: Option<PathBuf>, options: SweepOptions) -> Result<()> {
     let plan = load_plan(manifest)?;
-    let out_dir = out.unwrap_or_else(|| PathBuf::from("results").join(&plan.name));
+    let out_dir = out.unwrap_or_else(|| {
+        let name = match options.shard {
+            Some(s) => format!("{}-shard-{}-of-{}", plan.name, s.index, s.count),
+            None => plan.name.clone(),
+        };
+        PathBuf::from("results").join(name)
+    });
     eprintln!(
         "[idmp] {}: {} sessions ({} grid cells x {} replicates) into {}",
         plan.name,
@@ -195,12 +374,36 @@ fn run_sweep_manifest(
         plan.replicates,
         out_dir.display()
     );
-    let options = SweepOptions {
-        threads,
-        force,
-        ..SweepOptions::default()
-    };
-    let result = run_sweep(&plan, &out_dir, &options)?;
+    let result = run_sweep(&plan, &out_dir, &options).map_err(|e| {
+        let hint = match &e {
+            idmp::run::RunError::Interrupted { .. } | idmp::run::RunError::Commit { .. } => {
+                let shard = options
+                    .shard
+                    .map(|s| format!(" --shard {}/{}", s.index, s.count))
+                    .unwrap_or_default();
+                format!(
+                    "resume with: idmp run {} --out {}{shard} --resume",
+                    manifest.display(),
+                    out_dir.display()
+                )
+            }
+            _ => String::new(),
+        };
+        let error = anyhow::Error::from(e);
+        if hint.is_empty() {
+            error
+        } else {
+            error.context(hint)
+        }
+    })?;
+    if !result.complete {
+        println!(
+            "shard done: {} sessions computed here; all chunks of this shard are committed in {}; merge the shards with: idmp merge --out DIR SHARD_DIR...",
+            result.computed,
+            result.out_dir.display()
+        );
+        return Ok(());
+    }
     print_sweep_summary(&plan, &result.summary)?;
     println!(
         "{} sessions in {:.2} s; wrote {} files to {}",

@@ -24,8 +24,11 @@ pub struct ManifestError {
     pub reason: String,
 }
 
-/// Largest trial length accepted, in samples (about 14 h at 200 Hz).
-pub const MAX_TRIAL_SAMPLES: usize = 10_000_000;
+/// Largest trial length accepted, in samples (about 83 min at 200 Hz).
+pub const MAX_TRIAL_SAMPLES: usize = 1_000_000;
+/// Largest `traces.parquet` a single experiment may request, in rows
+/// (about 30 columns of 8 bytes each: some 10 GB uncompressed).
+pub const MAX_TRACE_ROWS: u64 = 40_000_000;
 /// Largest cap on learning trials accepted.
 pub const MAX_LEARNING_TRIALS: usize = 100_000;
 /// Largest number of kernels accepted.
@@ -723,6 +726,20 @@ impl RawExperiment {
             1,
             max_learning_trials,
         )?;
+        if self.traces {
+            let rows = (max_learning_trials as u64 + 1) * parameters.trial_samples as u64 * 2;
+            if rows > MAX_TRACE_ROWS {
+                return Err(check.error(
+                    "traces",
+                    format!(
+                        "up to {rows} trace rows ({} learning trials + control x {} samples x 2 agents, about {:.0} GB) exceed the limit of {MAX_TRACE_ROWS}; lower max_learning_trials or trial_samples, or turn traces off",
+                        max_learning_trials,
+                        parameters.trial_samples,
+                        rows as f64 * 30.0 * 8.0 / 1e9
+                    ),
+                ));
+            }
+        }
         let name = self.name.clone().unwrap_or_else(|| {
             file.file_stem()
                 .map(|s| s.to_string_lossy().into_owned())

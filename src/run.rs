@@ -16,7 +16,7 @@ use crate::tables::{
 pub enum RunError {
     /// The run folder already holds results.
     #[error(
-        "{0} already holds a run (sessions.parquet); pass --force to overwrite it or choose another --out"
+        "{0} already holds a run; pass --resume to continue an interrupted sweep, --force to start over, or choose another --out"
     )]
     Exists(PathBuf),
     /// A file or folder could not be written.
@@ -39,6 +39,31 @@ pub enum RunError {
     /// The thread pool or the writer thread failed.
     #[error("threads: {0}")]
     Threads(String),
+    /// A chunk could not be committed; the committed ones are intact.
+    #[error(
+        "{source}\n{committed} of {chunks} chunks are committed and intact; fix the problem, then rerun the same command with --resume"
+    )]
+    Commit {
+        /// The write error.
+        source: TableError,
+        /// Chunks committed.
+        committed: u64,
+        /// Chunks in the plan.
+        chunks: u64,
+    },
+    /// Stopped by Ctrl-C or SIGTERM after committing what was finished.
+    #[error(
+        "interrupted: {committed} of {total} sessions are committed; rerun the same command with --resume to finish"
+    )]
+    Interrupted {
+        /// Sessions committed.
+        committed: u64,
+        /// Sessions in the plan.
+        total: u64,
+    },
+    /// A run folder does not fit the request.
+    #[error("{0}")]
+    Folder(String),
 }
 
 /// Where a run came from: written to `run.json` and to every parquet file's

@@ -33,6 +33,7 @@ fn run(plan: &Plan, dir: &Path, threads: usize, block_size: usize) -> PathBuf {
         block_size,
         progress: false,
         reference_path: false,
+        ..SweepOptions::default()
     };
     run_sweep(plan, &out, &options).unwrap_or_else(|e| panic!("{e}"));
     out

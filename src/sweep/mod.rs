@@ -6,7 +6,10 @@
 mod execute;
 mod summary;
 
-pub use execute::{SweepOptions, SweepResult, run_sweep};
+pub use execute::{
+    FolderPlan, INTERRUPTED, Shard, SweepOptions, SweepResult, committed_chunks, merge_shards,
+    read_folder_plan, run_sweep,
+};
 pub use summary::{GroupSummary, SummaryAccumulator};
 
 use std::path::{Path, PathBuf};
@@ -26,6 +29,11 @@ use crate::sim::{DIMENSIONS, ForcingTable, SessionOutcome, TrialShift, Vector3, 
 
 /// Largest number of sessions a plan accepts.
 pub const MAX_SESSIONS: u64 = 10_000_000;
+/// Largest number of grid cells (each keeps a validated experiment and its
+/// forcing table in memory); sample densely with random axes instead.
+pub const MAX_CELLS: u64 = 10_000;
+/// Largest memory the plan's forcing tables may take, bytes.
+pub const MAX_TABLE_BYTES: u64 = 2 << 30;
 
 /// A range of numbers: `steps` values from `start` to `stop` inclusive,
 /// evenly spaced (or geometrically, with `log`).
@@ -651,6 +659,33 @@ pub fn plan_from_text(file: &Path, text: &str) -> Result<Plan, ManifestError> {
                 ),
             ));
         }
+    }
+    let cells = cell_count.unwrap_or(u64::MAX);
+    if cells > MAX_CELLS {
+        return Err(check.error(
+            "sweep.grid",
+            format!("the grid has {cells} cells, more than {MAX_CELLS}; sample dense spaces with `random` axes instead"),
+        ));
+    }
+    // Forcing tables: one per cell (or per session with random axes), 48 bytes a sample.
+    let tables = if random.is_empty() { cells } else { cells + 1 };
+    let largest_trial = (base_experiment.scenario.parameters.trial_samples as u64).max(
+        grid.iter()
+            .filter(|g| g.axis.parameter.ends_with("trial_samples"))
+            .flat_map(|g| g.values.iter().filter_map(Value::as_u64))
+            .max()
+            .unwrap_or(0),
+    );
+    let bytes = tables.saturating_mul(largest_trial).saturating_mul(48);
+    if bytes > MAX_TABLE_BYTES {
+        return Err(check.error(
+            "sweep",
+            format!(
+                "the plan needs about {:.1} GiB of forcing tables ({tables} cells x {largest_trial} samples x 48 bytes), more than {} GiB; use fewer cells or shorter trials",
+                bytes as f64 / (1u64 << 30) as f64,
+                MAX_TABLE_BYTES >> 30
+            ),
+        ));
     }
     let name = base_experiment.name.clone();
     let mut plan = Plan {

@@ -64,6 +64,29 @@ impl SummaryAccumulator {
         }
     }
 
+    /// Adds one (session, agent) row of `sessions.parquet`. Cost: O(1).
+    pub fn add_row(
+        &mut self,
+        cell: usize,
+        agent: usize,
+        status: &str,
+        trials_to_learn: Option<u32>,
+        peak_force_control: Option<f64>,
+        peak_force_final: Option<f64>,
+    ) {
+        let group = &mut self.groups[cell][agent];
+        group.n += 1;
+        match status {
+            "converged" => group
+                .trials_to_learn
+                .push(trials_to_learn.unwrap_or_default() as f64),
+            "diverged" => group.diverged += 1,
+            _ => group.not_converged += 1,
+        }
+        group.peak_force_control.extend(peak_force_control);
+        group.peak_force_final.extend(peak_force_final);
+    }
+
     /// The groups, per cell and agent.
     pub fn groups(&self) -> &[[GroupSummary; 2]] {
         &self.groups
