@@ -1,0 +1,19 @@
+#!/usr/bin/env bash
+# The fig3d sweep as a Slurm job array: each task runs its shard (idmp reads
+# SLURM_ARRAY_TASK_ID and SLURM_ARRAY_TASK_COUNT), then a dependent job
+# merges them. Submit from the repository root after `cargo build`:
+#
+#   jobs=$(sbatch --parsable experiments/slurm/fig3d.sbatch)
+#   sbatch --dependency=afterok:$jobs experiments/slurm/merge.sbatch
+#
+# A preempted or killed task resumes where it stopped when resubmitted
+# (--resume recomputes only chunks it had not committed).
+#SBATCH --job-name=idmp-fig3d
+#SBATCH --array=0-3
+#SBATCH --cpus-per-task=2
+#SBATCH --output=results/slurm/fig3d-shard-%a.log
+set -euo pipefail
+mkdir -p results/slurm
+exec target/debug/idmp run experiments/fig3d.json \
+  --out "results/slurm/fig3d-shard-${SLURM_ARRAY_TASK_ID}" \
+  --threads "${SLURM_CPUS_PER_TASK:-2}" --resume
