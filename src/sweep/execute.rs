@@ -502,6 +502,18 @@ pub fn run_sweep(
 ) -> Result<SweepResult, RunError> {
     let started = Instant::now();
     let folder = prepare_folder(plan, out_dir, options)?;
+    if folder.shard.is_none() && options.resume && out_dir.join("summary.parquet").exists() {
+        // Already assembled: nothing to recompute.
+        return Ok(SweepResult {
+            out_dir: out_dir.to_path_buf(),
+            sessions: plan.sessions(),
+            files: Vec::new(),
+            summary: read_parquet(&out_dir.join("summary.parquet"))?,
+            seconds: started.elapsed().as_secs_f64(),
+            computed: 0,
+            complete: true,
+        });
+    }
     let provenance = Provenance::new(&plan.manifest_text);
     let mut metadata = provenance.key_values();
     metadata.push(("idmp.master_seed".into(), plan.seed.to_string()));
