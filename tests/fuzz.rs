@@ -15,14 +15,19 @@ use idmp::sweep::plan_from_text;
 static CASES: AtomicUsize = AtomicUsize::new(0);
 
 fn fig3d_text() -> String {
-    std::fs::read_to_string(PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("experiments/fig3d.json")).unwrap()
+    std::fs::read_to_string(
+        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("experiments/fig3d.json"),
+    )
+    .unwrap()
 }
 
 /// Plans `text` (never runs it); panics of the planner fail the test. On
 /// error, the field must be named.
 fn check(text: &str) -> Result<(), String> {
     CASES.fetch_add(1, Ordering::Relaxed);
-    let outcome = catch_unwind(AssertUnwindSafe(|| plan_from_text(Path::new("fuzz.json"), text)));
+    let outcome = catch_unwind(AssertUnwindSafe(|| {
+        plan_from_text(Path::new("fuzz.json"), text)
+    }));
     match outcome {
         Err(_) => Err(format!("panic on input: {text:.300}")),
         Ok(Ok(plan)) => {
@@ -47,7 +52,10 @@ fn every_truncation_is_rejected_with_a_position() {
         let result = plan_from_text(Path::new("cut.json"), prefix);
         CASES.fetch_add(1, Ordering::Relaxed);
         let error = result.expect_err("a truncated manifest must not plan");
-        assert!(error.reason.contains("line") || end == 0, "no position at {end}: {error}");
+        assert!(
+            error.reason.contains("line") || end == 0,
+            "no position at {end}: {error}"
+        );
     }
 }
 
@@ -76,13 +84,22 @@ fn any_json() -> impl Strategy<Value = Value> {
         any::<bool>().prop_map(Value::from),
         any::<i64>().prop_map(Value::from),
         any::<u64>().prop_map(Value::from),
-        prop_oneof![Just(1e308), Just(-1e308), Just(5e-324), Just(0.0), Just(-0.0), -1e6f64..1e6].prop_map(Value::from),
+        prop_oneof![
+            Just(1e308),
+            Just(-1e308),
+            Just(5e-324),
+            Just(0.0),
+            Just(-0.0),
+            -1e6f64..1e6
+        ]
+        .prop_map(Value::from),
         "[a-zA-Z*.\\[\\]0-9_]{0,12}".prop_map(Value::from),
     ];
     leaf.prop_recursive(3, 24, 4, |inner| {
         prop_oneof![
             prop::collection::vec(inner.clone(), 0..4).prop_map(Value::Array),
-            prop::collection::btree_map("[a-z_]{1,8}", inner, 0..4).prop_map(|m| Value::Object(m.into_iter().collect())),
+            prop::collection::btree_map("[a-z_]{1,8}", inner, 0..4)
+                .prop_map(|m| Value::Object(m.into_iter().collect())),
         ]
     })
 }
@@ -127,7 +144,10 @@ fn sizes_that_would_not_fit_are_refused_with_an_estimate() {
         { "parameter": "agents.Q.mass", "range": { "start": 1, "stop": 2, "steps": 1000000 } }
     ]);
     let e = plan_from_text(Path::new("huge.json"), &m.to_string()).unwrap_err();
-    assert!(e.reason.contains("1000000000000") && e.reason.contains("sessions"), "{e}");
+    assert!(
+        e.reason.contains("1000000000000") && e.reason.contains("sessions"),
+        "{e}"
+    );
     // A trace request of terabytes, in a single experiment.
     let mut single: Value = serde_json::from_str(&fig3d_text()).unwrap();
     single.as_object_mut().unwrap().remove("sweep");
@@ -140,7 +160,11 @@ fn sizes_that_would_not_fit_are_refused_with_an_estimate() {
     // Forcing tables that would not fit in memory.
     let mut long: Value = serde_json::from_str(&fig3d_text()).unwrap();
     long["parameters"] = json!({ "trial_samples": 1000000 });
-    long["sweep"]["grid"][0]["values"] = json!([0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0, 1.1, 1.2, 1.3, 1.4, 1.5, 1.6, 1.7, 1.8, 1.9, 2.0, 2.1, 2.2, 2.3, 2.4, 2.5, 2.6, 2.7, 2.8, 2.9, 3.0, 3.1, 3.2, 3.3, 3.4, 3.5, 3.6, 3.7, 3.8, 3.9, 4.0, 4.1, 4.2, 4.3, 4.4, 4.5, 4.6, 4.7, 4.8, 4.9, 5.0]);
+    long["sweep"]["grid"][0]["values"] = json!([
+        0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0, 1.1, 1.2, 1.3, 1.4, 1.5, 1.6, 1.7, 1.8,
+        1.9, 2.0, 2.1, 2.2, 2.3, 2.4, 2.5, 2.6, 2.7, 2.8, 2.9, 3.0, 3.1, 3.2, 3.3, 3.4, 3.5, 3.6,
+        3.7, 3.8, 3.9, 4.0, 4.1, 4.2, 4.3, 4.4, 4.5, 4.6, 4.7, 4.8, 4.9, 5.0
+    ]);
     let e = plan_from_text(Path::new("long.json"), &long.to_string()).unwrap_err();
     assert!(e.reason.contains("GiB"), "{e}");
 }
@@ -148,5 +172,8 @@ fn sizes_that_would_not_fit_are_refused_with_an_estimate() {
 #[test]
 fn zz_report_the_number_of_cases() {
     // Runs last in name order when single-threaded; informative only.
-    eprintln!("bad-input cases planned so far in this binary: {}", CASES.load(Ordering::Relaxed));
+    eprintln!(
+        "bad-input cases planned so far in this binary: {}",
+        CASES.load(Ordering::Relaxed)
+    );
 }
