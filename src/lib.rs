@@ -13,6 +13,24 @@
 //! - [`stats`]: sample statistics and confidence intervals;
 //! - [`tables`]: the tidy parquet tables;
 //! - [`plots`]: PNG plots drawn from those tables.
+//!
+//! Appendix A in one line: with the goals as far apart as the spring's rest
+//! length (a = d), FP1 puts each agent exactly on its goal.
+//!
+//! ```
+//! use idmp::stability::{StabilityInput, StabilityReport};
+//! let input = StabilityInput {
+//!     alpha: 0.75,
+//!     beta: 0.75 / 4.0,
+//!     spring_constant: 0.95,
+//!     rest_length: 50.0,
+//!     goal_separation: 50.0,
+//!     mass: 1.0,
+//! };
+//! let report = StabilityReport::new(input);
+//! assert!((report.fp1 - 25.0).abs() < 1e-12);
+//! assert!((report.beta_critical_xz - 0.75 / 4.0).abs() < 1e-12);
+//! ```
 
 pub mod bench;
 pub mod jitter;
