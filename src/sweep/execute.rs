@@ -406,6 +406,15 @@ fn write_parts(
     Ok(())
 }
 
+/// Parquet key-value metadata of a sweep's tables: provenance, master seed
+/// and number of sessions.
+fn sweep_metadata(plan: &Plan) -> Vec<(String, String)> {
+    let mut metadata = Provenance::new(&plan.manifest_text).key_values();
+    metadata.push(("idmp.master_seed".into(), plan.seed.to_string()));
+    metadata.push(("idmp.sessions".into(), plan.sessions().to_string()));
+    metadata
+}
+
 /// Prepares the run folder: a new folder gets `plan.json`; an existing one
 /// must be resumed (same manifest) or forced.
 fn prepare_folder(
@@ -514,10 +523,7 @@ pub fn run_sweep(
             complete: true,
         });
     }
-    let provenance = Provenance::new(&plan.manifest_text);
-    let mut metadata = provenance.key_values();
-    metadata.push(("idmp.master_seed".into(), plan.seed.to_string()));
-    metadata.push(("idmp.sessions".into(), plan.sessions().to_string()));
+    let metadata = sweep_metadata(plan);
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(options.threads.unwrap_or(0))
         .build()
@@ -855,9 +861,7 @@ pub fn merge_shards(
         )));
     }
     crate::run::prepare_out_dir(out_dir, force)?;
-    let mut metadata = Provenance::new(&plan.manifest_text).key_values();
-    metadata.push(("idmp.master_seed".into(), plan.seed.to_string()));
-    metadata.push(("idmp.sessions".into(), plan.sessions().to_string()));
+    let metadata = sweep_metadata(&plan);
     let sources: Vec<PathBuf> = shard_dirs.to_vec();
     let (files, summary) = assemble(&plan, &folder, &sources, out_dir, &metadata)?;
     Ok(SweepResult {

@@ -1,11 +1,11 @@
-//! Per (grid cell, agent) statistics of a sweep, accumulated as sessions
-//! finish and written to `summary.parquet`.
+//! Per (grid cell, agent) statistics of a sweep, accumulated from the rows
+//! of `sessions.parquet` and written to `summary.parquet`.
 
 use polars::prelude::*;
 use serde_json::Value;
 
 use crate::jitter::{DRAW_PURPOSE, derive_seed};
-use crate::sim::{AGENT_NAMES, AgentStatus, SessionOutcome};
+use crate::sim::AGENT_NAMES;
 use crate::stats::{Sample, mean};
 
 /// Confidence level of every interval.
@@ -41,26 +41,6 @@ impl SummaryAccumulator {
     pub fn new(cells: usize) -> Self {
         Self {
             groups: vec![Default::default(); cells],
-        }
-    }
-
-    /// Adds one session of `cell`. Cost: O(1).
-    pub fn add(&mut self, cell: usize, outcome: &SessionOutcome) {
-        for (j, group) in self.groups[cell].iter_mut().enumerate() {
-            group.n += 1;
-            match outcome.status(j) {
-                AgentStatus::Converged => group
-                    .trials_to_learn
-                    .push(outcome.trials_to_learn[j].unwrap_or_default() as f64),
-                AgentStatus::NotConverged => group.not_converged += 1,
-                AgentStatus::Diverged => group.diverged += 1,
-            }
-            if let Some(control) = outcome.control() {
-                group.peak_force_control.push(control.agents[j].peak_force);
-            }
-            if let Some(last) = outcome.final_trial() {
-                group.peak_force_final.push(last.agents[j].peak_force);
-            }
         }
     }
 
