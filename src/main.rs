@@ -595,17 +595,21 @@ fn print_plan(manifest: &Path, threads: Option<usize>) -> Result<()> {
             s.start, s.goal, s.per_agent
         );
     }
-    // Estimate from a few sessions spread over the plan, run here on one thread.
-    let probes: Vec<u64> = (0..4u64)
-        .map(|k| k * plan.sessions() / 4)
+    // Estimate from one lane-full of sessions spread over the plan, run here
+    // on the fast path on one thread (as a sweep runs them).
+    let lanes = idmp::sim::lanes::lane_count() as u64;
+    let probes: Vec<u64> = (0..lanes)
+        .map(|k| k * plan.sessions() / lanes)
         .collect::<std::collections::BTreeSet<_>>()
         .into_iter()
         .collect();
+    let specs = probes
+        .iter()
+        .map(|&i| plan.session(i))
+        .collect::<Result<Vec<_>, _>>()?;
     let started = std::time::Instant::now();
-    let mut trials = 0usize;
-    for &index in &probes {
-        trials += plan.session(index)?.run(plan.seed).trials.len();
-    }
+    let outcomes = idmp::sweep::run_specs_fast(&specs, plan.seed, lanes as usize);
+    let trials: usize = outcomes.iter().map(|o| o.trials.len()).sum();
     let per_session = started.elapsed().as_secs_f64() / probes.len() as f64;
     let threads = threads.unwrap_or_else(|| {
         std::thread::available_parallelism()
