@@ -11,7 +11,6 @@ use std::hint::black_box;
 use std::path::PathBuf;
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
-use rayon::prelude::*;
 
 use idmp::manifest::{Experiment, load_experiment};
 use idmp::sim::lanes::{LaneJob, lane_count, run_sessions_fast, run_trials_in_lanes};
@@ -19,7 +18,7 @@ use idmp::sim::{
     AgentState, CoupledState, ForcingTable, TrialContext, TrialShift, coupled_step, run_session,
     run_trial,
 };
-use idmp::sweep::{load_plan, run_specs_fast};
+use idmp::sweep::{load_plan, run_specs_shared};
 
 fn manifest(name: &str) -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
@@ -125,20 +124,13 @@ fn sweep(c: &mut Criterion) {
         .map(|i| plan.session(i).expect("valid"))
         .collect();
     let lanes = lane_count();
-    let chunk = (specs.len() / (rayon::current_num_threads() * 4)).max(lanes * 8);
+    let threads = rayon::current_num_threads();
     let mut group = c.benchmark_group("fig3d_sweep");
     group.sample_size(10);
     group.throughput(Throughput::Elements(specs.len() as u64));
     group.bench_function(
         format!("{} sessions, all cores (sessions/s)", specs.len()),
-        |b| {
-            b.iter(|| {
-                specs
-                    .par_chunks(chunk)
-                    .flat_map_iter(|c| run_specs_fast(c, plan.seed, lanes))
-                    .count()
-            })
-        },
+        |b| b.iter(|| run_specs_shared(&specs, plan.seed, lanes, threads).len()),
     );
     group.finish();
 }

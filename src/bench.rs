@@ -6,14 +6,12 @@
 
 use std::time::Instant;
 
-use rayon::prelude::*;
-
 use crate::manifest::Experiment;
 use crate::sim::lanes::{
     FLOPS_PER_OBSTACLE, FLOPS_PER_SAMPLE_BASE, lane_count, run_trials_in_lanes, simd_width,
 };
 use crate::sim::{ForcingTable, TrialShift, run_trial};
-use crate::sweep::{Plan, run_specs_fast};
+use crate::sweep::{Plan, run_specs_shared};
 
 /// Median of `values` (sorted in place). Cost: O(n log n).
 pub fn median(values: &mut [f64]) -> f64 {
@@ -118,15 +116,8 @@ pub fn sweep_seconds(plan: &Plan, threads: usize, repeats: usize) -> f64 {
         .map(|i| plan.session(i).expect("validated plan"))
         .collect();
     let lanes = lane_count();
-    let chunk = (specs.len() / (threads * 4)).max(lanes * 8).max(1);
     time_median(repeats, || {
-        pool.install(|| {
-            let outcomes: Vec<_> = specs
-                .par_chunks(chunk)
-                .flat_map_iter(|c| run_specs_fast(c, plan.seed, lanes))
-                .collect();
-            std::hint::black_box(outcomes);
-        })
+        pool.install(|| std::hint::black_box(run_specs_shared(&specs, plan.seed, lanes, threads)));
     })
 }
 

@@ -589,34 +589,66 @@ fn finish_trial<const L: usize, S: FnMut(usize) -> TrialShift + Clone>(
     None
 }
 
-/// Runs every job on `L` lanes, all jobs having `samples` samples per
-/// trial. Returns outcomes in job order, identical to [`run_session`]'s.
+/// Runs jobs pulled from `queue` (index, job) on `L` lanes until it is
+/// empty; every job has `samples` samples per trial and at most
+/// `obstacles` obstacles. Returns (index, outcome) in completion order,
+/// each outcome identical to [`run_session`]'s.
 #[inline(always)]
-fn run_lanes<const L: usize, S: FnMut(usize) -> TrialShift + Clone>(
-    jobs: Vec<LaneJob<'_, S>>,
+fn run_lanes<'a, const L: usize, S: FnMut(usize) -> TrialShift + Clone>(
+    mut queue: impl Iterator<Item = (usize, LaneJob<'a, S>)>,
     samples: usize,
-) -> Vec<SessionOutcome> {
-    let obstacles = jobs
-        .iter()
-        .map(|j| j.scenario.obstacles.len())
-        .max()
-        .unwrap_or(0);
-    let mut outcomes: Vec<Option<SessionOutcome>> = (0..jobs.len()).map(|_| None).collect();
+    obstacles: usize,
+) -> Vec<(usize, SessionOutcome)> {
+    let mut outcomes = Vec::new();
     let mut engine = Engine::<L>::new(samples, obstacles);
-    let mut queue = jobs.into_iter().enumerate();
-    let mut slots: Vec<Option<Slot<'_, S>>> =
+    let mut slots: Vec<Option<Slot<'a, S>>> =
         (0..L).map(|l| fill(&mut engine, &mut queue, l)).collect();
     while slots.iter().any(Option::is_some) {
         let summary = engine.run_trial();
         for (l, entry) in slots.iter_mut().enumerate() {
             let Some(slot) = entry else { continue };
             if let Some(outcome) = finish_trial(&mut engine, &summary, slot, l) {
-                outcomes[slot.index] = Some(outcome);
+                outcomes.push((slot.index, outcome));
                 *entry = fill(&mut engine, &mut queue, l);
             }
         }
     }
-    outcomes.into_iter().flatten().collect()
+    outcomes
+}
+
+/// [`run_lanes`] on the widest lanes this CPU (and `lanes`) allows.
+fn dispatch<'a, S: FnMut(usize) -> TrialShift + Clone>(
+    queue: impl Iterator<Item = (usize, LaneJob<'a, S>)>,
+    lanes: usize,
+    samples: usize,
+    obstacles: usize,
+) -> Vec<(usize, SessionOutcome)> {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if lanes >= 16 && std::arch::is_x86_feature_detected!("avx512f") {
+            // SAFETY: the CPU supports AVX-512F (checked above).
+            return unsafe { run_avx512(queue, samples, obstacles) };
+        }
+        if lanes >= 8 && std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU supports AVX2 (checked above).
+            return unsafe { run_avx2(queue, samples, obstacles) };
+        }
+    }
+    run_lanes::<4, S>(queue, samples, obstacles)
+}
+
+/// Runs the jobs that `next` hands out — typically a queue shared by
+/// several threads, each calling this with its own engine, so every lane
+/// stays busy until the queue is empty — and returns (index, outcome) in
+/// completion order. All jobs must have `samples` samples per trial and at
+/// most `obstacles` obstacles.
+pub fn run_pulled_with_lanes<'a, S: FnMut(usize) -> TrialShift + Clone>(
+    next: impl FnMut() -> Option<(usize, LaneJob<'a, S>)>,
+    lanes: usize,
+    samples: usize,
+    obstacles: usize,
+) -> Vec<(usize, SessionOutcome)> {
+    dispatch(std::iter::from_fn(next), lanes, samples, obstacles)
 }
 
 /// f64 values per SIMD register on this CPU: 8 (AVX-512F), 4 (AVX2) or 2 (SSE2).
@@ -642,20 +674,22 @@ pub fn lane_count() -> usize {
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f")]
-fn run_avx512<S: FnMut(usize) -> TrialShift + Clone>(
-    jobs: Vec<LaneJob<'_, S>>,
+fn run_avx512<'a, S: FnMut(usize) -> TrialShift + Clone>(
+    queue: impl Iterator<Item = (usize, LaneJob<'a, S>)>,
     samples: usize,
-) -> Vec<SessionOutcome> {
-    run_lanes::<16, S>(jobs, samples)
+    obstacles: usize,
+) -> Vec<(usize, SessionOutcome)> {
+    run_lanes::<16, S>(queue, samples, obstacles)
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-fn run_avx2<S: FnMut(usize) -> TrialShift + Clone>(
-    jobs: Vec<LaneJob<'_, S>>,
+fn run_avx2<'a, S: FnMut(usize) -> TrialShift + Clone>(
+    queue: impl Iterator<Item = (usize, LaneJob<'a, S>)>,
     samples: usize,
-) -> Vec<SessionOutcome> {
-    run_lanes::<8, S>(jobs, samples)
+    obstacles: usize,
+) -> Vec<(usize, SessionOutcome)> {
+    run_lanes::<8, S>(queue, samples, obstacles)
 }
 
 /// Runs `jobs` on the fast path with `lanes` lanes (16 with AVX-512F, 8
@@ -708,18 +742,17 @@ pub fn run_sessions_with_lanes<S: FnMut(usize) -> TrialShift + Clone>(
         }
         return results.into_iter().flatten().collect();
     }
-    #[cfg(target_arch = "x86_64")]
-    {
-        if lanes >= 16 && std::arch::is_x86_feature_detected!("avx512f") {
-            // SAFETY: the CPU supports AVX-512F (checked above).
-            return unsafe { run_avx512(jobs, samples) };
-        }
-        if lanes >= 8 && std::arch::is_x86_feature_detected!("avx2") {
-            // SAFETY: the CPU supports AVX2 (checked above).
-            return unsafe { run_avx2(jobs, samples) };
-        }
+    let obstacles = jobs
+        .iter()
+        .map(|j| j.scenario.obstacles.len())
+        .max()
+        .unwrap_or(0);
+    let count = jobs.len();
+    let mut outcomes: Vec<Option<SessionOutcome>> = (0..count).map(|_| None).collect();
+    for (index, outcome) in dispatch(jobs.into_iter().enumerate(), lanes, samples, obstacles) {
+        outcomes[index] = Some(outcome);
     }
-    run_lanes::<4, S>(jobs, samples)
+    outcomes.into_iter().flatten().collect()
 }
 
 /// [`run_sessions_with_lanes`] with this CPU's [`lane_count`].

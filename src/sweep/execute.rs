@@ -19,7 +19,7 @@ use rayon::prelude::*;
 use serde_json::Value;
 
 use super::summary::{SummaryAccumulator, value_column};
-use super::{Plan, SessionSpec, run_specs_fast};
+use super::{Plan, SessionSpec, run_specs_shared};
 use crate::run::{Provenance, RunError};
 use crate::sim::{AgentStatus, DIMENSIONS, SessionOutcome};
 use crate::tables::{SessionRows, TableError, TrialRows, read_parquet, write_parquet};
@@ -288,13 +288,6 @@ impl Progress {
     }
 }
 
-/// Sessions per rayon task: large enough that scheduling is invisible and
-/// the lanes stay full (≥ 16 sessions per lane), small enough that every
-/// thread gets several tasks per block.
-fn chunk_size(sessions: usize, threads: usize, lanes: usize) -> usize {
-    (sessions / (threads.max(1) * 4)).max(lanes * 16).max(1)
-}
-
 /// The swept columns of one block: per grid axis, random axis and session
 /// shift coordinate, one value per row; `rows_per_session[k]` rows for the
 /// k-th session (agent rows are P then Q, as in the tables).
@@ -552,27 +545,21 @@ pub fn run_sweep(
         }
         let range = folder.range(k);
         let results = pool.install(|| {
-            let indices: Vec<u64> = range.clone().collect();
-            let chunk = chunk_size(indices.len(), pool.current_num_threads(), lanes);
-            indices
-                .par_chunks(chunk)
-                .map(|chunk| {
-                    let specs = chunk
-                        .iter()
-                        .map(|&i| plan.session(i))
-                        .collect::<Result<Vec<_>, _>>()?;
-                    let outcomes = if options.reference_path {
-                        specs.iter().map(|s| s.run(plan.seed)).collect()
-                    } else {
-                        run_specs_fast(&specs, plan.seed, lanes)
-                    };
-                    for outcome in &outcomes {
-                        progress.record(outcome);
-                    }
-                    Ok(specs.into_iter().zip(outcomes).collect::<Vec<_>>())
-                })
-                .collect::<Result<Vec<_>, crate::manifest::ManifestError>>()
-                .map(|chunks| chunks.into_iter().flatten().collect::<Vec<_>>())
+            let specs = range
+                .clone()
+                .map(|i| plan.session(i))
+                .collect::<Result<Vec<_>, _>>()?;
+            let outcomes = if options.reference_path {
+                specs.par_iter().map(|s| s.run(plan.seed)).collect()
+            } else {
+                run_specs_shared(&specs, plan.seed, lanes, pool.current_num_threads())
+            };
+            for outcome in &outcomes {
+                progress.record(outcome);
+            }
+            Ok::<_, crate::manifest::ManifestError>(
+                specs.into_iter().zip(outcomes).collect::<Vec<_>>(),
+            )
         });
         let results = match results {
             Ok(r) => r,

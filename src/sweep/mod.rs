@@ -445,6 +445,64 @@ impl SessionSpec {
     }
 }
 
+/// Runs `specs` on `threads` lane engines (one per rayon task) that pull
+/// sessions from one shared queue, so every lane of every thread stays busy
+/// until the queue is empty; returns outcomes in spec order, identical to
+/// [`SessionSpec::run`]'s. Falls back to per-thread chunks when the specs
+/// differ in trial length. Call inside the thread pool to use.
+pub fn run_specs_shared(
+    specs: &[SessionSpec],
+    master_seed: u64,
+    lanes: usize,
+    threads: usize,
+) -> Vec<SessionOutcome> {
+    use std::sync::atomic::{AtomicUsize, Ordering};
+    let Some(first) = specs.first() else {
+        return Vec::new();
+    };
+    let samples = first.experiment.scenario.parameters.trial_samples;
+    if specs
+        .iter()
+        .any(|s| s.experiment.scenario.parameters.trial_samples != samples)
+    {
+        let chunk = specs.len().div_ceil(threads.max(1)).max(1);
+        return specs
+            .par_chunks(chunk)
+            .flat_map_iter(|c| run_specs_fast(c, master_seed, lanes))
+            .collect();
+    }
+    let obstacles = specs
+        .iter()
+        .map(|s| s.experiment.scenario.obstacles.len())
+        .max()
+        .unwrap_or(0);
+    let next = AtomicUsize::new(0);
+    let parts: Vec<Vec<(usize, SessionOutcome)>> = (0..threads.max(1))
+        .into_par_iter()
+        .map(|_| {
+            let pull = || {
+                let k = next.fetch_add(1, Ordering::Relaxed);
+                let spec = specs.get(k)?;
+                let mut shifts = spec.shifts(master_seed);
+                Some((
+                    k,
+                    LaneJob {
+                        scenario: &spec.experiment.scenario,
+                        forcing: &spec.forcing,
+                        shifts: move |_trial: usize| shifts.next_shift(),
+                    },
+                ))
+            };
+            crate::sim::lanes::run_pulled_with_lanes(pull, lanes, samples, obstacles)
+        })
+        .collect();
+    let mut outcomes: Vec<Option<SessionOutcome>> = (0..specs.len()).map(|_| None).collect();
+    for (k, outcome) in parts.into_iter().flatten() {
+        outcomes[k] = Some(outcome);
+    }
+    outcomes.into_iter().flatten().collect()
+}
+
 /// Runs `specs` on the fast SIMD-lane path ([`crate::sim::lanes`]) and
 /// returns their outcomes in order, identical to [`SessionSpec::run`]'s.
 pub fn run_specs_fast(
