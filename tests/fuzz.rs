@@ -5,14 +5,11 @@
 
 use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicUsize, Ordering};
 
 use proptest::prelude::*;
 use serde_json::{Value, json};
 
 use idmp::sweep::plan_from_text;
-
-static CASES: AtomicUsize = AtomicUsize::new(0);
 
 fn fig3d_text() -> String {
     std::fs::read_to_string(
@@ -24,7 +21,6 @@ fn fig3d_text() -> String {
 /// Plans `text` (never runs it); panics of the planner fail the test. On
 /// error, the field must be named.
 fn check(text: &str) -> Result<(), String> {
-    CASES.fetch_add(1, Ordering::Relaxed);
     let outcome = catch_unwind(AssertUnwindSafe(|| {
         plan_from_text(Path::new("fuzz.json"), text)
     }));
@@ -50,7 +46,6 @@ fn every_truncation_is_rejected_with_a_position() {
     for end in (0..text.len()).filter(|&i| text.is_char_boundary(i)) {
         let prefix = &text[..end];
         let result = plan_from_text(Path::new("cut.json"), prefix);
-        CASES.fetch_add(1, Ordering::Relaxed);
         let error = result.expect_err("a truncated manifest must not plan");
         assert!(
             error.reason.contains("line") || end == 0,
@@ -167,13 +162,4 @@ fn sizes_that_would_not_fit_are_refused_with_an_estimate() {
     ]);
     let e = plan_from_text(Path::new("long.json"), &long.to_string()).unwrap_err();
     assert!(e.reason.contains("GiB"), "{e}");
-}
-
-#[test]
-fn zz_report_the_number_of_cases() {
-    // Runs last in name order when single-threaded; informative only.
-    eprintln!(
-        "bad-input cases planned so far in this binary: {}",
-        CASES.load(Ordering::Relaxed)
-    );
 }

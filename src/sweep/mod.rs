@@ -794,11 +794,6 @@ impl Plan {
         self.cell_count() as u64 * self.replicates as u64
     }
 
-    /// True when the manifest had a `sweep` section with any axis or replicate.
-    pub fn is_trivial(&self) -> bool {
-        self.sessions() == 1 && self.random.is_empty()
-    }
-
     /// The grid values of `cell`, one per grid axis (first axis slowest).
     pub fn cell_values(&self, cell: usize) -> Vec<&Value> {
         let mut rest = cell;
