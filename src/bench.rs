@@ -1,17 +1,17 @@
 //! `idmp bench`: the figures of the performance issue, measured here:
-//! ns per coupled sample on one core (reference and SIMD-lane paths),
-//! floating-point operations per sample (counted in [`crate::sim::lanes`]),
+//! ns per coupled sample on one core (one lane and the widest lanes),
+//! floating-point operations per sample (counted in [`crate::sim::kernel`]),
 //! GFLOP/s against the CPU's peak, the 1 → all cores speed-up on the fig3d
 //! sweep, and peak memory. Medians of repeated runs.
 
 use std::time::Instant;
 
 use crate::manifest::Experiment;
-use crate::sim::lanes::{
-    FLOPS_PER_OBSTACLE, FLOPS_PER_SAMPLE_BASE, lane_count, run_trials_in_lanes, simd_width,
+use crate::sim::{
+    FLOPS_PER_OBSTACLE, FLOPS_PER_SAMPLE_BASE, ForcingTable, LaneWidth, Repeated, Runner, Scenario,
+    TrialShift,
 };
-use crate::sim::{ForcingTable, TrialShift, run_trial};
-use crate::sweep::{Plan, run_specs_shared};
+use crate::sweep::{Plan, run_specs};
 
 /// Median of `values` (sorted in place). Cost: O(n log n).
 pub fn median(values: &mut [f64]) -> f64 {
@@ -31,43 +31,30 @@ pub fn time_median(repeats: usize, mut work: impl FnMut()) -> f64 {
     median(&mut times)
 }
 
-/// ns per coupled sample of the scalar reference path on one core.
-pub fn reference_ns_per_sample(experiment: &Experiment, repeats: usize) -> f64 {
-    let s = &experiment.scenario;
-    let forcing = ForcingTable::new(&s.parameters, &s.kernels, &s.agents);
-    let trials = 20;
+/// ns per coupled sample on one core with kernel instances of `width`
+/// lanes: `width.lanes()` sessions of `experiment`'s scenario, each run for
+/// exactly 20 trials (convergence is switched off), through the one entry
+/// point [`Runner`].
+pub fn ns_per_sample(experiment: &Experiment, width: LaneWidth, repeats: usize) -> f64 {
+    const TRIALS: usize = 20;
+    let scenario = Scenario {
+        max_learning_trials: TRIALS - 1,
+        convergence_window: usize::MAX,
+        ..experiment.scenario.clone()
+    };
+    let forcing = ForcingTable::new(&scenario.parameters, &scenario.kernels, &scenario.agents);
+    let source = Repeated {
+        scenario: &scenario,
+        forcing: &forcing,
+        count: width.lanes(),
+        shifts: |_| |_| TrialShift::default(),
+    };
+    let runner = Runner { width, threads: 1 };
     let seconds = time_median(repeats, || {
-        for t in 0..trials {
-            let record = run_trial(
-                s,
-                &forcing,
-                [[0.1; 3]; 2],
-                &TrialShift::default(),
-                t,
-                true,
-                &mut (),
-            );
-            std::hint::black_box(record.ok());
-        }
+        std::hint::black_box(runner.run(&source));
     });
-    seconds * 1e9 / (trials * s.parameters.trial_samples) as f64
-}
-
-/// ns per coupled sample of the lane path on one core, and the lane count.
-pub fn lanes_ns_per_sample(experiment: &Experiment, repeats: usize) -> (f64, usize) {
-    let s = &experiment.scenario;
-    let forcing = ForcingTable::new(&s.parameters, &s.kernels, &s.agents);
-    let trials = 20;
-    let mut lanes = lane_count();
-    let seconds = time_median(repeats, || {
-        let (checksum, used) = run_trials_in_lanes(s, &forcing, lane_count(), trials);
-        lanes = used;
-        std::hint::black_box(checksum);
-    });
-    (
-        seconds * 1e9 / (trials * s.parameters.trial_samples * lanes) as f64,
-        lanes,
-    )
+    let samples = TRIALS * scenario.parameters.trial_samples * width.lanes();
+    seconds * 1e9 / samples as f64
 }
 
 /// Floating-point operations per coupled sample with `obstacles` obstacles.
@@ -102,7 +89,7 @@ pub fn cpu_model() -> String {
 /// Peak double-precision FLOP per cycle per core: two FMA units × the
 /// SIMD width × 2 (a fused multiply-add counts as two).
 pub fn peak_flops_per_cycle() -> f64 {
-    2.0 * simd_width() as f64 * 2.0
+    2.0 * LaneWidth::simd_width() as f64 * 2.0
 }
 
 /// Wall seconds to simulate every session of `plan` (no I/O) on `threads`
@@ -115,9 +102,9 @@ pub fn sweep_seconds(plan: &Plan, threads: usize, repeats: usize) -> f64 {
     let specs: Vec<_> = (0..plan.sessions())
         .map(|i| plan.session(i).expect("validated plan"))
         .collect();
-    let lanes = lane_count();
+    let runner = Runner::widest(threads);
     time_median(repeats, || {
-        pool.install(|| std::hint::black_box(run_specs_shared(&specs, plan.seed, lanes, threads)));
+        pool.install(|| std::hint::black_box(run_specs(&specs, plan.seed, &runner)));
     })
 }
 

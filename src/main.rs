@@ -512,19 +512,21 @@ fn print_bench(experiment: &Path, sweep: &Path, repeats: usize) -> Result<()> {
             "release"
         }
     );
-    let reference = reference_ns_per_sample(&experiment, repeats);
-    let (fast, lanes) = lanes_ns_per_sample(&experiment, repeats);
+    let reference = ns_per_sample(&experiment, idmp::sim::LaneWidth::One, repeats);
+    let width = idmp::sim::LaneWidth::detect();
+    let fast = ns_per_sample(&experiment, width, repeats);
+    let lanes = width.lanes();
     let flops = flops_per_sample(obstacles);
     println!(
         "coupled sample ({}, 3D, {obstacles} obstacles), one core, median of {repeats}:",
         experiment.name
     );
     println!(
-        "  scalar reference path: {reference:8.2} ns per coupled sample, {:8.2} us per 1000-sample trial",
+        "  one lane (L = 1):      {reference:8.2} ns per coupled sample, {:8.2} us per 1000-sample trial",
         reference,
     );
     println!(
-        "  SIMD lanes ({lanes} f64):   {fast:8.2} ns per coupled sample, {:8.2} us per 1000-sample trial ({:.1}x faster)",
+        "  SIMD lanes (L = {lanes}):   {fast:8.2} ns per coupled sample, {:8.2} us per 1000-sample trial ({:.1}x faster)",
         fast,
         reference / fast
     );
@@ -597,7 +599,8 @@ fn print_plan(manifest: &Path, threads: Option<usize>) -> Result<()> {
     }
     // Estimate from one lane-full of sessions spread over the plan, run here
     // on the fast path on one thread (as a sweep runs them).
-    let lanes = idmp::sim::lanes::lane_count() as u64;
+    let runner = idmp::sim::Runner::widest(1);
+    let lanes = runner.width.lanes() as u64;
     let probes: Vec<u64> = (0..lanes)
         .map(|k| k * plan.sessions() / lanes)
         .collect::<std::collections::BTreeSet<_>>()
@@ -608,7 +611,7 @@ fn print_plan(manifest: &Path, threads: Option<usize>) -> Result<()> {
         .map(|&i| plan.session(i))
         .collect::<Result<Vec<_>, _>>()?;
     let started = std::time::Instant::now();
-    let outcomes = idmp::sweep::run_specs_fast(&specs, plan.seed, lanes as usize);
+    let outcomes = idmp::sweep::run_specs(&specs, plan.seed, &runner);
     let trials: usize = outcomes.iter().map(|o| o.trials.len()).sum();
     let per_session = started.elapsed().as_secs_f64() / probes.len() as f64;
     let threads = threads.unwrap_or_else(|| {

@@ -4,7 +4,8 @@
 
 use nalgebra::{Complex, DMatrix};
 
-use crate::sim::{Parameters, Vector3, spring_force};
+use crate::sim::Vector3;
+use crate::sim::equations::{dmp_acceleration, spring_force};
 
 /// The parameters of Appendix A: equal masses m, f = 0, r = g, goals on the
 /// y axis at ±a/2.
@@ -128,16 +129,14 @@ impl StabilityReport {
 /// simulation's own spring (Eq. 8): state `[y_P, z_P, y_Q, z_Q]` (12 values),
 /// f = 0, r = g, no sensors.
 pub fn vector_field(input: &StabilityInput, state: &[f64]) -> Vec<f64> {
-    let parameters = Parameters {
-        alpha: input.alpha,
-        beta: input.beta,
-        spring_constant: input.spring_constant,
-        rest_length: input.rest_length,
-        ..Parameters::default()
-    };
     let goals = goals(input);
     let position = |j: usize| -> Vector3 { std::array::from_fn(|i| state[6 * j + i]) };
-    let force_p = spring_force(&parameters, &position(0), &position(1));
+    let force_p = spring_force(
+        input.spring_constant,
+        input.rest_length,
+        position(0),
+        position(1),
+    );
     let mut rate = vec![0.0; 12];
     for j in 0..2 {
         let sign = if j == 0 { 1.0 } else { -1.0 };
@@ -145,8 +144,8 @@ pub fn vector_field(input: &StabilityInput, state: &[f64]) -> Vec<f64> {
             let y = state[6 * j + i];
             let z = state[6 * j + 3 + i];
             rate[6 * j + i] = z;
-            rate[6 * j + 3 + i] =
-                input.alpha * (input.beta * (goals[j][i] - y) - z) + sign * force_p[i] / input.mass;
+            rate[6 * j + 3 + i] = dmp_acceleration(input.alpha, input.beta, goals[j][i], y, z, 0.0)
+                + sign * force_p[i] / input.mass;
         }
     }
     rate

@@ -242,6 +242,7 @@ pub struct TraceRecorder {
 impl SampleObserver for TraceRecorder {
     fn observe(
         &mut self,
+        _session: usize,
         trial: usize,
         sample: usize,
         before: &CoupledState,

@@ -45,25 +45,28 @@ fn appendix_pair(parameters: Parameters, separation: f64, mass: f64) -> Scenario
     }
 }
 
-/// Runs one trial of `scenario` step by step and returns the final state.
+/// Runs one trial of `scenario` and returns the final state.
 fn run_to_end(scenario: &Scenario) -> CoupledState {
-    let forcing = ForcingTable::new(&scenario.parameters, &scenario.kernels, &scenario.agents);
-    let context = TrialContext {
-        parameters: &scenario.parameters,
-        agents: &scenario.agents,
-        obstacles: &scenario.obstacles,
-        forcing: &forcing,
-        learning_rate: [[0.0; 3]; 2],
-        start: [scenario.agents[0].start, scenario.agents[1].start],
-        goal: [scenario.agents[0].goal, scenario.agents[1].goal],
-    };
-    let mut state = CoupledState {
-        agents: [0, 1].map(|j| AgentState::at_rest(scenario.agents[j].start, [0.0; 3])),
-    };
-    for n in 0..scenario.parameters.trial_samples {
-        state = coupled_step(state, &context, n).0;
+    #[derive(Default)]
+    struct Last(CoupledState);
+    impl SampleObserver for Last {
+        fn observe(
+            &mut self,
+            _: usize,
+            trial: usize,
+            _: usize,
+            _: &CoupledState,
+            after: &CoupledState,
+            _: &[AgentSignals; 2],
+        ) {
+            if trial == 0 {
+                self.0 = *after;
+            }
+        }
     }
-    state
+    let mut last = Last::default();
+    run_session(scenario, |_| TrialShift::default(), &mut last);
+    last.0
 }
 
 fn input_for(parameters: &Parameters, separation: f64, mass: f64) -> StabilityInput {
@@ -162,14 +165,10 @@ fn appendix_a_fp2_is_an_unstable_fixed_point() {
         1.0,
     );
     let forcing = ForcingTable::new(&scenario.parameters, &scenario.kernels, &scenario.agents);
-    let context = TrialContext {
-        parameters: &scenario.parameters,
-        agents: &scenario.agents,
-        obstacles: &[],
-        forcing: &forcing,
-        learning_rate: [[0.0; 3]; 2],
+    let setup = TrialSetup {
         start: [scenario.agents[0].goal, scenario.agents[1].goal],
         goal: [scenario.agents[0].goal, scenario.agents[1].goal],
+        learning_rate: [[0.0; 3]; 2],
     };
     let at_fp2 = CoupledState {
         agents: [
@@ -177,7 +176,7 @@ fn appendix_a_fp2_is_an_unstable_fixed_point() {
             AgentState::at_rest([0.0, -fp2, 0.0], [0.0; 3]),
         ],
     };
-    let (after, _) = coupled_step(at_fp2, &context, 1);
+    let (after, _) = coupled_step(&scenario, &forcing, &setup, at_fp2, 1);
     assert!((after.agents[0].position[1] - fp2).abs() < 1e-12);
     assert!((after.agents[1].position[1] + fp2).abs() < 1e-12);
     let growth = numerical_eigenvalues(&input, &state)
@@ -332,8 +331,11 @@ fn lone_dmp_reaches_its_goal_and_follows_the_quasi_static_path() {
     let position = uncoupled_path_position(&parameters, &kernels, &ramp, n);
     for i in 0..3 {
         let rate = (ramp.goal[i] - ramp.start[i]) / parameters.ramp_samples as f64;
-        let expected = goal_ramp(ramp.start[i], ramp.goal[i], n, parameters.ramp_samples)
-            - rate / parameters.beta;
+        let expected = idmp::sim::equations::goal_ramp(
+            ramp.start[i],
+            ramp.goal[i],
+            idmp::sim::equations::ramp_progress(n, parameters.ramp_samples),
+        ) - rate / parameters.beta;
         assert!(
             (position[i] - expected).abs() < 1e-9,
             "{} vs {expected}",
@@ -387,6 +389,7 @@ struct Recorder {
 impl SampleObserver for Recorder {
     fn observe(
         &mut self,
+        _: usize,
         _: usize,
         _: usize,
         _: &CoupledState,

@@ -3,7 +3,8 @@
 
 use std::path::{Path, PathBuf};
 
-use idmp::sweep::{Plan, SweepOptions, plan_from_text, run_sweep};
+use idmp::sim::Runner;
+use idmp::sweep::{Plan, SweepOptions, plan_from_text, run_specs, run_sweep};
 use idmp::tables::read_parquet;
 use polars::prelude::*;
 use serde_json::{Value, json};
@@ -26,13 +27,23 @@ fn plan(manifest: &Value) -> Plan {
 }
 
 fn run(plan: &Plan, dir: &Path, threads: usize, block_size: usize) -> PathBuf {
-    let out = dir.join(format!("t{threads}-b{block_size}"));
+    run_on_lanes(plan, dir, threads, block_size, None)
+}
+
+fn run_on_lanes(
+    plan: &Plan,
+    dir: &Path,
+    threads: usize,
+    block_size: usize,
+    max_lanes: Option<usize>,
+) -> PathBuf {
+    let out = dir.join(format!("t{threads}-b{block_size}-l{max_lanes:?}"));
     let options = SweepOptions {
         threads: Some(threads),
         force: false,
         block_size,
         progress: false,
-        reference_path: false,
+        max_lanes,
         ..SweepOptions::default()
     };
     run_sweep(plan, &out, &options).unwrap_or_else(|e| panic!("{e}"));
@@ -63,15 +74,17 @@ fn strings(frame: &DataFrame, name: &str) -> Vec<String> {
 }
 
 #[test]
-fn tables_do_not_depend_on_threads_or_blocks() {
+fn tables_do_not_depend_on_threads_blocks_or_lanes() {
     let plan = plan(&small(&[0.2, 0.8], 4));
     let dir = tempfile::tempdir().unwrap();
     let one = run(&plan, dir.path(), 1, 1024);
     let two = run(&plan, dir.path(), 2, 3);
     let three = run(&plan, dir.path(), 3, 1);
+    let single_lane = run_on_lanes(&plan, dir.path(), 2, 5, Some(1));
+    let four_lanes = run_on_lanes(&plan, dir.path(), 1, 7, Some(4));
     for table in ["sessions.parquet", "trials.parquet", "summary.parquet"] {
         let reference = read_parquet(&one.join(table)).unwrap();
-        for other in [&two, &three] {
+        for other in [&two, &three, &single_lane, &four_lanes] {
             let frame = read_parquet(&other.join(table)).unwrap();
             assert!(
                 reference.equals_missing(&frame),
@@ -82,7 +95,9 @@ fn tables_do_not_depend_on_threads_or_blocks() {
     // A session's row depends only on the manifest and its index: rerun
     // session 5 alone and compare.
     let sessions = read_parquet(&one.join("sessions.parquet")).unwrap();
-    let alone = plan.session(5).unwrap().run(plan.seed);
+    let alone = run_specs(&[plan.session(5).unwrap()], plan.seed, &Runner::single())
+        .pop()
+        .unwrap();
     let rows: Vec<usize> = (0..sessions.height())
         .filter(|&r| floats(&sessions, "session")[r] == Some(5.0))
         .collect();

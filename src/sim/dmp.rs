@@ -1,14 +1,8 @@
 //! The modified DMP of Eqs. (1)–(6): goal ramp, canonical system, kernels
 //! and the forcing term f, precomputed per session.
 
+use super::equations::{dmp_acceleration, goal_ramp, integrate, ramp_progress};
 use super::params::{AgentSpec, DIMENSIONS, Kernels, Parameters, Vector3};
-
-/// Eq. (3) integrated: `r(n) = s + (g − s)·min(n/T, 1)`, n counted from 0.
-#[inline]
-pub fn goal_ramp(start: f64, goal: f64, sample: usize, ramp_samples: usize) -> f64 {
-    let progress = (sample as f64 / ramp_samples as f64).min(1.0);
-    start + (goal - start) * progress
-}
 
 /// σ(x)(1 − σ(x)) for the logistic σ, computed without overflow for any x
 /// (it equals `e^{−|x|}/(1 + e^{−|x|})²`, symmetric in x).
@@ -105,11 +99,18 @@ pub fn uncoupled_path_position(
     for (n, &phase) in xi.iter().enumerate() {
         let activations = kernel_activations(kernels, n, parameters.ramp_samples);
         for i in 0..DIMENSIONS {
-            let r = goal_ramp(agent.start[i], agent.goal[i], n, parameters.ramp_samples);
+            let progress = ramp_progress(n, parameters.ramp_samples);
+            let r = goal_ramp(agent.start[i], agent.goal[i], progress);
             let f = forcing_at(parameters, &activations, &agent.weights[i], phase);
-            let acc = parameters.alpha * (parameters.beta * (r - position[i]) - velocity[i]) + f;
-            velocity[i] += acc;
-            position[i] += velocity[i];
+            let acceleration = dmp_acceleration(
+                parameters.alpha,
+                parameters.beta,
+                r,
+                position[i],
+                velocity[i],
+                f,
+            );
+            (position[i], velocity[i]) = integrate(position[i], velocity[i], acceleration);
         }
     }
     position

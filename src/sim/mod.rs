@@ -1,20 +1,31 @@
-//! The pure simulation core: no I/O, no threads, no random numbers. State in,
-//! state out. Equation numbers refer to Kulvicius et al. (2013); readings of
-//! ambiguous equations follow `SPEC.md`.
+//! The pure simulation core: no I/O, no threads of its own beyond the
+//! runner's rayon tasks, no random numbers. State in, state out. Equation
+//! numbers refer to Kulvicius et al. (2013); readings of ambiguous
+//! equations follow docs/model.md.
+//!
+//! - [`equations`]: the recurring equations, each written once;
+//! - [`kernel`]: one coupled sample of L sessions in lanes, and the engine
+//!   that runs a trial of them;
+//! - [`session`]: the one session loop and stopping rule, and [`Runner`],
+//!   the one entry point for running sessions.
 
 pub mod dmp;
-pub mod lanes;
+pub mod equations;
+pub mod kernel;
 pub mod params;
 pub mod session;
-pub mod step;
 
-pub use dmp::{ForcingTable, canonical_phase, goal_ramp, uncoupled_path_position};
+pub use dmp::{ForcingTable, canonical_phase, uncoupled_path_position};
+pub use kernel::{
+    AgentSignals, AgentState, CoupledState, FLOPS_PER_OBSTACLE, FLOPS_PER_SAMPLE_BASE, TrialSetup,
+    coupled_step,
+};
 pub use params::{
     AGENT_NAMES, AgentSpec, Bump, COORDINATE_NAMES, DIMENSIONS, Kernels, Parameters, Scenario,
     Vector3, weights_from_bumps,
 };
 pub use session::{
-    AgentStatus, AgentTrialSummary, ConvergenceTracker, Divergence, SampleObserver, SessionOutcome,
-    StopReason, TrialRecord, TrialShift, run_session, run_trial,
+    AgentStatus, AgentTrialSummary, ConvergenceTracker, Divergence, LaneWidth, Repeated, Runner,
+    SampleObserver, SessionOutcome, SessionProgress, SessionSource, StopReason, TrialRecord,
+    TrialShift, TrialShifts, run_session, trial_setup,
 };
-pub use step::{AgentSignals, AgentState, CoupledState, TrialContext, coupled_step, spring_force};

@@ -1,9 +1,16 @@
 //! Trials and learning sessions (paper Sec. 4.4, SPEC.md §4): a control
 //! trial, learning trials, the convergence criterion and the stop reason.
 
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+use rayon::prelude::*;
+
 use super::dmp::ForcingTable;
+use super::kernel::{
+    AgentSignals, CoupledState, Engine, LaneObserver, LaneSignals, LaneState, LaneSummary,
+    TrialSetup,
+};
 use super::params::{DIMENSIONS, Scenario, Vector3};
-use super::step::{AgentSignals, AgentState, CoupledState, TrialContext, coupled_step};
 
 /// Shifts of start and goal applied to one trial, per agent (cm). The core
 /// draws nothing: the caller supplies them (SPEC.md §5 fig3d jitter).
@@ -50,106 +57,6 @@ pub struct Divergence {
     pub trial: usize,
     /// Sample index within the trial.
     pub sample: usize,
-}
-
-/// Receives every sample of every trial (for traces). `before` holds the
-/// positions the sensors saw; `after` the filters and ρ after the update.
-pub trait SampleObserver {
-    /// Called once per sample, after the step.
-    fn observe(
-        &mut self,
-        trial: usize,
-        sample: usize,
-        before: &CoupledState,
-        after: &CoupledState,
-        signals: &[AgentSignals; 2],
-    );
-}
-
-/// Observes nothing.
-impl SampleObserver for () {
-    fn observe(
-        &mut self,
-        _: usize,
-        _: usize,
-        _: &CoupledState,
-        _: &CoupledState,
-        _: &[AgentSignals; 2],
-    ) {
-    }
-}
-
-/// Runs one trial of `scenario.parameters.trial_samples` samples from rest
-/// at the shifted starts, with ρ starting at `interaction_weight`. `learning`
-/// false is the control trial (μ = 0). Stops at the first sample whose
-/// state is not finite. Cost: O(samples · obstacles).
-pub fn run_trial(
-    scenario: &Scenario,
-    forcing: &ForcingTable,
-    interaction_weight: [Vector3; 2],
-    shift: &TrialShift,
-    trial: usize,
-    learning: bool,
-    observer: &mut impl SampleObserver,
-) -> Result<TrialRecord, Divergence> {
-    let shifted =
-        |base: Vector3, by: Vector3| -> Vector3 { std::array::from_fn(|i| base[i] + by[i]) };
-    let start = [0, 1].map(|j| shifted(scenario.agents[j].start, shift.start[j]));
-    let goal = [0, 1].map(|j| shifted(scenario.agents[j].goal, shift.goal[j]));
-    let learning_rate = [0, 1].map(|j| {
-        if learning {
-            scenario.agents[j].learning_rate
-        } else {
-            [0.0; DIMENSIONS]
-        }
-    });
-    let context = TrialContext {
-        parameters: &scenario.parameters,
-        agents: &scenario.agents,
-        obstacles: &scenario.obstacles,
-        forcing,
-        learning_rate,
-        start,
-        goal,
-    };
-    let mut state = CoupledState {
-        agents: [0, 1].map(|j| AgentState::at_rest(start[j], interaction_weight[j])),
-    };
-    let mut summary = [AgentTrialSummary {
-        weights_changed: false,
-        peak_force: 0.0,
-        touch_samples: 0,
-        min_obstacle_distance: f64::INFINITY,
-        max_abs_displacement: 0.0,
-        interaction_weight: [0.0; DIMENSIONS],
-    }; 2];
-    for sample in 0..scenario.parameters.trial_samples {
-        let (next, signals) = coupled_step(state, &context, sample);
-        if !(next.agents[0].is_finite() && next.agents[1].is_finite()) {
-            return Err(Divergence { trial, sample });
-        }
-        observer.observe(trial, sample, &state, &next, &signals);
-        for (out, s) in summary.iter_mut().zip(&signals) {
-            let force = s.spring_force.iter().map(|v| v * v).sum::<f64>().sqrt();
-            out.peak_force = out.peak_force.max(force);
-            out.touch_samples += u32::from(s.touch);
-            out.min_obstacle_distance = out.min_obstacle_distance.min(s.obstacle_distance);
-            let displacement = s
-                .raw_displacement
-                .iter()
-                .fold(0.0f64, |m, v| m.max(v.abs()));
-            out.max_abs_displacement = out.max_abs_displacement.max(displacement);
-            out.weights_changed |= s.weights_changed;
-        }
-        state = next;
-    }
-    for (out, agent) in summary.iter_mut().zip(&state.agents) {
-        out.interaction_weight = agent.interaction_weight;
-    }
-    Ok(TrialRecord {
-        trial,
-        agents: summary,
-    })
 }
 
 /// Why a session stopped (an outcome, not an error).
@@ -270,54 +177,631 @@ impl SessionOutcome {
     }
 }
 
-/// Runs a learning session (SPEC.md §4): control trial 0, then learning
-/// trials until both agents have converged or `max_learning_trials` is
-/// reached. `shift_for(trial)` is called once before every trial, the
-/// control trial too. ρ starts at 0 and carries over between trials.
-/// Cost: O(trials · samples · obstacles) time, O(trials) memory.
-pub fn run_session(
-    scenario: &Scenario,
-    mut shift_for: impl FnMut(usize) -> TrialShift,
-    observer: &mut impl SampleObserver,
-) -> SessionOutcome {
-    let forcing = ForcingTable::new(&scenario.parameters, &scenario.kernels, &scenario.agents);
-    let mut trackers = [ConvergenceTracker::new(scenario.convergence_window); 2];
-    let mut weights = [[0.0; DIMENSIONS]; 2];
-    let mut trials = Vec::new();
-    let mut trial = 0;
-    let stop = loop {
-        let shift = shift_for(trial);
-        let record = match run_trial(
-            scenario,
-            &forcing,
-            weights,
-            &shift,
-            trial,
-            trial > 0,
-            observer,
-        ) {
-            Ok(record) => record,
-            Err(divergence) => break StopReason::Diverged(divergence),
-        };
-        weights = record.agents.map(|a| a.interaction_weight);
+/// The trial a session runs next, from its scenario and the trial's shift:
+/// shifted starts and goals, μ from the scenario when `learning` (0 in the
+/// control trial).
+pub fn trial_setup(scenario: &Scenario, shift: &TrialShift, learning: bool) -> TrialSetup {
+    let shifted =
+        |base: Vector3, by: Vector3| -> Vector3 { std::array::from_fn(|i| base[i] + by[i]) };
+    TrialSetup {
+        start: std::array::from_fn(|j| shifted(scenario.agents[j].start, shift.start[j])),
+        goal: std::array::from_fn(|j| shifted(scenario.agents[j].goal, shift.goal[j])),
+        learning_rate: std::array::from_fn(|j| {
+            if learning {
+                scenario.agents[j].learning_rate
+            } else {
+                [0.0; DIMENSIONS]
+            }
+        }),
+    }
+}
+
+/// One session's bookkeeping and the one stopping rule (SPEC §4): trial 0
+/// is the control trial, then learning trials until both agents have
+/// converged or `max_learning_trials` is reached.
+#[derive(Clone, Debug)]
+pub struct SessionProgress {
+    trackers: [ConvergenceTracker; 2],
+    trials: Vec<TrialRecord>,
+    max_learning_trials: usize,
+}
+
+impl SessionProgress {
+    /// A session of `scenario` before its control trial.
+    pub fn new(scenario: &Scenario) -> Self {
+        Self {
+            trackers: [ConvergenceTracker::new(scenario.convergence_window); 2],
+            trials: Vec::with_capacity(32),
+            max_learning_trials: scenario.max_learning_trials,
+        }
+    }
+
+    /// Index of the next trial (0 = control).
+    pub fn next_trial(&self) -> usize {
+        self.trials.len()
+    }
+
+    /// Books the trial just finished; `Some` once the session is over.
+    pub fn book(&mut self, record: TrialRecord) -> Option<StopReason> {
+        let trial = record.trial;
         if trial > 0 {
-            for (tracker, agent) in trackers.iter_mut().zip(&record.agents) {
+            for (tracker, agent) in self.trackers.iter_mut().zip(&record.agents) {
                 tracker.record(trial, agent.weights_changed);
             }
         }
-        trials.push(record);
-        if trackers.iter().all(|t| t.trials_to_learn().is_some()) {
-            break StopReason::Converged;
+        self.trials.push(record);
+        if self.trackers.iter().all(|t| t.trials_to_learn().is_some()) {
+            Some(StopReason::Converged)
+        } else if trial >= self.max_learning_trials {
+            Some(StopReason::MaxTrials)
+        } else {
+            None
         }
-        if trial >= scenario.max_learning_trials {
-            break StopReason::MaxTrials;
+    }
+
+    /// The outcome, stopped for `stop`.
+    pub fn finish(self, stop: StopReason) -> SessionOutcome {
+        SessionOutcome {
+            stop,
+            trials: self.trials,
+            trials_to_learn: self.trackers.map(|t| t.trials_to_learn()),
         }
-        trial += 1;
+    }
+}
+
+/// Receives every sample of every trial of every session (for traces).
+/// `before` holds the positions the sensors saw; `after` the filters and ρ
+/// after the update. Samples from the first non-finite one on are not
+/// passed in.
+pub trait SampleObserver {
+    /// False for an observer that observes nothing: the kernel then
+    /// computes no signals and makes no call.
+    const ACTIVE: bool = true;
+    /// Called once per sample, after the step.
+    fn observe(
+        &mut self,
+        session: usize,
+        trial: usize,
+        sample: usize,
+        before: &CoupledState,
+        after: &CoupledState,
+        signals: &[AgentSignals; 2],
+    );
+}
+
+/// Observes nothing, at no cost.
+impl SampleObserver for () {
+    const ACTIVE: bool = false;
+    fn observe(
+        &mut self,
+        _: usize,
+        _: usize,
+        _: usize,
+        _: &CoupledState,
+        _: &CoupledState,
+        _: &[AgentSignals; 2],
+    ) {
+    }
+}
+
+/// One session's start and goal shifts, trial by trial (called once before
+/// every trial, the control trial too, in order). Any
+/// `FnMut(trial) -> TrialShift` is one.
+pub trait TrialShifts {
+    /// The shift of `trial`.
+    fn shift(&mut self, trial: usize) -> TrialShift;
+}
+
+impl<F: FnMut(usize) -> TrialShift> TrialShifts for F {
+    fn shift(&mut self, trial: usize) -> TrialShift {
+        self(trial)
+    }
+}
+
+/// The sessions to run: session k's scenario, its forcing table (Eq. 5) and
+/// its per-trial shifts (called once before every trial, the control trial
+/// too). The core draws nothing: shifts come from the caller.
+pub trait SessionSource {
+    /// The source of one session's shifts.
+    type Shifts: TrialShifts;
+    /// Number of sessions.
+    fn len(&self) -> usize;
+    /// True when there are none.
+    fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+    /// Session `k`'s scenario.
+    fn scenario(&self, k: usize) -> &Scenario;
+    /// Session `k`'s forcing table.
+    fn forcing(&self, k: usize) -> &ForcingTable;
+    /// Session `k`'s shifts, from its first trial.
+    fn shifts(&self, k: usize) -> Self::Shifts;
+}
+
+/// `count` sessions of one scenario; session k's shifts are `shifts(k)`.
+pub struct Repeated<'a, M> {
+    /// The scenario.
+    pub scenario: &'a Scenario,
+    /// Its forcing table.
+    pub forcing: &'a ForcingTable,
+    /// Number of sessions.
+    pub count: usize,
+    /// Session k → its shift source.
+    pub shifts: M,
+}
+
+impl<M, S> SessionSource for Repeated<'_, M>
+where
+    M: Fn(usize) -> S,
+    S: TrialShifts,
+{
+    type Shifts = S;
+    fn len(&self) -> usize {
+        self.count
+    }
+    fn scenario(&self, _: usize) -> &Scenario {
+        self.scenario
+    }
+    fn forcing(&self, _: usize) -> &ForcingTable {
+        self.forcing
+    }
+    fn shifts(&self, k: usize) -> S {
+        (self.shifts)(k)
+    }
+}
+
+/// Lanes per kernel instance: 1 (the single-experiment path) or two SIMD
+/// registers' worth of f64 (4 with SSE2, 8 with AVX2, 16 with AVX-512F), so
+/// two independent dependency chains hide the latency of sqrt and division.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
+pub enum LaneWidth {
+    /// One session at a time.
+    One,
+    /// SSE2.
+    Four,
+    /// AVX2.
+    Eight,
+    /// AVX-512F.
+    Sixteen,
+}
+
+impl LaneWidth {
+    /// The widest this CPU runs, detected once per process.
+    pub fn detect() -> Self {
+        static DETECTED: std::sync::OnceLock<LaneWidth> = std::sync::OnceLock::new();
+        *DETECTED.get_or_init(|| {
+            #[cfg(target_arch = "x86_64")]
+            {
+                if std::arch::is_x86_feature_detected!("avx512f") {
+                    return LaneWidth::Sixteen;
+                }
+                if std::arch::is_x86_feature_detected!("avx2") {
+                    return LaneWidth::Eight;
+                }
+            }
+            LaneWidth::Four
+        })
+    }
+
+    /// The widest this CPU runs with at most `lanes` lanes (at least one).
+    pub fn at_most(lanes: usize) -> Self {
+        [Self::Sixteen, Self::Eight, Self::Four]
+            .into_iter()
+            .find(|w| w.lanes() <= lanes && *w <= Self::detect())
+            .unwrap_or(Self::One)
+    }
+
+    /// Number of lanes.
+    pub fn lanes(self) -> usize {
+        match self {
+            Self::One => 1,
+            Self::Four => 4,
+            Self::Eight => 8,
+            Self::Sixteen => 16,
+        }
+    }
+
+    /// f64 values per SIMD register on this CPU: 8, 4 or 2.
+    pub fn simd_width() -> usize {
+        Self::detect().lanes() / 2
+    }
+}
+
+/// The one entry point for running sessions: `threads` kernel instances of
+/// `width` lanes pull sessions from one shared queue, so every lane stays
+/// busy until the queue is empty. A session's outcome depends only on its
+/// scenario and shifts, never on the width, its lane, the thread count or
+/// the order (tests check this with `==`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Runner {
+    /// Lanes per kernel instance.
+    pub width: LaneWidth,
+    /// Kernel instances run at once (rayon tasks in the current pool).
+    pub threads: usize,
+}
+
+impl Runner {
+    /// One lane, one thread: the single-experiment path.
+    pub fn single() -> Self {
+        Self {
+            width: LaneWidth::One,
+            threads: 1,
+        }
+    }
+
+    /// This CPU's widest lanes on `threads` threads.
+    pub fn widest(threads: usize) -> Self {
+        Self {
+            width: LaneWidth::detect(),
+            threads: threads.max(1),
+        }
+    }
+
+    /// Runs every session of `source`; outcomes in session order.
+    /// Cost: O(Σ trials · samples · obstacles / (lanes · threads)).
+    pub fn run<Src: SessionSource + Sync>(&self, source: &Src) -> Vec<SessionOutcome> {
+        self.run_groups(source, |indices, samples, obstacles| {
+            let next = AtomicUsize::new(0);
+            if self.threads <= 1 {
+                return dispatch(
+                    self.width,
+                    source,
+                    indices,
+                    &next,
+                    samples,
+                    obstacles,
+                    &mut (),
+                );
+            }
+            (0..self.threads)
+                .into_par_iter()
+                .map(|_| {
+                    dispatch(
+                        self.width,
+                        source,
+                        indices,
+                        &next,
+                        samples,
+                        obstacles,
+                        &mut (),
+                    )
+                })
+                .flatten()
+                .collect()
+        })
+    }
+
+    /// Runs every session of `source` on this thread, passing every sample
+    /// to `observer`; outcomes in session order.
+    pub fn run_observed<Src: SessionSource, O: SampleObserver>(
+        &self,
+        source: &Src,
+        observer: &mut O,
+    ) -> Vec<SessionOutcome> {
+        self.run_groups(source, |indices, samples, obstacles| {
+            let next = AtomicUsize::new(0);
+            dispatch(
+                self.width, source, indices, &next, samples, obstacles, observer,
+            )
+        })
+    }
+
+    /// Sessions share a kernel instance only when their trials have the same
+    /// length: `run_group` gets each such group (session indices in order),
+    /// its trial length and its largest obstacle count.
+    fn run_groups<Src: SessionSource>(
+        &self,
+        source: &Src,
+        mut run_group: impl FnMut(&[usize], usize, usize) -> Vec<(usize, SessionOutcome)>,
+    ) -> Vec<SessionOutcome> {
+        let samples = |k: usize| source.scenario(k).parameters.trial_samples;
+        let mut order: Vec<usize> = (0..source.len()).collect();
+        order.sort_by_key(|&k| samples(k));
+        let mut outcomes: Vec<Option<SessionOutcome>> = (0..source.len()).map(|_| None).collect();
+        for group in order.chunk_by(|&a, &b| samples(a) == samples(b)) {
+            let obstacles = group
+                .iter()
+                .map(|&k| source.scenario(k).obstacles.len())
+                .max()
+                .unwrap_or(0);
+            for (k, outcome) in run_group(group, samples(group[0]), obstacles) {
+                outcomes[k] = Some(outcome);
+            }
+        }
+        outcomes
+            .into_iter()
+            .map(|o| o.expect("every session ran"))
+            .collect()
+    }
+}
+
+/// Runs session 0 of a one-session source on the single-experiment path
+/// (L = 1), passing every sample to `observer`.
+pub fn run_session(
+    scenario: &Scenario,
+    shift_for: impl FnMut(usize) -> TrialShift,
+    observer: &mut impl SampleObserver,
+) -> SessionOutcome {
+    let forcing = ForcingTable::new(&scenario.parameters, &scenario.kernels, &scenario.agents);
+    let shifts = std::cell::Cell::new(Some(shift_for));
+    let source = Repeated {
+        scenario,
+        forcing: &forcing,
+        count: 1,
+        shifts: |_| shifts.take().expect("one session"),
     };
-    SessionOutcome {
-        stop,
-        trials,
-        trials_to_learn: trackers.map(|t| t.trials_to_learn()),
+    let mut outcomes = Runner::single().run_observed(&source, observer);
+    outcomes.pop().expect("one session")
+}
+
+/// [`drive`] at `width` lanes, with the CPU features that width needs.
+fn dispatch<Src: SessionSource, O: SampleObserver>(
+    width: LaneWidth,
+    source: &Src,
+    indices: &[usize],
+    next: &AtomicUsize,
+    samples: usize,
+    obstacles: usize,
+    observer: &mut O,
+) -> Vec<(usize, SessionOutcome)> {
+    #[cfg(target_arch = "x86_64")]
+    {
+        #[target_feature(enable = "avx512f")]
+        fn drive_avx512<Src: SessionSource, O: SampleObserver>(
+            q: Queue<'_, Src>,
+            o: &mut O,
+        ) -> Vec<(usize, SessionOutcome)> {
+            drive::<16, Src, O>(q, o)
+        }
+        #[target_feature(enable = "avx2")]
+        fn drive_avx2<Src: SessionSource, O: SampleObserver>(
+            q: Queue<'_, Src>,
+            o: &mut O,
+        ) -> Vec<(usize, SessionOutcome)> {
+            drive::<8, Src, O>(q, o)
+        }
+        let queue = Queue {
+            source,
+            indices,
+            next,
+            samples,
+            obstacles,
+        };
+        match width.min(LaneWidth::detect()) {
+            // SAFETY: `detect` found AVX-512F on this CPU.
+            LaneWidth::Sixteen => unsafe { drive_avx512(queue, observer) },
+            // SAFETY: `detect` found AVX2 on this CPU.
+            LaneWidth::Eight => unsafe { drive_avx2(queue, observer) },
+            LaneWidth::Four => drive::<4, Src, O>(queue, observer),
+            LaneWidth::One => drive::<1, Src, O>(queue, observer),
+        }
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        let queue = Queue {
+            source,
+            indices,
+            next,
+            samples,
+            obstacles,
+        };
+        match width {
+            LaneWidth::One => drive::<1, Src, O>(queue, observer),
+            _ => drive::<4, Src, O>(queue, observer),
+        }
+    }
+}
+
+/// Sessions of one trial length, handed out one at a time.
+struct Queue<'a, Src> {
+    source: &'a Src,
+    indices: &'a [usize],
+    next: &'a AtomicUsize,
+    samples: usize,
+    obstacles: usize,
+}
+
+impl<Src> Queue<'_, Src> {
+    fn pull(&self) -> Option<usize> {
+        self.indices
+            .get(self.next.fetch_add(1, Ordering::Relaxed))
+            .copied()
+    }
+}
+
+/// What a lane is running.
+struct Slot<S> {
+    index: usize,
+    shifts: S,
+    setup: TrialSetup,
+    /// ρ at the start of the current trial.
+    weights: [Vector3; 2],
+    progress: SessionProgress,
+}
+
+/// The one session loop: L lanes, each refilled from the queue as soon as
+/// its session stops. Returns (index, outcome) in completion order.
+#[inline(always)]
+fn drive<const L: usize, Src: SessionSource, O: SampleObserver>(
+    queue: Queue<'_, Src>,
+    observer: &mut O,
+) -> Vec<(usize, SessionOutcome)> {
+    let source = queue.source;
+    let mut engine = Engine::<L>::new(queue.samples, queue.obstacles);
+    let mut slots: [Option<Slot<Src::Shifts>>; L] =
+        std::array::from_fn(|l| start(&mut engine, source, queue.pull(), l));
+    let mut outcomes = Vec::new();
+    while slots.iter().any(Option::is_some) {
+        let (summary, diverged) = if O::ACTIVE {
+            let mut tracer = Tracer {
+                observer: &mut *observer,
+                tags: std::array::from_fn(|l| {
+                    slots[l]
+                        .as_ref()
+                        .map(|s| (s.index, s.progress.next_trial()))
+                }),
+                diverged: [None; L],
+            };
+            let summary = engine.run(0..queue.samples, &mut tracer);
+            (summary, tracer.diverged)
+        } else {
+            (engine.run(0..queue.samples, &mut ()), [None; L])
+        };
+        for (l, entry) in slots.iter_mut().enumerate() {
+            let Some(slot) = entry else { continue };
+            if let Some(outcome) = finish_trial(&mut engine, source, &summary, slot, l, diverged[l])
+            {
+                outcomes.push((slot.index, outcome));
+                *entry = start(&mut engine, source, queue.pull(), l);
+            }
+        }
+    }
+    outcomes
+}
+
+/// Loads session `index` into lane `l` and begins its control trial; with
+/// none left, parks the lane.
+fn start<const L: usize, Src: SessionSource>(
+    engine: &mut Engine<L>,
+    source: &Src,
+    index: Option<usize>,
+    l: usize,
+) -> Option<Slot<Src::Shifts>> {
+    let Some(index) = index else {
+        engine.park(l);
+        return None;
+    };
+    let scenario = source.scenario(index);
+    engine.load(l, scenario, source.forcing(index));
+    let mut shifts = source.shifts(index);
+    let setup = trial_setup(scenario, &shifts.shift(0), false);
+    let weights = [[0.0; DIMENSIONS]; 2];
+    engine.begin_trial(l, &setup, weights);
+    Some(Slot {
+        index,
+        shifts,
+        setup,
+        weights,
+        progress: SessionProgress::new(scenario),
+    })
+}
+
+/// Books the trial lane `l` just finished; returns the outcome if its
+/// session stops, else begins its next trial.
+fn finish_trial<const L: usize, Src: SessionSource>(
+    engine: &mut Engine<L>,
+    source: &Src,
+    summary: &LaneSummary<L>,
+    slot: &mut Slot<Src::Shifts>,
+    l: usize,
+    diverged_at: Option<usize>,
+) -> Option<SessionOutcome> {
+    let scenario = source.scenario(slot.index);
+    let trial = slot.progress.next_trial();
+    let progress = |slot: &mut Slot<Src::Shifts>| {
+        std::mem::replace(&mut slot.progress, SessionProgress::new(scenario))
+    };
+    let diverged = diverged_at.or_else(|| {
+        (!engine.state().lane_is_finite(l)).then(|| {
+            first_non_finite(
+                scenario,
+                source.forcing(slot.index),
+                &slot.setup,
+                slot.weights,
+            )
+        })
+    });
+    if let Some(sample) = diverged {
+        let stop = StopReason::Diverged(Divergence { trial, sample });
+        return Some(progress(slot).finish(stop));
+    }
+    let state = engine.state().lane(l);
+    let record = TrialRecord {
+        trial,
+        agents: std::array::from_fn(|j| AgentTrialSummary {
+            weights_changed: summary.weights_changed(j, l),
+            peak_force: summary.peak_force(l),
+            touch_samples: summary.touch_samples(j, l),
+            min_obstacle_distance: summary.min_obstacle_distance(j, l),
+            max_abs_displacement: summary.max_abs_displacement(j, l),
+            interaction_weight: state.agents[j].interaction_weight,
+        }),
+    };
+    if let Some(stop) = slot.progress.book(record) {
+        return Some(progress(slot).finish(stop));
+    }
+    slot.setup = trial_setup(scenario, &slot.shifts.shift(trial + 1), true);
+    slot.weights = record.agents.map(|a| a.interaction_weight);
+    engine.begin_trial(l, &slot.setup, slot.weights);
+    None
+}
+
+/// The first sample of a trial whose state is not finite, found by running
+/// the trial again in one lane of the same kernel with a per-sample check
+/// (only for trials that ended non-finite; non-finite values never become
+/// finite again within a trial).
+fn first_non_finite(
+    scenario: &Scenario,
+    forcing: &ForcingTable,
+    setup: &TrialSetup,
+    weights: [Vector3; 2],
+) -> usize {
+    struct FirstNonFinite(Option<usize>);
+    impl LaneObserver<1> for FirstNonFinite {
+        const ACTIVE: bool = true;
+        fn sample(&mut self, n: usize, _: &LaneState<1>, after: &LaneState<1>, _: &LaneSignals<1>) {
+            if self.0.is_none() && !after.lane_is_finite(0) {
+                self.0 = Some(n);
+            }
+        }
+    }
+    let samples = scenario.parameters.trial_samples;
+    let mut engine = Engine::<1>::new(samples, scenario.obstacles.len());
+    engine.load(0, scenario, forcing);
+    engine.begin_trial(0, setup, weights);
+    let mut first = FirstNonFinite(None);
+    engine.run(0..samples, &mut first);
+    first.0.unwrap_or(samples - 1)
+}
+
+/// Passes each lane's samples to a [`SampleObserver`] under its session and
+/// trial, up to the lane's first non-finite sample.
+struct Tracer<'o, O, const L: usize> {
+    observer: &'o mut O,
+    /// (session, trial) per lane; None for a parked lane.
+    tags: [Option<(usize, usize)>; L],
+    diverged: [Option<usize>; L],
+}
+
+impl<O: SampleObserver, const L: usize> LaneObserver<L> for Tracer<'_, O, L> {
+    const ACTIVE: bool = true;
+    fn sample(
+        &mut self,
+        n: usize,
+        before: &LaneState<L>,
+        after: &LaneState<L>,
+        signals: &LaneSignals<L>,
+    ) {
+        for l in 0..L {
+            let Some((session, trial)) = self.tags[l] else {
+                continue;
+            };
+            if self.diverged[l].is_some() {
+                continue;
+            }
+            if !after.lane_is_finite(l) {
+                self.diverged[l] = Some(n);
+                continue;
+            }
+            self.observer.observe(
+                session,
+                trial,
+                n,
+                &before.lane(l),
+                &after.lane(l),
+                &signals.lane(l),
+            );
+        }
     }
 }
 

@@ -15,13 +15,12 @@ use std::time::{Duration, Instant};
 
 use indicatif::{ProgressBar, ProgressStyle};
 use polars::prelude::*;
-use rayon::prelude::*;
 use serde_json::Value;
 
 use super::summary::{SummaryAccumulator, value_column};
-use super::{Plan, SessionSpec, run_specs_shared};
+use super::{Plan, SessionSpec, run_specs};
 use crate::run::{Provenance, RunError};
-use crate::sim::{AgentStatus, DIMENSIONS, SessionOutcome};
+use crate::sim::{AgentStatus, DIMENSIONS, LaneWidth, Runner, SessionOutcome};
 use crate::tables::{SessionRows, TableError, TrialRows, read_parquet, write_parquet};
 
 /// How to run a sweep.
@@ -40,8 +39,9 @@ pub struct SweepOptions {
     pub shard: Option<Shard>,
     /// Show progress on stderr (a bar on a terminal, log lines otherwise).
     pub progress: bool,
-    /// Run on the scalar reference path instead of the SIMD lanes.
-    pub reference_path: bool,
+    /// Run on kernel instances of at most this many lanes (None: the
+    /// widest this CPU runs). Results do not depend on it.
+    pub max_lanes: Option<usize>,
 }
 
 impl Default for SweepOptions {
@@ -53,7 +53,7 @@ impl Default for SweepOptions {
             block_size: 1024,
             shard: None,
             progress: true,
-            reference_path: false,
+            max_lanes: None,
         }
     }
 }
@@ -536,7 +536,9 @@ pub fn run_sweep(
         let metadata = metadata.clone();
         std::thread::spawn(move || write_parts(&out_dir, &metadata, receiver))
     };
-    let lanes = crate::sim::lanes::lane_count();
+    let width = options
+        .max_lanes
+        .map_or_else(LaneWidth::detect, LaneWidth::at_most);
     let mut failure = None;
     let mut computed = 0;
     for &k in &todo {
@@ -549,11 +551,11 @@ pub fn run_sweep(
                 .clone()
                 .map(|i| plan.session(i))
                 .collect::<Result<Vec<_>, _>>()?;
-            let outcomes = if options.reference_path {
-                specs.par_iter().map(|s| s.run(plan.seed)).collect()
-            } else {
-                run_specs_shared(&specs, plan.seed, lanes, pool.current_num_threads())
+            let runner = Runner {
+                width,
+                threads: pool.current_num_threads(),
             };
+            let outcomes = run_specs(&specs, plan.seed, &runner);
             for outcome in &outcomes {
                 progress.record(outcome);
             }

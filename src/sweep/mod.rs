@@ -24,8 +24,10 @@ use serde_json::Value;
 
 use crate::jitter::{DRAW_PURPOSE, ShiftGenerator, stream_rng};
 use crate::manifest::{Checker, Experiment, ManifestError, RawExperiment, parse_json};
-use crate::sim::lanes::{LaneJob, run_sessions_with_lanes};
-use crate::sim::{DIMENSIONS, ForcingTable, SessionOutcome, TrialShift, Vector3, run_session};
+use crate::sim::{
+    DIMENSIONS, ForcingTable, Runner, SessionOutcome, SessionSource, TrialShift, TrialShifts,
+    Vector3,
+};
 
 /// Largest number of sessions a plan accepts.
 pub const MAX_SESSIONS: u64 = 10_000_000;
@@ -437,91 +439,44 @@ impl SessionSpec {
             base: self.session_shift,
         }
     }
+}
 
-    /// Runs the session on the scalar reference path. Pure in (plan, index).
-    pub fn run(&self, master_seed: u64) -> SessionOutcome {
-        let mut shifts = self.shifts(master_seed);
-        run_session(&self.experiment.scenario, |_| shifts.next_shift(), &mut ())
+impl TrialShifts for ShiftSource {
+    fn shift(&mut self, _trial: usize) -> TrialShift {
+        self.next_shift()
     }
 }
 
-/// Runs `specs` on `threads` lane engines (one per rayon task) that pull
-/// sessions from one shared queue, so every lane of every thread stays busy
-/// until the queue is empty; returns outcomes in spec order, identical to
-/// [`SessionSpec::run`]'s. Falls back to per-thread chunks when the specs
-/// differ in trial length. Call inside the thread pool to use.
-pub fn run_specs_shared(
-    specs: &[SessionSpec],
-    master_seed: u64,
-    lanes: usize,
-    threads: usize,
-) -> Vec<SessionOutcome> {
-    use std::sync::atomic::{AtomicUsize, Ordering};
-    let Some(first) = specs.first() else {
-        return Vec::new();
-    };
-    let samples = first.experiment.scenario.parameters.trial_samples;
-    if specs
-        .iter()
-        .any(|s| s.experiment.scenario.parameters.trial_samples != samples)
-    {
-        let chunk = specs.len().div_ceil(threads.max(1)).max(1);
-        return specs
-            .par_chunks(chunk)
-            .flat_map_iter(|c| run_specs_fast(c, master_seed, lanes))
-            .collect();
-    }
-    let obstacles = specs
-        .iter()
-        .map(|s| s.experiment.scenario.obstacles.len())
-        .max()
-        .unwrap_or(0);
-    let next = AtomicUsize::new(0);
-    let parts: Vec<Vec<(usize, SessionOutcome)>> = (0..threads.max(1))
-        .into_par_iter()
-        .map(|_| {
-            let pull = || {
-                let k = next.fetch_add(1, Ordering::Relaxed);
-                let spec = specs.get(k)?;
-                let mut shifts = spec.shifts(master_seed);
-                Some((
-                    k,
-                    LaneJob {
-                        scenario: &spec.experiment.scenario,
-                        forcing: &spec.forcing,
-                        shifts: move |_trial: usize| shifts.next_shift(),
-                    },
-                ))
-            };
-            crate::sim::lanes::run_pulled_with_lanes(pull, lanes, samples, obstacles)
-        })
-        .collect();
-    let mut outcomes: Vec<Option<SessionOutcome>> = (0..specs.len()).map(|_| None).collect();
-    for (k, outcome) in parts.into_iter().flatten() {
-        outcomes[k] = Some(outcome);
-    }
-    outcomes.into_iter().flatten().collect()
+/// The sessions of a plan, with their shifts from the master seed: what
+/// [`Runner::run`] takes. A session's outcome depends only on its spec and
+/// the seed.
+pub struct PlannedSessions<'a> {
+    /// The sessions.
+    pub specs: &'a [SessionSpec],
+    /// The plan's master seed.
+    pub master_seed: u64,
 }
 
-/// Runs `specs` on the fast SIMD-lane path ([`crate::sim::lanes`]) and
-/// returns their outcomes in order, identical to [`SessionSpec::run`]'s.
-pub fn run_specs_fast(
-    specs: &[SessionSpec],
-    master_seed: u64,
-    lanes: usize,
-) -> Vec<SessionOutcome> {
-    let jobs = specs
-        .iter()
-        .map(|spec| {
-            let mut shifts = spec.shifts(master_seed);
-            LaneJob {
-                scenario: &spec.experiment.scenario,
-                forcing: &spec.forcing,
-                shifts: move |_trial: usize| shifts.next_shift(),
-            }
-        })
-        .collect();
-    run_sessions_with_lanes(jobs, lanes)
+impl SessionSource for PlannedSessions<'_> {
+    type Shifts = ShiftSource;
+    fn len(&self) -> usize {
+        self.specs.len()
+    }
+    fn scenario(&self, k: usize) -> &crate::sim::Scenario {
+        &self.specs[k].experiment.scenario
+    }
+    fn forcing(&self, k: usize) -> &ForcingTable {
+        &self.specs[k].forcing
+    }
+    fn shifts(&self, k: usize) -> ShiftSource {
+        self.specs[k].shifts(self.master_seed)
+    }
+}
+
+/// Runs `specs` with `runner` (call inside the thread pool to use);
+/// outcomes in spec order.
+pub fn run_specs(specs: &[SessionSpec], master_seed: u64, runner: &Runner) -> Vec<SessionOutcome> {
+    runner.run(&PlannedSessions { specs, master_seed })
 }
 
 fn add_pairs(a: [Vector3; 2], b: [Vector3; 2]) -> [Vector3; 2] {
