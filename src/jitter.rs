@@ -69,8 +69,6 @@ impl ShiftGenerator {
     }
 }
 
-/// Purpose tag of the per-trial jitter streams.
-pub const JITTER_PURPOSE: u64 = 0x6a69_7474_6572;
 /// Purpose tag of the per-session sweep draws (random axes, session shifts).
 pub const DRAW_PURPOSE: u64 = 0x0064_7261_7773;
 
