@@ -12,14 +12,16 @@ pub use execute::{
 };
 pub use summary::{GroupSummary, SummaryAccumulator};
 
+pub use crate::manifest::sweep::{
+    RawGridAxis, RawNormal, RawPlotOptions, RawRandomAxis, RawRange, RawSessionShift, RawSweep,
+};
+
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal, Uniform};
 use rayon::prelude::*;
-use schemars::JsonSchema;
-use serde::{Deserialize, Serialize};
 use serde_json::Value;
 
 use crate::jitter::{DRAW_PURPOSE, ShiftGenerator, stream_rng};
@@ -34,128 +36,6 @@ pub const MAX_SESSIONS: u64 = 10_000_000;
 pub const MAX_CELLS: u64 = 10_000;
 /// Largest memory the plan's forcing tables may take, bytes.
 pub const MAX_TABLE_BYTES: u64 = 2 << 30;
-
-/// A range of numbers: `steps` values from `start` to `stop` inclusive,
-/// evenly spaced (or geometrically, with `log`).
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
-#[serde(deny_unknown_fields)]
-pub struct RawRange {
-    /// First value.
-    pub start: f64,
-    /// Last value.
-    pub stop: f64,
-    /// Number of values (≥ 1; 1 gives `start`).
-    pub steps: usize,
-    /// Geometric spacing (start and stop > 0).
-    #[serde(default)]
-    pub log: bool,
-}
-
-/// A grid axis: a manifest field and the values it takes (a list, or a range).
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
-#[serde(deny_unknown_fields)]
-pub struct RawGridAxis {
-    /// Path of the field: dotted keys, `[i]` indices, `*` for every key or
-    /// item (`agents.*.learning_rate` sets both agents).
-    pub parameter: String,
-    /// Column name in the tables (default: the path with `_` for separators).
-    #[serde(default)]
-    pub name: Option<String>,
-    /// The values (any JSON: numbers, lists of obstacles, …).
-    #[serde(default)]
-    pub values: Option<Vec<Value>>,
-    /// Or a numeric range.
-    #[serde(default)]
-    pub range: Option<RawRange>,
-    /// Add the value to the field's value in the base manifest instead of replacing it.
-    #[serde(default)]
-    pub add: bool,
-}
-
-/// Normal distribution N(mean, sd²).
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
-#[serde(deny_unknown_fields)]
-pub struct RawNormal {
-    /// Mean.
-    pub mean: f64,
-    /// Standard deviation (≥ 0).
-    pub sd: f64,
-}
-
-/// A random axis: one draw per session (from the session's own stream).
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
-#[serde(deny_unknown_fields)]
-pub struct RawRandomAxis {
-    /// Path of the field, as for grid axes; one draw is shared by all
-    /// slots a `*` matches.
-    pub parameter: String,
-    /// Column name (default from the path).
-    #[serde(default)]
-    pub name: Option<String>,
-    /// U[low, high].
-    #[serde(default)]
-    pub uniform: Option<[f64; 2]>,
-    /// N(mean, sd²).
-    #[serde(default)]
-    pub normal: Option<RawNormal>,
-    /// One of these values, each equally likely.
-    #[serde(default)]
-    pub choice: Option<Vec<Value>>,
-    /// Add the draw to the base value instead of replacing it.
-    #[serde(default)]
-    pub add: bool,
-}
-
-/// A shift of start and goal drawn once per session, U[−w, w] per
-/// coordinate, added to every trial's shift.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
-#[serde(deny_unknown_fields)]
-pub struct RawSessionShift {
-    /// Half width of the start shift, cm.
-    pub start: f64,
-    /// Half width of the goal shift, cm.
-    pub goal: f64,
-    /// Independent shifts per agent instead of one shared by the pair.
-    #[serde(default)]
-    pub per_agent: bool,
-}
-
-/// Plot options of a sweep.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize, JsonSchema)]
-#[serde(deny_unknown_fields)]
-pub struct RawPlotOptions {
-    /// Log-scale x axis in the summary plot.
-    #[serde(default)]
-    pub log_x: bool,
-}
-
-fn one_replicate() -> usize {
-    1
-}
-
-/// The `sweep` section of a manifest.
-#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize, JsonSchema)]
-#[serde(deny_unknown_fields)]
-pub struct RawSweep {
-    /// Grid axes; the grid is their Cartesian product (first axis slowest).
-    #[serde(default)]
-    pub grid: Vec<RawGridAxis>,
-    /// Random axes, drawn per session.
-    #[serde(default)]
-    pub random: Vec<RawRandomAxis>,
-    /// Sessions per grid cell (default 1).
-    #[serde(default = "one_replicate")]
-    pub replicates: usize,
-    /// Master seed of every random stream of the sweep.
-    #[serde(default)]
-    pub seed: u64,
-    /// Per-session shift of start and goal.
-    #[serde(default)]
-    pub session_shift: Option<RawSessionShift>,
-    /// Plot options.
-    #[serde(default)]
-    pub plot: RawPlotOptions,
-}
 
 /// One step of a field path.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -289,6 +169,39 @@ pub struct Axis {
     path: Vec<Segment>,
     add: bool,
     field: String,
+}
+
+impl Axis {
+    /// Parses and checks the axis at manifest field `field` (`sweep.grid[0]`).
+    fn new(
+        check: &Checker<'_>,
+        field: String,
+        parameter: &str,
+        name: &Option<String>,
+        add: bool,
+    ) -> Result<Axis, ManifestError> {
+        let path = parse_path(parameter)
+            .map_err(|reason| check.error(format!("{field}.parameter"), reason))?;
+        if matches!(path.first(), Some(Segment::Key(k)) if k == "sweep" || k == "name") {
+            return Err(check.error(
+                format!("{field}.parameter"),
+                "cannot sweep the sweep section or the name",
+            ));
+        }
+        let name = name
+            .clone()
+            .unwrap_or_else(|| default_column_name(parameter));
+        if name.is_empty() {
+            return Err(check.error(format!("{field}.name"), "must not be empty"));
+        }
+        Ok(Axis {
+            name,
+            parameter: parameter.to_string(),
+            path,
+            add,
+            field,
+        })
+    }
 }
 
 /// A grid axis with its values.
@@ -528,38 +441,6 @@ fn add_pairs(a: [Vector3; 2], b: [Vector3; 2]) -> [Vector3; 2] {
     std::array::from_fn(|j| std::array::from_fn(|i| a[j][i] + b[j][i]))
 }
 
-impl RawSweep {
-    fn axis(
-        check: &Checker<'_>,
-        field: String,
-        parameter: &str,
-        name: &Option<String>,
-        add: bool,
-    ) -> Result<Axis, ManifestError> {
-        let path = parse_path(parameter)
-            .map_err(|reason| check.error(format!("{field}.parameter"), reason))?;
-        if matches!(path.first(), Some(Segment::Key(k)) if k == "sweep" || k == "name") {
-            return Err(check.error(
-                format!("{field}.parameter"),
-                "cannot sweep the sweep section or the name",
-            ));
-        }
-        let name = name
-            .clone()
-            .unwrap_or_else(|| default_column_name(parameter));
-        if name.is_empty() {
-            return Err(check.error(format!("{field}.name"), "must not be empty"));
-        }
-        Ok(Axis {
-            name,
-            parameter: parameter.to_string(),
-            path,
-            add,
-            field,
-        })
-    }
-}
-
 fn range_values(
     check: &Checker<'_>,
     field: &str,
@@ -625,7 +506,7 @@ pub fn plan_from_text(file: &Path, text: &str) -> Result<Plan, ManifestError> {
     let mut grid = Vec::new();
     for (i, g) in sweep.grid.iter().enumerate() {
         let field = format!("sweep.grid[{i}]");
-        let axis = RawSweep::axis(&check, field.clone(), &g.parameter, &g.name, g.add)?;
+        let axis = Axis::new(&check, field.clone(), &g.parameter, &g.name, g.add)?;
         let values = match (&g.values, &g.range) {
             (Some(values), None) => values.clone(),
             (None, Some(range)) => range_values(&check, &format!("{field}.range"), range)?,
@@ -639,7 +520,7 @@ pub fn plan_from_text(file: &Path, text: &str) -> Result<Plan, ManifestError> {
     let mut random = Vec::new();
     for (i, r) in sweep.random.iter().enumerate() {
         let field = format!("sweep.random[{i}]");
-        let axis = RawSweep::axis(&check, field.clone(), &r.parameter, &r.name, r.add)?;
+        let axis = Axis::new(&check, field.clone(), &r.parameter, &r.name, r.add)?;
         let draw = match (&r.uniform, &r.normal, &r.choice) {
             (Some([low, high]), None, None) => {
                 check.finite(&format!("{field}.uniform[0]"), *low)?;

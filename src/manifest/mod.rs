@@ -1,6 +1,7 @@
 //! Single-experiment manifests: raw JSON structs close to the input
 //! (`deny_unknown_fields`), validated into an [`Experiment`]. Every error
-//! names the file, the field and the reason.
+//! names the file, the field and the reason. The raw `sweep` section of a
+//! sweep manifest is in [`sweep`]; `crate::sweep` validates it into a plan.
 
 use std::path::{Path, PathBuf};
 
@@ -11,6 +12,8 @@ use crate::sim::{
     AGENT_NAMES, AgentSpec, Bump, DIMENSIONS, Kernels, Parameters, Scenario, Vector3,
     uncoupled_path_position, weights_from_bumps,
 };
+
+pub mod sweep;
 
 /// A manifest that could not be read or is not valid.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -279,7 +282,7 @@ pub struct RawExperiment {
     pub jitter: Option<RawJitter>,
     /// Present in sweep manifests: the axes to vary (see [`crate::sweep`]).
     #[serde(default)]
-    pub sweep: Option<crate::sweep::RawSweep>,
+    pub sweep: Option<sweep::RawSweep>,
 }
 
 /// Per-trial jitter, validated.

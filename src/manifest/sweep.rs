@@ -1,0 +1,129 @@
+//! The `sweep` section of a manifest as written (`deny_unknown_fields`):
+//! grid axes, random axes, replicates, master seed, per-session shifts and
+//! plot options. Validated into a plan by `crate::sweep`.
+
+use schemars::JsonSchema;
+use serde::{Deserialize, Serialize};
+use serde_json::Value;
+
+/// A range of numbers: `steps` values from `start` to `stop` inclusive,
+/// evenly spaced (or geometrically, with `log`).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct RawRange {
+    /// First value.
+    pub start: f64,
+    /// Last value.
+    pub stop: f64,
+    /// Number of values (≥ 1; 1 gives `start`).
+    pub steps: usize,
+    /// Geometric spacing (start and stop > 0).
+    #[serde(default)]
+    pub log: bool,
+}
+
+/// A grid axis: a manifest field and the values it takes (a list, or a range).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct RawGridAxis {
+    /// Path of the field: dotted keys, `[i]` indices, `*` for every key or
+    /// item (`agents.*.learning_rate` sets both agents).
+    pub parameter: String,
+    /// Column name in the tables (default: the path with `_` for separators).
+    #[serde(default)]
+    pub name: Option<String>,
+    /// The values (any JSON: numbers, lists of obstacles, …).
+    #[serde(default)]
+    pub values: Option<Vec<Value>>,
+    /// Or a numeric range.
+    #[serde(default)]
+    pub range: Option<RawRange>,
+    /// Add the value to the field's value in the base manifest instead of replacing it.
+    #[serde(default)]
+    pub add: bool,
+}
+
+/// Normal distribution N(mean, sd²).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct RawNormal {
+    /// Mean.
+    pub mean: f64,
+    /// Standard deviation (≥ 0).
+    pub sd: f64,
+}
+
+/// A random axis: one draw per session (from the session's own stream).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct RawRandomAxis {
+    /// Path of the field, as for grid axes; one draw is shared by all
+    /// slots a `*` matches.
+    pub parameter: String,
+    /// Column name (default from the path).
+    #[serde(default)]
+    pub name: Option<String>,
+    /// U[low, high].
+    #[serde(default)]
+    pub uniform: Option<[f64; 2]>,
+    /// N(mean, sd²).
+    #[serde(default)]
+    pub normal: Option<RawNormal>,
+    /// One of these values, each equally likely.
+    #[serde(default)]
+    pub choice: Option<Vec<Value>>,
+    /// Add the draw to the base value instead of replacing it.
+    #[serde(default)]
+    pub add: bool,
+}
+
+/// A shift of start and goal drawn once per session, U[−w, w] per
+/// coordinate, added to every trial's shift.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct RawSessionShift {
+    /// Half width of the start shift, cm.
+    pub start: f64,
+    /// Half width of the goal shift, cm.
+    pub goal: f64,
+    /// Independent shifts per agent instead of one shared by the pair.
+    #[serde(default)]
+    pub per_agent: bool,
+}
+
+/// Plot options of a sweep.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct RawPlotOptions {
+    /// Log-scale x axis in the summary plot.
+    #[serde(default)]
+    pub log_x: bool,
+}
+
+fn one_replicate() -> usize {
+    1
+}
+
+/// The `sweep` section of a manifest.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct RawSweep {
+    /// Grid axes; the grid is their Cartesian product (first axis slowest).
+    #[serde(default)]
+    pub grid: Vec<RawGridAxis>,
+    /// Random axes, drawn per session.
+    #[serde(default)]
+    pub random: Vec<RawRandomAxis>,
+    /// Sessions per grid cell (default 1).
+    #[serde(default = "one_replicate")]
+    pub replicates: usize,
+    /// Master seed of every random stream of the sweep.
+    #[serde(default)]
+    pub seed: u64,
+    /// Per-session shift of start and goal.
+    #[serde(default)]
+    pub session_shift: Option<RawSessionShift>,
+    /// Plot options.
+    #[serde(default)]
+    pub plot: RawPlotOptions,
+}
