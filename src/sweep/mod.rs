@@ -9,6 +9,8 @@
 //!   master seed;
 //! - `run_specs`: running sessions (reference path and SIMD lanes);
 //! - `execute`: the chunked parallel executor, `run_sweep` and `merge_shards`;
+//! - `store`: the run folder's committed chunks, ledger, resume and merge;
+//! - `progress`: the progress display;
 //! - `summary`: per-cell statistics.
 //!
 //! The raw `sweep` section as written is [`crate::manifest::sweep`].
@@ -17,20 +19,20 @@ mod draws;
 mod execute;
 mod path;
 mod plan;
+mod progress;
 mod run_specs;
+mod store;
 mod summary;
 
 pub use draws::{Draw, RandomAxis, SessionShift};
-pub use execute::{
-    FolderPlan, INTERRUPTED, Shard, SweepOptions, SweepResult, committed_chunks, merge_shards,
-    read_folder_plan, run_sweep,
-};
+pub use execute::{INTERRUPTED, SweepOptions, SweepResult, merge_shards, run_sweep};
 pub use path::Axis;
 pub use plan::{
     GridAxis, MAX_CELLS, MAX_SESSIONS, MAX_TABLE_BYTES, Plan, SessionSpec, load_plan,
     plan_from_text,
 };
 pub use run_specs::{ShiftSource, run_specs_fast, run_specs_shared};
+pub use store::{FolderPlan, Shard, committed_chunks, read_folder_plan};
 pub use summary::{GroupSummary, SummaryAccumulator};
 
 pub use crate::manifest::sweep::{

@@ -154,6 +154,33 @@ impl SummaryAccumulator {
     }
 }
 
+/// Adds the rows of a sessions table to the summary (cell = session / replicates).
+pub(super) fn add_to_summary(
+    summary: &mut SummaryAccumulator,
+    frame: &DataFrame,
+    replicates: u64,
+) -> PolarsResult<()> {
+    let session = frame.column("session")?.u32()?.clone();
+    let agent = frame.column("agent")?.str()?.clone();
+    let status = frame.column("status")?.str()?.clone();
+    let trials_to_learn = frame.column("trials_to_learn")?.u32()?.clone();
+    let control = frame.column("peak_force_control")?.f64()?.clone();
+    let last = frame.column("peak_force_final")?.f64()?.clone();
+    for r in 0..frame.height() {
+        let cell = (session.get(r).unwrap_or(0) as u64 / replicates) as usize;
+        let j = usize::from(agent.get(r) == Some("Q"));
+        summary.add_row(
+            cell,
+            j,
+            status.get(r).unwrap_or(""),
+            trials_to_learn.get(r),
+            control.get(r),
+            last.get(r),
+        );
+    }
+    Ok(())
+}
+
 /// A column of swept values: Float64 for a numeric axis, else the values'
 /// JSON text.
 pub fn value_column(name: &str, numeric: bool, values: &[&Value]) -> Column {
