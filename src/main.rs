@@ -417,6 +417,7 @@ fn run_sweep_manifest(manifest: &Path, out: Option<PathBuf>, options: SweepOptio
 
 /// Prints summary.parquet as a table: grid values, agent, n, converged, mean and CIs.
 fn print_sweep_summary(plan: &Plan, summary: &polars::prelude::DataFrame) -> Result<()> {
+    use idmp::tables::columns;
     use polars::prelude::DataType;
     let names = plan.grid_names();
     let text = |name: &str| -> Result<Vec<String>> {
@@ -459,15 +460,15 @@ fn print_sweep_summary(plan: &Plan, summary: &polars::prelude::DataFrame) -> Res
         .map(String::from),
     );
     let mut columns: Vec<Vec<String>> = names.iter().map(|n| text(n)).collect::<Result<_>>()?;
-    columns.push(text("agent")?);
-    columns.push(text("n")?);
-    columns.push(text("n_converged")?);
+    columns.push(text(columns::AGENT)?);
+    columns.push(text(columns::N)?);
+    columns.push(text(columns::N_CONVERGED)?);
     for name in [
-        "mean",
-        "ci_low",
-        "ci_high",
-        "bootstrap_low",
-        "bootstrap_high",
+        columns::MEAN,
+        columns::CI_LOW,
+        columns::CI_HIGH,
+        columns::BOOTSTRAP_LOW,
+        columns::BOOTSTRAP_HIGH,
     ] {
         columns.push(float(name)?);
     }

@@ -8,8 +8,8 @@ use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 
 use crate::sim::{
-    AGENT_NAMES, AgentSpec, Bump, DIMENSIONS, Kernels, Parameters, Scenario, Vector3,
-    uncoupled_path_position, weights_from_bumps,
+    AGENT_NAMES, AgentSpec, Bump, COORDINATE_NAMES, DIMENSIONS, Kernels, Parameters, Scenario,
+    Vector3, uncoupled_path_position, weights_from_bumps,
 };
 
 /// A manifest that could not be read or is not valid.
@@ -598,13 +598,12 @@ impl RawAgent {
         kernels: &Kernels,
     ) -> Result<AgentSpec, ManifestError> {
         let weights = [&self.weights.x, &self.weights.y, &self.weights.z];
-        let names = ["x", "y", "z"];
         let mut resolved: [Vec<f64>; DIMENSIONS] = Default::default();
         for i in 0..DIMENSIONS {
             resolved[i] = match weights[i] {
                 Some(w) => w.validate(
                     check,
-                    &format!("{field}.weights.{}", names[i]),
+                    &format!("{field}.weights.{}", COORDINATE_NAMES[i]),
                     parameters,
                     kernels,
                 )?,

@@ -21,8 +21,8 @@ use serde_json::Value;
 use super::summary::{SummaryAccumulator, value_column};
 use super::{Plan, SessionSpec, run_specs_shared};
 use crate::run::{Provenance, RunError};
-use crate::sim::{AgentStatus, DIMENSIONS, SessionOutcome};
-use crate::tables::{SessionRows, TableError, TrialRows, read_parquet, write_parquet};
+use crate::sim::{AgentStatus, COORDINATE_NAMES, SessionOutcome};
+use crate::tables::{SessionRows, TableError, TrialRows, columns, read_parquet, write_parquet};
 
 /// How to run a sweep.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -321,8 +321,11 @@ fn swept_columns(
         ));
     }
     if plan.session_shift.is_some() {
-        for (which, name) in [(0, "session_start_shift"), (1, "session_goal_shift")] {
-            for (i, coordinate) in ["x", "y", "z"].iter().enumerate().take(DIMENSIONS) {
+        for (which, name) in [
+            (0, columns::SESSION_START_SHIFT),
+            (1, columns::SESSION_GOAL_SHIFT),
+        ] {
+            for (i, coordinate) in COORDINATE_NAMES.iter().enumerate() {
                 // Rows alternate P, Q within a session; each gets its own agent's shift.
                 let values: Vec<f64> = specs
                     .iter()
@@ -756,12 +759,12 @@ fn add_to_summary(
     frame: &DataFrame,
     replicates: u64,
 ) -> PolarsResult<()> {
-    let session = frame.column("session")?.u32()?.clone();
-    let agent = frame.column("agent")?.str()?.clone();
-    let status = frame.column("status")?.str()?.clone();
-    let trials_to_learn = frame.column("trials_to_learn")?.u32()?.clone();
-    let control = frame.column("peak_force_control")?.f64()?.clone();
-    let last = frame.column("peak_force_final")?.f64()?.clone();
+    let session = frame.column(columns::SESSION)?.u32()?.clone();
+    let agent = frame.column(columns::AGENT)?.str()?.clone();
+    let status = frame.column(columns::STATUS)?.str()?.clone();
+    let trials_to_learn = frame.column(columns::TRIALS_TO_LEARN)?.u32()?.clone();
+    let control = frame.column(columns::PEAK_FORCE_CONTROL)?.f64()?.clone();
+    let last = frame.column(columns::PEAK_FORCE_FINAL)?.f64()?.clone();
     for r in 0..frame.height() {
         let cell = (session.get(r).unwrap_or(0) as u64 / replicates) as usize;
         let j = usize::from(agent.get(r) == Some("Q"));

@@ -7,6 +7,7 @@ use serde_json::Value;
 use crate::jitter::{DRAW_PURPOSE, derive_seed};
 use crate::sim::AGENT_NAMES;
 use crate::stats::{Sample, mean};
+use crate::tables::columns;
 
 /// Confidence level of every interval.
 pub const LEVEL: f64 = 0.95;
@@ -135,20 +136,20 @@ impl SummaryAccumulator {
             })
             .collect();
         columns.extend([
-            Column::new("agent".into(), agent),
-            Column::new("n".into(), n),
-            Column::new("n_converged".into(), converged),
-            Column::new("n_not_converged".into(), not_converged),
-            Column::new("n_diverged".into(), diverged),
-            Column::new("converged_fraction".into(), fraction),
-            Column::new("mean".into(), means),
-            Column::new("sd".into(), sds),
-            Column::new("ci_low".into(), ci_low),
-            Column::new("ci_high".into(), ci_high),
-            Column::new("bootstrap_low".into(), boot_low),
-            Column::new("bootstrap_high".into(), boot_high),
-            Column::new("mean_peak_force_control".into(), force_control),
-            Column::new("mean_peak_force_final".into(), force_final),
+            Column::new(columns::AGENT.into(), agent),
+            Column::new(columns::N.into(), n),
+            Column::new(columns::N_CONVERGED.into(), converged),
+            Column::new(columns::N_NOT_CONVERGED.into(), not_converged),
+            Column::new(columns::N_DIVERGED.into(), diverged),
+            Column::new(columns::CONVERGED_FRACTION.into(), fraction),
+            Column::new(columns::MEAN.into(), means),
+            Column::new(columns::SD.into(), sds),
+            Column::new(columns::CI_LOW.into(), ci_low),
+            Column::new(columns::CI_HIGH.into(), ci_high),
+            Column::new(columns::BOOTSTRAP_LOW.into(), boot_low),
+            Column::new(columns::BOOTSTRAP_HIGH.into(), boot_high),
+            Column::new(columns::MEAN_PEAK_FORCE_CONTROL.into(), force_control),
+            Column::new(columns::MEAN_PEAK_FORCE_FINAL.into(), force_final),
         ]);
         DataFrame::new(rows, columns)
     }

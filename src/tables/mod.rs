@@ -1,6 +1,8 @@
 //! Tidy output tables (one row per session and agent, per trial and agent,
 //! per sample and agent) and their parquet files with provenance metadata.
 
+pub mod columns;
+
 use std::fs::File;
 use std::path::Path;
 
@@ -10,6 +12,7 @@ use crate::sim::{
     AGENT_NAMES, AgentSignals, CoupledState, DIMENSIONS, SampleObserver, SessionOutcome,
     StopReason, Vector3,
 };
+use columns::xyz;
 
 /// Seconds per sample (200 Hz, paper Sec. 2.1).
 pub const SAMPLE_SECONDS: f64 = 0.005;
@@ -40,10 +43,6 @@ fn polars_error(path: &Path) -> impl FnOnce(PolarsError) -> TableError + '_ {
         path: path.display().to_string(),
         source,
     }
-}
-
-fn xyz(prefix: &str) -> [String; DIMENSIONS] {
-    ["x", "y", "z"].map(|c| format!("{prefix}_{c}"))
 }
 
 fn vector_columns(prefix: &str, values: &[Vec<f64>; DIMENSIONS]) -> Vec<Column> {
@@ -135,20 +134,26 @@ impl SessionRows {
     /// The table as a DataFrame.
     pub fn to_frame(&self) -> PolarsResult<DataFrame> {
         let mut columns = vec![
-            Column::new("session".into(), &self.session),
-            Column::new("agent".into(), &self.agent),
-            Column::new("status".into(), &self.status),
-            Column::new("trials_to_learn".into(), &self.trials_to_learn),
-            Column::new("trials_run".into(), &self.trials_run),
+            Column::new(columns::SESSION.into(), &self.session),
+            Column::new(columns::AGENT.into(), &self.agent),
+            Column::new(columns::STATUS.into(), &self.status),
+            Column::new(columns::TRIALS_TO_LEARN.into(), &self.trials_to_learn),
+            Column::new(columns::TRIALS_RUN.into(), &self.trials_run),
         ];
-        columns.extend(optional_vector_columns("rho", &self.rho));
+        columns.extend(optional_vector_columns(columns::RHO, &self.rho));
         columns.extend([
-            Column::new("peak_force_control".into(), &self.peak_force_control),
-            Column::new("peak_force_final".into(), &self.peak_force_final),
-            Column::new("touch_samples_control".into(), &self.touch_samples_control),
-            Column::new("touch_samples_final".into(), &self.touch_samples_final),
-            Column::new("diverged_trial".into(), &self.diverged_trial),
-            Column::new("diverged_sample".into(), &self.diverged_sample),
+            Column::new(columns::PEAK_FORCE_CONTROL.into(), &self.peak_force_control),
+            Column::new(columns::PEAK_FORCE_FINAL.into(), &self.peak_force_final),
+            Column::new(
+                columns::TOUCH_SAMPLES_CONTROL.into(),
+                &self.touch_samples_control,
+            ),
+            Column::new(
+                columns::TOUCH_SAMPLES_FINAL.into(),
+                &self.touch_samples_final,
+            ),
+            Column::new(columns::DIVERGED_TRIAL.into(), &self.diverged_trial),
+            Column::new(columns::DIVERGED_SAMPLE.into(), &self.diverged_sample),
         ]);
         DataFrame::new(self.len(), columns)
     }
@@ -204,16 +209,22 @@ impl TrialRows {
     /// The table as a DataFrame.
     pub fn to_frame(&self) -> PolarsResult<DataFrame> {
         let mut columns = vec![
-            Column::new("session".into(), &self.session),
-            Column::new("trial".into(), &self.trial),
-            Column::new("agent".into(), &self.agent),
-            Column::new("weights_changed".into(), &self.weights_changed),
-            Column::new("peak_force".into(), &self.peak_force),
-            Column::new("touch_samples".into(), &self.touch_samples),
-            Column::new("min_obstacle_distance".into(), &self.min_obstacle_distance),
-            Column::new("max_abs_displacement".into(), &self.max_abs_displacement),
+            Column::new(columns::SESSION.into(), &self.session),
+            Column::new(columns::TRIAL.into(), &self.trial),
+            Column::new(columns::AGENT.into(), &self.agent),
+            Column::new(columns::WEIGHTS_CHANGED.into(), &self.weights_changed),
+            Column::new(columns::PEAK_FORCE.into(), &self.peak_force),
+            Column::new(columns::TOUCH_SAMPLES.into(), &self.touch_samples),
+            Column::new(
+                columns::MIN_OBSTACLE_DISTANCE.into(),
+                &self.min_obstacle_distance,
+            ),
+            Column::new(
+                columns::MAX_ABS_DISPLACEMENT.into(),
+                &self.max_abs_displacement,
+            ),
         ];
-        columns.extend(vector_columns("rho", &self.rho));
+        columns.extend(vector_columns(columns::RHO, &self.rho));
         DataFrame::new(self.len(), columns)
     }
 }
@@ -282,25 +293,25 @@ impl TraceRecorder {
     /// The table as a DataFrame.
     pub fn to_frame(&self) -> PolarsResult<DataFrame> {
         let mut columns = vec![
-            Column::new("trial".into(), &self.trial),
-            Column::new("sample".into(), &self.sample),
-            Column::new("agent".into(), &self.agent),
-            Column::new("time_s".into(), &self.time),
+            Column::new(columns::TRIAL.into(), &self.trial),
+            Column::new(columns::SAMPLE.into(), &self.sample),
+            Column::new(columns::AGENT.into(), &self.agent),
+            Column::new(columns::TIME_S.into(), &self.time),
         ];
         for (prefix, values) in [
-            ("position", &self.position),
-            ("planned", &self.planned),
-            ("spring_force", &self.spring_force),
-            ("displacement", &self.displacement),
-            ("force", &self.force),
-            ("avoidance", &self.avoidance),
-            ("interaction", &self.interaction),
-            ("rho", &self.rho),
+            (columns::POSITION, &self.position),
+            (columns::PLANNED, &self.planned),
+            (columns::SPRING_FORCE, &self.spring_force),
+            (columns::DISPLACEMENT, &self.displacement),
+            (columns::FORCE, &self.force),
+            (columns::AVOIDANCE, &self.avoidance),
+            (columns::INTERACTION, &self.interaction),
+            (columns::RHO, &self.rho),
         ] {
             columns.extend(vector_columns(prefix, values));
         }
-        columns.push(Column::new("touch".into(), &self.touch));
-        columns.push(Column::new("eta".into(), &self.eta));
+        columns.push(Column::new(columns::TOUCH.into(), &self.touch));
+        columns.push(Column::new(columns::ETA.into(), &self.eta));
         DataFrame::new(self.len(), columns)
     }
 }
@@ -313,9 +324,9 @@ pub fn obstacle_frame(obstacles: &[Vector3]) -> PolarsResult<DataFrame> {
         push_vector(&mut values, o);
     }
     let index: Vec<u32> = (0..obstacles.len() as u32).collect();
-    let mut columns = vec![Column::new("obstacle".into(), index)];
+    let mut columns = vec![Column::new(columns::OBSTACLE.into(), index)];
     columns.extend(
-        ["x", "y", "z"]
+        columns::OBSTACLE_COORDINATES
             .into_iter()
             .zip(&values)
             .map(|(n, v)| Column::new(n.into(), v)),

@@ -1,0 +1,124 @@
+//! Names of the parquet columns, shared by the code that writes the tables
+//! and the code that reads them back (merging, summaries, plots).
+//!
+//! A vector quantity is stored as one column per coordinate, named
+//! `{prefix}_{coordinate}`; see [`xyz`].
+
+use crate::sim::{COORDINATE_NAMES, DIMENSIONS};
+
+/// The three column names of the vector quantity `prefix`:
+/// `{prefix}_x`, `{prefix}_y`, `{prefix}_z`.
+pub fn xyz(prefix: &str) -> [String; DIMENSIONS] {
+    COORDINATE_NAMES.map(|c| format!("{prefix}_{c}"))
+}
+
+// Keys shared by several tables.
+
+/// Session index (`sessions`, `trials`).
+pub const SESSION: &str = "session";
+/// Agent name, P or Q (every table but `obstacles`).
+pub const AGENT: &str = "agent";
+/// Trial index, 0 = control (`trials`, `traces`).
+pub const TRIAL: &str = "trial";
+/// Prefix of the interaction weight ρ (`sessions`: after the final trial;
+/// `trials`: after each trial; `traces`: after each sample).
+pub const RHO: &str = "rho";
+
+// `sessions.parquet`.
+
+/// Agent status: converged, not_converged or diverged.
+pub const STATUS: &str = "status";
+/// Learning trials until convergence (null unless converged).
+pub const TRIALS_TO_LEARN: &str = "trials_to_learn";
+/// Learning trials the session ran.
+pub const TRIALS_RUN: &str = "trials_run";
+/// Peak spring force of the control trial.
+pub const PEAK_FORCE_CONTROL: &str = "peak_force_control";
+/// Peak spring force of the final trial.
+pub const PEAK_FORCE_FINAL: &str = "peak_force_final";
+/// Touch samples of the control trial.
+pub const TOUCH_SAMPLES_CONTROL: &str = "touch_samples_control";
+/// Touch samples of the final trial.
+pub const TOUCH_SAMPLES_FINAL: &str = "touch_samples_final";
+/// Trial in which the session diverged.
+pub const DIVERGED_TRIAL: &str = "diverged_trial";
+/// Sample at which the session diverged.
+pub const DIVERGED_SAMPLE: &str = "diverged_sample";
+/// Prefix of the per-session start shift (sweeps with a session shift).
+pub const SESSION_START_SHIFT: &str = "session_start_shift";
+/// Prefix of the per-session goal shift (sweeps with a session shift).
+pub const SESSION_GOAL_SHIFT: &str = "session_goal_shift";
+
+// `trials.parquet`.
+
+/// Whether the trial changed the DMP weights.
+pub const WEIGHTS_CHANGED: &str = "weights_changed";
+/// Peak spring force of the trial.
+pub const PEAK_FORCE: &str = "peak_force";
+/// Samples touching an obstacle in the trial.
+pub const TOUCH_SAMPLES: &str = "touch_samples";
+/// Smallest distance to an obstacle (null without obstacles).
+pub const MIN_OBSTACLE_DISTANCE: &str = "min_obstacle_distance";
+/// Largest absolute displacement D.
+pub const MAX_ABS_DISPLACEMENT: &str = "max_abs_displacement";
+
+// `traces.parquet`.
+
+/// Sample index within the trial.
+pub const SAMPLE: &str = "sample";
+/// Time within the trial, in seconds.
+pub const TIME_S: &str = "time_s";
+/// Prefix of the position y.
+pub const POSITION: &str = "position";
+/// Prefix of the planned position y_p.
+pub const PLANNED: &str = "planned";
+/// Prefix of the spring force F^S.
+pub const SPRING_FORCE: &str = "spring_force";
+/// Prefix of the displacement D.
+pub const DISPLACEMENT: &str = "displacement";
+/// Prefix of the force sensor F.
+pub const FORCE: &str = "force";
+/// Prefix of the avoidance output u^A.
+pub const AVOIDANCE: &str = "avoidance";
+/// Prefix of the interaction output u^I.
+pub const INTERACTION: &str = "interaction";
+/// Touch signal A_T.
+pub const TOUCH: &str = "touch";
+/// η.
+pub const ETA: &str = "eta";
+
+// `obstacles.parquet`.
+
+/// Obstacle index.
+pub const OBSTACLE: &str = "obstacle";
+/// The obstacle's coordinates, one column each (plain `x`, `y`, `z`).
+pub const OBSTACLE_COORDINATES: [&str; DIMENSIONS] = COORDINATE_NAMES;
+
+// `summary.parquet` (besides the grid axes and `agent`).
+
+/// Sessions in the group.
+pub const N: &str = "n";
+/// Converged sessions.
+pub const N_CONVERGED: &str = "n_converged";
+/// Sessions that hit the trial cap.
+pub const N_NOT_CONVERGED: &str = "n_not_converged";
+/// Diverged sessions.
+pub const N_DIVERGED: &str = "n_diverged";
+/// n_converged / n.
+pub const CONVERGED_FRACTION: &str = "converged_fraction";
+/// Mean trials-to-learn over converged sessions.
+pub const MEAN: &str = "mean";
+/// Standard deviation of trials-to-learn.
+pub const SD: &str = "sd";
+/// Lower end of the Student-t interval of the mean.
+pub const CI_LOW: &str = "ci_low";
+/// Upper end of the Student-t interval of the mean.
+pub const CI_HIGH: &str = "ci_high";
+/// Lower end of the percentile bootstrap interval.
+pub const BOOTSTRAP_LOW: &str = "bootstrap_low";
+/// Upper end of the percentile bootstrap interval.
+pub const BOOTSTRAP_HIGH: &str = "bootstrap_high";
+/// Mean peak force of the control trial.
+pub const MEAN_PEAK_FORCE_CONTROL: &str = "mean_peak_force_control";
+/// Mean peak force of the final trial.
+pub const MEAN_PEAK_FORCE_FINAL: &str = "mean_peak_force_final";
