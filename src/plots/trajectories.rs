@@ -1,0 +1,111 @@
+//! `trajectories.png`: planned, control and learned paths with the obstacles.
+
+use std::path::{Path, PathBuf};
+
+use plotters::prelude::*;
+
+use super::{AGENT_COLOURS, Line, PlotError, Table, canvas, draw_error, lighter, line_panel};
+
+fn any_nonzero(values: &[f64]) -> bool {
+    values.iter().any(|v| v.is_finite() && *v != 0.0)
+}
+/// Trace columns of one agent and trial.
+struct TraceSlice {
+    rows: Vec<usize>,
+}
+
+/// `trajectories.png` from `traces.parquet` and `obstacles.parquet`: the
+/// planned path (y_p of the control trial, dashed), the control trial
+/// (equilibrated) and the last trial (post-learning), seen from above (x–y)
+/// and, when z varies, from the side (x–z), as in Figs. 1B, 2B, 3C.
+pub fn plot_trajectories(run_dir: &Path, title: &str) -> Result<PathBuf, PlotError> {
+    let table = Table::read(&run_dir.join("traces.parquet"))?;
+    let obstacles = Table::read(&run_dir.join("obstacles.parquet"))?;
+    let trial = table.floats("trial")?;
+    let agent = table.strings("agent")?;
+    let position = [
+        table.floats("position_x")?,
+        table.floats("position_y")?,
+        table.floats("position_z")?,
+    ];
+    let planned = [
+        table.floats("planned_x")?,
+        table.floats("planned_y")?,
+        table.floats("planned_z")?,
+    ];
+    let obstacle_xyz = [
+        obstacles.floats("x")?,
+        obstacles.floats("y")?,
+        obstacles.floats("z")?,
+    ];
+    let last_trial = trial.iter().copied().fold(0.0, f64::max);
+    let slice = |name: &str, t: f64| TraceSlice {
+        rows: (0..table.height())
+            .filter(|&r| agent[r] == name && trial[r] == t)
+            .collect(),
+    };
+    let uses_z =
+        any_nonzero(&position[2]) || any_nonzero(&planned[2]) || any_nonzero(&obstacle_xyz[2]);
+    let views: Vec<(usize, &str)> = if uses_z {
+        vec![(1, "y"), (2, "z")]
+    } else {
+        vec![(1, "y")]
+    };
+    let path = run_dir.join("trajectories.png");
+    let root = canvas(&path, (1400, 520 * views.len() as u32), title)?;
+    let panels = root.split_evenly((views.len(), 1));
+    for (panel, (axis, axis_name)) in panels.iter().zip(&views) {
+        let mut lines = Vec::new();
+        for (j, name) in ["P", "Q"].iter().enumerate() {
+            let control = slice(name, 0.0);
+            let last = slice(name, last_trial);
+            let points = |s: &TraceSlice, source: &[Vec<f64>; 3]| -> Vec<(f64, f64)> {
+                s.rows
+                    .iter()
+                    .map(|&r| (source[0][r], source[*axis][r]))
+                    .collect()
+            };
+            lines.push(Line {
+                label: format!("{name} planned"),
+                colour: lighter(AGENT_COLOURS[j]),
+                points: points(&control, &planned),
+                dashed: true,
+                width: 2,
+            });
+            lines.push(Line {
+                label: format!("{name} control (trial 0)"),
+                colour: RGBColor(150, 150, 150),
+                points: points(&control, &position),
+                dashed: false,
+                width: 2,
+            });
+            lines.push(Line {
+                label: format!("{name} after learning (trial {last_trial})"),
+                colour: AGENT_COLOURS[j],
+                points: points(&last, &position),
+                dashed: false,
+                width: 3,
+            });
+        }
+        let markers: Vec<(f64, f64)> = (0..obstacles.height())
+            .map(|r| (obstacle_xyz[0][r], obstacle_xyz[*axis][r]))
+            .collect();
+        line_panel(
+            panel,
+            &path,
+            (
+                &format!("Paths in the x–{axis_name} plane"),
+                "x [cm]",
+                &format!("{axis_name} [cm]"),
+            ),
+            &lines,
+            &markers,
+            SeriesLabelPosition::MiddleMiddle,
+        )?;
+    }
+    root.present()
+        .map_err(|e| draw_error(&path)(e.to_string()))?;
+    drop(panels);
+    drop(root);
+    Ok(path)
+}
