@@ -7,6 +7,8 @@ use plotters::prelude::*;
 use super::{
     AGENT_COLOURS, COORDINATE_COLOURS, Line, PlotError, Table, canvas, draw_error, line_panel,
 };
+use crate::sim::COORDINATE_NAMES;
+use crate::tables::columns;
 
 fn rows_where<'a>(mask: &'a [bool]) -> impl Iterator<Item = usize> + 'a {
     mask.iter().enumerate().filter(|(_, m)| **m).map(|(i, _)| i)
@@ -15,16 +17,12 @@ fn rows_where<'a>(mask: &'a [bool]) -> impl Iterator<Item = usize> + 'a {
 /// per trial and agent (session 0).
 pub fn plot_learning(run_dir: &Path, title: &str) -> Result<PathBuf, PlotError> {
     let table = Table::read(&run_dir.join("trials.parquet"))?;
-    let session = table.floats("session")?;
-    let trial = table.floats("trial")?;
-    let agent = table.strings("agent")?;
-    let peak = table.floats("peak_force")?;
-    let touch = table.floats("touch_samples")?;
-    let rho = [
-        table.floats("rho_x")?,
-        table.floats("rho_y")?,
-        table.floats("rho_z")?,
-    ];
+    let session = table.floats(columns::SESSION)?;
+    let trial = table.floats(columns::TRIAL)?;
+    let agent = table.strings(columns::AGENT)?;
+    let peak = table.floats(columns::PEAK_FORCE)?;
+    let touch = table.floats(columns::TOUCH_SAMPLES)?;
+    let rho = table.float_columns(columns::xyz(columns::RHO))?;
     let path = run_dir.join("learning.png");
     let root = canvas(&path, (1500, 500), title)?;
     let panels = root.split_evenly((1, 3));
@@ -52,7 +50,7 @@ pub fn plot_learning(run_dir: &Path, title: &str) -> Result<PathBuf, PlotError> 
             dashed: j == 1,
             width: 2,
         });
-        for (i, coordinate) in ["x", "y", "z"].iter().enumerate() {
+        for (i, coordinate) in COORDINATE_NAMES.iter().enumerate() {
             let points = series(&rho[i]);
             if points.iter().any(|p| p.1 != 0.0) {
                 rho_lines.push(Line {

@@ -23,6 +23,7 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 use polars::prelude::*;
 
+use crate::sim::DIMENSIONS;
 use crate::tables::read_parquet;
 
 /// DejaVu Sans (see `assets/DejaVuSans-LICENSE.txt`), embedded.
@@ -109,6 +110,19 @@ impl Table {
             .f64()
             .map_err(|e| PlotError::Table(format!("{}: {name}: {e}", self.path.display())))?;
         Ok(values.iter().map(|v| v.unwrap_or(f64::NAN)).collect())
+    }
+
+    /// Three numeric columns, e.g. the coordinates of a vector quantity
+    /// (`columns::xyz(prefix)`), as f64.
+    fn float_columns<S: AsRef<str>>(
+        &self,
+        names: [S; DIMENSIONS],
+    ) -> Result<[Vec<f64>; DIMENSIONS], PlotError> {
+        let mut values: [Vec<f64>; DIMENSIONS] = Default::default();
+        for (v, name) in values.iter_mut().zip(names) {
+            *v = self.floats(name.as_ref())?;
+        }
+        Ok(values)
     }
 
     /// A string column.

@@ -5,39 +5,40 @@ use std::path::{Path, PathBuf};
 use plotters::prelude::*;
 
 use super::{COORDINATE_COLOURS, Line, PlotError, Table, canvas, draw_error, line_panel};
-use crate::tables::SAMPLE_SECONDS;
+use crate::sim::COORDINATE_NAMES;
+use crate::tables::{SAMPLE_SECONDS, columns};
 
 /// `signals.png` from `traces.parquet`: D, F, u^I and ρ over the trials
 /// laid end to end (as in Figs. 1A, 2A, 3A), one column per agent, one line
 /// per coordinate that is not identically zero.
 pub fn plot_signals(run_dir: &Path, title: &str) -> Result<PathBuf, PlotError> {
     let table = Table::read(&run_dir.join("traces.parquet"))?;
-    let trial = table.floats("trial")?;
-    let sample = table.floats("sample")?;
-    let agent = table.strings("agent")?;
+    let trial = table.floats(columns::TRIAL)?;
+    let sample = table.floats(columns::SAMPLE)?;
+    let agent = table.strings(columns::AGENT)?;
     let samples_per_trial = sample.iter().copied().fold(0.0, f64::max) + 1.0;
     let time: Vec<f64> = (0..table.height())
         .map(|r| (trial[r] * samples_per_trial + sample[r]) * SAMPLE_SECONDS)
         .collect();
     let signals = [
-        ("displacement", "Displacement D (Eq. 15)", "D [cm]"),
-        ("force", "Force sensor F (Eq. 16)", "F [N]"),
-        ("interaction", "Interaction output u^I (Eq. 17)", "u^I"),
-        ("rho", "Interaction weight ρ (Eq. 18)", "ρ"),
+        (columns::DISPLACEMENT, "Displacement D (Eq. 15)", "D [cm]"),
+        (columns::FORCE, "Force sensor F (Eq. 16)", "F [N]"),
+        (
+            columns::INTERACTION,
+            "Interaction output u^I (Eq. 17)",
+            "u^I",
+        ),
+        (columns::RHO, "Interaction weight ρ (Eq. 18)", "ρ"),
     ];
     let path = run_dir.join("signals.png");
     let root = canvas(&path, (1600, 1300), title)?;
     let panels = root.split_evenly((signals.len(), 2));
     for (row, (column, caption, unit)) in signals.iter().enumerate() {
-        let values = [
-            table.floats(&format!("{column}_x"))?,
-            table.floats(&format!("{column}_y"))?,
-            table.floats(&format!("{column}_z"))?,
-        ];
+        let values = table.float_columns(columns::xyz(column))?;
         for (j, name) in ["P", "Q"].iter().enumerate() {
             let rows: Vec<usize> = (0..table.height()).filter(|&r| agent[r] == *name).collect();
             let mut lines = Vec::new();
-            for (i, coordinate) in ["x", "y", "z"].iter().enumerate() {
+            for (i, coordinate) in COORDINATE_NAMES.iter().enumerate() {
                 let points: Vec<(f64, f64)> =
                     rows.iter().map(|&r| (time[r], values[i][r])).collect();
                 if points.iter().any(|p| p.1 != 0.0) {

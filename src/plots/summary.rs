@@ -10,6 +10,7 @@ use super::{
     AGENT_COLOURS, FAMILY, Line, PlotError, Table, canvas, draw_error, lighter, line_panel,
     padded_range, tick,
 };
+use crate::tables::columns;
 
 /// Colours of a line family (tab10).
 const FAMILY_COLOURS: [RGBColor; 10] = [
@@ -56,7 +57,7 @@ pub fn plot_sweep(run_dir: &Path, title: &str) -> Result<Vec<PathBuf>, PlotError
         .unwrap_or_default();
     let log_x = meta("idmp.log_x").is_some_and(|v| v == "true");
     let rows = table.height();
-    let agent = table.strings("agent")?;
+    let agent = table.strings(columns::AGENT)?;
     let x: Vec<f64> = match axes.first() {
         Some(name) => table
             .floats(name)
@@ -74,13 +75,13 @@ pub fn plot_sweep(run_dir: &Path, title: &str) -> Result<Vec<PathBuf>, PlotError
             })?,
         None => vec![String::new(); rows],
     };
-    let columns = [
-        "mean",
-        "ci_low",
-        "ci_high",
-        "converged_fraction",
-        "mean_peak_force_control",
-        "mean_peak_force_final",
+    let stats = [
+        columns::MEAN,
+        columns::CI_LOW,
+        columns::CI_HIGH,
+        columns::CONVERGED_FRACTION,
+        columns::MEAN_PEAK_FORCE_CONTROL,
+        columns::MEAN_PEAK_FORCE_FINAL,
     ]
     .iter()
     .map(|c| table.floats(c))
@@ -112,12 +113,12 @@ pub fn plot_sweep(run_dir: &Path, title: &str) -> Result<Vec<PathBuf>, PlotError
         };
         series[index].points.push([
             x[r],
-            columns[0][r],
-            columns[1][r],
-            columns[2][r],
-            columns[3][r],
-            columns[4][r],
-            columns[5][r],
+            stats[0][r],
+            stats[1][r],
+            stats[2][r],
+            stats[3][r],
+            stats[4][r],
+            stats[5][r],
         ]);
     }
     let x_name = axes

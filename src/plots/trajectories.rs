@@ -5,6 +5,8 @@ use std::path::{Path, PathBuf};
 use plotters::prelude::*;
 
 use super::{AGENT_COLOURS, Line, PlotError, Table, canvas, draw_error, lighter, line_panel};
+use crate::sim::COORDINATE_NAMES;
+use crate::tables::columns;
 
 fn any_nonzero(values: &[f64]) -> bool {
     values.iter().any(|v| v.is_finite() && *v != 0.0)
@@ -21,23 +23,11 @@ struct TraceSlice {
 pub fn plot_trajectories(run_dir: &Path, title: &str) -> Result<PathBuf, PlotError> {
     let table = Table::read(&run_dir.join("traces.parquet"))?;
     let obstacles = Table::read(&run_dir.join("obstacles.parquet"))?;
-    let trial = table.floats("trial")?;
-    let agent = table.strings("agent")?;
-    let position = [
-        table.floats("position_x")?,
-        table.floats("position_y")?,
-        table.floats("position_z")?,
-    ];
-    let planned = [
-        table.floats("planned_x")?,
-        table.floats("planned_y")?,
-        table.floats("planned_z")?,
-    ];
-    let obstacle_xyz = [
-        obstacles.floats("x")?,
-        obstacles.floats("y")?,
-        obstacles.floats("z")?,
-    ];
+    let trial = table.floats(columns::TRIAL)?;
+    let agent = table.strings(columns::AGENT)?;
+    let position = table.float_columns(columns::xyz(columns::POSITION))?;
+    let planned = table.float_columns(columns::xyz(columns::PLANNED))?;
+    let obstacle_xyz = obstacles.float_columns(columns::OBSTACLE_COORDINATES)?;
     let last_trial = trial.iter().copied().fold(0.0, f64::max);
     let slice = |name: &str, t: f64| TraceSlice {
         rows: (0..table.height())
@@ -47,9 +37,9 @@ pub fn plot_trajectories(run_dir: &Path, title: &str) -> Result<PathBuf, PlotErr
     let uses_z =
         any_nonzero(&position[2]) || any_nonzero(&planned[2]) || any_nonzero(&obstacle_xyz[2]);
     let views: Vec<(usize, &str)> = if uses_z {
-        vec![(1, "y"), (2, "z")]
+        vec![(1, COORDINATE_NAMES[1]), (2, COORDINATE_NAMES[2])]
     } else {
-        vec![(1, "y")]
+        vec![(1, COORDINATE_NAMES[1])]
     };
     let path = run_dir.join("trajectories.png");
     let root = canvas(&path, (1400, 520 * views.len() as u32), title)?;
