@@ -20,8 +20,8 @@ use super::run_specs::run_specs;
 use super::store::{ChunkStore, Shard};
 use super::summary::{SummaryAccumulator, add_to_summary, value_column};
 use crate::run::{Provenance, RunError};
-use crate::sim::{DIMENSIONS, LaneWidth, Runner, SessionOutcome};
-use crate::tables::{SessionRows, TableError, TrialRows, read_parquet, write_parquet};
+use crate::sim::{COORDINATE_NAMES, LaneWidth, Runner, SessionOutcome};
+use crate::tables::{SessionRows, TableError, TrialRows, columns, read_parquet, write_parquet};
 
 /// How to run a sweep.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -114,8 +114,11 @@ fn swept_columns(
         ));
     }
     if plan.session_shift.is_some() {
-        for (which, name) in [(0, "session_start_shift"), (1, "session_goal_shift")] {
-            for (i, coordinate) in ["x", "y", "z"].iter().enumerate().take(DIMENSIONS) {
+        for (which, name) in [
+            (0, columns::SESSION_START_SHIFT),
+            (1, columns::SESSION_GOAL_SHIFT),
+        ] {
+            for (i, coordinate) in COORDINATE_NAMES.iter().enumerate() {
                 // Rows alternate P, Q within a session; each gets its own agent's shift.
                 let values: Vec<f64> = specs
                     .iter()

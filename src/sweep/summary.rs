@@ -7,6 +7,7 @@ use serde_json::Value;
 use crate::jitter::{DRAW_PURPOSE, derive_seed};
 use crate::sim::AGENT_NAMES;
 use crate::stats::{Sample, mean};
+use crate::tables::columns;
 
 /// Confidence level of every interval.
 pub const LEVEL: f64 = 0.95;
@@ -135,20 +136,20 @@ impl SummaryAccumulator {
             })
             .collect();
         columns.extend([
-            Column::new("agent".into(), agent),
-            Column::new("n".into(), n),
-            Column::new("n_converged".into(), converged),
-            Column::new("n_not_converged".into(), not_converged),
-            Column::new("n_diverged".into(), diverged),
-            Column::new("converged_fraction".into(), fraction),
-            Column::new("mean".into(), means),
-            Column::new("sd".into(), sds),
-            Column::new("ci_low".into(), ci_low),
-            Column::new("ci_high".into(), ci_high),
-            Column::new("bootstrap_low".into(), boot_low),
-            Column::new("bootstrap_high".into(), boot_high),
-            Column::new("mean_peak_force_control".into(), force_control),
-            Column::new("mean_peak_force_final".into(), force_final),
+            Column::new(columns::AGENT.into(), agent),
+            Column::new(columns::N.into(), n),
+            Column::new(columns::N_CONVERGED.into(), converged),
+            Column::new(columns::N_NOT_CONVERGED.into(), not_converged),
+            Column::new(columns::N_DIVERGED.into(), diverged),
+            Column::new(columns::CONVERGED_FRACTION.into(), fraction),
+            Column::new(columns::MEAN.into(), means),
+            Column::new(columns::SD.into(), sds),
+            Column::new(columns::CI_LOW.into(), ci_low),
+            Column::new(columns::CI_HIGH.into(), ci_high),
+            Column::new(columns::BOOTSTRAP_LOW.into(), boot_low),
+            Column::new(columns::BOOTSTRAP_HIGH.into(), boot_high),
+            Column::new(columns::MEAN_PEAK_FORCE_CONTROL.into(), force_control),
+            Column::new(columns::MEAN_PEAK_FORCE_FINAL.into(), force_final),
         ]);
         DataFrame::new(rows, columns)
     }
@@ -160,12 +161,12 @@ pub(super) fn add_to_summary(
     frame: &DataFrame,
     replicates: u64,
 ) -> PolarsResult<()> {
-    let session = frame.column("session")?.u32()?.clone();
-    let agent = frame.column("agent")?.str()?.clone();
-    let status = frame.column("status")?.str()?.clone();
-    let trials_to_learn = frame.column("trials_to_learn")?.u32()?.clone();
-    let control = frame.column("peak_force_control")?.f64()?.clone();
-    let last = frame.column("peak_force_final")?.f64()?.clone();
+    let session = frame.column(columns::SESSION)?.u32()?.clone();
+    let agent = frame.column(columns::AGENT)?.str()?.clone();
+    let status = frame.column(columns::STATUS)?.str()?.clone();
+    let trials_to_learn = frame.column(columns::TRIALS_TO_LEARN)?.u32()?.clone();
+    let control = frame.column(columns::PEAK_FORCE_CONTROL)?.f64()?.clone();
+    let last = frame.column(columns::PEAK_FORCE_FINAL)?.f64()?.clone();
     for r in 0..frame.height() {
         let cell = (session.get(r).unwrap_or(0) as u64 / replicates) as usize;
         let j = usize::from(agent.get(r) == Some("Q"));
