@@ -168,3 +168,33 @@ fn stability_prints_the_closed_forms() {
     assert!((value_after(&text, "  r_x  w2 = ") - r_x_stiffness).abs() < 1e-9);
     assert!(text.contains("largest real part +"), "FP2 unstable: {text}");
 }
+
+/// `--chunk-size 0` used to become 1 silently (40× slower); zero threads,
+/// chunks or repeats are refused at validation, with exit 2, naming the
+/// flag, before any output folder is made.
+#[test]
+fn chunk_size_threads_and_repeats_of_zero_are_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("never");
+    let fig3d = manifest("fig3d");
+    let cases: [(&[&str], &str); 4] = [
+        (&["run", "--chunk-size", "0"], "--chunk-size"),
+        (&["run", "--threads", "0"], "--threads"),
+        (&["plan", "--threads", "0"], "--threads"),
+        (&["bench", "--repeats", "0"], "--repeats"),
+    ];
+    for (args, flag) in cases {
+        let mut all: Vec<&str> = args.to_vec();
+        if args[0] != "bench" {
+            all.insert(1, fig3d.to_str().unwrap());
+        }
+        if args[0] == "run" {
+            all.extend(["--out", out.to_str().unwrap()]);
+        }
+        let output = idmp(&all);
+        let stderr = String::from_utf8_lossy(&output.stderr);
+        assert_eq!(output.status.code(), Some(2), "{all:?}: {stderr}");
+        assert!(stderr.contains(flag), "{all:?}: {stderr}");
+        assert!(!out.exists(), "{all:?} made the output folder");
+    }
+}

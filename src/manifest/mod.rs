@@ -431,8 +431,12 @@ pub fn read_text(file: &Path) -> Result<String, ManifestError> {
 
 /// Reads and validates a single-experiment manifest.
 pub fn load_experiment(file: &Path) -> Result<Experiment, ManifestError> {
-    let text = read_text(file)?;
-    let raw: RawExperiment = parse_json(file, &text)?;
+    experiment_from_text(file, &read_text(file)?)
+}
+
+/// Validates the text of a single-experiment manifest read from `file`.
+pub fn experiment_from_text(file: &Path, text: &str) -> Result<Experiment, ManifestError> {
+    let raw: RawExperiment = parse_json(file, text)?;
     raw.validate(file)
 }
 

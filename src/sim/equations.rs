@@ -38,16 +38,12 @@ pub fn spring_scale(spring_constant: f64, rest_length: f64, length: f64) -> f64 
     spring_constant * (rest_length - length) / length
 }
 
-/// Squared Euclidean length of (x, y, z), summed x, then y, then z.
+/// Squared Euclidean length of (x, y, z), summed x, then y, then z. With
+/// the differences p − c it is δ² of Eqs. (12)–(13) for a point obstacle
+/// at c; with y_P − y_Q it is L² of Eq. (8).
 #[inline(always)]
 pub fn squared_norm(x: f64, y: f64, z: f64) -> f64 {
     x * x + y * y + z * z
-}
-
-/// δ² of Eqs. (12)–(13) for a point obstacle at c: |p − c|².
-#[inline(always)]
-pub fn point_distance_squared(p: [f64; 3], c: [f64; 3]) -> f64 {
-    squared_norm(p[0] - c[0], p[1] - c[1], p[2] - c[2])
 }
 
 /// A_T of Eq. (12): 1 when the obstacle is closer than Θ_T, else 0.

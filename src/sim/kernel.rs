@@ -39,8 +39,8 @@
 use super::dmp::ForcingTable;
 use super::equations::{
     avoidance_drive, dead_zone_displacement, dmp_acceleration, goal_ramp, hebbian_change,
-    inhibition, integrate, interaction_filter, low_pass, point_distance_squared, ramp_progress,
-    spring_force, squared_norm, touch, vision,
+    inhibition, integrate, interaction_filter, low_pass, ramp_progress, spring_scale, squared_norm,
+    touch, vision,
 };
 use super::params::{DIMENSIONS, Parameters, Scenario, Vector3};
 
@@ -156,14 +156,17 @@ struct Constants<const L: usize> {
     vision_threshold: Lanes<L>,
     displacement_threshold: Lanes<L>,
     inhibition_epsilon: Lanes<L>,
-    /// ε²(1 ∓ MARGIN): below the first η = 1 surely, above the second η = 0.
-    epsilon_squared_band: [(f64, f64); L],
+    /// ε²(1 − MARGIN): below it η = 1 surely.
+    epsilon_squared_low: Lanes<L>,
+    /// ε²(1 + MARGIN): above it η = 0 surely.
+    epsilon_squared_high: Lanes<L>,
     /// (max(Θ_T, Θ_V))²(1 + MARGIN): farther than this, no sensor fires.
     sensing_range_squared: Lanes<L>,
     mass: [Lanes<L>; 2],
     gamma_touch: LaneVectors<L>,
     gamma_vision: LaneVectors<L>,
-    learns: [[[bool; L]; DIMENSIONS]; 2],
+    /// 1 where the coordinate learns, else 0.
+    learns: LaneVectors<L>,
     /// μ for the current trial.
     learning_rate: LaneVectors<L>,
     start: LaneVectors<L>,
@@ -317,7 +320,8 @@ pub struct LaneSummary<const L: usize> {
     touch_samples: [Lanes<L>; 2],
     min_obstacle_distance_squared: [Lanes<L>; 2],
     max_abs_displacement: [Lanes<L>; 2],
-    weights_changed: [[bool; L]; 2],
+    /// 1 once some ρ update was nonzero.
+    weights_changed: [Lanes<L>; 2],
 }
 
 impl<const L: usize> LaneSummary<L> {
@@ -327,7 +331,7 @@ impl<const L: usize> LaneSummary<L> {
             touch_samples: [[0.0; L]; 2],
             min_obstacle_distance_squared: [[f64::INFINITY; L]; 2],
             max_abs_displacement: [[0.0; L]; 2],
-            weights_changed: [[false; L]; 2],
+            weights_changed: [[0.0; L]; 2],
         }
     }
 
@@ -353,8 +357,19 @@ impl<const L: usize> LaneSummary<L> {
 
     /// Whether some ρ update of agent `j` in lane `l` was nonzero.
     pub fn weights_changed(&self, j: usize, l: usize) -> bool {
-        self.weights_changed[j][l]
+        self.weights_changed[j][l] != 0.0
     }
+}
+
+/// What a sample reads from the per-sample tables.
+#[derive(Clone, Copy)]
+struct SampleInput<'a, const L: usize> {
+    /// f of Eq. (5).
+    forcing: &'a LaneVectors<L>,
+    /// min(n/T, 1) of Eq. (3).
+    progress: &'a Lanes<L>,
+    /// n.
+    sample: usize,
 }
 
 /// One coupled sample of every lane, in the order of SPEC §3: r (Eq. 3),
@@ -368,22 +383,29 @@ fn step<const L: usize, const UNIT_MASS: bool, O: LaneObserver<L>>(
     c: &Constants<L>,
     s: &mut LaneState<L>,
     sum: &mut LaneSummary<L>,
-    forcing: &LaneVectors<L>,
-    progress: &Lanes<L>,
-    sample: usize,
+    input: SampleInput<'_, L>,
+    signals: &mut LaneSignals<L>,
     observer: &mut O,
 ) {
+    let SampleInput {
+        forcing,
+        progress,
+        sample,
+    } = input;
     let before = if O::ACTIVE { Some(*s) } else { None };
-    let mut signals = LaneSignals::<L>::new();
     // Eq. (8), from the positions at the start of the sample.
     let mut force = [[0.0; L]; DIMENSIONS];
     for l in 0..L {
-        let p = std::array::from_fn(|i| s.position[0][i][l]);
-        let q = std::array::from_fn(|i| s.position[1][i][l]);
-        let on_p = spring_force(c.spring_constant[l], c.rest_length[l], p, q);
-        for i in 0..DIMENSIONS {
-            force[i][l] = on_p[i];
-        }
+        // Component by component (not as arrays), so that the loop
+        // vectorises over lanes rather than over coordinates.
+        let dx = s.position[0][0][l] - s.position[1][0][l];
+        let dy = s.position[0][1][l] - s.position[1][1][l];
+        let dz = s.position[0][2][l] - s.position[1][2][l];
+        let length = squared_norm(dx, dy, dz).sqrt();
+        let scale = spring_scale(c.spring_constant[l], c.rest_length[l], length);
+        force[0][l] = dx * scale;
+        force[1][l] = dy * scale;
+        force[2][l] = dz * scale;
         let squared = squared_norm(force[0][l], force[1][l], force[2][l]);
         sum.peak_force_squared[l] = sum.peak_force_squared[l].max(squared);
     }
@@ -396,9 +418,10 @@ fn step<const L: usize, const UNIT_MASS: bool, O: LaneObserver<L>>(
         let mut nearest = [f64::INFINITY; L];
         for obstacle in &c.obstacles {
             for l in 0..L {
-                let p = std::array::from_fn(|i| s.position[j][i][l]);
-                let o = std::array::from_fn(|i| obstacle[i][l]);
-                nearest[l] = nearest[l].min(point_distance_squared(p, o));
+                let dx = s.position[j][0][l] - obstacle[0][l];
+                let dy = s.position[j][1][l] - obstacle[1][l];
+                let dz = s.position[j][2][l] - obstacle[2][l];
+                nearest[l] = nearest[l].min(squared_norm(dx, dy, dz));
             }
         }
         let mut near = false;
@@ -453,7 +476,7 @@ fn step<const L: usize, const UNIT_MASS: bool, O: LaneObserver<L>>(
         let mut eta = [0.0; L];
         let mut undecided = false;
         for l in 0..L {
-            let (low, high) = c.epsilon_squared_band[l];
+            let (low, high) = (c.epsilon_squared_low[l], c.epsilon_squared_high[l]);
             eta[l] = if squares[l] < low { 1.0 } else { 0.0 };
             undecided |= squares[l] >= low && squares[l] <= high;
         }
@@ -464,6 +487,7 @@ fn step<const L: usize, const UNIT_MASS: bool, O: LaneObserver<L>>(
         }
         if O::ACTIVE {
             signals.eta[j] = eta;
+            signals.weights_changed[j] = [false; L];
         }
         for i in 0..DIMENSIONS {
             for l in 0..L {
@@ -479,14 +503,16 @@ fn step<const L: usize, const UNIT_MASS: bool, O: LaneObserver<L>>(
                 let (y, y_p) = (s.position[j][i][l], s.planned_position[j][i][l]);
                 let raw = y - y_p;
                 let displacement = dead_zone_displacement(
-                    c.learns[j][i][l],
+                    c.learns[j][i][l] != 0.0,
                     raw,
                     c.displacement_threshold[l],
                     eta[l],
                 );
                 let change = hebbian_change(c.learning_rate[j][i][l], displacement, sensed);
                 s.interaction_weight[j][i][l] = weight + change;
-                sum.weights_changed[j][l] |= change != 0.0;
+                if change != 0.0 {
+                    sum.weights_changed[j][l] = 1.0;
+                }
                 sum.max_abs_displacement[j][l] = sum.max_abs_displacement[j][l].max(raw.abs());
                 if O::ACTIVE {
                     signals.raw_displacement[j][i][l] = raw;
@@ -517,7 +543,7 @@ fn step<const L: usize, const UNIT_MASS: bool, O: LaneObserver<L>>(
         }
     }
     if let Some(before) = &before {
-        observer.sample(sample, before, s, &signals);
+        observer.sample(sample, before, s, signals);
     }
 }
 
@@ -531,6 +557,8 @@ pub struct Engine<const L: usize> {
     /// min(n/T, 1) per sample.
     progress: Vec<Lanes<L>>,
     samples: usize,
+    /// The last sample's signals, written only for an active observer.
+    signals: Box<LaneSignals<L>>,
 }
 
 fn set_vector<const L: usize>(target: &mut LaneVectors<L>, l: usize, values: [Vector3; 2]) {
@@ -560,12 +588,13 @@ impl<const L: usize> Engine<L> {
                 vision_threshold: ones,
                 displacement_threshold: ones,
                 inhibition_epsilon: ones,
-                epsilon_squared_band: [(1.0, 1.0); L],
+                epsilon_squared_low: ones,
+                epsilon_squared_high: ones,
                 sensing_range_squared: ones,
                 mass: [ones; 2],
                 gamma_touch: zero,
                 gamma_vision: zero,
-                learns: [[[false; L]; DIMENSIONS]; 2],
+                learns: zero,
                 learning_rate: zero,
                 start: zero,
                 goal: zero,
@@ -583,6 +612,7 @@ impl<const L: usize> Engine<L> {
             forcing: vec![zero; samples],
             progress: vec![[0.0; L]; samples],
             samples,
+            signals: Box::new(LaneSignals::new()),
         };
         for l in 0..L {
             engine.park(l);
@@ -607,7 +637,7 @@ impl<const L: usize> Engine<L> {
         for j in 0..2 {
             c.mass[j][l] = agents[j].mass;
             for i in 0..DIMENSIONS {
-                c.learns[j][i][l] = agents[j].learns[i];
+                c.learns[j][i][l] = if agents[j].learns[i] { 1.0 } else { 0.0 };
                 c.gamma_touch[j][i][l] = agents[j].gamma_touch[i];
                 c.gamma_vision[j][i][l] = agents[j].gamma_vision[i];
                 c.quiet_drive[j][i][l] = c.one_minus_filter[l]
@@ -651,10 +681,8 @@ impl<const L: usize> Engine<L> {
         c.displacement_threshold[l] = p.displacement_threshold;
         c.inhibition_epsilon[l] = p.inhibition_epsilon;
         let epsilon_squared = p.inhibition_epsilon * p.inhibition_epsilon;
-        c.epsilon_squared_band[l] = (
-            epsilon_squared * (1.0 - MARGIN),
-            epsilon_squared * (1.0 + MARGIN),
-        );
+        c.epsilon_squared_low[l] = epsilon_squared * (1.0 - MARGIN);
+        c.epsilon_squared_high[l] = epsilon_squared * (1.0 + MARGIN);
         let range = p.touch_threshold.max(p.vision_threshold);
         c.sensing_range_squared[l] = range * range * (1.0 + MARGIN);
     }
@@ -684,11 +712,14 @@ impl<const L: usize> Engine<L> {
         &self.state
     }
 
-    /// Parks an idle lane in a benign state: its agents at rest at the
-    /// lane's own spring rest length apart, unit mass, nothing learning, so
-    /// it neither diverges nor decays into subnormal numbers while the other
-    /// lanes finish.
+    /// Parks an idle lane in a benign state: the default (stable)
+    /// parameters, unit mass, its agents at rest the rest length apart,
+    /// nothing learning. Its last session's f keeps driving it, a bounded
+    /// input to a stable system, so it neither diverges nor decays into
+    /// subnormal numbers while the other lanes finish. (Zeroing f would
+    /// cost a strided pass over the whole forcing table.)
     pub fn park(&mut self, l: usize) {
+        self.load_parameters(l, &Parameters::default());
         let half = self.constants.rest_length[l] / 2.0;
         let rest = [[0.0, half, 0.0], [0.0, -half, 0.0]];
         let setup = TrialSetup {
@@ -699,9 +730,6 @@ impl<const L: usize> Engine<L> {
         self.begin_trial(l, &setup, [[0.0; DIMENSIONS]; 2]);
         for mass in &mut self.constants.mass {
             mass[l] = 1.0;
-        }
-        for f in &mut self.forcing {
-            set_vector(f, l, [[0.0; DIMENSIONS]; 2]);
         }
     }
 
@@ -716,16 +744,16 @@ impl<const L: usize> Engine<L> {
         let mut summary = LaneSummary::new();
         let unit_mass = self.constants.mass.iter().flatten().all(|m| *m == 1.0);
         for n in range {
-            let (c, s, f, p) = (
-                &self.constants,
-                &mut self.state,
-                &self.forcing[n],
-                &self.progress[n],
-            );
+            let input = SampleInput {
+                forcing: &self.forcing[n],
+                progress: &self.progress[n],
+                sample: n,
+            };
+            let (c, s, signals) = (&self.constants, &mut self.state, &mut *self.signals);
             if unit_mass {
-                step::<L, true, O>(c, s, &mut summary, f, p, n, observer);
+                step::<L, true, O>(c, s, &mut summary, input, signals, observer);
             } else {
-                step::<L, false, O>(c, s, &mut summary, f, p, n, observer);
+                step::<L, false, O>(c, s, &mut summary, input, signals, observer);
             }
         }
         summary

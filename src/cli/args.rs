@@ -1,0 +1,305 @@
+//! Raw command-line arguments (clap) and their validation into a [`Task`],
+//! once: flags checked, defaults filled in, every manifest read and
+//! validated a single time.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::Result;
+use clap::{Parser, Subcommand};
+
+use idmp::manifest::{Experiment, experiment_from_text, parse_json, read_text};
+use idmp::stability::StabilityInput;
+use idmp::sweep::{Plan, Shard, SweepOptions, load_plan, plan_from_text};
+
+use super::{BadFlag, Task};
+
+/// Batch experiments with interactive dynamic movement primitives
+/// (Kulvicius et al. 2013).
+#[derive(Parser, Debug)]
+#[command(name = "idmp", version, about)]
+pub struct Cli {
+    #[command(subcommand)]
+    /// The command.
+    pub command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+pub enum Command {
+    /// Run a manifest (a single experiment or a sweep) and write its tables and plots.
+    Run {
+        /// The JSON manifest.
+        manifest: PathBuf,
+        /// Run folder (default: results/<name>).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Overwrite a run folder that already holds results.
+        #[arg(long)]
+        force: bool,
+        /// Worker threads for a sweep (default: one per core).
+        #[arg(long)]
+        threads: Option<usize>,
+        /// Continue an interrupted sweep in --out, recomputing only uncommitted chunks.
+        #[arg(long)]
+        resume: bool,
+        /// Run only shard I of N (chunks k with k mod N = I). Also read from
+        /// SLURM_ARRAY_TASK_ID/SLURM_ARRAY_TASK_COUNT or
+        /// JOB_COMPLETION_INDEX/IDMP_SHARD_COUNT when not given.
+        #[arg(long, value_name = "I/N")]
+        shard: Option<String>,
+        /// Sessions per committed chunk (the unit of resume and sharding).
+        #[arg(long, default_value_t = 1024)]
+        chunk_size: usize,
+    },
+    /// Merge shard folders of one sweep into the tables and plots of an unsharded run.
+    Merge {
+        /// Shard folders (written by `idmp run --shard`).
+        #[arg(required = true)]
+        shards: Vec<PathBuf>,
+        /// Output run folder.
+        #[arg(long)]
+        out: PathBuf,
+        /// Overwrite an output folder that already holds results.
+        #[arg(long)]
+        force: bool,
+    },
+    /// Compare the tables of two run folders; exit 0 if identical, 1 if not.
+    Compare {
+        /// First run folder.
+        a: PathBuf,
+        /// Second run folder.
+        b: PathBuf,
+    },
+    /// Validate a manifest and print its plan: sessions, grid, estimated run time.
+    Plan {
+        /// The JSON manifest.
+        manifest: PathBuf,
+        /// Threads the estimate assumes (default: one per core).
+        #[arg(long)]
+        threads: Option<usize>,
+    },
+    /// Print the JSON Schema of manifests.
+    Schema,
+    /// Measure ns per coupled sample, FLOP/s against the CPU's peak, the
+    /// 1 → all cores speed-up on the fig3d sweep and peak memory.
+    Bench {
+        /// Single-experiment manifest for the per-sample figures (3D, two obstacles).
+        #[arg(long, default_value = "experiments/fig3.json")]
+        experiment: PathBuf,
+        /// Sweep manifest for the throughput figures.
+        #[arg(long, default_value = "experiments/fig3d.json")]
+        sweep: PathBuf,
+        /// Repeats per measurement (the median is reported).
+        #[arg(long, default_value_t = 7)]
+        repeats: usize,
+    },
+    /// Redraw every plot of a run folder from its tables.
+    Plot {
+        /// The run folder.
+        run_dir: PathBuf,
+    },
+    /// Appendix A: fixed points, (A.5) oscillators and critical damping,
+    /// checked against a numerically linearised 12×12 system.
+    Stability {
+        /// α of Eq. (1).
+        #[arg(long, default_value_t = 0.75)]
+        alpha: f64,
+        /// β of Eq. (1) (default α/4).
+        #[arg(long)]
+        beta: Option<f64>,
+        /// Spring constant k, N/cm.
+        #[arg(long, default_value_t = 0.95)]
+        k: f64,
+        /// Spring rest length d, cm.
+        #[arg(long, default_value_t = 50.0)]
+        d: f64,
+        /// Goal separation a along y, cm.
+        #[arg(long, default_value_t = 30.0)]
+        a: f64,
+        /// Mass m of both agents.
+        #[arg(long, default_value_t = 1.0)]
+        m: f64,
+    },
+}
+
+/// A manifest file as read, once.
+pub struct ManifestFile {
+    /// Its path as given.
+    pub path: PathBuf,
+    /// Its text.
+    pub text: String,
+}
+
+/// What a manifest holds.
+pub enum Manifest {
+    /// A single experiment (boxed: it is larger than a plan).
+    Experiment(Box<Experiment>),
+    /// A sweep (a `sweep` section), boxed likewise.
+    Sweep(Box<Plan>),
+}
+
+/// Reads `path` once and validates it as a single experiment or a sweep.
+pub fn read_manifest(path: &Path) -> Result<(ManifestFile, Manifest)> {
+    let text = read_text(path)?;
+    let value: serde_json::Value = parse_json(path, &text)?;
+    let manifest = if value.get("sweep").is_some() {
+        Manifest::Sweep(Box::new(plan_from_text(path, &text)?))
+    } else {
+        Manifest::Experiment(Box::new(experiment_from_text(path, &text)?))
+    };
+    let file = ManifestFile {
+        path: path.to_path_buf(),
+        text,
+    };
+    Ok((file, manifest))
+}
+
+/// `value` when it is at least 1, else an error naming `flag`.
+fn at_least_one(flag: &str, value: usize, advice: &str) -> Result<usize> {
+    if value >= 1 {
+        Ok(value)
+    } else {
+        Err(BadFlag(format!("{flag} 0: must be at least 1{advice}")).into())
+    }
+}
+
+impl Cli {
+    /// Validates the arguments into the task to run.
+    pub fn validate(self) -> Result<Task> {
+        Ok(match self.command {
+            Command::Run {
+                manifest,
+                out,
+                force,
+                threads,
+                resume,
+                shard,
+                chunk_size,
+            } => {
+                let threads = threads
+                    .map(|t| at_least_one("--threads", t, "; leave it out for one per core"))
+                    .transpose()?;
+                let (file, content) = read_manifest(&manifest)?;
+                match content {
+                    Manifest::Sweep(plan) => {
+                        let shard = shard_from(shard.as_deref())?;
+                        let out = out.unwrap_or_else(|| {
+                            let name = match shard {
+                                Some(s) => {
+                                    format!("{}-shard-{}-of-{}", plan.name, s.index, s.count)
+                                }
+                                None => plan.name.clone(),
+                            };
+                            PathBuf::from("results").join(name)
+                        });
+                        let options = SweepOptions {
+                            threads,
+                            force,
+                            resume,
+                            block_size: at_least_one("--chunk-size", chunk_size, "")?,
+                            shard,
+                            ..SweepOptions::default()
+                        };
+                        Task::Sweep {
+                            file,
+                            plan,
+                            out,
+                            options,
+                        }
+                    }
+                    Manifest::Experiment(experiment) => {
+                        if resume || shard.is_some() {
+                            return Err(BadFlag(format!(
+                                "{}: --resume and --shard apply to sweep manifests (with a `sweep` section); a single experiment runs in well under a second",
+                                manifest.display()
+                            ))
+                            .into());
+                        }
+                        let out =
+                            out.unwrap_or_else(|| PathBuf::from("results").join(&experiment.name));
+                        Task::Experiment {
+                            file,
+                            experiment,
+                            out,
+                            force,
+                        }
+                    }
+                }
+            }
+            Command::Merge { shards, out, force } => Task::Merge { shards, out, force },
+            Command::Compare { a, b } => Task::Compare { a, b },
+            Command::Plan { manifest, threads } => {
+                let threads = match threads {
+                    Some(t) => at_least_one("--threads", t, "")?,
+                    None => std::thread::available_parallelism().map_or(1, |n| n.get()),
+                };
+                Task::Plan {
+                    plan: load_plan(&manifest)?,
+                    threads,
+                }
+            }
+            Command::Schema => Task::Schema,
+            Command::Bench {
+                experiment,
+                sweep,
+                repeats,
+            } => Task::Bench {
+                experiment: Box::new(idmp::manifest::load_experiment(&experiment)?),
+                plan: load_plan(&sweep)?,
+                repeats: at_least_one("--repeats", repeats, "")?,
+            },
+            Command::Plot { run_dir } => Task::Plot { run_dir },
+            Command::Stability {
+                alpha,
+                beta,
+                k,
+                d,
+                a,
+                m,
+            } => Task::Stability {
+                input: StabilityInput {
+                    alpha,
+                    beta: beta.unwrap_or(alpha / 4.0),
+                    spring_constant: k,
+                    rest_length: d,
+                    goal_separation: a,
+                    mass: m,
+                },
+            },
+        })
+    }
+}
+
+/// The shard from --shard, else from Slurm job arrays or Kubernetes Indexed Jobs.
+fn shard_from(flag: Option<&str>) -> Result<Option<Shard>> {
+    let bad = |source: &str, reason: String| {
+        BadFlag(format!(
+            "{source}: {reason}; give --shard I/N with 0 <= I < N"
+        ))
+    };
+    if let Some(text) = flag {
+        return Ok(Some(Shard::parse(text).map_err(|r| bad("--shard", r))?));
+    }
+    let var = |name: &str| std::env::var(name).ok().filter(|v| !v.is_empty());
+    let pairs = [
+        ("SLURM_ARRAY_TASK_ID", "SLURM_ARRAY_TASK_COUNT"),
+        ("JOB_COMPLETION_INDEX", "IDMP_SHARD_COUNT"),
+    ];
+    for (index, count) in pairs {
+        match (var(index), var(count)) {
+            (Some(i), Some(n)) => {
+                let shard = Shard::parse(&format!("{i}/{n}"))
+                    .map_err(|r| bad(&format!("{index}/{count}"), r))?;
+                return Ok(Some(shard));
+            }
+            (Some(_), None) if index == "JOB_COMPLETION_INDEX" => {
+                return Err(bad(
+                    index,
+                    "is set but IDMP_SHARD_COUNT (the number of completions) is not".into(),
+                )
+                .into());
+            }
+            _ => {}
+        }
+    }
+    Ok(None)
+}

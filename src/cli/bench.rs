@@ -1,0 +1,75 @@
+//! `idmp bench`: ns per coupled sample at L = 1 and at the widest L,
+//! FLOP/s, the 1 → all cores speed-up and peak memory.
+
+use anyhow::Result;
+
+use idmp::bench::*;
+use idmp::manifest::Experiment;
+use idmp::sim::LaneWidth;
+use idmp::sweep::Plan;
+
+/// Prints the performance figures.
+pub fn run(experiment: &Experiment, plan: &Plan, repeats: usize) -> Result<()> {
+    let obstacles = experiment.scenario.obstacles.len();
+    println!(
+        "CPU: {} ({} cores, {} build)",
+        cpu_model(),
+        rayon::current_num_threads(),
+        if cfg!(debug_assertions) {
+            "dev"
+        } else {
+            "release"
+        }
+    );
+    let reference = ns_per_sample(experiment, LaneWidth::One, repeats);
+    let width = LaneWidth::detect();
+    let fast = ns_per_sample(experiment, width, repeats);
+    let lanes = width.lanes();
+    let flops = flops_per_sample(obstacles);
+    println!(
+        "coupled sample ({}, 3D, {obstacles} obstacles), one core, median of {repeats}:",
+        experiment.name
+    );
+    println!(
+        "  one lane (L = 1):      {reference:8.2} ns per coupled sample, {:8.2} us per 1000-sample trial",
+        reference,
+    );
+    println!(
+        "  SIMD lanes (L = {lanes}):   {fast:8.2} ns per coupled sample, {:8.2} us per 1000-sample trial ({:.1}x faster)",
+        fast,
+        reference / fast
+    );
+    let achieved = flops as f64 / fast;
+    match cpu_ghz() {
+        Some(ghz) => {
+            let peak = ghz * peak_flops_per_cycle();
+            println!(
+                "  {flops} FLOP per coupled sample -> {achieved:.2} GFLOP/s per core; peak {peak:.1} GFLOP/s per core ({ghz:.2} GHz x {} FLOP/cycle) = {:.1} % of peak",
+                peak_flops_per_cycle(),
+                100.0 * achieved / peak
+            );
+        }
+        None => println!(
+            "  {flops} FLOP per coupled sample -> {achieved:.2} GFLOP/s per core (clock unknown)"
+        ),
+    }
+    let threads = rayon::current_num_threads();
+    let one = sweep_seconds(plan, 1, repeats.min(3));
+    let all = sweep_seconds(plan, threads, repeats.min(3));
+    let sessions = plan.sessions() as f64;
+    println!(
+        "sweep {} ({} sessions, simulation only):",
+        plan.name,
+        plan.sessions()
+    );
+    println!("  1 thread:  {one:.3} s, {:.0} sessions/s", sessions / one);
+    println!(
+        "  {threads} threads: {all:.3} s, {:.0} sessions/s, speed-up {:.2}x",
+        sessions / all,
+        one / all
+    );
+    if let Some(mib) = peak_memory_mib() {
+        println!("peak memory of this process: {mib:.1} MiB");
+    }
+    Ok(())
+}

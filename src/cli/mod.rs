@@ -1,0 +1,189 @@
+//! The command line: [`args`] turns raw arguments into a validated
+//! [`Task`] once; [`dispatch`] hands it to the module of its command.
+
+pub mod args;
+mod bench;
+mod compare;
+mod merge;
+mod plan;
+mod plot;
+mod report;
+mod run;
+mod schema;
+mod stability;
+
+use std::path::PathBuf;
+
+use anyhow::Result;
+
+use idmp::manifest::Experiment;
+use idmp::stability::StabilityInput;
+use idmp::sweep::{Plan, SweepOptions};
+
+use args::ManifestFile;
+
+/// Exit code for bad input: a manifest, a flag, a folder that does not fit.
+pub const EXIT_BAD_INPUT: u8 = 2;
+/// Exit code for a run that failed (I/O, a write error, a plot).
+pub const EXIT_RUN_FAILED: u8 = 3;
+/// Exit code for a run stopped by Ctrl-C or SIGTERM (resumable).
+pub const EXIT_INTERRUPTED: u8 = 4;
+/// Exit code of `compare` when the tables differ.
+pub const EXIT_DIFFERENT: u8 = 1;
+
+/// A validated command, ready to run.
+pub enum Task {
+    /// `run` of a single-experiment manifest.
+    Experiment {
+        /// The manifest as read.
+        file: ManifestFile,
+        /// Its experiment.
+        experiment: Box<Experiment>,
+        /// Run folder.
+        out: PathBuf,
+        /// Overwrite a run folder that holds results.
+        force: bool,
+    },
+    /// `run` of a sweep manifest.
+    Sweep {
+        /// The manifest as read.
+        file: ManifestFile,
+        /// Its plan.
+        plan: Box<Plan>,
+        /// Run folder.
+        out: PathBuf,
+        /// Threads, chunks, resume, shard.
+        options: SweepOptions,
+    },
+    /// `merge` shard folders into `out`.
+    Merge {
+        /// Shard folders.
+        shards: Vec<PathBuf>,
+        /// Output folder.
+        out: PathBuf,
+        /// Overwrite it.
+        force: bool,
+    },
+    /// `compare` two run folders.
+    Compare {
+        /// First folder.
+        a: PathBuf,
+        /// Second folder.
+        b: PathBuf,
+    },
+    /// `plan`: print a sweep's plan and an estimate for `threads`.
+    Plan {
+        /// The plan.
+        plan: Plan,
+        /// Threads the estimate assumes.
+        threads: usize,
+    },
+    /// `schema`.
+    Schema,
+    /// `bench`.
+    Bench {
+        /// For the per-sample figures.
+        experiment: Box<Experiment>,
+        /// For the throughput figures.
+        plan: Plan,
+        /// Repeats per measurement.
+        repeats: usize,
+    },
+    /// `plot`: redraw a run folder's plots.
+    Plot {
+        /// The run folder.
+        run_dir: PathBuf,
+    },
+    /// `stability`: Appendix A.
+    Stability {
+        /// α, β, k, d, a, m.
+        input: StabilityInput,
+    },
+}
+
+/// Runs `task` in the module of its command.
+pub fn dispatch(task: Task) -> Result<()> {
+    match task {
+        Task::Experiment {
+            file,
+            experiment,
+            out,
+            force,
+        } => run::experiment(&file, &experiment, &out, force),
+        Task::Sweep {
+            file,
+            plan,
+            out,
+            options,
+        } => run::sweep(&file, &plan, &out, &options),
+        Task::Merge { shards, out, force } => merge::run(&shards, &out, force),
+        Task::Compare { a, b } => compare::run(&a, &b),
+        Task::Plan { plan, threads } => plan::run(&plan, threads),
+        Task::Schema => schema::run(),
+        Task::Bench {
+            experiment,
+            plan,
+            repeats,
+        } => bench::run(&experiment, &plan, repeats),
+        Task::Plot { run_dir } => plot::run(&run_dir),
+        Task::Stability { input } => stability::run(&input),
+    }
+}
+
+/// A flag that does not fit (exit code 2).
+#[derive(Debug)]
+pub struct BadFlag(pub String);
+
+impl std::fmt::Display for BadFlag {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl std::error::Error for BadFlag {}
+
+/// A comparison that found differences (exit code 1).
+#[derive(Debug)]
+pub struct Different(pub String);
+
+impl std::fmt::Display for Different {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl std::error::Error for Different {}
+
+/// The process exit code for `error`.
+pub fn exit_code(error: &anyhow::Error) -> u8 {
+    use idmp::run::RunError;
+    if error.downcast_ref::<Different>().is_some() {
+        return EXIT_DIFFERENT;
+    }
+    if error.downcast_ref::<BadFlag>().is_some()
+        || error
+            .downcast_ref::<idmp::manifest::ManifestError>()
+            .is_some()
+    {
+        return EXIT_BAD_INPUT;
+    }
+    match error.downcast_ref::<RunError>() {
+        Some(RunError::Interrupted { .. }) => EXIT_INTERRUPTED,
+        Some(RunError::Manifest(_) | RunError::Exists(_) | RunError::Folder(_)) => EXIT_BAD_INPUT,
+        Some(_) => EXIT_RUN_FAILED,
+        None => EXIT_RUN_FAILED,
+    }
+}
+
+/// Ctrl-C and SIGTERM (Slurm preemption) stop a sweep after its chunks in
+/// flight are committed; a second Ctrl-C quits at once.
+pub fn install_interrupt_handler() {
+    let _ = ctrlc::set_handler(|| {
+        if idmp::sweep::INTERRUPTED.swap(true, std::sync::atomic::Ordering::SeqCst) {
+            std::process::exit(i32::from(EXIT_INTERRUPTED));
+        }
+        eprintln!(
+            "\n[idmp] interrupted: committing finished chunks (press Ctrl-C again to quit at once)"
+        );
+    });
+}

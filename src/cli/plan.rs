@@ -1,0 +1,72 @@
+//! `idmp plan`: a sweep's plan and an estimate of its run time.
+
+use anyhow::Result;
+
+use idmp::sim::Runner;
+use idmp::sweep::{Plan, run_specs};
+
+/// Prints `plan` and an estimate of its run time on `threads` threads.
+pub fn run(plan: &Plan, threads: usize) -> Result<()> {
+    println!(
+        "{}: {} sessions = {} grid cells x {} replicates, master seed {}",
+        plan.name,
+        plan.sessions(),
+        plan.cell_count(),
+        plan.replicates,
+        plan.seed
+    );
+    for g in &plan.grid {
+        let values: Vec<String> = g.values.iter().map(|v| v.to_string()).collect();
+        println!(
+            "  grid   {} ({}): {} values: {}",
+            g.axis.name,
+            g.axis.parameter,
+            g.values.len(),
+            values.join(", ")
+        );
+    }
+    for r in &plan.random {
+        println!(
+            "  random {} ({}): {}",
+            r.axis.name, r.axis.parameter, r.draw
+        );
+    }
+    if let Some(s) = plan.session_shift {
+        println!(
+            "  session shift: start ±{} cm, goal ±{} cm, per agent: {}",
+            s.start, s.goal, s.per_agent
+        );
+    }
+    // Estimate from one lane-full of sessions spread over the plan, run here
+    // on the fast path on one thread (as a sweep runs them).
+    let runner = Runner::widest(1);
+    let lanes = runner.width.lanes() as u64;
+    let probes: Vec<u64> = (0..lanes)
+        .map(|k| k * plan.sessions() / lanes)
+        .collect::<std::collections::BTreeSet<_>>()
+        .into_iter()
+        .collect();
+    let specs = probes
+        .iter()
+        .map(|&i| plan.session(i))
+        .collect::<Result<Vec<_>, _>>()?;
+    let started = std::time::Instant::now();
+    let outcomes = run_specs(&specs, plan.seed, &runner);
+    let trials: usize = outcomes.iter().map(|o| o.trials.len()).sum();
+    let per_session = started.elapsed().as_secs_f64() / probes.len() as f64;
+    let estimate = per_session * plan.sessions() as f64 / threads as f64;
+    println!(
+        "estimate: {:.2} ms per session ({:.1} trials on average in {} probe sessions), about {:.1} s on {} threads (this build: {})",
+        per_session * 1e3,
+        trials as f64 / probes.len() as f64,
+        probes.len(),
+        estimate,
+        threads,
+        if cfg!(debug_assertions) {
+            "debug"
+        } else {
+            "release"
+        }
+    );
+    Ok(())
+}

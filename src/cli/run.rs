@@ -1,0 +1,86 @@
+//! `idmp run`: a single experiment or a sweep into its run folder.
+
+use std::path::Path;
+
+use anyhow::Result;
+
+use idmp::manifest::Experiment;
+use idmp::run::{RunError, run_experiment};
+use idmp::sweep::{Plan, SweepOptions, run_sweep};
+
+use super::args::ManifestFile;
+use super::report::{print_summary, print_sweep_summary};
+
+/// Runs a single experiment into `out`.
+pub fn experiment(
+    file: &ManifestFile,
+    experiment: &Experiment,
+    out: &Path,
+    force: bool,
+) -> Result<()> {
+    let summary = run_experiment(experiment, &file.path, &file.text, out, force)?;
+    print_summary(&experiment.name, &summary.outcome);
+    println!(
+        "wrote {} files to {}",
+        summary.files.len(),
+        summary.out_dir.display()
+    );
+    Ok(())
+}
+
+/// Runs a sweep into `out_dir`.
+pub fn sweep(
+    file: &ManifestFile,
+    plan: &Plan,
+    out_dir: &Path,
+    options: &SweepOptions,
+) -> Result<()> {
+    let manifest = &file.path;
+    eprintln!(
+        "[idmp] {}: {} sessions ({} grid cells x {} replicates) into {}",
+        plan.name,
+        plan.sessions(),
+        plan.cell_count(),
+        plan.replicates,
+        out_dir.display()
+    );
+    let result = run_sweep(plan, out_dir, options).map_err(|e| {
+        let hint = match &e {
+            RunError::Interrupted { .. } | RunError::Commit { .. } => {
+                let shard = options
+                    .shard
+                    .map(|s| format!(" --shard {}/{}", s.index, s.count))
+                    .unwrap_or_default();
+                format!(
+                    "resume with: idmp run {} --out {}{shard} --resume",
+                    manifest.display(),
+                    out_dir.display()
+                )
+            }
+            _ => String::new(),
+        };
+        let error = anyhow::Error::from(e);
+        if hint.is_empty() {
+            error
+        } else {
+            error.context(hint)
+        }
+    })?;
+    if !result.complete {
+        println!(
+            "shard done: {} sessions computed here; all chunks of this shard are committed in {}; merge the shards with: idmp merge --out DIR SHARD_DIR...",
+            result.computed,
+            result.out_dir.display()
+        );
+        return Ok(());
+    }
+    print_sweep_summary(plan, &result.summary)?;
+    println!(
+        "{} sessions in {:.2} s; wrote {} files to {}",
+        result.sessions,
+        result.seconds,
+        result.files.len(),
+        result.out_dir.display()
+    );
+    Ok(())
+}

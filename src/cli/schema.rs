@@ -1,0 +1,10 @@
+//! `idmp schema`: the JSON Schema of manifests.
+
+use anyhow::Result;
+
+/// Prints the schema.
+pub fn run() -> Result<()> {
+    let schema = schemars::schema_for!(idmp::manifest::RawExperiment);
+    println!("{}", serde_json::to_string_pretty(&schema)?);
+    Ok(())
+}
