@@ -13,7 +13,8 @@ use std::path::PathBuf;
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 
 use idmp::manifest::{Experiment, load_experiment};
-use idmp::sim::{ForcingTable, LaneWidth, Repeated, Runner, Scenario, TrialShift};
+use idmp::runner::{LaneWidth, Runner};
+use idmp::sim::{ForcingTable, Repeated, Scenario, TrialShift};
 use idmp::sweep::{load_plan, run_specs};
 
 fn manifest(name: &str) -> PathBuf {

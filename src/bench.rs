@@ -7,9 +7,9 @@
 use std::time::Instant;
 
 use crate::manifest::Experiment;
+use crate::runner::{LaneWidth, Runner};
 use crate::sim::{
-    FLOPS_PER_OBSTACLE, FLOPS_PER_SAMPLE_BASE, ForcingTable, LaneWidth, Repeated, Runner, Scenario,
-    TrialShift,
+    FLOPS_PER_OBSTACLE, FLOPS_PER_SAMPLE_BASE, ForcingTable, Repeated, Scenario, TrialShift,
 };
 use crate::sweep::{Plan, run_specs};
 

@@ -1,4 +1,4 @@
-//! Seeded per-trial shifts of start and goal (SPEC.md §5, fig3d). The
+//! Seeded per-trial shifts of start and goal (docs/model.md §5, fig3d). The
 //! simulation core draws nothing; this module turns (seed, stream) into the
 //! shifts the core is given.
 

@@ -2,12 +2,13 @@
 //! (Kulvicius et al., 2013, "Interaction learning for dynamic movement
 //! primitives used in cooperative robotic tasks").
 //!
-//! - [`sim`]: the pure simulation core (Eqs. 1–18, SPEC.md §§1–4), with a
+//! - [`sim`]: the pure simulation core (Eqs. 1–18, docs/model.md §§1–4), with a
 //!   scalar reference path and a SIMD-lane fast path;
 //! - [`bench`]: the measurements behind `idmp bench`;
 //! - [`stability`]: Appendix A closed forms and their numerical check;
 //! - [`manifest`]: JSON manifests validated into experiments;
 //! - [`jitter`]: seeded per-trial start and goal shifts (outside the core);
+//! - [`runner`]: the one entry point for running sessions (lanes, threads);
 //! - [`run`]: runs an experiment into tables;
 //! - [`sweep`]: sweep manifests, plans and the parallel executor;
 //! - [`stats`]: sample statistics and confidence intervals;
@@ -37,6 +38,7 @@ pub mod jitter;
 pub mod manifest;
 pub mod plots;
 pub mod run;
+pub mod runner;
 pub mod sim;
 pub mod stability;
 pub mod stats;

@@ -1,5 +1,5 @@
 //! Appendix A: fixed points, linearised oscillators (A.5) and critical
-//! damping of the coupled pair, with the misprints corrected as in SPEC.md §6,
+//! damping of the coupled pair, with the misprints corrected as in docs/model.md §6,
 //! and a numerical 12×12 linearisation to check them against.
 
 use nalgebra::{Complex, DMatrix};
@@ -46,7 +46,7 @@ impl Oscillator {
     }
 }
 
-/// Closed forms of Appendix A (SPEC.md §6).
+/// Closed forms of Appendix A (docs/model.md §6).
 #[derive(Clone, Debug, PartialEq)]
 pub struct StabilityReport {
     /// The input.
@@ -61,7 +61,7 @@ pub struct StabilityReport {
     pub beta_critical_centre: f64,
     /// β_c^y = (mα² − 8k)/(4mα); positive only if α > √(8k/m).
     pub beta_critical_y: f64,
-    /// β_c^{x,z} = β_c^y/2 + (1/8)√(…) (SPEC: the printed β_c^y is a misprint).
+    /// β_c^{x,z} = β_c^y/2 + (1/8)√(…) (docs/model.md: the printed β_c^y is a misprint).
     pub beta_critical_xz: f64,
     /// √(8k/m): the smallest α with a positive β_c^y.
     pub alpha_minimum: f64,

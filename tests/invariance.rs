@@ -7,9 +7,8 @@ use std::path::{Path, PathBuf};
 
 use idmp::manifest::load_experiment;
 use idmp::run::run_experiment;
-use idmp::sim::{
-    AgentSignals, CoupledState, LaneWidth, Runner, SampleObserver, SessionOutcome, StopReason,
-};
+use idmp::runner::{LaneWidth, Runner};
+use idmp::sim::{AgentSignals, CoupledState, SampleObserver, SessionOutcome, StopReason};
 use idmp::sweep::{
     Plan, PlannedSessions, SessionSpec, SweepOptions, load_plan, plan_from_text, run_sweep,
 };

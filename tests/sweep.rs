@@ -3,7 +3,7 @@
 
 use std::path::{Path, PathBuf};
 
-use idmp::sim::Runner;
+use idmp::runner::Runner;
 use idmp::sweep::{Plan, SweepOptions, plan_from_text, run_specs, run_sweep};
 use idmp::tables::read_parquet;
 use polars::prelude::*;

@@ -5,7 +5,7 @@ use anyhow::Result;
 
 use idmp::bench::*;
 use idmp::manifest::Experiment;
-use idmp::sim::LaneWidth;
+use idmp::runner::LaneWidth;
 use idmp::sweep::Plan;
 
 /// Prints the performance figures.

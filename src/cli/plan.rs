@@ -2,7 +2,7 @@
 
 use anyhow::Result;
 
-use idmp::sim::Runner;
+use idmp::runner::Runner;
 use idmp::sweep::{Plan, run_specs};
 
 /// Prints `plan` and an estimate of its run time on `threads` threads.

@@ -124,7 +124,7 @@ pub enum Coordinate {
 }
 
 /// DMP weights of one coordinate: the ω_i directly (`values`, one per
-/// kernel) or a sum of offset bumps (`bumps`, SPEC.md §2).
+/// kernel) or a sum of offset bumps (`bumps`, docs/model.md §2).
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct RawWeights {
@@ -134,7 +134,7 @@ pub struct RawWeights {
     pub bumps: Option<Vec<RawBump>>,
 }
 
-/// An offset bump `p(c) = h·exp(−(c − c0)²/(2w²))` (SPEC.md §2).
+/// An offset bump `p(c) = h·exp(−(c − c0)²/(2w²))` (docs/model.md §2).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct RawBump {
@@ -218,7 +218,7 @@ pub struct OnPlannedPath {
 pub struct RawObstacle {
     /// Coordinates, cm.
     pub at: Option<Vector3>,
-    /// Placed on an agent's uncoupled planned path (SPEC.md §5).
+    /// Placed on an agent's uncoupled planned path (docs/model.md §5).
     pub on_planned_path: Option<OnPlannedPath>,
 }
 
@@ -231,7 +231,7 @@ pub struct RawJitter {
     pub start: f64,
     /// Half width of the goal shift, cm.
     pub goal: f64,
-    /// Independent shifts per agent instead of one shared by both (SPEC.md §5 warns).
+    /// Independent shifts per agent instead of one shared by both (docs/model.md §5 warns).
     #[serde(default)]
     pub per_agent: bool,
     /// Seed of the random stream (single experiments; a sweep uses its master seed).
@@ -644,7 +644,7 @@ impl RawAgent {
 }
 
 /// Resolves obstacles, placing `on_planned_path` ones on the agent's
-/// uncoupled planned path at sample round(fraction·T) (SPEC.md §5).
+/// uncoupled planned path at sample round(fraction·T) (docs/model.md §5).
 pub(crate) fn resolve_obstacles(
     check: &Checker<'_>,
     raw: &[RawObstacle],

@@ -12,7 +12,7 @@ fn logistic_slope(x: f64) -> f64 {
     e / ((1.0 + e) * (1.0 + e))
 }
 
-/// Eq. (4) Euler-integrated per sample (SPEC.md §2): ξ(0) = 1,
+/// Eq. (4) Euler-integrated per sample (docs/model.md §2): ξ(0) = 1,
 /// `ξ(n+1) = ξ(n) − α_ξ·σ(n)(1 − σ(n))` with σ(n) = logistic(α_ξ(T − n)).
 /// Returns ξ(0..samples).
 pub fn canonical_phase(parameters: &Parameters, samples: usize) -> Vec<f64> {
@@ -84,7 +84,7 @@ impl ForcingTable {
 }
 
 /// Position of one agent on its *uncoupled planned path* after `samples`
-/// integration steps from its start (SPEC.md §5): only its DMP (Eqs. 1–6,
+/// integration steps from its start (docs/model.md §5): only its DMP (Eqs. 1–6,
 /// semi-implicit Euler, dt = 1 sample), no spring, no sensors, no learning.
 /// Eq. (5) is evaluated for any n, also past the trial length. Cost: O(samples·kernels).
 pub fn uncoupled_path_position(

@@ -23,7 +23,7 @@ pub fn dmp_acceleration(alpha: f64, beta: f64, r: f64, y: f64, z: f64, f: f64) -
     alpha * (beta * (r - y) - z) + f
 }
 
-/// Semi-implicit Euler with dt = 1 sample (SPEC §1): the new velocity
+/// Semi-implicit Euler with dt = 1 sample (docs/model.md §1): the new velocity
 /// moves the position. Returns (y, z) after the step.
 #[inline(always)]
 pub fn integrate(y: f64, z: f64, acceleration: f64) -> (f64, f64) {
@@ -52,7 +52,7 @@ pub fn touch(distance: f64, touch_threshold: f64) -> f64 {
     if distance < touch_threshold { 1.0 } else { 0.0 }
 }
 
-/// A_V of Eq. (13), SPEC reading: `1 − δ/Θ_V` inside the visual field,
+/// A_V of Eq. (13), reading of docs/model.md: `1 − δ/Θ_V` inside the visual field,
 /// 0 outside.
 #[inline(always)]
 pub fn vision(distance: f64, vision_threshold: f64) -> f64 {
@@ -89,13 +89,13 @@ pub fn interaction_filter(
     filter * u + one_minus_filter * interaction_weight * force
 }
 
-/// η of SPEC §3.4 from ‖u^A‖: 1 when ‖u^A‖ < ε, else 0.
+/// η of docs/model.md §3.4 from ‖u^A‖: 1 when ‖u^A‖ < ε, else 0.
 #[inline(always)]
 pub fn inhibition(avoidance_norm: f64, epsilon: f64) -> f64 {
     if avoidance_norm < epsilon { 1.0 } else { 0.0 }
 }
 
-/// D of Eq. (15), a dead zone per coordinate (SPEC §3.6): `η·Δ` when the
+/// D of Eq. (15), a dead zone per coordinate (docs/model.md §3.6): `η·Δ` when the
 /// coordinate learns and |Δ| > Θ_D, else 0.
 #[inline(always)]
 pub fn dead_zone_displacement(learns: bool, raw: f64, threshold: f64, eta: f64) -> f64 {

@@ -1,4 +1,4 @@
-//! The one kernel: a coupled sample (SPEC §3) of L independent sessions in
+//! The one kernel: a coupled sample (docs/model.md §3) of L independent sessions in
 //! lock-step, one per lane (structure of arrays over sessions). L = 1 is
 //! the single-experiment path; L = 4, 8 or 16 the sweep path. It is the same
 //! source for every L, and each lane's arithmetic reads only that lane, so
@@ -106,7 +106,7 @@ pub struct CoupledState {
     pub agents: [AgentState; 2],
 }
 
-/// What one agent sensed in one sample (values of steps 2–7 of SPEC §3).
+/// What one agent sensed in one sample (values of steps 2–7 of docs/model.md §3).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct AgentSignals {
     /// F^S of Eq. (8) acting on this agent, N.
@@ -115,7 +115,7 @@ pub struct AgentSignals {
     pub obstacle_distance: f64,
     /// A_T of Eq. (12).
     pub touch: bool,
-    /// A_V of Eq. (13), SPEC reading `1 − δ/Θ_V` inside the visual field.
+    /// A_V of Eq. (13), reading of docs/model.md `1 − δ/Θ_V` inside the visual field.
     pub vision: f64,
     /// η of Eq. (15): 1 unless ‖u^A‖ ≥ ε.
     pub eta: f64,
@@ -372,7 +372,7 @@ struct SampleInput<'a, const L: usize> {
     sample: usize,
 }
 
-/// One coupled sample of every lane, in the order of SPEC §3: r (Eq. 3),
+/// One coupled sample of every lane, in the order of docs/model.md §3: r (Eq. 3),
 /// spring force from the current positions (Eq. 8), avoidance sensors and
 /// filter (Eqs. 12–14), inhibition η from ‖u^A‖, force sensor and u^I with
 /// the previous ρ (Eqs. 16–17), dead-zone displacement (Eq. 15), Hebbian
@@ -472,7 +472,7 @@ fn step<const L: usize, const UNIT_MASS: bool, O: LaneObserver<L>>(
                 }
             }
         }
-        // η (SPEC §3.4), decided on ‖u^A‖² away from the threshold.
+        // η (docs/model.md §3.4), decided on ‖u^A‖² away from the threshold.
         let mut eta = [0.0; L];
         let mut undecided = false;
         for l in 0..L {

@@ -1,13 +1,13 @@
-//! The pure simulation core: no I/O, no threads of its own beyond the
-//! runner's rayon tasks, no random numbers. State in, state out. Equation
+//! The pure simulation core: no I/O, no threads, no random numbers. State
+//! in, state out. Equation
 //! numbers refer to Kulvicius et al. (2013); readings of ambiguous
 //! equations follow docs/model.md.
 //!
 //! - [`equations`]: the recurring equations, each written once;
 //! - [`kernel`]: one coupled sample of L sessions in lanes, and the engine
 //!   that runs a trial of them;
-//! - [`session`]: the one session loop and stopping rule, and [`Runner`],
-//!   the one entry point for running sessions.
+//! - [`session`]: the one session loop and stopping rule; the threads
+//!   and CPU dispatch around it are [`crate::runner`].
 
 pub mod dmp;
 pub mod equations;
@@ -25,7 +25,7 @@ pub use params::{
     Vector3, weights_from_bumps,
 };
 pub use session::{
-    AgentStatus, AgentTrialSummary, ConvergenceTracker, Divergence, LaneWidth, Repeated, Runner,
-    SampleObserver, SessionOutcome, SessionProgress, SessionSource, StopReason, TrialRecord,
-    TrialShift, TrialShifts, run_session, trial_setup,
+    AgentStatus, AgentTrialSummary, ConvergenceTracker, Divergence, Repeated, SampleObserver,
+    SessionOutcome, SessionProgress, SessionSource, StopReason, TrialRecord, TrialShift,
+    TrialShifts, run_session, trial_setup,
 };

@@ -1,4 +1,4 @@
-//! Model parameters (paper Sec. 2 and 3, SPEC.md §1) and the per-agent
+//! Model parameters (paper Sec. 2 and 3, docs/model.md §1) and the per-agent
 //! description of a scenario.
 
 /// Number of spatial coordinates (x, y, z).
@@ -13,7 +13,7 @@ pub const COORDINATE_NAMES: [&str; DIMENSIONS] = ["x", "y", "z"];
 /// A point or vector in task space, in cm.
 pub type Vector3 = [f64; DIMENSIONS];
 
-/// Global model constants. All rates are **per sample** (5 ms, SPEC.md §1);
+/// Global model constants. All rates are **per sample** (5 ms, docs/model.md §1);
 /// the integration step is one sample. Defaults are the paper's values.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Parameters {
@@ -25,9 +25,9 @@ pub struct Parameters {
     pub alpha_xi: f64,
     /// α_w of Eq. (5), scaling of all DMP weights. Paper: 1.
     pub alpha_w: f64,
-    /// T of Eq. (3): duration of the goal ramp, in samples. SPEC: 800.
+    /// T of Eq. (3): duration of the goal ramp, in samples. docs/model.md: 800.
     pub ramp_samples: usize,
-    /// Length of one trial, in samples. SPEC: 1000 (5 s at 200 Hz).
+    /// Length of one trial, in samples. docs/model.md: 1000 (5 s at 200 Hz).
     pub trial_samples: usize,
     /// k of Eq. (8), spring constant in N/cm. Paper: 0.95.
     pub spring_constant: f64,
@@ -76,7 +76,7 @@ pub struct Kernels {
 
 impl Kernels {
     /// `count` centres evenly spaced on [0, 1], both ends included, all of
-    /// width `width` (SPEC.md §2: 10 kernels, σ = 0.1). One kernel sits at 0.
+    /// width `width` (docs/model.md §2: 10 kernels, σ = 0.1). One kernel sits at 0.
     pub fn evenly_spaced(count: usize, width: f64) -> Self {
         let centres = (0..count)
             .map(|i| {
@@ -150,7 +150,7 @@ impl AgentSpec {
 }
 
 /// A complete single experiment: two agents, point obstacles and the
-/// session's stopping rule (SPEC.md §4).
+/// session's stopping rule (docs/model.md §4).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Scenario {
     /// Global constants.
@@ -161,13 +161,13 @@ pub struct Scenario {
     pub agents: [AgentSpec; 2],
     /// Point obstacles, cm. Every agent senses every obstacle; the nearest counts.
     pub obstacles: Vec<Vector3>,
-    /// Cap on the number of learning trials (the control trial not counted). SPEC: 100.
+    /// Cap on the number of learning trials (the control trial not counted). docs/model.md: 100.
     pub max_learning_trials: usize,
-    /// Consecutive unchanged learning trials that mean convergence. SPEC: 5.
+    /// Consecutive unchanged learning trials that mean convergence. docs/model.md: 5.
     pub convergence_window: usize,
 }
 
-/// Offset bump `p(c) = h·exp(−(c − c0)²/(2w²))` (SPEC.md §2) used to
+/// Offset bump `p(c) = h·exp(−(c − c0)²/(2w²))` (docs/model.md §2) used to
 /// hand-set a path shift of height `height` cm.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Bump {
@@ -187,7 +187,7 @@ impl Bump {
     }
 }
 
-/// DMP weights that shift a path by the sum of `bumps` (SPEC.md §2):
+/// DMP weights that shift a path by the sum of `bumps` (docs/model.md §2):
 /// `ω_i = α·β·p(c_i)`, since quasi-statically the DMP sits at r + f/(αβ).
 pub fn weights_from_bumps(parameters: &Parameters, kernels: &Kernels, bumps: &[Bump]) -> Vec<f64> {
     kernels

@@ -1,9 +1,7 @@
-//! Trials and learning sessions (paper Sec. 4.4, SPEC.md §4): a control
+//! Trials and learning sessions (paper Sec. 4.4, docs/model.md §4): a control
 //! trial, learning trials, the convergence criterion and the stop reason.
 
 use std::sync::atomic::{AtomicUsize, Ordering};
-
-use rayon::prelude::*;
 
 use super::dmp::ForcingTable;
 use super::kernel::{
@@ -13,7 +11,7 @@ use super::kernel::{
 use super::params::{DIMENSIONS, Scenario, Vector3};
 
 /// Shifts of start and goal applied to one trial, per agent (cm). The core
-/// draws nothing: the caller supplies them (SPEC.md §5 fig3d jitter).
+/// draws nothing: the caller supplies them (docs/model.md §5 fig3d jitter).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct TrialShift {
     /// Added to each agent's start s.
@@ -23,7 +21,7 @@ pub struct TrialShift {
 }
 
 /// Per-trial figures of one agent, taken at steps 2–3 of each sample
-/// (before integration, SPEC.md §3).
+/// (before integration, docs/model.md §3).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct AgentTrialSummary {
     /// Some ρ update of Eq. (18) in this trial was nonzero.
@@ -70,7 +68,7 @@ pub enum StopReason {
     Diverged(Divergence),
 }
 
-/// The convergence criterion of Sec. 4.4 for one agent (SPEC.md §4): it has
+/// The convergence criterion of Sec. 4.4 for one agent (docs/model.md §4): it has
 /// converged once `window` consecutive learning trials leave its weights
 /// unchanged; trials-to-learn is the last learning trial before that run in
 /// which they changed (0 if never). Once set, the count is fixed.
@@ -196,7 +194,7 @@ pub fn trial_setup(scenario: &Scenario, shift: &TrialShift, learning: bool) -> T
     }
 }
 
-/// One session's bookkeeping and the one stopping rule (SPEC §4): trial 0
+/// One session's bookkeeping and the one stopping rule (docs/model.md §4): trial 0
 /// is the control trial, then learning trials until both agents have
 /// converged or `max_learning_trials` is reached.
 #[derive(Clone, Debug)]
@@ -350,173 +348,8 @@ where
     }
 }
 
-/// Lanes per kernel instance: 1 (the single-experiment path) or two SIMD
-/// registers' worth of f64 (4 with SSE2, 8 with AVX2, 16 with AVX-512F), so
-/// two independent dependency chains hide the latency of sqrt and division.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
-pub enum LaneWidth {
-    /// One session at a time.
-    One,
-    /// SSE2.
-    Four,
-    /// AVX2.
-    Eight,
-    /// AVX-512F.
-    Sixteen,
-}
-
-impl LaneWidth {
-    /// The widest this CPU runs, detected once per process.
-    pub fn detect() -> Self {
-        static DETECTED: std::sync::OnceLock<LaneWidth> = std::sync::OnceLock::new();
-        *DETECTED.get_or_init(|| {
-            #[cfg(target_arch = "x86_64")]
-            {
-                if std::arch::is_x86_feature_detected!("avx512f") {
-                    return LaneWidth::Sixteen;
-                }
-                if std::arch::is_x86_feature_detected!("avx2") {
-                    return LaneWidth::Eight;
-                }
-            }
-            LaneWidth::Four
-        })
-    }
-
-    /// The widest this CPU runs with at most `lanes` lanes (at least one).
-    pub fn at_most(lanes: usize) -> Self {
-        [Self::Sixteen, Self::Eight, Self::Four]
-            .into_iter()
-            .find(|w| w.lanes() <= lanes && *w <= Self::detect())
-            .unwrap_or(Self::One)
-    }
-
-    /// Number of lanes.
-    pub fn lanes(self) -> usize {
-        match self {
-            Self::One => 1,
-            Self::Four => 4,
-            Self::Eight => 8,
-            Self::Sixteen => 16,
-        }
-    }
-
-    /// f64 values per SIMD register on this CPU: 8, 4 or 2.
-    pub fn simd_width() -> usize {
-        Self::detect().lanes() / 2
-    }
-}
-
-/// The one entry point for running sessions: `threads` kernel instances of
-/// `width` lanes pull sessions from one shared queue, so every lane stays
-/// busy until the queue is empty. A session's outcome depends only on its
-/// scenario and shifts, never on the width, its lane, the thread count or
-/// the order (tests check this with `==`).
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub struct Runner {
-    /// Lanes per kernel instance.
-    pub width: LaneWidth,
-    /// Kernel instances run at once (rayon tasks in the current pool).
-    pub threads: usize,
-}
-
-impl Runner {
-    /// One lane, one thread: the single-experiment path.
-    pub fn single() -> Self {
-        Self {
-            width: LaneWidth::One,
-            threads: 1,
-        }
-    }
-
-    /// This CPU's widest lanes on `threads` threads.
-    pub fn widest(threads: usize) -> Self {
-        Self {
-            width: LaneWidth::detect(),
-            threads: threads.max(1),
-        }
-    }
-
-    /// Runs every session of `source`; outcomes in session order.
-    /// Cost: O(Σ trials · samples · obstacles / (lanes · threads)).
-    pub fn run<Src: SessionSource + Sync>(&self, source: &Src) -> Vec<SessionOutcome> {
-        self.run_groups(source, |indices, samples, obstacles| {
-            let next = AtomicUsize::new(0);
-            if self.threads <= 1 {
-                return dispatch(
-                    self.width,
-                    source,
-                    indices,
-                    &next,
-                    samples,
-                    obstacles,
-                    &mut (),
-                );
-            }
-            (0..self.threads)
-                .into_par_iter()
-                .map(|_| {
-                    dispatch(
-                        self.width,
-                        source,
-                        indices,
-                        &next,
-                        samples,
-                        obstacles,
-                        &mut (),
-                    )
-                })
-                .flatten()
-                .collect()
-        })
-    }
-
-    /// Runs every session of `source` on this thread, passing every sample
-    /// to `observer`; outcomes in session order.
-    pub fn run_observed<Src: SessionSource, O: SampleObserver>(
-        &self,
-        source: &Src,
-        observer: &mut O,
-    ) -> Vec<SessionOutcome> {
-        self.run_groups(source, |indices, samples, obstacles| {
-            let next = AtomicUsize::new(0);
-            dispatch(
-                self.width, source, indices, &next, samples, obstacles, observer,
-            )
-        })
-    }
-
-    /// Sessions share a kernel instance only when their trials have the same
-    /// length: `run_group` gets each such group (session indices in order),
-    /// its trial length and its largest obstacle count.
-    fn run_groups<Src: SessionSource>(
-        &self,
-        source: &Src,
-        mut run_group: impl FnMut(&[usize], usize, usize) -> Vec<(usize, SessionOutcome)>,
-    ) -> Vec<SessionOutcome> {
-        let samples = |k: usize| source.scenario(k).parameters.trial_samples;
-        let mut order: Vec<usize> = (0..source.len()).collect();
-        order.sort_by_key(|&k| samples(k));
-        let mut outcomes: Vec<Option<SessionOutcome>> = (0..source.len()).map(|_| None).collect();
-        for group in order.chunk_by(|&a, &b| samples(a) == samples(b)) {
-            let obstacles = group
-                .iter()
-                .map(|&k| source.scenario(k).obstacles.len())
-                .max()
-                .unwrap_or(0);
-            for (k, outcome) in run_group(group, samples(group[0]), obstacles) {
-                outcomes[k] = Some(outcome);
-            }
-        }
-        outcomes
-            .into_iter()
-            .map(|o| o.expect("every session ran"))
-            .collect()
-    }
-}
-
-/// Runs session 0 of a one-session source on the single-experiment path
-/// (L = 1), passing every sample to `observer`.
+/// Runs one session of `scenario` on the single-experiment path (L = 1),
+/// passing every sample to `observer`.
 pub fn run_session(
     scenario: &Scenario,
     shift_for: impl FnMut(usize) -> TrialShift,
@@ -530,78 +363,35 @@ pub fn run_session(
         count: 1,
         shifts: |_| shifts.take().expect("one session"),
     };
-    let mut outcomes = Runner::single().run_observed(&source, observer);
-    outcomes.pop().expect("one session")
+    let queue = SessionQueue {
+        source: &source,
+        indices: &[0],
+        next: &AtomicUsize::new(0),
+        samples: scenario.parameters.trial_samples,
+        obstacles: scenario.obstacles.len(),
+    };
+    let (_, outcome) = drive::<1, _, _>(queue, observer)
+        .pop()
+        .expect("one session");
+    outcome
 }
 
-/// [`drive`] at `width` lanes, with the CPU features that width needs.
-fn dispatch<Src: SessionSource, O: SampleObserver>(
-    width: LaneWidth,
-    source: &Src,
-    indices: &[usize],
-    next: &AtomicUsize,
-    samples: usize,
-    obstacles: usize,
-    observer: &mut O,
-) -> Vec<(usize, SessionOutcome)> {
-    #[cfg(target_arch = "x86_64")]
-    {
-        #[target_feature(enable = "avx512f")]
-        fn drive_avx512<Src: SessionSource, O: SampleObserver>(
-            q: Queue<'_, Src>,
-            o: &mut O,
-        ) -> Vec<(usize, SessionOutcome)> {
-            drive::<16, Src, O>(q, o)
-        }
-        #[target_feature(enable = "avx2")]
-        fn drive_avx2<Src: SessionSource, O: SampleObserver>(
-            q: Queue<'_, Src>,
-            o: &mut O,
-        ) -> Vec<(usize, SessionOutcome)> {
-            drive::<8, Src, O>(q, o)
-        }
-        let queue = Queue {
-            source,
-            indices,
-            next,
-            samples,
-            obstacles,
-        };
-        match width.min(LaneWidth::detect()) {
-            // SAFETY: `detect` found AVX-512F on this CPU.
-            LaneWidth::Sixteen => unsafe { drive_avx512(queue, observer) },
-            // SAFETY: `detect` found AVX2 on this CPU.
-            LaneWidth::Eight => unsafe { drive_avx2(queue, observer) },
-            LaneWidth::Four => drive::<4, Src, O>(queue, observer),
-            LaneWidth::One => drive::<1, Src, O>(queue, observer),
-        }
-    }
-    #[cfg(not(target_arch = "x86_64"))]
-    {
-        let queue = Queue {
-            source,
-            indices,
-            next,
-            samples,
-            obstacles,
-        };
-        match width {
-            LaneWidth::One => drive::<1, Src, O>(queue, observer),
-            _ => drive::<4, Src, O>(queue, observer),
-        }
-    }
+/// Sessions of one trial length, handed out one at a time from a shared
+/// counter (several kernel instances may pull from one queue).
+pub struct SessionQueue<'a, Src> {
+    /// The sessions.
+    pub source: &'a Src,
+    /// The indices this queue hands out, in order.
+    pub indices: &'a [usize],
+    /// Position of the next index to hand out.
+    pub next: &'a AtomicUsize,
+    /// Samples per trial of every session in `indices`.
+    pub samples: usize,
+    /// The largest obstacle count among them.
+    pub obstacles: usize,
 }
 
-/// Sessions of one trial length, handed out one at a time.
-struct Queue<'a, Src> {
-    source: &'a Src,
-    indices: &'a [usize],
-    next: &'a AtomicUsize,
-    samples: usize,
-    obstacles: usize,
-}
-
-impl<Src> Queue<'_, Src> {
+impl<Src> SessionQueue<'_, Src> {
     fn pull(&self) -> Option<usize> {
         self.indices
             .get(self.next.fetch_add(1, Ordering::Relaxed))
@@ -620,10 +410,11 @@ struct Slot<S> {
 }
 
 /// The one session loop: L lanes, each refilled from the queue as soon as
-/// its session stops. Returns (index, outcome) in completion order.
+/// its session stops, every sample passed to `observer`. Returns (index,
+/// outcome) in completion order. [`crate::runner::Runner`] calls it.
 #[inline(always)]
-fn drive<const L: usize, Src: SessionSource, O: SampleObserver>(
-    queue: Queue<'_, Src>,
+pub fn drive<const L: usize, Src: SessionSource, O: SampleObserver>(
+    queue: SessionQueue<'_, Src>,
     observer: &mut O,
 ) -> Vec<(usize, SessionOutcome)> {
     let source = queue.source;

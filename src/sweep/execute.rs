@@ -20,7 +20,8 @@ use super::run_specs::run_specs;
 use super::store::{ChunkStore, Shard};
 use super::summary::{SummaryAccumulator, add_to_summary, value_column};
 use crate::run::{Provenance, RunError};
-use crate::sim::{COORDINATE_NAMES, LaneWidth, Runner, SessionOutcome};
+use crate::runner::{LaneWidth, Runner};
+use crate::sim::{COORDINATE_NAMES, SessionOutcome};
 use crate::tables::{SessionRows, TableError, TrialRows, columns, read_parquet, write_parquet};
 
 /// How to run a sweep.

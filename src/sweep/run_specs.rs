@@ -3,8 +3,9 @@
 
 use super::plan::SessionSpec;
 use crate::jitter::ShiftGenerator;
+use crate::runner::Runner;
 use crate::sim::{
-    ForcingTable, Runner, Scenario, SessionOutcome, SessionSource, TrialShift, TrialShifts, Vector3,
+    ForcingTable, Scenario, SessionOutcome, SessionSource, TrialShift, TrialShifts, Vector3,
 };
 
 /// The shifts of one session's trials: per-trial jitter plus the session shift.

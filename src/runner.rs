@@ -1,0 +1,209 @@
+//! The one entry point for running sessions: [`Runner`] runs kernel
+//! instances of a [`LaneWidth`] on rayon tasks that pull sessions from one
+//! shared queue. The session loop itself is [`crate::sim::session::drive`];
+//! this module adds the threads, the grouping by trial length and the CPU
+//! features (detected once).
+
+use std::sync::atomic::AtomicUsize;
+
+use rayon::prelude::*;
+
+use crate::sim::session::{SessionQueue, drive};
+use crate::sim::{SampleObserver, SessionOutcome, SessionSource};
+
+/// Lanes per kernel instance: 1 (the single-experiment path) or two SIMD
+/// registers' worth of f64 (4 with SSE2, 8 with AVX2, 16 with AVX-512F), so
+/// two independent dependency chains hide the latency of sqrt and division.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
+pub enum LaneWidth {
+    /// One session at a time.
+    One,
+    /// SSE2.
+    Four,
+    /// AVX2.
+    Eight,
+    /// AVX-512F.
+    Sixteen,
+}
+
+impl LaneWidth {
+    /// The widest this CPU runs, detected once per process.
+    pub fn detect() -> Self {
+        static DETECTED: std::sync::OnceLock<LaneWidth> = std::sync::OnceLock::new();
+        *DETECTED.get_or_init(|| {
+            #[cfg(target_arch = "x86_64")]
+            {
+                if std::arch::is_x86_feature_detected!("avx512f") {
+                    return LaneWidth::Sixteen;
+                }
+                if std::arch::is_x86_feature_detected!("avx2") {
+                    return LaneWidth::Eight;
+                }
+            }
+            LaneWidth::Four
+        })
+    }
+
+    /// The widest this CPU runs with at most `lanes` lanes (at least one).
+    pub fn at_most(lanes: usize) -> Self {
+        [Self::Sixteen, Self::Eight, Self::Four]
+            .into_iter()
+            .find(|w| w.lanes() <= lanes && *w <= Self::detect())
+            .unwrap_or(Self::One)
+    }
+
+    /// Number of lanes.
+    pub fn lanes(self) -> usize {
+        match self {
+            Self::One => 1,
+            Self::Four => 4,
+            Self::Eight => 8,
+            Self::Sixteen => 16,
+        }
+    }
+
+    /// f64 values per SIMD register on this CPU: 8, 4 or 2.
+    pub fn simd_width() -> usize {
+        Self::detect().lanes() / 2
+    }
+}
+
+/// The one entry point for running sessions: `threads` kernel instances of
+/// `width` lanes pull sessions from one shared queue, so every lane stays
+/// busy until the queue is empty. A session's outcome depends only on its
+/// scenario and shifts, never on the width, its lane, the thread count or
+/// the order (tests check this with `==`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Runner {
+    /// Lanes per kernel instance.
+    pub width: LaneWidth,
+    /// Kernel instances run at once (rayon tasks in the current pool).
+    pub threads: usize,
+}
+
+impl Runner {
+    /// One lane, one thread: the single-experiment path.
+    pub fn single() -> Self {
+        Self {
+            width: LaneWidth::One,
+            threads: 1,
+        }
+    }
+
+    /// This CPU's widest lanes on `threads` threads.
+    pub fn widest(threads: usize) -> Self {
+        Self {
+            width: LaneWidth::detect(),
+            threads: threads.max(1),
+        }
+    }
+
+    /// Runs every session of `source`; outcomes in session order.
+    /// Cost: O(Σ trials · samples · obstacles / (lanes · threads)).
+    pub fn run<Src: SessionSource + Sync>(&self, source: &Src) -> Vec<SessionOutcome> {
+        self.run_groups(source, |indices, samples, obstacles| {
+            let next = AtomicUsize::new(0);
+            let queue = || SessionQueue {
+                source,
+                indices,
+                next: &next,
+                samples,
+                obstacles,
+            };
+            if self.threads <= 1 {
+                return dispatch(self.width, queue(), &mut ());
+            }
+            (0..self.threads)
+                .into_par_iter()
+                .map(|_| dispatch(self.width, queue(), &mut ()))
+                .flatten()
+                .collect()
+        })
+    }
+
+    /// Runs every session of `source` on this thread, passing every sample
+    /// to `observer`; outcomes in session order.
+    pub fn run_observed<Src: SessionSource, O: SampleObserver>(
+        &self,
+        source: &Src,
+        observer: &mut O,
+    ) -> Vec<SessionOutcome> {
+        self.run_groups(source, |indices, samples, obstacles| {
+            let next = AtomicUsize::new(0);
+            let queue = SessionQueue {
+                source,
+                indices,
+                next: &next,
+                samples,
+                obstacles,
+            };
+            dispatch(self.width, queue, observer)
+        })
+    }
+
+    /// Sessions share a kernel instance only when their trials have the same
+    /// length: `run_group` gets each such group (session indices in order),
+    /// its trial length and its largest obstacle count.
+    fn run_groups<Src: SessionSource>(
+        &self,
+        source: &Src,
+        mut run_group: impl FnMut(&[usize], usize, usize) -> Vec<(usize, SessionOutcome)>,
+    ) -> Vec<SessionOutcome> {
+        let samples = |k: usize| source.scenario(k).parameters.trial_samples;
+        let mut order: Vec<usize> = (0..source.len()).collect();
+        order.sort_by_key(|&k| samples(k));
+        let mut outcomes: Vec<Option<SessionOutcome>> = (0..source.len()).map(|_| None).collect();
+        for group in order.chunk_by(|&a, &b| samples(a) == samples(b)) {
+            let obstacles = group
+                .iter()
+                .map(|&k| source.scenario(k).obstacles.len())
+                .max()
+                .unwrap_or(0);
+            for (k, outcome) in run_group(group, samples(group[0]), obstacles) {
+                outcomes[k] = Some(outcome);
+            }
+        }
+        outcomes
+            .into_iter()
+            .map(|o| o.expect("every session ran"))
+            .collect()
+    }
+}
+
+/// Runs `queue` at `width` lanes, with the CPU features that width needs.
+fn dispatch<Src: SessionSource, O: SampleObserver>(
+    width: LaneWidth,
+    queue: SessionQueue<'_, Src>,
+    observer: &mut O,
+) -> Vec<(usize, SessionOutcome)> {
+    #[cfg(target_arch = "x86_64")]
+    {
+        #[target_feature(enable = "avx512f")]
+        fn drive_avx512<Src: SessionSource, O: SampleObserver>(
+            q: SessionQueue<'_, Src>,
+            o: &mut O,
+        ) -> Vec<(usize, SessionOutcome)> {
+            drive::<16, Src, O>(q, o)
+        }
+        #[target_feature(enable = "avx2")]
+        fn drive_avx2<Src: SessionSource, O: SampleObserver>(
+            q: SessionQueue<'_, Src>,
+            o: &mut O,
+        ) -> Vec<(usize, SessionOutcome)> {
+            drive::<8, Src, O>(q, o)
+        }
+        match width.min(LaneWidth::detect()) {
+            // SAFETY: `detect` found AVX-512F on this CPU.
+            LaneWidth::Sixteen => unsafe { drive_avx512(queue, observer) },
+            // SAFETY: `detect` found AVX2 on this CPU.
+            LaneWidth::Eight => unsafe { drive_avx2(queue, observer) },
+            LaneWidth::Four => drive::<4, Src, O>(queue, observer),
+            LaneWidth::One => drive::<1, Src, O>(queue, observer),
+        }
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    match width {
+        LaneWidth::One => drive::<1, Src, O>(queue, observer),
+        _ => drive::<4, Src, O>(queue, observer),
+    }
+}
