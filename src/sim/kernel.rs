@@ -659,11 +659,10 @@ impl<const L: usize> Engine<L> {
                 obstacle[i][l] = at[i];
             }
         }
-        for (f, values) in self.forcing.iter_mut().zip(&forcing.values) {
-            set_vector(f, l, *values);
-        }
         let ramp = scenario.parameters.ramp_samples;
-        for (n, progress) in self.progress.iter_mut().enumerate() {
+        let tables = self.forcing.iter_mut().zip(&mut self.progress);
+        for (n, ((f, progress), values)) in tables.zip(&forcing.values).enumerate() {
+            set_vector(f, l, *values);
             progress[l] = ramp_progress(n, ramp);
         }
     }

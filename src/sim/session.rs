@@ -439,10 +439,8 @@ pub fn drive<const L: usize, Src: SessionSource, O: SampleObserver>(
             (engine.run(0..queue.samples, &mut ()), [None; L])
         };
         for (l, entry) in slots.iter_mut().enumerate() {
-            let Some(slot) = entry else { continue };
-            if let Some(outcome) = finish_trial(&mut engine, source, &summary, slot, l, diverged[l])
-            {
-                outcomes.push((slot.index, outcome));
+            if let Some(done) = finish_trial(&mut engine, source, &summary, entry, l, diverged[l]) {
+                outcomes.push(done);
                 *entry = start(&mut engine, source, queue.pull(), l);
             }
         }
@@ -477,21 +475,19 @@ fn start<const L: usize, Src: SessionSource>(
     })
 }
 
-/// Books the trial lane `l` just finished; returns the outcome if its
-/// session stops, else begins its next trial.
+/// Books the trial lane `l` just finished; if its session stops, empties
+/// the lane's slot and returns (index, outcome), else begins its next trial.
 fn finish_trial<const L: usize, Src: SessionSource>(
     engine: &mut Engine<L>,
     source: &Src,
     summary: &LaneSummary<L>,
-    slot: &mut Slot<Src::Shifts>,
+    entry: &mut Option<Slot<Src::Shifts>>,
     l: usize,
     diverged_at: Option<usize>,
-) -> Option<SessionOutcome> {
+) -> Option<(usize, SessionOutcome)> {
+    let slot = entry.as_mut()?;
     let scenario = source.scenario(slot.index);
     let trial = slot.progress.next_trial();
-    let progress = |slot: &mut Slot<Src::Shifts>| {
-        std::mem::replace(&mut slot.progress, SessionProgress::new(scenario))
-    };
     let diverged = diverged_at.or_else(|| {
         (!engine.state().lane_is_finite(l)).then(|| {
             first_non_finite(
@@ -502,29 +498,32 @@ fn finish_trial<const L: usize, Src: SessionSource>(
             )
         })
     });
-    if let Some(sample) = diverged {
-        let stop = StopReason::Diverged(Divergence { trial, sample });
-        return Some(progress(slot).finish(stop));
-    }
-    let state = engine.state().lane(l);
-    let record = TrialRecord {
-        trial,
-        agents: std::array::from_fn(|j| AgentTrialSummary {
-            weights_changed: summary.weights_changed(j, l),
-            peak_force: summary.peak_force(l),
-            touch_samples: summary.touch_samples(j, l),
-            min_obstacle_distance: summary.min_obstacle_distance(j, l),
-            max_abs_displacement: summary.max_abs_displacement(j, l),
-            interaction_weight: state.agents[j].interaction_weight,
-        }),
-    };
-    if let Some(stop) = slot.progress.book(record) {
-        return Some(progress(slot).finish(stop));
-    }
-    slot.setup = trial_setup(scenario, &slot.shifts.shift(trial + 1), true);
-    slot.weights = record.agents.map(|a| a.interaction_weight);
-    engine.begin_trial(l, &slot.setup, slot.weights);
-    None
+    let stop = match diverged {
+        Some(sample) => Some(StopReason::Diverged(Divergence { trial, sample })),
+        None => {
+            let state = engine.state().lane(l);
+            let record = TrialRecord {
+                trial,
+                agents: std::array::from_fn(|j| AgentTrialSummary {
+                    weights_changed: summary.weights_changed(j, l),
+                    peak_force: summary.peak_force(l),
+                    touch_samples: summary.touch_samples(j, l),
+                    min_obstacle_distance: summary.min_obstacle_distance(j, l),
+                    max_abs_displacement: summary.max_abs_displacement(j, l),
+                    interaction_weight: state.agents[j].interaction_weight,
+                }),
+            };
+            let stop = slot.progress.book(record);
+            if stop.is_none() {
+                slot.setup = trial_setup(scenario, &slot.shifts.shift(trial + 1), true);
+                slot.weights = record.agents.map(|a| a.interaction_weight);
+                engine.begin_trial(l, &slot.setup, slot.weights);
+            }
+            stop
+        }
+    }?;
+    let slot = entry.take()?;
+    Some((slot.index, slot.progress.finish(stop)))
 }
 
 /// The first sample of a trial whose state is not finite, found by running
