@@ -131,28 +131,14 @@ pub fn dispatch(task: Task) -> Result<()> {
 }
 
 /// A flag that does not fit (exit code 2).
-#[derive(Debug)]
+#[derive(Debug, thiserror::Error)]
+#[error("{0}")]
 pub struct BadFlag(pub String);
 
-impl std::fmt::Display for BadFlag {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(&self.0)
-    }
-}
-
-impl std::error::Error for BadFlag {}
-
 /// A comparison that found differences (exit code 1).
-#[derive(Debug)]
+#[derive(Debug, thiserror::Error)]
+#[error("{0}")]
 pub struct Different(pub String);
-
-impl std::fmt::Display for Different {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(&self.0)
-    }
-}
-
-impl std::error::Error for Different {}
 
 /// The process exit code for `error`.
 pub fn exit_code(error: &anyhow::Error) -> u8 {
