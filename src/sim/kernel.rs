@@ -559,6 +559,8 @@ pub struct Engine<const L: usize> {
     samples: usize,
     /// The last sample's signals, written only for an active observer.
     signals: Box<LaneSignals<L>>,
+    /// Per lane, the forcing table (by address) and T its tables hold.
+    loaded: [Option<(usize, usize)>; L],
 }
 
 fn set_vector<const L: usize>(target: &mut LaneVectors<L>, l: usize, values: [Vector3; 2]) {
@@ -613,6 +615,7 @@ impl<const L: usize> Engine<L> {
             progress: vec![[0.0; L]; samples],
             samples,
             signals: Box::new(LaneSignals::new()),
+            loaded: [None; L],
         };
         for l in 0..L {
             engine.park(l);
@@ -660,6 +663,13 @@ impl<const L: usize> Engine<L> {
             }
         }
         let ramp = scenario.parameters.ramp_samples;
+        // Sessions of one sweep cell share their forcing table: a lane that
+        // holds it already skips the strided copy.
+        let key = (std::ptr::from_ref(forcing) as usize, ramp);
+        if self.loaded[l] == Some(key) {
+            return;
+        }
+        self.loaded[l] = Some(key);
         let tables = self.forcing.iter_mut().zip(&mut self.progress);
         for (n, ((f, progress), values)) in tables.zip(&forcing.values).enumerate() {
             set_vector(f, l, *values);
