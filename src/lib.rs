@@ -2,8 +2,8 @@
 //! (Kulvicius et al., 2013, "Interaction learning for dynamic movement
 //! primitives used in cooperative robotic tasks").
 //!
-//! - [`sim`]: the pure simulation core (Eqs. 1–18, docs/model.md §§1–4), with a
-//!   scalar reference path and a SIMD-lane fast path;
+//! - [`sim`]: the pure simulation core (Eqs. 1–18, docs/model.md §§1–4),
+//!   one kernel written over the lane count L;
 //! - [`bench`]: the measurements behind `idmp bench`;
 //! - [`stability`]: Appendix A closed forms and their numerical check;
 //! - [`manifest`]: JSON manifests validated into experiments;

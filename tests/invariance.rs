@@ -9,10 +9,12 @@ use idmp::manifest::load_experiment;
 use idmp::run::run_experiment;
 use idmp::runner::{LaneWidth, Runner};
 use idmp::sim::{AgentSignals, CoupledState, SampleObserver, SessionOutcome, StopReason};
-use idmp::sweep::{
-    Plan, PlannedSessions, SessionSpec, SweepOptions, load_plan, plan_from_text, run_sweep,
-};
+use idmp::sweep::{Plan, PlannedSessions, SessionSpec, SweepOptions, load_plan, run_sweep};
 use idmp::tables::read_parquet;
+
+fn repository(path: &str) -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join(path)
+}
 
 fn specs(plan: &Plan) -> Vec<SessionSpec> {
     (0..plan.sessions())
@@ -42,31 +44,10 @@ fn assert_identical(actual: &[SessionOutcome], expected: &[SessionOutcome], what
 }
 
 /// fig3 with sessions that vary the spring (k = 5 diverges), the trial
-/// length and the obstacles (none, or two), with per-trial jitter.
-const MIXED: &str = r#"{
-  "agents": {
-    "P": { "start": [0, 25, 0], "goal": [200, 25, 0], "gamma_touch": [0, 0, 2], "gamma_vision": [0, 0, 2.5],
-           "weights": { "x": { "bumps": [{ "height": 15, "centre": 0.5, "width": 0.2 }] } },
-           "learning_rate": 0.2, "learns": ["x", "y", "z"] },
-    "Q": { "start": [0, -25, 0], "goal": [200, -25, 0], "gamma_touch": [0, -2, 0], "gamma_vision": [0, -2.5, 0],
-           "learning_rate": 0.2, "learns": ["x", "y", "z"], "mass": 1.5 }
-  },
-  "obstacles": [{ "on_planned_path": { "agent": "P", "fraction": 0.12 } }],
-  "max_learning_trials": 12,
-  "jitter": { "start": 5, "goal": 5 },
-  "sweep": {
-    "grid": [
-      { "parameter": "parameters.spring_constant", "values": [0.95, 5.0] },
-      { "parameter": "parameters.trial_samples", "values": [1000, 700] },
-      { "parameter": "obstacles", "values": [[], [{ "at": [30, 25, 2] }, { "at": [170, -25, 0] }]] }
-    ],
-    "replicates": 3,
-    "seed": 5
-  }
-}"#;
-
+/// length and the obstacles (none, or two), with per-trial jitter and
+/// Q's mass 1.5 (tests/data/mixed.json).
 fn mixed() -> Plan {
-    plan_from_text(Path::new("mixed.json"), MIXED).unwrap()
+    load_plan(&repository("tests/data/mixed.json")).unwrap()
 }
 
 #[test]
@@ -113,8 +94,7 @@ fn every_width_thread_count_and_lane_position_gives_identical_outcomes() {
 
 #[test]
 fn every_fig3d_session_is_identical_at_every_width() {
-    let plan = load_plan(&PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("experiments/fig3d.json"))
-        .unwrap();
+    let plan = load_plan(&repository("experiments/fig3d.json")).unwrap();
     let specs = specs(&plan);
     let expected = run(&specs, plan.seed, Runner::single());
     for width in widths().into_iter().skip(1) {
@@ -191,10 +171,6 @@ fn traces_are_identical_at_every_width_and_observing_changes_no_outcome() {
 // experiments, the old lane path for fig3d); the one kernel reproduces them
 // exactly.
 
-fn repository(path: &str) -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join(path)
-}
-
 fn assert_same_table(expected: &Path, actual: &Path) {
     let (e, a) = (
         read_parquet(expected).unwrap(),
@@ -228,16 +204,89 @@ fn single_experiment_tables_equal_the_committed_references() {
 }
 
 #[test]
-fn fig3d_summary_equals_the_committed_reference() {
-    let plan = load_plan(&repository("experiments/fig3d.json")).unwrap();
+fn sweep_tables_equal_the_committed_references() {
     let dir = tempfile::tempdir().unwrap();
-    let options = SweepOptions {
-        progress: false,
-        ..SweepOptions::default()
+    for (name, manifest, tables) in [
+        (
+            "fig3d",
+            "experiments/fig3d.json",
+            &["sessions", "trials", "summary"][..],
+        ),
+        (
+            "mixed",
+            "tests/data/mixed.json",
+            &["sessions", "trials"][..],
+        ),
+    ] {
+        let plan = load_plan(&repository(manifest)).unwrap();
+        let out = dir.path().join(name);
+        let options = SweepOptions {
+            progress: false,
+            ..SweepOptions::default()
+        };
+        run_sweep(&plan, &out, &options).unwrap();
+        for table in tables {
+            let file = format!("{table}.parquet");
+            assert_same_table(
+                &repository(&format!("results/reference/{name}/{file}")),
+                &out.join(&file),
+            );
+        }
+    }
+}
+
+/// The references were written with traces on (every sensor computed);
+/// without traces the kernel takes its shortcuts and must agree.
+#[test]
+fn fig3_without_traces_equals_the_committed_reference() {
+    let manifest = repository("experiments/fig3.json");
+    let text = std::fs::read_to_string(&manifest).unwrap();
+    let mut experiment = load_experiment(&manifest).unwrap();
+    assert!(experiment.traces);
+    experiment.traces = false;
+    let dir = tempfile::tempdir().unwrap();
+    run_experiment(&experiment, &manifest, &text, dir.path(), false).unwrap();
+    for table in ["sessions", "trials"] {
+        let file = format!("{table}.parquet");
+        assert_same_table(
+            &repository(&format!("results/reference/fig3/{file}")),
+            &dir.path().join(&file),
+        );
+    }
+}
+
+/// Regression: with max(Θ_T, Θ_V)² underflowing to 0, the sensing
+/// shortcut (`δ² < range²`) never fired, so an agent touching an obstacle
+/// (δ = 0) sensed nothing without traces and something with them.
+#[test]
+fn a_sensing_range_whose_square_underflows_still_senses_a_touching_obstacle() {
+    let mut experiment = load_experiment(&repository("experiments/fig3.json")).unwrap();
+    let scenario = &mut experiment.scenario;
+    scenario.parameters.vision_threshold = 1e-200;
+    scenario.parameters.touch_threshold = 0.0;
+    scenario.obstacles = vec![scenario.agents[0].start];
+    scenario.max_learning_trials = 2;
+    let mut samples = Samples::default();
+    let traced = idmp::sim::run_session(scenario, |_| Default::default(), &mut samples);
+    // Sample 0: δ = 0 < Θ_V, so A_V = 1 − 0/Θ_V = 1 and u^A = (1 − a)·Γ_V.
+    let first = &samples.0[0];
+    let a = scenario.parameters.filter;
+    let gamma_v = scenario.agents[0].gamma_vision;
+    for (u, gamma) in first.4.agents[0].avoidance.iter().zip(gamma_v) {
+        assert_eq!(*u, (1.0 - a) * gamma);
+    }
+    let forcing =
+        idmp::sim::ForcingTable::new(&scenario.parameters, &scenario.kernels, &scenario.agents);
+    let source = idmp::sim::Repeated {
+        scenario,
+        forcing: &forcing,
+        count: 3,
+        shifts: |_| |_| idmp::sim::TrialShift::default(),
     };
-    run_sweep(&plan, dir.path(), &options).unwrap();
-    assert_same_table(
-        &repository("results/reference/fig3d/summary.parquet"),
-        &dir.path().join("summary.parquet"),
-    );
+    for width in widths() {
+        let outcomes = Runner { width, threads: 1 }.run(&source);
+        for outcome in &outcomes {
+            assert!(*outcome == traced, "{width:?}");
+        }
+    }
 }

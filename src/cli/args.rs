@@ -175,12 +175,14 @@ impl Cli {
                 shard,
                 chunk_size,
             } => {
-                let threads = threads
-                    .map(|t| at_least_one("--threads", t, "; leave it out for one per core"))
-                    .transpose()?;
                 let (file, content) = read_manifest(&manifest)?;
                 match content {
                     Manifest::Sweep(plan) => {
+                        let threads = threads
+                            .map(|t| {
+                                at_least_one("--threads", t, "; leave it out for one per core")
+                            })
+                            .transpose()?;
                         let shard = shard_from(shard.as_deref())?;
                         let out = out.unwrap_or_else(|| {
                             let name = match shard {

@@ -38,7 +38,7 @@ pub fn run(plan: &Plan, threads: usize) -> Result<()> {
         );
     }
     // Estimate from one lane-full of sessions spread over the plan, run here
-    // on the fast path on one thread (as a sweep runs them).
+    // at this CPU's widest lanes on one thread (as a sweep runs them).
     let runner = Runner::widest(1);
     let lanes = runner.width.lanes() as u64;
     let probes: Vec<u64> = (0..lanes)

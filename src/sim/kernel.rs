@@ -428,7 +428,9 @@ fn step<const L: usize, const UNIT_MASS: bool, O: LaneObserver<L>>(
         for l in 0..L {
             sum.min_obstacle_distance_squared[j][l] =
                 sum.min_obstacle_distance_squared[j][l].min(nearest[l]);
-            near |= nearest[l] < c.sensing_range_squared[l];
+            // `<=`: with Θ² underflowing to 0 a touching lane (δ² = 0)
+            // still takes the exact path.
+            near |= nearest[l] <= c.sensing_range_squared[l];
         }
         let mut squares = [0.0; L];
         if near || O::ACTIVE {
@@ -623,11 +625,6 @@ impl<const L: usize> Engine<L> {
         engine
     }
 
-    /// Samples per trial.
-    pub fn samples(&self) -> usize {
-        self.samples
-    }
-
     /// Loads `scenario`'s constants and `forcing` into lane `l`. The
     /// scenario must have this engine's trial length and at most its
     /// obstacle count.
@@ -722,8 +719,8 @@ impl<const L: usize> Engine<L> {
     }
 
     /// Parks an idle lane in a benign state: the default (stable)
-    /// parameters, unit mass, its agents at rest the rest length apart,
-    /// nothing learning. Its last session's f keeps driving it, a bounded
+    /// parameters, unit mass, its agents at rest the rest length apart, no
+    /// obstacles, nothing learning. Its last session's f keeps driving it, a bounded
     /// input to a stable system, so it neither diverges nor decays into
     /// subnormal numbers while the other lanes finish. (Zeroing f would
     /// cost a strided pass over the whole forcing table.)
@@ -739,6 +736,13 @@ impl<const L: usize> Engine<L> {
         self.begin_trial(l, &setup, [[0.0; DIMENSIONS]; 2]);
         for mass in &mut self.constants.mass {
             mass[l] = 1.0;
+        }
+        // Far from its last session's obstacles, it keeps no lane on the
+        // sensing path.
+        for obstacle in &mut self.constants.obstacles {
+            for coordinate in obstacle.iter_mut() {
+                coordinate[l] = FAR_AWAY;
+            }
         }
     }
 

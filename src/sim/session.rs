@@ -551,7 +551,9 @@ fn first_non_finite(
     engine.begin_trial(0, setup, weights);
     let mut first = FirstNonFinite(None);
     engine.run(0..samples, &mut first);
-    first.0.unwrap_or(samples - 1)
+    first
+        .0
+        .expect("a trial that ended non-finite has a first non-finite sample")
 }
 
 /// Passes each lane's samples to a [`SampleObserver`] under its session and

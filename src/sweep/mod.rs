@@ -7,7 +7,7 @@
 //! - `path`: field paths (`agents.*.start[1]`) and setting values at them;
 //! - `draws`: random axes and session shifts, drawn per session from the
 //!   master seed;
-//! - `run_specs`: a plan's sessions for the one entry point, [`crate::sim::Runner`];
+//! - `run_specs`: a plan's sessions for the one entry point, [`crate::runner::Runner`];
 //! - `execute`: the chunked parallel executor, `run_sweep` and `merge_shards`;
 //! - `store`: the run folder's committed chunks, ledger, resume and merge;
 //! - `progress`: the progress display;
