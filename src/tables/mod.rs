@@ -229,7 +229,8 @@ impl TrialRows {
     }
 }
 
-/// Records `traces.parquet`: one row per (trial, sample, agent). Positions
+/// Records `traces.parquet` of one session: one row per (trial, sample,
+/// agent); the session index the observer is given is not recorded. Positions
 /// are those the sensors saw (start of the sample); u^A, u^I and ρ are the
 /// values after the sample's update.
 #[derive(Clone, Debug, Default)]
