@@ -264,7 +264,7 @@ fn a_sensing_range_whose_square_underflows_still_senses_a_touching_obstacle() {
     let scenario = &mut experiment.scenario;
     scenario.parameters.vision_threshold = 1e-200;
     scenario.parameters.touch_threshold = 0.0;
-    scenario.obstacles = vec![scenario.agents[0].start];
+    scenario.obstacles = vec![idmp::sim::Obstacle::point(scenario.agents[0].start)];
     scenario.max_learning_trials = 2;
     let mut samples = Samples::default();
     let traced = idmp::sim::run_session(scenario, |_| Default::default(), &mut samples);

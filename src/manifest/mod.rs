@@ -9,8 +9,8 @@ use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 
 use crate::sim::{
-    AGENT_NAMES, AgentSpec, Bump, COORDINATE_NAMES, DIMENSIONS, Kernels, Parameters, Scenario,
-    Vector3, uncoupled_path_position, weights_from_bumps,
+    AGENT_NAMES, AgentSpec, Bump, COORDINATE_NAMES, DIMENSIONS, Kernels, Obstacle, Parameters,
+    Scenario, Shape, Vector3, uncoupled_path_position, weights_from_bumps,
 };
 
 pub mod sweep;
@@ -212,14 +212,108 @@ pub struct OnPlannedPath {
     pub fraction: f64,
 }
 
-/// A point obstacle: coordinates `at`, or `on_planned_path`.
+/// The kind of an obstacle's shape (docs/model.md §9).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
+#[serde(rename_all = "lowercase")]
+pub enum RawShapeKind {
+    /// A point (the default).
+    #[default]
+    Point,
+    /// A ball: give `radius`.
+    Sphere,
+    /// An axis-aligned box: give `half_sizes`.
+    Box,
+    /// An upright cylinder (axis along z): give `radius` and `half_height`.
+    Cylinder,
+}
+
+/// An obstacle: its placement (`at`, or `on_planned_path` plus an optional
+/// `offset`) and its shape (a point unless `shape` says otherwise; δ is the
+/// distance to the surface, docs/model.md §9).
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct RawObstacle {
-    /// Coordinates, cm.
+    /// Coordinates of its centre, cm.
     pub at: Option<Vector3>,
-    /// Placed on an agent's uncoupled planned path (docs/model.md §5).
+    /// Centre placed on an agent's uncoupled planned path (docs/model.md §5).
     pub on_planned_path: Option<OnPlannedPath>,
+    /// Added to the `on_planned_path` position, cm.
+    pub offset: Option<Vector3>,
+    /// "point" (default), "sphere", "box" or "cylinder".
+    #[serde(default)]
+    pub shape: RawShapeKind,
+    /// R of a sphere or cylinder, cm (≥ 0).
+    pub radius: Option<f64>,
+    /// Half sizes of a box per coordinate, cm (≥ 0).
+    pub half_sizes: Option<Vector3>,
+    /// Half height H of a cylinder, cm (≥ 0).
+    pub half_height: Option<f64>,
+}
+
+impl RawObstacle {
+    /// The shape, with every size given exactly when the shape needs it.
+    fn shape(&self, check: &Checker<'_>, field: &str) -> Result<Shape, ManifestError> {
+        let size = |name: &str, value: Option<f64>| -> Result<f64, ManifestError> {
+            let value = value.ok_or_else(|| {
+                check.error(
+                    format!("{field}.{name}"),
+                    format!("a {:?} obstacle needs `{name}`", self.shape).to_lowercase(),
+                )
+            })?;
+            check.non_negative(&format!("{field}.{name}"), value)
+        };
+        let extra = |name: &str, given: bool| -> Result<(), ManifestError> {
+            if given {
+                Err(check.error(
+                    format!("{field}.{name}"),
+                    format!(
+                        "does not apply to a {} obstacle; remove it or change `shape`",
+                        format!("{:?}", self.shape).to_lowercase()
+                    ),
+                ))
+            } else {
+                Ok(())
+            }
+        };
+        Ok(match self.shape {
+            RawShapeKind::Point => {
+                extra("radius", self.radius.is_some())?;
+                extra("half_sizes", self.half_sizes.is_some())?;
+                extra("half_height", self.half_height.is_some())?;
+                Shape::Point
+            }
+            RawShapeKind::Sphere => {
+                extra("half_sizes", self.half_sizes.is_some())?;
+                extra("half_height", self.half_height.is_some())?;
+                Shape::Sphere {
+                    radius: size("radius", self.radius)?,
+                }
+            }
+            RawShapeKind::Box => {
+                extra("radius", self.radius.is_some())?;
+                extra("half_height", self.half_height.is_some())?;
+                let half = self.half_sizes.ok_or_else(|| {
+                    check.error(
+                        format!("{field}.half_sizes"),
+                        "a box obstacle needs `half_sizes` [hx, hy, hz]",
+                    )
+                })?;
+                let mut half_sizes = [0.0; 3];
+                for (i, (h, name)) in half.iter().zip(COORDINATE_NAMES).enumerate() {
+                    half_sizes[i] =
+                        check.non_negative(&format!("{field}.half_sizes.{name}"), *h)?;
+                }
+                Shape::Cuboid { half_sizes }
+            }
+            RawShapeKind::Cylinder => {
+                extra("half_sizes", self.half_sizes.is_some())?;
+                Shape::Cylinder {
+                    radius: size("radius", self.radius)?,
+                    half_height: size("half_height", self.half_height)?,
+                }
+            }
+        })
+    }
 }
 
 /// Per-trial jitter of start and goal: each shift drawn U[−half_width,
@@ -651,13 +745,23 @@ pub(crate) fn resolve_obstacles(
     parameters: &Parameters,
     kernels: &Kernels,
     agents: &[AgentSpec; 2],
-) -> Result<Vec<Vector3>, ManifestError> {
+) -> Result<Vec<Obstacle>, ManifestError> {
     raw.iter()
         .enumerate()
         .map(|(i, o)| {
             let field = format!("obstacles[{i}]");
-            match (&o.at, &o.on_planned_path) {
-                (Some(at), None) => check.vector(&format!("{field}.at"), *at),
+            let shape = o.shape(check, &field)?;
+            let centre = match (&o.at, &o.on_planned_path) {
+                (Some(_), Some(_)) | (None, None) => {
+                    return Err(check.error(field, "give exactly one of `at` or `on_planned_path`"));
+                }
+                (Some(_), None) if o.offset.is_some() => {
+                    return Err(check.error(
+                        format!("{field}.offset"),
+                        "applies to `on_planned_path` only; add it to `at` instead",
+                    ));
+                }
+                (Some(at), None) => check.vector(&format!("{field}.at"), *at)?,
                 (None, Some(path)) => {
                     let agent = AGENT_NAMES
                         .iter()
@@ -681,15 +785,22 @@ pub(crate) fn resolve_obstacles(
                             ),
                         ));
                     }
-                    Ok(uncoupled_path_position(
+                    let on_path = uncoupled_path_position(
                         parameters,
                         kernels,
                         &agents[agent],
                         sample as usize,
-                    ))
+                    );
+                    match o.offset {
+                        Some(offset) => {
+                            let offset = check.vector(&format!("{field}.offset"), offset)?;
+                            std::array::from_fn(|i| on_path[i] + offset[i])
+                        }
+                        None => on_path,
+                    }
                 }
-                _ => Err(check.error(field, "give exactly one of `at` or `on_planned_path`")),
-            }
+            };
+            Ok(Obstacle { centre, shape })
         })
         .collect()
 }

@@ -46,6 +46,31 @@ pub fn squared_norm(x: f64, y: f64, z: f64) -> f64 {
     x * x + y * y + z * z
 }
 
+/// δ of a ball of radius R (docs/model.md §9) from the difference d = p − c:
+/// `max(|d| − R, 0)`. With R = 0 it is |d| = √(d²) exactly, the point.
+#[inline(always)]
+pub fn sphere_distance(d: [f64; 3], radius: f64) -> f64 {
+    (squared_norm(d[0], d[1], d[2]).sqrt() - radius).max(0.0)
+}
+
+/// δ of an axis-aligned box with half sizes h from d = p − c:
+/// `|max(|d| − h, 0)|`, component-wise max, then the Euclidean norm.
+#[inline(always)]
+pub fn box_distance(d: [f64; 3], half_sizes: [f64; 3]) -> f64 {
+    let q: [f64; 3] = std::array::from_fn(|i| (d[i].abs() - half_sizes[i]).max(0.0));
+    squared_norm(q[0], q[1], q[2]).sqrt()
+}
+
+/// δ of an upright cylinder (axis along z, c at mid-axis) of radius R and
+/// half height H from d = p − c: `√(max(ρ − R, 0)² + max(|d_z| − H, 0)²)`,
+/// ρ = √(d_x² + d_y²).
+#[inline(always)]
+pub fn cylinder_distance(d: [f64; 3], radius: f64, half_height: f64) -> f64 {
+    let radial = ((d[0] * d[0] + d[1] * d[1]).sqrt() - radius).max(0.0);
+    let axial = (d[2].abs() - half_height).max(0.0);
+    (radial * radial + axial * axial).sqrt()
+}
+
 /// A_T of Eq. (12): 1 when the obstacle is closer than Θ_T, else 0.
 #[inline(always)]
 pub fn touch(distance: f64, touch_threshold: f64) -> f64 {

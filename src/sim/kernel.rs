@@ -42,7 +42,8 @@ use super::equations::{
     inhibition, integrate, interaction_filter, low_pass, ramp_progress, spring_scale, squared_norm,
     touch, vision,
 };
-use super::params::{DIMENSIONS, Parameters, Scenario, Vector3};
+use super::equations::{box_distance, cylinder_distance, sphere_distance};
+use super::params::{DIMENSIONS, Obstacle, Parameters, Scenario, Shape, Vector3};
 
 /// Floating-point operations per coupled sample without obstacles
 /// (see the module documentation): 15 + 5 + 2 × (6 + 6 + 96).
@@ -162,6 +163,8 @@ struct Constants<const L: usize> {
     epsilon_squared_high: Lanes<L>,
     /// (max(Θ_T, Θ_V))²(1 + MARGIN): farther than this, no sensor fires.
     sensing_range_squared: Lanes<L>,
+    /// max(Θ_T, Θ_V): farther than this, no sensor fires.
+    sensing_range: Lanes<L>,
     mass: [Lanes<L>; 2],
     gamma_touch: LaneVectors<L>,
     gamma_vision: LaneVectors<L>,
@@ -171,8 +174,110 @@ struct Constants<const L: usize> {
     learning_rate: LaneVectors<L>,
     start: LaneVectors<L>,
     goal: LaneVectors<L>,
-    /// Point obstacles, padded to the engine's obstacle count.
-    obstacles: Vec<[Lanes<L>; DIMENSIONS]>,
+    /// Obstacles, padded to the engine's obstacle count with points at ∞.
+    obstacles: Vec<LaneObstacle<L>>,
+}
+
+/// Shape kinds, as bits of [`LaneObstacle::kinds`].
+const POINT: u8 = 1;
+const SPHERE: u8 = 2;
+const CUBOID: u8 = 4;
+const CYLINDER: u8 = 8;
+
+/// One obstacle slot, per lane (docs/model.md §9).
+#[derive(Clone)]
+struct LaneObstacle<const L: usize> {
+    centre: [Lanes<L>; DIMENSIONS],
+    /// The shape kind of each lane.
+    kind: [u8; L],
+    /// R of a sphere or cylinder (0 for a point).
+    radius: Lanes<L>,
+    /// h of a box.
+    half_sizes: [Lanes<L>; DIMENSIONS],
+    /// H of a cylinder.
+    half_height: Lanes<L>,
+    /// The kinds present among the lanes (OR of `kind`), so the kernel
+    /// takes one shape's loop when the lanes agree.
+    kinds: u8,
+}
+
+impl<const L: usize> LaneObstacle<L> {
+    fn far_away() -> Self {
+        Self {
+            centre: [[FAR_AWAY; L]; DIMENSIONS],
+            kind: [POINT; L],
+            radius: [0.0; L],
+            half_sizes: [[0.0; L]; DIMENSIONS],
+            half_height: [0.0; L],
+            kinds: POINT,
+        }
+    }
+
+    /// Puts `obstacle` into lane `l`.
+    fn set(&mut self, l: usize, obstacle: &Obstacle) {
+        let (kind, radius, half_sizes, half_height) = match obstacle.shape {
+            Shape::Point => (POINT, 0.0, [0.0; DIMENSIONS], 0.0),
+            Shape::Sphere { radius } => (SPHERE, radius, [0.0; DIMENSIONS], 0.0),
+            Shape::Cuboid { half_sizes } => (CUBOID, 0.0, half_sizes, 0.0),
+            Shape::Cylinder {
+                radius,
+                half_height,
+            } => (CYLINDER, radius, [0.0; DIMENSIONS], half_height),
+        };
+        for i in 0..DIMENSIONS {
+            self.centre[i][l] = obstacle.centre[i];
+            self.half_sizes[i][l] = half_sizes[i];
+        }
+        self.kind[l] = kind;
+        self.radius[l] = radius;
+        self.half_height[l] = half_height;
+        self.kinds = self.kind.iter().fold(0, |k, &x| k | x);
+    }
+
+    /// Folds this obstacle's δ (docs/model.md §9) from the positions `p`
+    /// into `nearest`, lane by lane: one shape's loop when the lanes agree
+    /// (a point is a sphere of radius 0, exactly), else a per-lane choice.
+    #[inline(always)]
+    fn fold_distance(&self, nearest: &mut Lanes<L>, p: &[Lanes<L>; DIMENSIONS]) {
+        let round = self.kinds & !(POINT | SPHERE) == 0;
+        #[inline(always)]
+        fn fold<const L: usize>(
+            nearest: &mut Lanes<L>,
+            p: &[Lanes<L>; DIMENSIONS],
+            centre: &[Lanes<L>; DIMENSIONS],
+            distance: impl Fn(usize, [f64; 3]) -> f64,
+        ) {
+            for l in 0..L {
+                let d = [
+                    p[0][l] - centre[0][l],
+                    p[1][l] - centre[1][l],
+                    p[2][l] - centre[2][l],
+                ];
+                nearest[l] = nearest[l].min(distance(l, d));
+            }
+        }
+        let sphere = |l: usize, d| sphere_distance(d, self.radius[l]);
+        let cuboid = |l: usize, d| {
+            let h = [
+                self.half_sizes[0][l],
+                self.half_sizes[1][l],
+                self.half_sizes[2][l],
+            ];
+            box_distance(d, h)
+        };
+        let cylinder = |l: usize, d| cylinder_distance(d, self.radius[l], self.half_height[l]);
+        let c = &self.centre;
+        match self.kinds {
+            _ if round => fold(nearest, p, c, sphere),
+            CUBOID => fold(nearest, p, c, cuboid),
+            CYLINDER => fold(nearest, p, c, cylinder),
+            _ => fold(nearest, p, c, |l, d| match self.kind[l] {
+                CUBOID => cuboid(l, d),
+                CYLINDER => cylinder(l, d),
+                _ => sphere(l, d),
+            }),
+        }
+    }
 }
 
 /// The integrated state, per agent, coordinate and lane.
@@ -318,7 +423,10 @@ impl<const L: usize> LaneObserver<L> for () {
 pub struct LaneSummary<const L: usize> {
     peak_force_squared: Lanes<L>,
     touch_samples: [Lanes<L>; 2],
+    /// δ², or δ itself when `distance_squared` is false.
     min_obstacle_distance_squared: [Lanes<L>; 2],
+    /// Whether the trial ran with point obstacles only (distances squared).
+    distance_squared: bool,
     max_abs_displacement: [Lanes<L>; 2],
     /// 1 once some ρ update was nonzero.
     weights_changed: [Lanes<L>; 2],
@@ -330,6 +438,7 @@ impl<const L: usize> LaneSummary<L> {
             peak_force_squared: [0.0; L],
             touch_samples: [[0.0; L]; 2],
             min_obstacle_distance_squared: [[f64::INFINITY; L]; 2],
+            distance_squared: true,
             max_abs_displacement: [[0.0; L]; 2],
             weights_changed: [[0.0; L]; 2],
         }
@@ -347,7 +456,12 @@ impl<const L: usize> LaneSummary<L> {
 
     /// Smallest δ of agent `j` in lane `l` (∞ without obstacles).
     pub fn min_obstacle_distance(&self, j: usize, l: usize) -> f64 {
-        self.min_obstacle_distance_squared[j][l].sqrt()
+        let extreme = self.min_obstacle_distance_squared[j][l];
+        if self.distance_squared {
+            extreme.sqrt()
+        } else {
+            extreme
+        }
     }
 
     /// Largest |Δ_i| of agent `j` in lane `l`.
@@ -379,7 +493,7 @@ struct SampleInput<'a, const L: usize> {
 /// update (Eq. 18), then the actual path with F^S/m and the planned path
 /// without it (Eqs. 9–11), both with this sample's u^A and u^I.
 #[inline(always)]
-fn step<const L: usize, const UNIT_MASS: bool, O: LaneObserver<L>>(
+fn step<const L: usize, const UNIT_MASS: bool, const POINTS: bool, O: LaneObserver<L>>(
     c: &Constants<L>,
     s: &mut LaneState<L>,
     sum: &mut LaneSummary<L>,
@@ -415,13 +529,19 @@ fn step<const L: usize, const UNIT_MASS: bool, O: LaneObserver<L>>(
     for j in 0..2 {
         let sign = if j == 0 { 1.0 } else { -1.0 };
         // Eqs. (12)–(14).
+        // With points only, `nearest` holds δ² (the square root of the
+        // smallest is the smallest square root); otherwise δ.
         let mut nearest = [f64::INFINITY; L];
         for obstacle in &c.obstacles {
-            for l in 0..L {
-                let dx = s.position[j][0][l] - obstacle[0][l];
-                let dy = s.position[j][1][l] - obstacle[1][l];
-                let dz = s.position[j][2][l] - obstacle[2][l];
-                nearest[l] = nearest[l].min(squared_norm(dx, dy, dz));
+            if POINTS {
+                for l in 0..L {
+                    let dx = s.position[j][0][l] - obstacle.centre[0][l];
+                    let dy = s.position[j][1][l] - obstacle.centre[1][l];
+                    let dz = s.position[j][2][l] - obstacle.centre[2][l];
+                    nearest[l] = nearest[l].min(squared_norm(dx, dy, dz));
+                }
+            } else {
+                obstacle.fold_distance(&mut nearest, &s.position[j]);
             }
         }
         let mut near = false;
@@ -430,14 +550,23 @@ fn step<const L: usize, const UNIT_MASS: bool, O: LaneObserver<L>>(
                 sum.min_obstacle_distance_squared[j][l].min(nearest[l]);
             // `<=`: with Θ² underflowing to 0 a touching lane (δ² = 0)
             // still takes the exact path.
-            near |= nearest[l] <= c.sensing_range_squared[l];
+            let range = if POINTS {
+                c.sensing_range_squared[l]
+            } else {
+                c.sensing_range[l]
+            };
+            near |= nearest[l] <= range;
         }
         let mut squares = [0.0; L];
         if near || O::ACTIVE {
             let mut touched = [0.0; L];
             let mut seen = [0.0; L];
             for l in 0..L {
-                let distance = nearest[l].sqrt();
+                let distance = if POINTS {
+                    nearest[l].sqrt()
+                } else {
+                    nearest[l]
+                };
                 touched[l] = touch(distance, c.touch_threshold[l]);
                 seen[l] = vision(distance, c.vision_threshold[l]);
                 sum.touch_samples[j][l] += touched[l];
@@ -595,6 +724,7 @@ impl<const L: usize> Engine<L> {
                 epsilon_squared_low: ones,
                 epsilon_squared_high: ones,
                 sensing_range_squared: ones,
+                sensing_range: ones,
                 mass: [ones; 2],
                 gamma_touch: zero,
                 gamma_vision: zero,
@@ -602,7 +732,7 @@ impl<const L: usize> Engine<L> {
                 learning_rate: zero,
                 start: zero,
                 goal: zero,
-                obstacles: vec![[[FAR_AWAY; L]; DIMENSIONS]; obstacles],
+                obstacles: vec![LaneObstacle::far_away(); obstacles],
             },
             state: LaneState {
                 position: zero,
@@ -649,15 +779,9 @@ impl<const L: usize> Engine<L> {
                     );
             }
         }
+        let far = Obstacle::point([FAR_AWAY; DIMENSIONS]);
         for (k, obstacle) in c.obstacles.iter_mut().enumerate() {
-            let at = scenario
-                .obstacles
-                .get(k)
-                .copied()
-                .unwrap_or([FAR_AWAY; DIMENSIONS]);
-            for i in 0..DIMENSIONS {
-                obstacle[i][l] = at[i];
-            }
+            obstacle.set(l, scenario.obstacles.get(k).unwrap_or(&far));
         }
         let ramp = scenario.parameters.ramp_samples;
         // Sessions of one sweep cell share their forcing table: a lane that
@@ -691,6 +815,7 @@ impl<const L: usize> Engine<L> {
         c.epsilon_squared_high[l] = epsilon_squared * (1.0 + MARGIN);
         let range = p.touch_threshold.max(p.vision_threshold);
         c.sensing_range_squared[l] = range * range * (1.0 + MARGIN);
+        c.sensing_range[l] = range;
     }
 
     /// Puts lane `l` at rest at the trial's starts, filters empty, ρ set
@@ -739,10 +864,9 @@ impl<const L: usize> Engine<L> {
         }
         // Far from its last session's obstacles, it keeps no lane on the
         // sensing path.
+        let far = Obstacle::point([FAR_AWAY; DIMENSIONS]);
         for obstacle in &mut self.constants.obstacles {
-            for coordinate in obstacle.iter_mut() {
-                coordinate[l] = FAR_AWAY;
-            }
+            obstacle.set(l, &far);
         }
     }
 
@@ -756,6 +880,8 @@ impl<const L: usize> Engine<L> {
     ) -> LaneSummary<L> {
         let mut summary = LaneSummary::new();
         let unit_mass = self.constants.mass.iter().flatten().all(|m| *m == 1.0);
+        let points = self.constants.obstacles.iter().all(|o| o.kinds == POINT);
+        summary.distance_squared = points;
         for n in range {
             let input = SampleInput {
                 forcing: &self.forcing[n],
@@ -763,10 +889,19 @@ impl<const L: usize> Engine<L> {
                 sample: n,
             };
             let (c, s, signals) = (&self.constants, &mut self.state, &mut *self.signals);
-            if unit_mass {
-                step::<L, true, O>(c, s, &mut summary, input, signals, observer);
-            } else {
-                step::<L, false, O>(c, s, &mut summary, input, signals, observer);
+            match (unit_mass, points) {
+                (true, true) => {
+                    step::<L, true, true, O>(c, s, &mut summary, input, signals, observer)
+                }
+                (true, false) => {
+                    step::<L, true, false, O>(c, s, &mut summary, input, signals, observer)
+                }
+                (false, true) => {
+                    step::<L, false, true, O>(c, s, &mut summary, input, signals, observer)
+                }
+                (false, false) => {
+                    step::<L, false, false, O>(c, s, &mut summary, input, signals, observer)
+                }
             }
         }
         summary

@@ -149,7 +149,98 @@ impl AgentSpec {
     }
 }
 
-/// A complete single experiment: two agents, point obstacles and the
+/// The shape of an obstacle (docs/model.md §9). Its δ in Eqs. (12)–(13)
+/// is the distance from the agent to the surface, 0 inside.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Shape {
+    /// A point: δ = |p − c|.
+    Point,
+    /// A ball of `radius` R: δ = max(|p − c| − R, 0). R = 0 is a point,
+    /// exactly.
+    Sphere {
+        /// R, cm (≥ 0).
+        radius: f64,
+    },
+    /// An axis-aligned box with half sizes h: δ = |max(|p − c| − h, 0)|
+    /// (component-wise max, then the Euclidean norm).
+    Cuboid {
+        /// h per coordinate, cm (≥ 0).
+        half_sizes: Vector3,
+    },
+    /// An upright cylinder (axis along z through c, c at mid-axis):
+    /// δ = √(max(ρ_xy − R, 0)² + max(|p_z − c_z| − H, 0)²), ρ_xy the
+    /// distance from p to the axis in the x–y plane.
+    Cylinder {
+        /// R, cm (≥ 0).
+        radius: f64,
+        /// H, cm (≥ 0).
+        half_height: f64,
+    },
+}
+
+/// An obstacle: where it is and its shape.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Obstacle {
+    /// Its centre c, cm.
+    pub centre: Vector3,
+    /// Its shape.
+    pub shape: Shape,
+}
+
+impl Obstacle {
+    /// A point at `centre`.
+    pub fn point(centre: Vector3) -> Self {
+        Self {
+            centre,
+            shape: Shape::Point,
+        }
+    }
+
+    /// A ball of `radius` around `centre`.
+    pub fn sphere(centre: Vector3, radius: f64) -> Self {
+        Self {
+            centre,
+            shape: Shape::Sphere { radius },
+        }
+    }
+
+    /// An axis-aligned box around `centre` with `half_sizes`.
+    pub fn cuboid(centre: Vector3, half_sizes: Vector3) -> Self {
+        Self {
+            centre,
+            shape: Shape::Cuboid { half_sizes },
+        }
+    }
+
+    /// An upright cylinder with mid-axis point `centre`.
+    pub fn cylinder(centre: Vector3, radius: f64, half_height: f64) -> Self {
+        Self {
+            centre,
+            shape: Shape::Cylinder {
+                radius,
+                half_height,
+            },
+        }
+    }
+
+    /// δ from `p` to the surface, cm (the kernel evaluates the same
+    /// equations, [`super::equations`], lane by lane).
+    pub fn distance(&self, p: Vector3) -> f64 {
+        use super::equations::{box_distance, cylinder_distance, sphere_distance};
+        let d: Vector3 = std::array::from_fn(|i| p[i] - self.centre[i]);
+        match self.shape {
+            Shape::Point => sphere_distance(d, 0.0),
+            Shape::Sphere { radius } => sphere_distance(d, radius),
+            Shape::Cuboid { half_sizes } => box_distance(d, half_sizes),
+            Shape::Cylinder {
+                radius,
+                half_height,
+            } => cylinder_distance(d, radius, half_height),
+        }
+    }
+}
+
+/// A complete single experiment: two agents, obstacles and the
 /// session's stopping rule (docs/model.md §4).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Scenario {
@@ -159,8 +250,8 @@ pub struct Scenario {
     pub kernels: Kernels,
     /// Agents P and Q.
     pub agents: [AgentSpec; 2],
-    /// Point obstacles, cm. Every agent senses every obstacle; the nearest counts.
-    pub obstacles: Vec<Vector3>,
+    /// Obstacles. Every agent senses every obstacle; the nearest counts.
+    pub obstacles: Vec<Obstacle>,
     /// Cap on the number of learning trials (the control trial not counted). docs/model.md: 100.
     pub max_learning_trials: usize,
     /// Consecutive unchanged learning trials that mean convergence. docs/model.md: 5.

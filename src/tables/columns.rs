@@ -93,6 +93,14 @@ pub const ETA: &str = "eta";
 pub const OBSTACLE: &str = "obstacle";
 /// The obstacle's coordinates, one column each (plain `x`, `y`, `z`).
 pub const OBSTACLE_COORDINATES: [&str; DIMENSIONS] = COORDINATE_NAMES;
+/// The obstacle's shape: point, sphere, box or cylinder (docs/model.md §9).
+pub const SHAPE: &str = "shape";
+/// R of a sphere or cylinder, cm (null for other shapes).
+pub const RADIUS: &str = "radius";
+/// Half sizes of a box, cm (null for other shapes).
+pub const HALF_SIZES: [&str; DIMENSIONS] = ["half_size_x", "half_size_y", "half_size_z"];
+/// H of a cylinder, cm (null for other shapes).
+pub const HALF_HEIGHT: &str = "half_height";
 
 // `summary.parquet` (besides the grid axes and `agent`).
 

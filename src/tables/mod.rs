@@ -9,8 +9,8 @@ use std::path::Path;
 use polars::prelude::*;
 
 use crate::sim::{
-    AGENT_NAMES, AgentSignals, CoupledState, DIMENSIONS, SampleObserver, SessionOutcome,
-    StopReason, Vector3,
+    AGENT_NAMES, AgentSignals, CoupledState, DIMENSIONS, Obstacle, SampleObserver, SessionOutcome,
+    Shape, StopReason, Vector3,
 };
 use columns::xyz;
 
@@ -318,21 +318,50 @@ impl TraceRecorder {
     }
 }
 
-/// `obstacles.parquet`: one row per obstacle (index, x, y, z in cm), so
-/// plots can be drawn from tables alone.
-pub fn obstacle_frame(obstacles: &[Vector3]) -> PolarsResult<DataFrame> {
-    let mut values: [Vec<f64>; DIMENSIONS] = Default::default();
+/// `obstacles.parquet`: one row per obstacle (index, centre x, y, z in cm,
+/// shape and its sizes, null where a size does not apply), so plots can be
+/// drawn from tables alone.
+pub fn obstacle_frame(obstacles: &[Obstacle]) -> PolarsResult<DataFrame> {
+    let mut centre: [Vec<f64>; DIMENSIONS] = Default::default();
+    let mut shape = Vec::new();
+    let mut radius = Vec::new();
+    let mut half_sizes: [Vec<Option<f64>>; DIMENSIONS] = Default::default();
+    let mut half_height = Vec::new();
     for o in obstacles {
-        push_vector(&mut values, o);
+        push_vector(&mut centre, &o.centre);
+        let (name, r, h, hh) = match o.shape {
+            Shape::Point => ("point", None, None, None),
+            Shape::Sphere { radius } => ("sphere", Some(radius), None, None),
+            Shape::Cuboid { half_sizes } => ("box", None, Some(half_sizes), None),
+            Shape::Cylinder {
+                radius,
+                half_height,
+            } => ("cylinder", Some(radius), None, Some(half_height)),
+        };
+        shape.push(name);
+        radius.push(r);
+        for (i, column) in half_sizes.iter_mut().enumerate() {
+            column.push(h.map(|h| h[i]));
+        }
+        half_height.push(hh);
     }
     let index: Vec<u32> = (0..obstacles.len() as u32).collect();
     let mut columns = vec![Column::new(columns::OBSTACLE.into(), index)];
     columns.extend(
         columns::OBSTACLE_COORDINATES
             .into_iter()
-            .zip(&values)
+            .zip(&centre)
             .map(|(n, v)| Column::new(n.into(), v)),
     );
+    columns.push(Column::new(columns::SHAPE.into(), shape));
+    columns.push(Column::new(columns::RADIUS.into(), radius));
+    columns.extend(
+        columns::HALF_SIZES
+            .into_iter()
+            .zip(&half_sizes)
+            .map(|(n, v)| Column::new(n.into(), v)),
+    );
+    columns.push(Column::new(columns::HALF_HEIGHT.into(), half_height));
     DataFrame::new(obstacles.len(), columns)
 }
 
