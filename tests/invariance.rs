@@ -290,3 +290,83 @@ fn a_sensing_range_whose_square_underflows_still_senses_a_touching_obstacle() {
         }
     }
 }
+
+/// fig3's two obstacles as points, spheres, boxes, cylinders and mixes, at
+/// two spring constants, no jitter (tests/data/shapes.json): cell 2k and
+/// 2k + 1 differ in k only.
+fn shapes() -> Plan {
+    load_plan(&repository("tests/data/shapes.json")).unwrap()
+}
+
+#[test]
+fn shaped_obstacles_give_identical_outcomes_at_every_width_and_lane() {
+    let plan = shapes();
+    let specs = specs(&plan);
+    let expected = run(&specs, plan.seed, Runner::single());
+    for width in widths() {
+        for shift in [0, 1, 5] {
+            let mut rotated = specs.clone();
+            rotated.rotate_left(shift);
+            let mut actual = run(&rotated, plan.seed, Runner { width, threads: 1 });
+            actual.rotate_right(shift);
+            assert_identical(&actual, &expected, &format!("{width:?}, rotated {shift}"));
+        }
+    }
+}
+
+#[test]
+fn a_sphere_of_radius_zero_gives_exactly_the_point_obstacles_outcome() {
+    let plan = shapes();
+    let specs = specs(&plan);
+    let outcomes = run(&specs, plan.seed, Runner::widest(1));
+    let shape = |k: usize| specs[k].experiment.scenario.obstacles[0].shape;
+    // Cells 0, 1 are points at k = 0.95, 0.6; cells 2, 3 spheres of radius 0.
+    assert_eq!(shape(0), idmp::sim::Shape::Point);
+    assert_eq!(shape(2), idmp::sim::Shape::Sphere { radius: 0.0 });
+    assert!(outcomes[0] == outcomes[2] && outcomes[1] == outcomes[3]);
+    // Larger spheres are sensed earlier: touches differ from the points'.
+    assert!(outcomes[4] != outcomes[0]);
+}
+
+/// The minimum distance in the trial records is the smallest δ to the
+/// surface over the samples, δ computed from the traced positions with
+/// the scalar `Obstacle::distance`.
+#[test]
+fn the_minimum_distance_is_to_the_nearest_surface() {
+    let plan = shapes();
+    let specs = specs(&plan);
+    let source = PlannedSessions {
+        specs: &specs,
+        master_seed: plan.seed,
+    };
+    let mut samples = Samples::default();
+    let outcomes = Runner::single().run_observed(&source, &mut samples);
+    let mut smallest = std::collections::BTreeMap::new();
+    for (session, trial, _, before, _, _) in &samples.0 {
+        for (j, agent) in before.agents.iter().enumerate() {
+            let nearest = specs[*session]
+                .experiment
+                .scenario
+                .obstacles
+                .iter()
+                .map(|o| o.distance(agent.position))
+                .fold(f64::INFINITY, f64::min);
+            let entry = smallest
+                .entry((*session, *trial, j))
+                .or_insert(f64::INFINITY);
+            *entry = f64::min(*entry, nearest);
+        }
+    }
+    for (k, outcome) in outcomes.iter().enumerate() {
+        for record in &outcome.trials {
+            for (j, agent) in record.agents.iter().enumerate() {
+                assert_eq!(
+                    agent.min_obstacle_distance,
+                    smallest[&(k, record.trial, j)],
+                    "session {k}, trial {}, agent {j}",
+                    record.trial
+                );
+            }
+        }
+    }
+}

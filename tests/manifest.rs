@@ -137,3 +137,70 @@ fn broken_json_names_line_and_column() {
     let missing = load_experiment(Path::new("/nonexistent/idmp.json")).unwrap_err();
     assert!(missing.to_string().contains("cannot read the manifest"));
 }
+
+#[test]
+fn bad_obstacle_shapes_name_their_field() {
+    let obstacle = |o: Value| with(fig2(), "/obstacles/0", o);
+    let cases = [
+        (
+            json!({ "at": [1, 2, 3], "shape": "sphere", "radius": -1 }),
+            "obstacles[0].radius",
+        ),
+        (
+            json!({ "at": [1, 2, 3], "shape": "sphere" }),
+            "obstacles[0].radius",
+        ),
+        (
+            json!({ "at": [1, 2, 3], "shape": "box", "half_sizes": [1, -2, 3] }),
+            "obstacles[0].half_sizes.y",
+        ),
+        (
+            json!({ "at": [1, 2, 3], "shape": "box" }),
+            "obstacles[0].half_sizes",
+        ),
+        (
+            json!({ "at": [1, 2, 3], "shape": "cylinder", "radius": 2 }),
+            "obstacles[0].half_height",
+        ),
+        (
+            json!({ "at": [1, 2, 3], "shape": "cylinder", "radius": 2, "half_height": -0.5 }),
+            "obstacles[0].half_height",
+        ),
+        (
+            json!({ "at": [1, 2, 3], "radius": 2 }),
+            "obstacles[0].radius",
+        ),
+        (
+            json!({ "at": [1, 2, 3], "shape": "sphere", "radius": 1, "half_height": 1 }),
+            "obstacles[0].half_height",
+        ),
+        (
+            json!({ "at": [1, 2, 3], "offset": [0, 0, 1] }),
+            "obstacles[0].offset",
+        ),
+    ];
+    for (value, field) in cases {
+        let (got, message) = rejection(&obstacle(value.clone()));
+        assert_eq!(got, field, "{value}: {message}");
+    }
+    // An unknown shape is a parse error naming the field's path.
+    let (_, message) = rejection(&obstacle(json!({ "at": [1, 2, 3], "shape": "cone" })));
+    assert!(message.contains("obstacles"), "{message}");
+}
+
+#[test]
+fn an_offset_moves_an_on_path_obstacle_by_exactly_the_offset() {
+    let plain =
+        load_experiment(&PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("experiments/fig2.json"))
+            .unwrap();
+    let manifest = with(fig2(), "/obstacles/0/offset", json!([1.5, -2.0, 4.0]));
+    let file = Path::new("offset.json");
+    let moved = parse_json::<RawExperiment>(file, &manifest.to_string())
+        .and_then(|raw| raw.validate(file))
+        .unwrap();
+    let (a, b) = (plain.scenario.obstacles[0], moved.scenario.obstacles[0]);
+    for (i, offset) in [1.5, -2.0, 4.0].into_iter().enumerate() {
+        assert_eq!(b.centre[i], a.centre[i] + offset);
+    }
+    assert_eq!(moved.scenario.obstacles[1], plain.scenario.obstacles[1]);
+}

@@ -538,3 +538,43 @@ fn jitter_shifts_every_trial_and_depends_only_on_seed_and_stream() {
         );
     }
 }
+
+/// δ to a shape's surface (docs/model.md §9) against closed forms inside,
+/// on faces, edges and corners. The sizes make the answers exact
+/// (Pythagorean triples), so they are compared with `==`.
+#[test]
+fn shape_distances_match_closed_forms() {
+    let c = [10.0, -4.0, 2.0];
+    let at = |d: [f64; 3]| [c[0] + d[0], c[1] + d[1], c[2] + d[2]];
+    let point = Obstacle::point(c);
+    assert_eq!(point.distance(at([3.0, 4.0, 0.0])), 5.0);
+    let ball = Obstacle::sphere(c, 1.0);
+    assert_eq!(ball.distance(at([3.0, 4.0, 0.0])), 4.0);
+    assert_eq!(ball.distance(at([0.5, 0.0, 0.0])), 0.0, "inside");
+    assert_eq!(ball.distance(at([0.0, 0.0, -1.0])), 0.0, "on the surface");
+    let cuboid = Obstacle::cuboid(c, [1.0, 2.0, 3.0]);
+    for (d, expected) in [
+        ([0.0, 0.0, 0.0], 0.0),    // centre
+        ([0.9, -1.9, 2.9], 0.0),   // inside
+        ([1.0, 0.0, 0.0], 0.0),    // on a face
+        ([4.0, 0.0, 0.0], 3.0),    // off a face
+        ([0.0, -6.0, 0.0], 4.0),   // off another face
+        ([4.0, 6.0, 0.0], 5.0),    // off an edge: (3, 4, 0)
+        ([-4.0, 6.0, 15.0], 13.0), // off a corner: (3, 4, 12)
+        ([1.0, 2.0, 3.0], 0.0),    // on a corner
+    ] {
+        assert_eq!(cuboid.distance(at(d)), expected, "box at {d:?}");
+    }
+    let cylinder = Obstacle::cylinder(c, 2.0, 3.0);
+    for (d, expected) in [
+        ([0.0, 0.0, 0.0], 0.0),  // on the axis
+        ([1.2, 1.6, -2.0], 0.0), // inside (ρ = 2)
+        ([3.0, 4.0, 0.0], 3.0),  // off the side: ρ = 5
+        ([0.0, 0.0, 7.0], 4.0),  // off the top
+        ([0.0, 1.0, -7.0], 4.0), // off the bottom, inside the radius
+        ([5.0, 0.0, 7.0], 5.0),  // off the rim: (3, 4)
+        ([0.0, 2.0, 3.0], 0.0),  // on the rim
+    ] {
+        assert_eq!(cylinder.distance(at(d)), expected, "cylinder at {d:?}");
+    }
+}

@@ -6,6 +6,7 @@ use anyhow::Result;
 use idmp::bench::*;
 use idmp::manifest::Experiment;
 use idmp::runner::LaneWidth;
+use idmp::sim::Shape;
 use idmp::sweep::Plan;
 
 /// Prints the performance figures.
@@ -52,6 +53,37 @@ pub fn run(experiment: &Experiment, plan: &Plan, repeats: usize) -> Result<()> {
         None => println!(
             "  {flops} FLOP per coupled sample -> {achieved:.2} GFLOP/s per core (clock unknown)"
         ),
+    }
+    // The same obstacles as other shapes (docs/model.md §9): spheres of
+    // radius 0 sense exactly what the points sense, on the general path.
+    let reshaped = |shape: Shape| {
+        let mut e = experiment.clone();
+        for o in &mut e.scenario.obstacles {
+            o.shape = shape;
+        }
+        ns_per_sample(&e, width, repeats)
+    };
+    for (name, shape) in [
+        ("spheres (R = 0)", Shape::Sphere { radius: 0.0 }),
+        (
+            "boxes",
+            Shape::Cuboid {
+                half_sizes: [2.0, 2.0, 4.0],
+            },
+        ),
+        (
+            "cylinders",
+            Shape::Cylinder {
+                radius: 2.0,
+                half_height: 5.0,
+            },
+        ),
+    ] {
+        let ns = reshaped(shape);
+        println!(
+            "  {name:<16} at L = {lanes}: {ns:8.2} ns per coupled sample ({:.2}x the points)",
+            ns / fast
+        );
     }
     let threads = rayon::current_num_threads();
     let one = sweep_seconds(plan, 1, repeats.min(3));

@@ -11,6 +11,53 @@ use crate::tables::columns;
 fn any_nonzero(values: &[f64]) -> bool {
     values.iter().any(|v| v.is_finite() && *v != 0.0)
 }
+/// The outline of each shaped obstacle projected onto the x–`axis` plane
+/// (docs/model.md §9): a sphere's circle; a box's rectangle; a cylinder's
+/// circle seen from above (x–y), its rectangle from the side (x–z). Points
+/// have none (they are drawn as markers). Tables without shape columns
+/// hold points only.
+fn outlines(
+    obstacles: &Table,
+    centre: &[Vec<f64>; 3],
+    axis: usize,
+) -> Result<Vec<Vec<(f64, f64)>>, PlotError> {
+    let Ok(shape) = obstacles.strings(columns::SHAPE) else {
+        return Ok(Vec::new());
+    };
+    let radius = obstacles.floats(columns::RADIUS)?;
+    let half = obstacles.float_columns(columns::HALF_SIZES)?;
+    let half_height = obstacles.floats(columns::HALF_HEIGHT)?;
+    let circle = |cx: f64, cy: f64, r: f64| -> Vec<(f64, f64)> {
+        (0..=64)
+            .map(|k| {
+                let t = k as f64 / 64.0 * std::f64::consts::TAU;
+                (cx + r * t.cos(), cy + r * t.sin())
+            })
+            .collect()
+    };
+    let rectangle = |cx: f64, cy: f64, hx: f64, hy: f64| -> Vec<(f64, f64)> {
+        vec![
+            (cx - hx, cy - hy),
+            (cx + hx, cy - hy),
+            (cx + hx, cy + hy),
+            (cx - hx, cy + hy),
+            (cx - hx, cy - hy),
+        ]
+    };
+    Ok((0..obstacles.height())
+        .filter_map(|r| {
+            let (cx, cy) = (centre[0][r], centre[axis][r]);
+            match shape[r].as_str() {
+                "sphere" => Some(circle(cx, cy, radius[r])),
+                "box" => Some(rectangle(cx, cy, half[0][r], half[axis][r])),
+                "cylinder" if axis == 1 => Some(circle(cx, cy, radius[r])),
+                "cylinder" => Some(rectangle(cx, cy, radius[r], half_height[r])),
+                _ => None,
+            }
+        })
+        .collect())
+}
+
 /// Trace columns of one agent and trial.
 struct TraceSlice {
     rows: Vec<usize>,
@@ -80,6 +127,22 @@ pub fn plot_trajectories(run_dir: &Path, title: &str) -> Result<PathBuf, PlotErr
         let markers: Vec<(f64, f64)> = (0..obstacles.height())
             .map(|r| (obstacle_xyz[0][r], obstacle_xyz[*axis][r]))
             .collect();
+        for (r, outline) in outlines(&obstacles, &obstacle_xyz, *axis)?
+            .into_iter()
+            .enumerate()
+        {
+            lines.push(Line {
+                label: if r == 0 {
+                    "obstacle surface".into()
+                } else {
+                    String::new()
+                },
+                colour: BLACK,
+                points: outline,
+                dashed: false,
+                width: 2,
+            });
+        }
         line_panel(
             panel,
             &path,
