@@ -9,8 +9,8 @@ use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 
 use crate::sim::{
-    AGENT_NAMES, AgentSpec, Bump, COORDINATE_NAMES, DIMENSIONS, Kernels, Obstacle, Parameters,
-    Scenario, Shape, Vector3, uncoupled_path_position, weights_from_bumps,
+    AGENT_NAMES, AgentKind, AgentSpec, Bump, COORDINATE_NAMES, DIMENSIONS, Kernels, Obstacle,
+    Parameters, Scenario, Shape, Vector3, uncoupled_path_position, weights_from_bumps,
 };
 
 pub mod sweep;
@@ -162,14 +162,32 @@ fn one() -> f64 {
     1.0
 }
 
+/// What drives an agent (docs/model.md §10).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
+#[serde(rename_all = "lowercase")]
+pub enum RawAgentKind {
+    /// A DMP that the spring pushes (the default).
+    #[default]
+    Dmp,
+    /// A DMP that the spring does not move; it never learns.
+    Rigid,
+    /// A recorded path (`path`), replayed from the agent's start.
+    Replay,
+}
+
 /// One agent as written in a manifest.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct RawAgent {
-    /// Start s, cm.
-    pub start: Vector3,
-    /// Goal g, cm.
-    pub goal: Vector3,
+    /// "dmp" (default), "rigid" or "replay".
+    #[serde(default)]
+    pub kind: RawAgentKind,
+    /// Start s, cm (a replay defaults to its first row).
+    pub start: Option<Vector3>,
+    /// Goal g, cm (required for a DMP; a replay has none).
+    pub goal: Option<Vector3>,
+    /// A replay's recorded rows, cm, one per 5 ms sample (at least 2).
+    pub path: Option<Vec<Vector3>>,
     /// DMP weights (Eq. 5).
     #[serde(default)]
     pub weights: RawAgentWeights,
@@ -691,6 +709,81 @@ impl RawWeights {
 }
 
 impl RawAgent {
+    /// The agent's kind; a rigid agent or a replay never learns, and a
+    /// replay has a recorded path and no DMP of its own.
+    fn kind(
+        &self,
+        check: &Checker<'_>,
+        field: &str,
+        learning_rate: &Vector3,
+        learns: &[bool; DIMENSIONS],
+    ) -> Result<AgentKind, ManifestError> {
+        let never_learns = |what: &str| -> Result<(), ManifestError> {
+            if learning_rate.iter().any(|mu| *mu != 0.0) {
+                return Err(check.error(
+                    format!("{field}.learning_rate"),
+                    format!("a {what} agent never learns: remove `learning_rate` or make it a DMP"),
+                ));
+            }
+            if learns.iter().any(|l| *l) {
+                return Err(check.error(
+                    format!("{field}.learns"),
+                    format!("a {what} agent never learns: remove `learns` or make it a DMP"),
+                ));
+            }
+            Ok(())
+        };
+        let not_for_replay = |name: &str, given: bool| -> Result<(), ManifestError> {
+            if given {
+                Err(check.error(
+                    format!("{field}.{name}"),
+                    "a replay agent has no DMP: remove it, or make the agent a \"dmp\"",
+                ))
+            } else {
+                Ok(())
+            }
+        };
+        if self.path.is_some() && self.kind != RawAgentKind::Replay {
+            return Err(check.error(
+                format!("{field}.path"),
+                "only a replay agent has a recorded path: add \"kind\": \"replay\"",
+            ));
+        }
+        Ok(match self.kind {
+            RawAgentKind::Dmp => AgentKind::Dmp,
+            RawAgentKind::Rigid => {
+                never_learns("rigid")?;
+                AgentKind::Rigid
+            }
+            RawAgentKind::Replay => {
+                never_learns("replay")?;
+                not_for_replay("goal", self.goal.is_some())?;
+                not_for_replay("weights", self.weights != RawAgentWeights::default())?;
+                let zero = |v: &PerCoordinate| v.values().iter().all(|x| *x == 0.0);
+                not_for_replay("gamma_touch", !zero(&self.gamma_touch))?;
+                not_for_replay("gamma_vision", !zero(&self.gamma_vision))?;
+                let path = self.path.as_ref().ok_or_else(|| {
+                    check.error(
+                        format!("{field}.path"),
+                        "a replay agent needs its recorded rows [[x, y, z], ...] (5 ms apart)",
+                    )
+                })?;
+                if path.len() < 2 {
+                    return Err(check.error(
+                        format!("{field}.path"),
+                        format!("needs at least 2 rows, got {}", path.len()),
+                    ));
+                }
+                let rows = path
+                    .iter()
+                    .enumerate()
+                    .map(|(n, row)| check.vector(&format!("{field}.path[{n}]"), *row))
+                    .collect::<Result<Vec<_>, _>>()?;
+                AgentKind::Replay { path: rows.into() }
+            }
+        })
+    }
+
     pub(crate) fn validate(
         &self,
         check: &Checker<'_>,
@@ -722,9 +815,31 @@ impl RawAgent {
         for (i, mu) in learning_rate.iter().enumerate() {
             check.non_negative(&format!("{field}.learning_rate[{i}]"), *mu)?;
         }
+        let kind = self.kind(check, field, &learning_rate, &learns)?;
+        let start = match (self.start, &kind) {
+            (Some(start), _) => check.vector(&format!("{field}.start"), start)?,
+            (None, AgentKind::Replay { path }) => path[0],
+            (None, _) => {
+                return Err(check.error(
+                    format!("{field}.start"),
+                    "is required: give [x, y, z] in cm",
+                ));
+            }
+        };
+        let goal = match (self.goal, &kind) {
+            (Some(goal), _) => check.vector(&format!("{field}.goal"), goal)?,
+            // A replay has no DMP: its ramp stays at its start.
+            (None, AgentKind::Replay { .. }) => start,
+            (None, _) => {
+                return Err(
+                    check.error(format!("{field}.goal"), "is required: give [x, y, z] in cm")
+                );
+            }
+        };
         Ok(AgentSpec {
-            start: check.vector(&format!("{field}.start"), self.start)?,
-            goal: check.vector(&format!("{field}.goal"), self.goal)?,
+            kind,
+            start,
+            goal,
             weights: resolved,
             mass: check.positive(&format!("{field}.mass"), self.mass)?,
             gamma_touch: check
@@ -785,12 +900,12 @@ pub(crate) fn resolve_obstacles(
                             ),
                         ));
                     }
-                    let on_path = uncoupled_path_position(
-                        parameters,
-                        kernels,
-                        &agents[agent],
-                        sample as usize,
-                    );
+                    // A replay's planned path is its recording.
+                    let spec = &agents[agent];
+                    let on_path = match spec.kind.replay_offset(sample as usize) {
+                        Some(offset) => std::array::from_fn(|i| spec.start[i] + offset[i]),
+                        None => uncoupled_path_position(parameters, kernels, spec, sample as usize),
+                    };
                     match o.offset {
                         Some(offset) => {
                             let offset = check.vector(&format!("{field}.offset"), offset)?;

@@ -43,7 +43,7 @@ use super::equations::{
     touch, vision,
 };
 use super::equations::{box_distance, cylinder_distance, sphere_distance};
-use super::params::{DIMENSIONS, Obstacle, Parameters, Scenario, Shape, Vector3};
+use super::params::{AgentKind, DIMENSIONS, Obstacle, Parameters, Scenario, Shape, Vector3};
 
 /// Floating-point operations per coupled sample without obstacles
 /// (see the module documentation): 15 + 5 + 2 × (6 + 6 + 96).
@@ -165,7 +165,10 @@ struct Constants<const L: usize> {
     sensing_range_squared: Lanes<L>,
     /// max(Θ_T, Θ_V): farther than this, no sensor fires.
     sensing_range: Lanes<L>,
+    /// m per agent; ∞ for a rigid agent, so F^S/m is ±0 exactly.
     mass: [Lanes<L>; 2],
+    /// Whether the agent replays a recording.
+    replays: [[bool; L]; 2],
     gamma_touch: LaneVectors<L>,
     gamma_vision: LaneVectors<L>,
     /// 1 where the coordinate learns, else 0.
@@ -484,6 +487,9 @@ struct SampleInput<'a, const L: usize> {
     progress: &'a Lanes<L>,
     /// n.
     sample: usize,
+    /// Replayed positions of sample n + 1 relative to the start, if any
+    /// lane replays.
+    replay_next: Option<&'a LaneVectors<L>>,
 }
 
 /// One coupled sample of every lane, in the order of docs/model.md §3: r (Eq. 3),
@@ -505,6 +511,7 @@ fn step<const L: usize, const UNIT_MASS: bool, const POINTS: bool, O: LaneObserv
         forcing,
         progress,
         sample,
+        replay_next,
     } = input;
     let before = if O::ACTIVE { Some(*s) } else { None };
     // Eq. (8), from the positions at the start of the sample.
@@ -672,6 +679,21 @@ fn step<const L: usize, const UNIT_MASS: bool, const POINTS: bool, O: LaneObserv
                     integrate(y_p, s.planned_velocity[j][i][l], planned_acceleration);
             }
         }
+        // A replayed agent (docs/model.md §10) is where its recording says
+        // in the next sample, at rest on its planned (= recorded) path.
+        if let Some(next) = replay_next {
+            for i in 0..DIMENSIONS {
+                for l in 0..L {
+                    if c.replays[j][l] {
+                        let y = c.start[j][i][l] + next[j][i][l];
+                        s.position[j][i][l] = y;
+                        s.planned_position[j][i][l] = y;
+                        s.velocity[j][i][l] = 0.0;
+                        s.planned_velocity[j][i][l] = 0.0;
+                    }
+                }
+            }
+        }
     }
     if let Some(before) = &before {
         observer.sample(sample, before, s, signals);
@@ -687,6 +709,9 @@ pub struct Engine<const L: usize> {
     forcing: Vec<LaneVectors<L>>,
     /// min(n/T, 1) per sample.
     progress: Vec<Lanes<L>>,
+    /// Replayed positions relative to the start per sample (row
+    /// min(n, N − 1) minus row 0); empty until some lane replays.
+    replay: Vec<LaneVectors<L>>,
     samples: usize,
     /// The last sample's signals, written only for an active observer.
     signals: Box<LaneSignals<L>>,
@@ -726,6 +751,7 @@ impl<const L: usize> Engine<L> {
                 sensing_range_squared: ones,
                 sensing_range: ones,
                 mass: [ones; 2],
+                replays: [[false; L]; 2],
                 gamma_touch: zero,
                 gamma_vision: zero,
                 learns: zero,
@@ -744,6 +770,7 @@ impl<const L: usize> Engine<L> {
                 interaction_weight: zero,
             },
             forcing: vec![zero; samples],
+            replay: Vec::new(),
             progress: vec![[0.0; L]; samples],
             samples,
             signals: Box::new(LaneSignals::new()),
@@ -765,7 +792,11 @@ impl<const L: usize> Engine<L> {
         let c = &mut self.constants;
         let agents = &scenario.agents;
         for j in 0..2 {
-            c.mass[j][l] = agents[j].mass;
+            c.mass[j][l] = match agents[j].kind {
+                AgentKind::Rigid => f64::INFINITY,
+                _ => agents[j].mass,
+            };
+            c.replays[j][l] = matches!(agents[j].kind, AgentKind::Replay { .. });
             for i in 0..DIMENSIONS {
                 c.learns[j][i][l] = if agents[j].learns[i] { 1.0 } else { 0.0 };
                 c.gamma_touch[j][i][l] = agents[j].gamma_touch[i];
@@ -782,6 +813,16 @@ impl<const L: usize> Engine<L> {
         let far = Obstacle::point([FAR_AWAY; DIMENSIONS]);
         for (k, obstacle) in c.obstacles.iter_mut().enumerate() {
             obstacle.set(l, scenario.obstacles.get(k).unwrap_or(&far));
+        }
+        if agents.iter().any(|a| a.kind.replay_offset(0).is_some()) {
+            let zero = [[[0.0; L]; DIMENSIONS]; 2];
+            self.replay.resize(self.samples, zero);
+            for (n, row) in self.replay.iter_mut().enumerate() {
+                let offsets = agents
+                    .each_ref()
+                    .map(|a| a.kind.replay_offset(n).unwrap_or_default());
+                set_vector(row, l, offsets);
+            }
         }
         let ramp = scenario.parameters.ramp_samples;
         // Sessions of one sweep cell share their forcing table: a lane that
@@ -859,8 +900,14 @@ impl<const L: usize> Engine<L> {
             learning_rate: [[0.0; DIMENSIONS]; 2],
         };
         self.begin_trial(l, &setup, [[0.0; DIMENSIONS]; 2]);
-        for mass in &mut self.constants.mass {
+        for (mass, replays) in self
+            .constants
+            .mass
+            .iter_mut()
+            .zip(&mut self.constants.replays)
+        {
             mass[l] = 1.0;
+            replays[l] = false;
         }
         // Far from its last session's obstacles, it keeps no lane on the
         // sensing path.
@@ -882,11 +929,14 @@ impl<const L: usize> Engine<L> {
         let unit_mass = self.constants.mass.iter().flatten().all(|m| *m == 1.0);
         let points = self.constants.obstacles.iter().all(|o| o.kinds == POINT);
         summary.distance_squared = points;
+        let replays = self.constants.replays.iter().flatten().any(|r| *r);
+        let last = self.samples.saturating_sub(1);
         for n in range {
             let input = SampleInput {
                 forcing: &self.forcing[n],
                 progress: &self.progress[n],
                 sample: n,
+                replay_next: replays.then(|| &self.replay[(n + 1).min(last)]),
             };
             let (c, s, signals) = (&self.constants, &mut self.state, &mut *self.signals);
             match (unit_mass, points) {

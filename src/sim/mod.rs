@@ -21,8 +21,8 @@ pub use kernel::{
     coupled_step,
 };
 pub use params::{
-    AGENT_NAMES, AgentSpec, Bump, COORDINATE_NAMES, DIMENSIONS, Kernels, Obstacle, Parameters,
-    Scenario, Shape, Vector3, weights_from_bumps,
+    AGENT_NAMES, AgentKind, AgentSpec, Bump, COORDINATE_NAMES, DIMENSIONS, Kernels, Obstacle,
+    Parameters, Scenario, Shape, Vector3, weights_from_bumps,
 };
 pub use session::{
     AgentStatus, AgentTrialSummary, ConvergenceTracker, Divergence, Repeated, SampleObserver,

@@ -110,10 +110,44 @@ impl Default for Kernels {
     }
 }
 
-/// One agent: its DMP (Eqs. 1–6), avoidance weights Γ (Eq. 14), learning
-/// rate μ (Eq. 18) and which coordinates learn.
+/// What drives an agent (docs/model.md §10).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub enum AgentKind {
+    /// A DMP that the spring pushes (§§2–3).
+    #[default]
+    Dmp,
+    /// A DMP that the spring does not move: its actual path drops F^S/m
+    /// (m → ∞), so y = y_p, D ≡ 0 and it never learns (Fig. 4's human).
+    Rigid,
+    /// A recorded path: in sample n the agent is at row min(n, N − 1),
+    /// translated so that row 0 is at the trial's start. No DMP, no
+    /// learning, no sensors that act.
+    Replay {
+        /// The recorded rows, cm, 5 ms apart (at least 2).
+        path: std::sync::Arc<[Vector3]>,
+    },
+}
+
+impl AgentKind {
+    /// The replayed position in sample `n`, relative to the start: row
+    /// min(n, N − 1) minus row 0. None unless a replay.
+    pub fn replay_offset(&self, n: usize) -> Option<Vector3> {
+        match self {
+            Self::Replay { path } => {
+                let row = path[n.min(path.len() - 1)];
+                Some(std::array::from_fn(|i| row[i] - path[0][i]))
+            }
+            _ => None,
+        }
+    }
+}
+
+/// One agent: its kind, its DMP (Eqs. 1–6), avoidance weights Γ (Eq. 14),
+/// learning rate μ (Eq. 18) and which coordinates learn.
 #[derive(Clone, Debug, PartialEq)]
 pub struct AgentSpec {
+    /// A DMP, a rigid DMP or a replayed recording.
+    pub kind: AgentKind,
     /// Start s of Eq. (3), cm.
     pub start: Vector3,
     /// Goal g of Eq. (3), cm.
@@ -137,6 +171,7 @@ impl AgentSpec {
     /// and no learning, on the given number of kernels.
     pub fn straight(start: Vector3, goal: Vector3, kernel_count: usize) -> Self {
         Self {
+            kind: AgentKind::Dmp,
             start,
             goal,
             weights: std::array::from_fn(|_| vec![0.0; kernel_count]),
