@@ -370,3 +370,31 @@ fn the_minimum_distance_is_to_the_nearest_surface() {
         }
     }
 }
+
+/// fig2 with P as a DMP, a rigid DMP and a replay, times three obstacle
+/// shapes, with jitter (tests/data/kinds.json).
+#[test]
+fn agent_kinds_give_identical_outcomes_at_every_width_and_lane() {
+    let plan = load_plan(&repository("tests/data/kinds.json")).unwrap();
+    let specs = specs(&plan);
+    let kinds: std::collections::BTreeSet<String> = specs
+        .iter()
+        .map(|s| {
+            format!("{:?}", s.experiment.scenario.agents[0].kind)
+                .chars()
+                .take(4)
+                .collect()
+        })
+        .collect();
+    assert_eq!(kinds.len(), 3, "{kinds:?}");
+    let expected = run(&specs, plan.seed, Runner::single());
+    for width in widths() {
+        for shift in [0, 1, 7] {
+            let mut rotated = specs.clone();
+            rotated.rotate_left(shift);
+            let mut actual = run(&rotated, plan.seed, Runner { width, threads: 2 });
+            actual.rotate_right(shift);
+            assert_identical(&actual, &expected, &format!("{width:?}, rotated {shift}"));
+        }
+    }
+}

@@ -204,3 +204,99 @@ fn an_offset_moves_an_on_path_obstacle_by_exactly_the_offset() {
     }
     assert_eq!(moved.scenario.obstacles[1], plain.scenario.obstacles[1]);
 }
+
+#[test]
+fn rigid_and_replay_agents_refuse_what_they_cannot_have() {
+    let replay = json!({ "kind": "replay", "path": [[0, 25, 0], [1, 25, 0], [2, 25, 0]] });
+    let cases = [
+        (
+            with(fig2(), "/agents/P/kind", json!("rigid")),
+            "agents.P.learning_rate",
+        ),
+        (
+            with(
+                with(
+                    with(fig2(), "/agents/P/kind", json!("rigid")),
+                    "/agents/P/learning_rate",
+                    json!(0),
+                ),
+                "/agents/P/learns",
+                json!(["y"]),
+            ),
+            "agents.P.learns",
+        ),
+        (
+            with(fig2(), "/agents/P", json!({ "kind": "replay" })),
+            "agents.P.path",
+        ),
+        (
+            with(
+                fig2(),
+                "/agents/P",
+                json!({ "kind": "replay", "path": [[0, 25, 0]] }),
+            ),
+            "agents.P.path",
+        ),
+        (
+            with(
+                fig2(),
+                "/agents/P",
+                json!({ "kind": "replay", "path": [[0, 25, 0], [1, "x", 0]] }),
+            ),
+            "agents.P.path[1][1]",
+        ),
+        (
+            with(
+                with(fig2(), "/agents/P", replay.clone()),
+                "/agents/P/goal",
+                json!([1, 2, 3]),
+            ),
+            "agents.P.goal",
+        ),
+        (
+            with(
+                with(fig2(), "/agents/P", replay.clone()),
+                "/agents/P/learning_rate",
+                json!(0.1),
+            ),
+            "agents.P.learning_rate",
+        ),
+        (
+            with(
+                with(fig2(), "/agents/P", replay.clone()),
+                "/agents/P/gamma_vision",
+                json!(1),
+            ),
+            "agents.P.gamma_vision",
+        ),
+        (
+            with(
+                with(fig2(), "/agents/P", replay.clone()),
+                "/agents/P/weights",
+                json!({ "y": { "bumps": [{ "height": 1, "centre": 0.5, "width": 0.1 }] } }),
+            ),
+            "agents.P.weights",
+        ),
+        (
+            with(fig2(), "/agents/P/path", json!([[0, 0, 0], [1, 1, 1]])),
+            "agents.P.path",
+        ),
+    ];
+    for (manifest, field) in cases {
+        let file = Path::new("bad.json");
+        let error = parse_json::<RawExperiment>(file, &manifest.to_string())
+            .and_then(|raw| raw.validate(file))
+            .expect_err("must be rejected");
+        assert!(
+            error.field == field || error.to_string().contains(field),
+            "{field}: {error}"
+        );
+    }
+    // A well-formed replay is valid, starts at its first row and has no goal of its own.
+    let ok = with(fig2(), "/agents/P", replay);
+    let file = Path::new("ok.json");
+    let experiment = parse_json::<RawExperiment>(file, &ok.to_string())
+        .and_then(|raw| raw.validate(file))
+        .unwrap();
+    assert_eq!(experiment.scenario.agents[0].start, [0.0, 25.0, 0.0]);
+}

@@ -578,3 +578,92 @@ fn shape_distances_match_closed_forms() {
         assert_eq!(cylinder.distance(at(d)), expected, "cylinder at {d:?}");
     }
 }
+
+/// Every sample of a session as (trial, sample, before, after).
+#[derive(Default)]
+struct States(Vec<(usize, usize, CoupledState, CoupledState)>);
+
+impl SampleObserver for States {
+    fn observe(
+        &mut self,
+        _: usize,
+        trial: usize,
+        sample: usize,
+        before: &CoupledState,
+        after: &CoupledState,
+        _: &[AgentSignals; 2],
+    ) {
+        self.0.push((trial, sample, *before, *after));
+    }
+}
+
+/// A rigid agent (docs/model.md §10): the spring does not move it, so its
+/// actual path is its planned path in every sample, its ρ stays 0 and it
+/// reads converged with 0 trials, while its partner still feels it.
+#[test]
+fn a_rigid_agent_follows_its_planned_path_and_never_learns() {
+    let mut fig2 = experiment("fig2");
+    let scenario = &mut fig2.scenario;
+    scenario.agents[0].kind = AgentKind::Rigid;
+    scenario.agents[0].learning_rate = [0.0; 3];
+    scenario.agents[0].learns = [false; 3];
+    let mut states = States::default();
+    let outcome = run_session(scenario, |_| TrialShift::default(), &mut states);
+    assert!(!states.0.is_empty());
+    for (_, _, _, after) in &states.0 {
+        let p = after.agents[0];
+        assert_eq!(p.position, p.planned_position);
+        assert_eq!(p.interaction_weight, [0.0; 3]);
+    }
+    assert_eq!(outcome.status(0), AgentStatus::Converged);
+    assert_eq!(outcome.trials_to_learn[0], Some(0));
+    // Q is pushed: its path leaves its own planned path.
+    let q_pushed = states.0.iter().any(|(_, _, _, a)| {
+        (a.agents[1].position[1] - a.agents[1].planned_position[1]).abs() > 1e-6
+    });
+    assert!(q_pushed);
+}
+
+/// A replay agent (docs/model.md §10) is, in sample n of every trial, at
+/// row min(n, N − 1) of its recording translated so that row 0 sits at the
+/// trial's (shifted) start; it holds its last row beyond the recording.
+#[test]
+fn a_replay_agent_is_where_its_recording_says() {
+    let mut fig2 = experiment("fig2");
+    let scenario = &mut fig2.scenario;
+    let rows: Vec<Vector3> = (0..600)
+        .map(|n| {
+            let t = n as f64 / 599.0;
+            [300.0 * t, 25.0 + 3.0 * (6.0 * t).sin(), -t]
+        })
+        .collect();
+    scenario.agents[0].kind = AgentKind::Replay {
+        path: rows.clone().into(),
+    };
+    scenario.agents[0].start = rows[0];
+    scenario.agents[0].goal = rows[0];
+    scenario.agents[0].learning_rate = [0.0; 3];
+    scenario.agents[0].learns = [false; 3];
+    scenario.agents[0].gamma_touch = [0.0; 3];
+    scenario.agents[0].gamma_vision = [0.0; 3];
+    scenario.max_learning_trials = 6;
+    let shift = |trial: usize| TrialShift {
+        start: [[trial as f64, -0.5, 0.25], [0.0; 3]],
+        goal: [[0.0; 3]; 2],
+    };
+    let mut states = States::default();
+    let outcome = run_session(scenario, shift, &mut states);
+    assert_eq!(states.0.len(), outcome.trials.len() * 1000);
+    for (trial, n, before, _) in &states.0 {
+        let row = rows[(*n).min(rows.len() - 1)];
+        let start = shift(*trial).start[0];
+        for i in 0..3 {
+            let expected = (rows[0][i] + start[i]) + (row[i] - rows[0][i]);
+            assert_eq!(
+                before.agents[0].position[i], expected,
+                "trial {trial}, n {n}"
+            );
+        }
+    }
+    assert_eq!(outcome.trials_to_learn[0], Some(0));
+}
