@@ -667,3 +667,36 @@ fn a_replay_agent_is_where_its_recording_says() {
     }
     assert_eq!(outcome.trials_to_learn[0], Some(0));
 }
+
+/// Fig. 4 in simulation (experiments/fig4_human_robot.json): the rigid
+/// human leads around the bar without touching it, the robot's peak force
+/// falls from the control trial on, and its learning stops after a few
+/// trials; the human never learns.
+#[test]
+fn fig4_the_robot_learns_to_follow_the_human_in_a_few_trials() {
+    let fig4 = experiment("fig4_human_robot");
+    assert_eq!(fig4.scenario.agents[0].kind, AgentKind::Rigid);
+    let outcome = run_session(&fig4.scenario, |_| TrialShift::default(), &mut ());
+    assert_eq!(outcome.stop, StopReason::Converged);
+    assert_eq!(
+        outcome.trials_to_learn[0],
+        Some(0),
+        "the human never learns"
+    );
+    let learned = outcome.trials_to_learn[1].expect("the robot converges");
+    assert!(
+        (1..=5).contains(&learned),
+        "robot learned in {learned} trials"
+    );
+    let force = |t: usize| outcome.trials[t].agents[1].peak_force;
+    assert!(force(1) < 0.5 * force(0), "{} vs {}", force(1), force(0));
+    for t in 1..=learned {
+        assert!(force(t) < force(t - 1), "trial {t}");
+    }
+    for record in &outcome.trials {
+        assert_eq!(
+            record.agents[0].touch_samples, 0,
+            "the human clears the bar"
+        );
+    }
+}
