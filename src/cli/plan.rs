@@ -16,7 +16,11 @@ pub fn run(plan: &Plan, threads: usize) -> Result<()> {
         plan.seed
     );
     for g in &plan.grid {
-        let values: Vec<String> = g.values.iter().map(|v| v.to_string()).collect();
+        let values: Vec<String> = g
+            .values
+            .iter()
+            .map(|v| abbreviated(&v.to_string()))
+            .collect();
         println!(
             "  grid   {} ({}): {} values: {}",
             g.axis.name,
@@ -69,4 +73,14 @@ pub fn run(plan: &Plan, threads: usize) -> Result<()> {
         }
     );
     Ok(())
+}
+
+/// `text`, cut to 60 characters with an ellipsis (an axis over objects,
+/// such as whole agents with recorded paths, would fill the screen).
+fn abbreviated(text: &str) -> String {
+    const MAX: usize = 60;
+    match text.char_indices().nth(MAX) {
+        Some((cut, _)) => format!("{}…", &text[..cut]),
+        None => text.to_string(),
+    }
 }
