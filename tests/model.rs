@@ -240,7 +240,7 @@ fn appendix_a_linearisation_matches_corrected_a5() {
             "printed A.5 must not match for a = {a}"
         );
     }
-    // SPEC §6: the paper's spring mode is −0.375 ± 1.378i per sample.
+    // docs/model.md §6: the paper's spring mode is −0.375 ± 1.378i per sample.
     let report = StabilityReport::new(input_for(&Parameters::default(), 30.0, 1.0));
     let spring = report.oscillators[4].eigenvalues();
     assert!(
