@@ -340,7 +340,10 @@ fn the_minimum_distance_is_to_the_nearest_surface() {
         master_seed: plan.seed,
     };
     let mut samples = Samples::default();
-    let outcomes = Runner::single().run_observed(&source, &mut samples);
+    let observed = Runner::single().run_observed(&source, &mut samples);
+    // Unobserved, the kernel skips δ of spheres out of reach: same outcome.
+    let outcomes = Runner::widest(1).run(&source);
+    assert_identical(&outcomes, &observed, "observed vs not");
     let mut smallest = std::collections::BTreeMap::new();
     for (session, trial, _, before, _, _) in &samples.0 {
         for (j, agent) in before.agents.iter().enumerate() {
