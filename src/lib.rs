@@ -6,6 +6,7 @@
 //!   one kernel written over the lane count L;
 //! - [`bench`]: the measurements behind `idmp bench`;
 //! - [`stability`]: Appendix A closed forms and their numerical check;
+//! - [`demonstration`]: recorded paths (CSV, parquet) read and resampled;
 //! - [`manifest`]: JSON manifests validated into experiments;
 //! - [`jitter`]: seeded per-trial start and goal shifts (outside the core);
 //! - [`runner`]: the one entry point for running sessions (lanes, threads);
@@ -34,6 +35,7 @@
 //! ```
 
 pub mod bench;
+pub mod demonstration;
 pub mod jitter;
 pub mod manifest;
 pub mod plots;

@@ -8,7 +8,8 @@ use crate::manifest::Experiment;
 use crate::plots::{PlotError, plot_run};
 use crate::sim::{SessionOutcome, run_session};
 use crate::tables::{
-    SessionRows, TableError, TraceRecorder, TrialRows, obstacle_frame, write_parquet,
+    SessionRows, TableError, TraceRecorder, TrialRows, obstacle_frame, write_fit_tables,
+    write_parquet,
 };
 
 /// Errors while running or writing a run folder.
@@ -189,7 +190,8 @@ pub fn simulate(experiment: &Experiment) -> (SessionOutcome, Option<TraceRecorde
 
 /// Runs `experiment` and writes `out_dir`: `sessions.parquet`,
 /// `trials.parquet`, `obstacles.parquet`, `traces.parquet` (if traces are
-/// on), `manifest.json`, `run.json` and the plots.
+/// on), `weights.parquet` and `fits.parquet` (if the manifest fits a
+/// demonstration), `manifest.json`, `run.json` and the plots.
 pub fn run_experiment(
     experiment: &Experiment,
     manifest_file: &Path,
@@ -227,6 +229,12 @@ pub fn run_experiment(
     if let Some(traces) = &traces {
         write("traces.parquet", traces.to_frame())?;
     }
+    files.extend(write_fit_tables(
+        out_dir,
+        &experiment.scenario.kernels,
+        &fit_rows(experiment),
+        &metadata,
+    )?);
     files.extend(write_run_files(
         out_dir,
         manifest_file,
@@ -240,6 +248,15 @@ pub fn run_experiment(
         out_dir: out_dir.to_path_buf(),
         files,
     })
+}
+
+/// The fits of `experiment` as (agent, fit) rows for the fit tables.
+pub fn fit_rows(experiment: &Experiment) -> Vec<(&str, &crate::sim::fit::Fit)> {
+    experiment
+        .fits
+        .iter()
+        .map(|f| (f.agent.as_str(), &f.fit))
+        .collect()
 }
 
 /// Writes `manifest.json` (the manifest as given) and `run.json` (crate

@@ -97,6 +97,24 @@ pub enum Command {
         /// The run folder.
         run_dir: PathBuf,
     },
+    /// Fit DMP weights to a recorded path (CSV or parquet with columns x, y,
+    /// z in cm and optionally time_s) and report the fit error.
+    Fit {
+        /// The demonstration file.
+        file: PathBuf,
+        /// Number of kernels, evenly spaced on [0, 1].
+        #[arg(long, default_value_t = 10)]
+        kernels: usize,
+        /// Kernel width σ in normalised time (default 1/kernels).
+        #[arg(long)]
+        width: Option<f64>,
+        /// Ridge λ of the least squares (default 0).
+        #[arg(long, default_value_t = 0.0)]
+        lambda: f64,
+        /// Output folder (default results/fit-<file stem>).
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
     /// Appendix A: fixed points, (A.5) oscillators and critical damping,
     /// checked against a numerically linearised 12×12 system.
     Stability {
@@ -250,6 +268,47 @@ impl Cli {
                 repeats: at_least_one("--repeats", repeats, "")?,
             },
             Command::Plot { run_dir } => Task::Plot { run_dir },
+            Command::Fit {
+                file,
+                kernels,
+                width,
+                lambda,
+                out,
+            } => {
+                if !(1..=idmp::manifest::MAX_KERNELS).contains(&kernels) {
+                    return Err(BadFlag(format!(
+                        "--kernels {kernels}: must be between 1 and {}",
+                        idmp::manifest::MAX_KERNELS
+                    ))
+                    .into());
+                }
+                if let Some(w) = width.filter(|w| !(w.is_finite() && *w > 0.0)) {
+                    return Err(BadFlag(format!("--width {w}: must be a finite number > 0")).into());
+                }
+                if !(lambda.is_finite() && lambda >= 0.0) {
+                    return Err(BadFlag(format!(
+                        "--lambda {lambda}: must be a finite number >= 0"
+                    ))
+                    .into());
+                }
+                let demonstration = idmp::demonstration::read_demonstration(&file)?;
+                demonstration.require_rows(idmp::sim::fit::minimum_rows(
+                    &idmp::sim::Parameters::default(),
+                ))?;
+                let out = out.unwrap_or_else(|| {
+                    let stem = file
+                        .file_stem()
+                        .map(|s| s.to_string_lossy().into_owned())
+                        .unwrap_or_else(|| "demonstration".into());
+                    PathBuf::from("results").join(format!("fit-{stem}"))
+                });
+                Task::Fit {
+                    demonstration: Box::new(demonstration),
+                    kernels: idmp::sim::fit::fit_kernels(kernels, width),
+                    lambda,
+                    out,
+                }
+            }
             Command::Stability {
                 alpha,
                 beta,

@@ -4,6 +4,7 @@
 pub mod args;
 mod bench;
 mod compare;
+mod fit;
 mod merge;
 mod plan;
 mod plot;
@@ -94,6 +95,17 @@ pub enum Task {
         /// The run folder.
         run_dir: PathBuf,
     },
+    /// `fit`: weights from a demonstration.
+    Fit {
+        /// The demonstration, read and resampled.
+        demonstration: Box<idmp::demonstration::Demonstration>,
+        /// Kernels of the fit.
+        kernels: idmp::sim::Kernels,
+        /// Ridge λ.
+        lambda: f64,
+        /// Output folder.
+        out: PathBuf,
+    },
     /// `stability`: Appendix A.
     Stability {
         /// α, β, k, d, a, m.
@@ -127,6 +139,12 @@ pub fn dispatch(task: Task) -> Result<()> {
         } => bench::run(&experiment, &plan, repeats),
         Task::Plot { run_dir } => plot::run(&run_dir),
         Task::Stability { input } => stability::run(&input),
+        Task::Fit {
+            demonstration,
+            kernels,
+            lambda,
+            out,
+        } => fit::run(&demonstration, &kernels, lambda, &out),
     }
 }
 
@@ -147,6 +165,9 @@ pub fn exit_code(error: &anyhow::Error) -> u8 {
         return EXIT_DIFFERENT;
     }
     if error.downcast_ref::<BadFlag>().is_some()
+        || error
+            .downcast_ref::<idmp::demonstration::DemonstrationError>()
+            .is_some()
         || error
             .downcast_ref::<idmp::manifest::ManifestError>()
             .is_some()

@@ -8,6 +8,7 @@ use std::path::{Path, PathBuf};
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 
+use crate::sim::fit::{Fit, fit_demonstration, minimum_rows};
 use crate::sim::{
     AGENT_NAMES, AgentSpec, Bump, COORDINATE_NAMES, DIMENSIONS, Kernels, Parameters, Scenario,
     Vector3, uncoupled_path_position, weights_from_bumps,
@@ -162,17 +163,35 @@ fn one() -> f64 {
     1.0
 }
 
+/// Weights fitted to a recorded path (docs/model.md, "Weights from a
+/// demonstration").
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct RawDemonstration {
+    /// CSV or parquet file with columns x, y, z (cm) and optionally time_s,
+    /// relative to the manifest's folder.
+    pub file: PathBuf,
+    /// Ridge λ of the least-squares fit (default 0).
+    #[serde(default)]
+    pub lambda: Option<f64>,
+}
+
 /// One agent as written in a manifest.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct RawAgent {
-    /// Start s, cm.
-    pub start: Vector3,
-    /// Goal g, cm.
-    pub goal: Vector3,
+    /// Start s, cm (with a demonstration: default its first row).
+    #[serde(default)]
+    pub start: Option<Vector3>,
+    /// Goal g, cm (with a demonstration: default its last row).
+    #[serde(default)]
+    pub goal: Option<Vector3>,
     /// DMP weights (Eq. 5).
     #[serde(default)]
     pub weights: RawAgentWeights,
+    /// Fit every coordinate's weights to a recorded path instead of `weights`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub demonstration: Option<RawDemonstration>,
     /// Mass m (default 1).
     #[serde(default = "one")]
     pub mass: f64,
@@ -298,6 +317,19 @@ pub struct Jitter {
     pub seed: u64,
 }
 
+/// An agent whose weights were fitted to a demonstration.
+#[derive(Clone, Debug, PartialEq)]
+pub struct AgentFit {
+    /// "P" or "Q".
+    pub agent: String,
+    /// The demonstration file, resolved against the manifest's folder.
+    pub file: PathBuf,
+    /// Ridge λ used.
+    pub lambda: f64,
+    /// Weights and fit error per coordinate.
+    pub fit: Fit,
+}
+
 /// A validated single experiment.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Experiment {
@@ -309,6 +341,8 @@ pub struct Experiment {
     pub traces: bool,
     /// Per-trial jitter, if any.
     pub jitter: Option<Jitter>,
+    /// Agents whose weights were fitted to a demonstration, P before Q.
+    pub fits: Vec<AgentFit>,
 }
 
 /// Collects the file name for error messages.
@@ -603,7 +637,7 @@ impl RawAgent {
         field: &str,
         parameters: &Parameters,
         kernels: &Kernels,
-    ) -> Result<AgentSpec, ManifestError> {
+    ) -> Result<(AgentSpec, Option<AgentFit>), ManifestError> {
         let weights = [&self.weights.x, &self.weights.y, &self.weights.z];
         let mut resolved: [Vec<f64>; DIMENSIONS] = Default::default();
         for i in 0..DIMENSIONS {
@@ -628,9 +662,71 @@ impl RawAgent {
         for (i, mu) in learning_rate.iter().enumerate() {
             check.non_negative(&format!("{field}.learning_rate[{i}]"), *mu)?;
         }
-        Ok(AgentSpec {
-            start: check.vector(&format!("{field}.start"), self.start)?,
-            goal: check.vector(&format!("{field}.goal"), self.goal)?,
+        let demonstration = match &self.demonstration {
+            Some(d) => {
+                if weights.iter().any(|w| w.is_some()) {
+                    return Err(check.error(
+                        format!("{field}.weights"),
+                        "is fitted from `demonstration`; give either `weights` or `demonstration`, not both",
+                    ));
+                }
+                let demo_field = format!("{field}.demonstration.file");
+                let path = match check.file.parent() {
+                    Some(folder) if d.file.is_relative() => folder.join(&d.file),
+                    _ => d.file.clone(),
+                };
+                let demo = crate::demonstration::read_demonstration_cached(&path)
+                    .map_err(|e| check.error(&demo_field, e.to_string()))?;
+                demo.require_rows(minimum_rows(parameters))
+                    .map_err(|e| check.error(&demo_field, e.to_string()))?;
+                let lambda = check.non_negative(
+                    &format!("{field}.demonstration.lambda"),
+                    d.lambda.unwrap_or(0.0),
+                )?;
+                Some((path, demo, lambda))
+            }
+            None => None,
+        };
+        let first = demonstration.as_ref().map(|(_, d, _)| d.rows[0]);
+        let last = demonstration
+            .as_ref()
+            .and_then(|(_, d, _)| d.rows.last().copied());
+        let required = |name: &str| {
+            check.error(
+                format!("{field}.{name}"),
+                "is required (it defaults to the demonstration's first or last row only with a `demonstration`)",
+            )
+        };
+        let start = check.vector(
+            &format!("{field}.start"),
+            self.start.or(first).ok_or_else(|| required("start"))?,
+        )?;
+        let goal = check.vector(
+            &format!("{field}.goal"),
+            self.goal.or(last).ok_or_else(|| required("goal"))?,
+        )?;
+        let fit = match demonstration {
+            Some((path, demo, lambda)) => {
+                let fit = fit_demonstration(parameters, kernels, &demo.rows, start, goal, lambda)
+                    .map_err(|e| {
+                    check.error(
+                        format!("{field}.demonstration"),
+                        format!("{}: {e}", path.display()),
+                    )
+                })?;
+                resolved = fit.weights();
+                Some(AgentFit {
+                    agent: field.rsplit('.').next().unwrap_or(field).to_string(),
+                    file: path,
+                    lambda,
+                    fit,
+                })
+            }
+            None => None,
+        };
+        let spec = AgentSpec {
+            start,
+            goal,
             weights: resolved,
             mass: check.positive(&format!("{field}.mass"), self.mass)?,
             gamma_touch: check
@@ -639,7 +735,8 @@ impl RawAgent {
                 .vector(&format!("{field}.gamma_vision"), self.gamma_vision.values())?,
             learning_rate,
             learns,
-        })
+        };
+        Ok((spec, fit))
     }
 }
 
@@ -710,15 +807,23 @@ impl RawExperiment {
     pub fn validate(&self, file: &Path) -> Result<Experiment, ManifestError> {
         let check = Checker { file };
         let parameters = self.parameters.validate(&check)?;
-        let kernels = self.kernels.validate(&check)?;
-        let agents = [
-            self.agents
-                .p
-                .validate(&check, "agents.P", &parameters, &kernels)?,
-            self.agents
-                .q
-                .validate(&check, "agents.Q", &parameters, &kernels)?,
-        ];
+        let mut kernels = self.kernels.validate(&check)?;
+        let fits_any =
+            self.agents.p.demonstration.is_some() || self.agents.q.demonstration.is_some();
+        if fits_any && self.kernels.width.is_none() && self.kernels.centres.is_none() {
+            // A fit's default width is 1/count (docs/model.md).
+            kernels = crate::sim::fit::fit_kernels(kernels.len(), None);
+        }
+        let (p, p_fit) = self
+            .agents
+            .p
+            .validate(&check, "agents.P", &parameters, &kernels)?;
+        let (q, q_fit) = self
+            .agents
+            .q
+            .validate(&check, "agents.Q", &parameters, &kernels)?;
+        let agents = [p, q];
+        let fits: Vec<AgentFit> = p_fit.into_iter().chain(q_fit).collect();
         let obstacles = resolve_obstacles(&check, &self.obstacles, &parameters, &kernels, &agents)?;
         let max_learning_trials = check.count(
             "max_learning_trials",
@@ -766,6 +871,7 @@ impl RawExperiment {
             },
             traces: self.traces,
             jitter: self.jitter.map(|j| j.validate(&check)).transpose()?,
+            fits,
         })
     }
 }

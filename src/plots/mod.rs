@@ -3,14 +3,17 @@
 //!
 //! One file per figure: `learning.rs` (`learning.png`), `trajectories.rs`
 //! (`trajectories.png`), `signals.rs` (`signals.png`) and `summary.rs`
-//! (`summary.png` of a sweep). This file holds what they share (font,
+//! (`summary.png` of a sweep); `fit.rs` draws `idmp fit`'s `fit.png` from
+//! the paths the fit has in hand. This file holds what they share (font,
 //! colours, table access, the line panel) and [`plot_run`].
 
+mod fit;
 mod learning;
 mod signals;
 mod summary;
 mod trajectories;
 
+pub use fit::plot_fit;
 pub use learning::plot_learning;
 pub use signals::plot_signals;
 pub use summary::plot_sweep;

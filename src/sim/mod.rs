@@ -6,11 +6,13 @@
 //! - [`equations`]: the recurring equations, each written once;
 //! - [`kernel`]: one coupled sample of L sessions in lanes, and the engine
 //!   that runs a trial of them;
+//! - [`fit`]: weights from a demonstration (least squares);
 //! - [`session`]: the one session loop and stopping rule; the threads
 //!   and CPU dispatch around it are [`crate::runner`].
 
 pub mod dmp;
 pub mod equations;
+pub mod fit;
 pub mod kernel;
 pub mod params;
 pub mod session;

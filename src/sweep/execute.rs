@@ -388,6 +388,12 @@ fn assemble(
     summary_metadata.push(("idmp.log_x".into(), plan.log_x.to_string()));
     write_parquet(&summary_path, &mut frame, &summary_metadata)?;
     files.push(summary_path);
+    files.extend(crate::tables::write_fit_tables(
+        out_dir,
+        &plan.base_experiment.scenario.kernels,
+        &crate::run::fit_rows(&plan.base_experiment),
+        metadata,
+    )?);
     files.extend(crate::run::write_run_files(
         out_dir,
         &plan.file,

@@ -61,6 +61,9 @@ pub struct Plan {
     pub session_shift: Option<SessionShift>,
     /// Log-scale x in the summary plot.
     pub log_x: bool,
+    /// The base manifest validated on its own (its demonstration fits go
+    /// to the run folder's weights.parquet and fits.parquet).
+    pub base_experiment: Arc<Experiment>,
     base: Value,
     cells: Vec<(Arc<Experiment>, Arc<ForcingTable>)>,
 }
@@ -278,6 +281,7 @@ pub fn plan_from_text(file: &Path, text: &str) -> Result<Plan, ManifestError> {
         seed: sweep.seed,
         session_shift,
         log_x: sweep.plot.log_x,
+        base_experiment: Arc::new(base_experiment),
         base: value,
         cells: Vec::new(),
     };

@@ -122,3 +122,29 @@ pub const BOOTSTRAP_HIGH: &str = "bootstrap_high";
 pub const MEAN_PEAK_FORCE_CONTROL: &str = "mean_peak_force_control";
 /// Mean peak force of the final trial.
 pub const MEAN_PEAK_FORCE_FINAL: &str = "mean_peak_force_final";
+
+// `weights.parquet` (runs whose manifest fits a demonstration; `idmp fit`).
+
+/// Coordinate name, x, y or z (`weights`, `fits`).
+pub const COORDINATE: &str = "coordinate";
+/// Kernel index i (`weights`).
+pub const KERNEL: &str = "kernel";
+/// Kernel centre c_i, normalised time (`weights`).
+pub const CENTRE: &str = "centre";
+/// Kernel width σ_i, normalised time (`weights`).
+pub const WIDTH: &str = "width";
+/// The DMP weight ω_i (`weights`).
+pub const OMEGA: &str = "omega";
+/// Where the weight came from: `demonstration` (`weights`).
+pub const SOURCE: &str = "source";
+/// The value of [`SOURCE`] for fitted weights.
+pub const SOURCE_DEMONSTRATION: &str = "demonstration";
+
+// `fits.parquet`.
+
+/// RMS of |y_lone − y_d| over the fitted samples, cm.
+pub const RMS_CM: &str = "rms_cm";
+/// Largest |y_lone − y_d|, cm.
+pub const MAX_CM: &str = "max_cm";
+/// Samples the error is taken over.
+pub const SAMPLES: &str = "samples";

@@ -8,9 +8,10 @@ use std::path::Path;
 
 use polars::prelude::*;
 
+use crate::sim::fit::Fit;
 use crate::sim::{
-    AGENT_NAMES, AgentSignals, CoupledState, DIMENSIONS, SampleObserver, SessionOutcome,
-    StopReason, Vector3,
+    AGENT_NAMES, AgentSignals, COORDINATE_NAMES, CoupledState, DIMENSIONS, Kernels, SampleObserver,
+    SessionOutcome, StopReason, Vector3,
 };
 use columns::xyz;
 
@@ -334,6 +335,91 @@ pub fn obstacle_frame(obstacles: &[Vector3]) -> PolarsResult<DataFrame> {
             .map(|(n, v)| Column::new(n.into(), v)),
     );
     DataFrame::new(obstacles.len(), columns)
+}
+
+/// `weights.parquet`: one row per (agent, coordinate, kernel) of fitted
+/// weights: centre, width, ω and their source (`demonstration`).
+pub fn weights_frame(kernels: &Kernels, fits: &[(&str, &Fit)]) -> PolarsResult<DataFrame> {
+    let (mut agent, mut coordinate, mut kernel) = (Vec::new(), Vec::new(), Vec::new());
+    let (mut centre, mut width, mut omega) = (Vec::new(), Vec::new(), Vec::new());
+    for (name, fit) in fits {
+        for (i, c) in fit.coordinates.iter().enumerate() {
+            for (k, w) in c.weights.iter().enumerate() {
+                agent.push(name.to_string());
+                coordinate.push(COORDINATE_NAMES[i]);
+                kernel.push(k as u32);
+                centre.push(kernels.centres[k]);
+                width.push(kernels.widths[k]);
+                omega.push(*w);
+            }
+        }
+    }
+    let rows = agent.len();
+    let source = vec![columns::SOURCE_DEMONSTRATION; rows];
+    DataFrame::new(
+        rows,
+        vec![
+            Column::new(columns::AGENT.into(), agent),
+            Column::new(columns::COORDINATE.into(), coordinate),
+            Column::new(columns::KERNEL.into(), kernel),
+            Column::new(columns::CENTRE.into(), centre),
+            Column::new(columns::WIDTH.into(), width),
+            Column::new(columns::OMEGA.into(), omega),
+            Column::new(columns::SOURCE.into(), source),
+        ],
+    )
+}
+
+/// `fits.parquet`: one row per (agent, coordinate): RMS and max
+/// |y_lone − y_d| in cm and the samples they are taken over.
+pub fn fits_frame(fits: &[(&str, &Fit)]) -> PolarsResult<DataFrame> {
+    let (mut agent, mut coordinate) = (Vec::new(), Vec::new());
+    let (mut rms, mut max, mut samples) = (Vec::new(), Vec::new(), Vec::new());
+    for (name, fit) in fits {
+        for (i, c) in fit.coordinates.iter().enumerate() {
+            agent.push(name.to_string());
+            coordinate.push(COORDINATE_NAMES[i]);
+            rms.push(c.rms);
+            max.push(c.max);
+            samples.push(c.samples as u32);
+        }
+    }
+    DataFrame::new(
+        agent.len(),
+        vec![
+            Column::new(columns::AGENT.into(), agent),
+            Column::new(columns::COORDINATE.into(), coordinate),
+            Column::new(columns::RMS_CM.into(), rms),
+            Column::new(columns::MAX_CM.into(), max),
+            Column::new(columns::SAMPLES.into(), samples),
+        ],
+    )
+}
+
+/// Writes `weights.parquet` and `fits.parquet` of `fits` into `dir`
+/// (nothing when `fits` is empty). Returns the files written.
+pub fn write_fit_tables(
+    dir: &Path,
+    kernels: &Kernels,
+    fits: &[(&str, &Fit)],
+    metadata: &[(String, String)],
+) -> Result<Vec<std::path::PathBuf>, TableError> {
+    if fits.is_empty() {
+        return Ok(Vec::new());
+    }
+    let weights = dir.join("weights.parquet");
+    write_parquet(
+        &weights,
+        &mut weights_frame(kernels, fits).map_err(polars_error(&weights))?,
+        metadata,
+    )?;
+    let fits_path = dir.join("fits.parquet");
+    write_parquet(
+        &fits_path,
+        &mut fits_frame(fits).map_err(polars_error(&fits_path))?,
+        metadata,
+    )?;
+    Ok(vec![weights, fits_path])
 }
 
 /// Writes `frame` to `path` (zstd) with `metadata` as key-value pairs.

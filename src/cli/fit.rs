@@ -1,0 +1,77 @@
+//! `idmp fit`: weights from a demonstration (docs/model.md, "Weights from a
+//! demonstration"), printed and written as tables and a plot.
+
+use std::path::Path;
+
+use anyhow::Result;
+
+use idmp::demonstration::Demonstration;
+use idmp::run::{Provenance, RunError};
+use idmp::sim::fit::{fit_demonstration, lone_path};
+use idmp::sim::{COORDINATE_NAMES, Kernels, Parameters};
+use idmp::tables::write_fit_tables;
+
+use super::BadFlag;
+
+/// Fits `demonstration` with the default parameters from its first row to
+/// its last, prints the weights and the fit error, and writes
+/// `weights.parquet`, `fits.parquet` and `fit.png` into `out`.
+pub fn run(
+    demonstration: &Demonstration,
+    kernels: &Kernels,
+    lambda: f64,
+    out: &Path,
+) -> Result<()> {
+    let parameters = Parameters::default();
+    let rows = &demonstration.rows;
+    let (start, goal) = (rows[0], rows[rows.len() - 1]);
+    let fit = fit_demonstration(&parameters, kernels, rows, start, goal, lambda)
+        .map_err(|e| BadFlag(format!("{}: {e}", demonstration.file.display())))?;
+    println!(
+        "{}: {} samples of 5 ms{}, {} kernels (width {}), lambda {lambda}",
+        demonstration.file.display(),
+        rows.len(),
+        if demonstration.resampled {
+            " (resampled from time_s)"
+        } else {
+            ""
+        },
+        kernels.len(),
+        kernels.widths.first().copied().unwrap_or(0.0),
+    );
+    println!("start {start:?} cm, goal {goal:?} cm");
+    for (name, c) in COORDINATE_NAMES.iter().zip(&fit.coordinates) {
+        let weights: Vec<String> = c.weights.iter().map(|w| format!("{w:.6}")).collect();
+        println!(
+            "{name}: rms {:.4} cm, max {:.4} cm over {} samples; weights [{}]",
+            c.rms,
+            c.max,
+            c.samples,
+            weights.join(", ")
+        );
+    }
+    std::fs::create_dir_all(out).map_err(|source| RunError::Io {
+        path: out.to_path_buf(),
+        source,
+    })?;
+    let description = serde_json::json!({
+        "fit": demonstration.file.display().to_string(),
+        "kernels": kernels.len(),
+        "width": kernels.widths.first(),
+        "lambda": lambda,
+    })
+    .to_string();
+    let metadata = Provenance::new(&description).key_values();
+    let mut files = write_fit_tables(out, kernels, &[("P", &fit)], &metadata)?;
+    let samples = fit.coordinates[0].samples;
+    let lone = lone_path(&parameters, kernels, start, goal, &fit.weights(), samples);
+    let title = format!("idmp fit {}", demonstration.file.display());
+    files.push(idmp::plots::plot_fit(
+        &out.join("fit.png"),
+        &title,
+        &rows[..samples],
+        &lone,
+    )?);
+    println!("wrote {} files to {}", files.len(), out.display());
+    Ok(())
+}

@@ -1,0 +1,370 @@
+//! Weights from a demonstration (docs/model.md, "Weights from a
+//! demonstration"): the fit recovers known weights, improves with more
+//! kernels, resamples time stamps by linear interpolation, refuses bad files
+//! naming file and line, and feeds run folders end to end. Expected values
+//! come from the equations, never from the program's output.
+
+use std::f64::consts::PI;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use idmp::demonstration::read_demonstration;
+use idmp::manifest::load_experiment;
+use idmp::sim::fit::{fit_demonstration, fit_kernels, lone_path};
+use idmp::sim::{Bump, Kernels, Parameters, Vector3, weights_from_bumps};
+use idmp::tables::read_parquet;
+
+fn idmp(args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_idmp"))
+        .args(args)
+        .output()
+        .expect("run idmp")
+}
+
+fn repo(path: &str) -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join(path)
+}
+
+/// The shipped demonstration `experiments/demos/reach.csv`, as its README
+/// gives it: τ = min(n/800, 1), n = 0..999 (5 ms rows);
+/// x = 200·(10τ³ − 15τ⁴ + 6τ⁵), y = 25 + 4·sin(2πτ), z = 12·sin²(πτ).
+fn reach_csv() -> String {
+    let mut text = String::from("x,y,z\n");
+    for n in 0..1000 {
+        let tau = (n as f64 / 800.0).min(1.0);
+        let x = 200.0 * (10.0 * tau.powi(3) - 15.0 * tau.powi(4) + 6.0 * tau.powi(5));
+        let y = 25.0 + 4.0 * (2.0 * PI * tau).sin();
+        let z = 12.0 * (PI * tau).sin().powi(2);
+        text.push_str(&format!("{x:.6},{y:.6},{z:.6}\n"));
+    }
+    text
+}
+
+/// The shipped file is what its generator writes (IDMP_WRITE_DEMOS=1
+/// rewrites it).
+#[test]
+fn shipped_demonstration_matches_its_generator() {
+    let path = repo("experiments/demos/reach.csv");
+    if std::env::var("IDMP_WRITE_DEMOS").is_ok_and(|v| v == "1") {
+        std::fs::write(&path, reach_csv()).unwrap();
+    }
+    assert_eq!(std::fs::read_to_string(&path).unwrap(), reach_csv());
+    let experiment = load_experiment(&repo("experiments/demo_fit.json")).unwrap();
+    assert_eq!(experiment.fits.len(), 1);
+    assert_eq!(experiment.fits[0].agent, "P");
+}
+
+#[test]
+fn round_trip_recovers_known_weights() {
+    let parameters = Parameters::default();
+    let kernels = Kernels::default();
+    let bump = |h, c, w| Bump {
+        height: h,
+        centre: c,
+        width: w,
+    };
+    let known: [Vec<f64>; 3] = [
+        weights_from_bumps(&parameters, &kernels, &[bump(15.0, 0.5, 0.2)]),
+        vec![0.4, -1.3, 2.2, 0.0, -0.7, 1.9, -2.5, 0.3, 1.1, -0.2],
+        weights_from_bumps(&parameters, &kernels, &[bump(-12.0, 0.6, 0.12)]),
+    ];
+    let (start, goal) = ([0.0, 25.0, 0.0], [200.0, 20.0, 5.0]);
+    let path = lone_path(&parameters, &kernels, start, goal, &known, 1000);
+    let fit = fit_demonstration(&parameters, &kernels, &path, start, goal, 0.0).unwrap();
+    for (i, c) in fit.coordinates.iter().enumerate() {
+        for (w, w0) in c.weights.iter().zip(&known[i]) {
+            assert!((w - w0).abs() < 1e-9, "coordinate {i}: {w} vs {w0}");
+        }
+        assert!(c.max < 1e-8, "coordinate {i}: max error {}", c.max);
+        assert_eq!(c.samples, 1000);
+    }
+    // Fitted with the wrong goal, the weights are not recovered.
+    let shifted = [goal[0] + 1.0, goal[1], goal[2]];
+    let wrong = fit_demonstration(&parameters, &kernels, &path, start, shifted, 0.0).unwrap();
+    let worst = wrong.coordinates[0]
+        .weights
+        .iter()
+        .zip(&known[0])
+        .map(|(w, w0)| (w - w0).abs())
+        .fold(0.0, f64::max);
+    assert!(
+        worst > 1e-3,
+        "a wrong goal still gave the weights ({worst})"
+    );
+}
+
+/// A path the DMP cannot represent exactly: the RMS error falls as kernels
+/// (of width 1/count) are added.
+#[test]
+fn fit_error_falls_with_more_kernels() {
+    let parameters = Parameters::default();
+    let rows: Vec<Vector3> = (0..1000)
+        .map(|n| {
+            let tau = (n as f64 / 800.0).min(1.0);
+            let y = 30.0 * tau + 10.0 * (3.0 * PI * tau).sin() + 4.0 * (7.0 * PI * tau).sin();
+            [y, -y / 2.0, 3.0 * (5.0 * PI * tau).sin()]
+        })
+        .collect();
+    let (start, goal) = (rows[0], rows[999]);
+    let mut previous = [f64::INFINITY; 3];
+    let mut first = [0.0; 3];
+    for count in [5, 10, 20, 40] {
+        let kernels = fit_kernels(count, None);
+        assert_eq!(kernels.widths[0], 1.0 / count as f64);
+        let fit = fit_demonstration(&parameters, &kernels, &rows, start, goal, 0.0).unwrap();
+        for i in 0..3 {
+            let rms = fit.coordinates[i].rms;
+            assert!(
+                rms < previous[i],
+                "{count} kernels, coordinate {i}: rms {rms} did not fall below {}",
+                previous[i]
+            );
+            if count == 5 {
+                first[i] = rms;
+            }
+            previous[i] = rms;
+        }
+    }
+    for i in 0..3 {
+        assert!(
+            previous[i] < 0.2 * first[i],
+            "coordinate {i}: {previous:?} vs {first:?}"
+        );
+    }
+}
+
+#[test]
+fn time_stamps_are_resampled_by_linear_interpolation() {
+    let dir = tempfile::tempdir().unwrap();
+    let stamps: Vec<f64> = (0..300)
+        .map(|k| 0.3 + 0.0073 * k as f64 + 0.001 * (k as f64).sin())
+        .collect();
+    let value = |t: f64| [10.0 * t * t, (3.0 * t).sin(), -2.0 * t + 1.0];
+    let mut text = String::from("time_s,z,x,y\n");
+    for &t in &stamps {
+        let v = value(t);
+        text.push_str(&format!("{t},{},{},{}\n", v[2], v[0], v[1]));
+    }
+    let path = dir.path().join("stamped.csv");
+    std::fs::write(&path, text).unwrap();
+    let demo = read_demonstration(&path).unwrap();
+    assert!(demo.resampled);
+    // Independently: every grid point t0 + n·0.005 ≤ the last stamp,
+    // interpolated on the bracketing pair of stamps.
+    let (t0, last) = (stamps[0], stamps[stamps.len() - 1]);
+    let mut expected = Vec::new();
+    let mut n = 0;
+    while t0 + n as f64 * 0.005 <= last {
+        let t = t0 + n as f64 * 0.005;
+        let k = (0..stamps.len() - 1)
+            .rev()
+            .find(|&k| stamps[k] <= t)
+            .unwrap();
+        let u = (t - stamps[k]) / (stamps[k + 1] - stamps[k]);
+        let (a, b) = (value(stamps[k]), value(stamps[k + 1]));
+        expected.push([0, 1, 2].map(|i| a[i] + u * (b[i] - a[i])));
+        n += 1;
+    }
+    assert_eq!(demo.rows.len(), expected.len());
+    assert!(expected.len() > 400);
+    for (got, want) in demo.rows.iter().zip(&expected) {
+        for i in 0..3 {
+            assert!((got[i] - want[i]).abs() < 1e-9, "{got:?} vs {want:?}");
+        }
+    }
+    // Without time_s the rows are taken as they are.
+    let plain = dir.path().join("plain.csv");
+    std::fs::write(&plain, "y,x,z\n1,2,3\n4.5,-5,6e1\n").unwrap();
+    let demo = read_demonstration(&plain).unwrap();
+    assert!(!demo.resampled);
+    assert_eq!(demo.rows, vec![[2.0, 1.0, 3.0], [-5.0, 4.5, 60.0]]);
+}
+
+fn rows_csv(header: &str, count: usize) -> String {
+    let mut text = format!("{header}\n");
+    for n in 0..count {
+        text.push_str(&format!("{n},{},0\n", n as f64 * 0.5));
+    }
+    text
+}
+
+fn assert_refused(path: &Path, line: Option<usize>, reason: &str) {
+    let output = idmp(&["fit", path.to_str().unwrap(), "--out", "/nonexistent/never"]);
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert_eq!(
+        output.status.code(),
+        Some(2),
+        "{}: {stderr}",
+        path.display()
+    );
+    assert!(stderr.contains(path.to_str().unwrap()), "{stderr}");
+    if let Some(line) = line {
+        assert!(stderr.contains(&format!("line {line}:")), "{stderr}");
+    }
+    assert!(stderr.contains(reason), "wanted {reason:?} in {stderr}");
+}
+
+#[test]
+fn bad_demonstrations_exit_2_naming_file_and_line() {
+    let dir = tempfile::tempdir().unwrap();
+    let write = |name: &str, text: &str| {
+        let path = dir.path().join(name);
+        std::fs::write(&path, text).unwrap();
+        path
+    };
+    assert_refused(&dir.path().join("missing.csv"), None, "cannot read");
+    assert_refused(&write("empty.csv", ""), Some(1), "empty");
+    assert_refused(&write("header.csv", "x,y,z\n"), Some(1), "no data rows");
+    assert_refused(
+        &write("columns.csv", &rows_csv("x,y,w", 900)),
+        Some(1),
+        "columns",
+    );
+    let mut text = rows_csv("x,y,z", 900);
+    text = text.replacen("2,1,0\n", "2,abc,0\n", 1);
+    assert_refused(&write("word.csv", &text), Some(4), "not a number");
+    let text = rows_csv("x,y,z", 900).replacen("3,1.5,0\n", "3,NaN,0\n", 1);
+    assert_refused(&write("nan.csv", &text), Some(5), "finite");
+    let text = rows_csv("x,y,z", 900).replacen("4,2,0\n", "4,2,inf\n", 1);
+    assert_refused(&write("inf.csv", &text), Some(6), "finite");
+    let text = rows_csv("x,y,z", 900).replacen("5,2.5,0\n", "5,2.5\n", 1);
+    assert_refused(&write("fields.csv", &text), Some(7), "fields");
+    let mut stamped = String::from("x,y,z,time_s\n");
+    for n in 0..900 {
+        let t = if n == 6 { 0.0 } else { n as f64 * 0.005 };
+        stamped.push_str(&format!("{n},0,0,{t}\n"));
+    }
+    assert_refused(&write("time.csv", &stamped), Some(8), "does not increase");
+    // T + 2 = 802 rows are needed; 801 data rows end on line 802.
+    assert_refused(
+        &write("short.csv", &rows_csv("x,y,z", 801)),
+        Some(802),
+        "T + 2",
+    );
+    let output = idmp(&[
+        "fit",
+        write("ok.csv", &rows_csv("x,y,z", 802)).to_str().unwrap(),
+        "--out",
+        dir.path().join("ok").to_str().unwrap(),
+    ]);
+    assert!(
+        output.status.success(),
+        "{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    for file in ["weights.parquet", "fits.parquet", "fit.png"] {
+        assert!(dir.path().join("ok").join(file).exists(), "{file}");
+    }
+}
+
+fn demo_manifest(dir: &Path, agent_p: &str, sweep: &str) -> PathBuf {
+    let path = dir.join("manifest.json");
+    let text = format!(
+        r#"{{
+  "name": "demo",
+  "agents": {{
+    "P": {agent_p},
+    "Q": {{ "start": [0, -25, 0], "goal": [200, -25, 0], "learning_rate": 0.2, "learns": ["y", "z"] }}
+  }},
+  "max_learning_trials": 20{sweep}
+}}"#
+    );
+    std::fs::write(&path, text).unwrap();
+    path
+}
+
+#[test]
+fn a_manifest_with_a_demonstration_runs_end_to_end() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::create_dir(dir.path().join("demos")).unwrap();
+    std::fs::write(dir.path().join("demos/p.csv"), reach_csv()).unwrap();
+    let p = r#"{ "demonstration": { "file": "demos/p.csv" } }"#;
+    let manifest = demo_manifest(dir.path(), p, "");
+    let experiment = load_experiment(&manifest).unwrap();
+    let fit = &experiment.fits[0].fit;
+    assert_eq!(experiment.scenario.agents[0].start, [0.0, 25.0, 0.0]);
+    assert_eq!(experiment.scenario.agents[0].weights, fit.weights());
+    let out = dir.path().join("run");
+    let output = idmp(&[
+        "run",
+        manifest.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(
+        output.status.success(),
+        "{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    let weights = read_parquet(&out.join("weights.parquet")).unwrap();
+    let omega: Vec<f64> = weights
+        .column("omega")
+        .unwrap()
+        .f64()
+        .unwrap()
+        .into_no_null_iter()
+        .collect();
+    let expected: Vec<f64> = fit
+        .coordinates
+        .iter()
+        .flat_map(|c| c.weights.clone())
+        .collect();
+    assert_eq!(omega, expected);
+    let fits = read_parquet(&out.join("fits.parquet")).unwrap();
+    let rms: Vec<f64> = fits
+        .column("rms_cm")
+        .unwrap()
+        .f64()
+        .unwrap()
+        .into_no_null_iter()
+        .collect();
+    assert_eq!(
+        rms,
+        fit.coordinates.iter().map(|c| c.rms).collect::<Vec<_>>()
+    );
+
+    // Both weights and a demonstration: exit 2 naming the field.
+    let both = r#"{ "demonstration": { "file": "demos/p.csv" }, "weights": { "y": { "values": [0,0,0,0,0,0,0,0,0,0] } } }"#;
+    let manifest = demo_manifest(dir.path(), both, "");
+    let output = idmp(&["plan", manifest.to_str().unwrap()]);
+    assert_eq!(output.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&output.stderr).contains("agents.P.weights"));
+
+    // A sweep reads the file at plan time, relative to the manifest's folder.
+    let sweep = r#", "sweep": { "grid": [ { "parameter": "agents.Q.learning_rate", "values": [0.1, 0.2] } ] }"#;
+    let missing = r#"{ "demonstration": { "file": "demos/missing.csv" } }"#;
+    let manifest = demo_manifest(dir.path(), missing, sweep);
+    let out = dir.path().join("sweep-missing");
+    let output = idmp(&[
+        "run",
+        manifest.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert_eq!(output.status.code(), Some(2), "{stderr}");
+    assert!(stderr.contains("agents.P.demonstration.file") && stderr.contains("missing.csv"));
+    assert!(!out.join("sessions.parquet").exists());
+    let manifest = demo_manifest(dir.path(), p, sweep);
+    let out = dir.path().join("sweep");
+    let output = idmp(&[
+        "run",
+        manifest.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(
+        output.status.success(),
+        "{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    let weights = read_parquet(&out.join("weights.parquet")).unwrap();
+    let omega: Vec<f64> = weights
+        .column("omega")
+        .unwrap()
+        .f64()
+        .unwrap()
+        .into_no_null_iter()
+        .collect();
+    assert_eq!(omega, expected);
+}
