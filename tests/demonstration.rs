@@ -73,11 +73,22 @@ fn round_trip_recovers_known_weights() {
     let fit = fit_demonstration(&parameters, &kernels, &path, start, goal, 0.0).unwrap();
     for (i, c) in fit.coordinates.iter().enumerate() {
         for (w, w0) in c.weights.iter().zip(&known[i]) {
-            assert!((w - w0).abs() < 1e-9, "coordinate {i}: {w} vs {w0}");
+            assert!((w - w0).abs() < 1e-12, "coordinate {i}: {w} vs {w0}");
         }
         assert!(c.max < 1e-8, "coordinate {i}: max error {}", c.max);
         assert_eq!(c.samples, 1000);
     }
+    // Fitted with g = the last row, the lone DMP's ~1e-7 cm shortfall (ξ
+    // ends near −2e-7, not 0) shows: close, but no longer to rounding.
+    let last = path[path.len() - 1];
+    let near = fit_demonstration(&parameters, &kernels, &path, start, last, 0.0).unwrap();
+    let error = near.coordinates[0]
+        .weights
+        .iter()
+        .zip(&known[0])
+        .map(|(w, w0)| (w - w0).abs())
+        .fold(0.0, f64::max);
+    assert!(error > 1e-12 && error < 1e-6, "{error}");
     // Fitted with the wrong goal, the weights are not recovered.
     let shifted = [goal[0] + 1.0, goal[1], goal[2]];
     let wrong = fit_demonstration(&parameters, &kernels, &path, start, shifted, 0.0).unwrap();
@@ -172,6 +183,34 @@ fn time_stamps_are_resampled_by_linear_interpolation() {
             assert!((got[i] - want[i]).abs() < 1e-9, "{got:?} vs {want:?}");
         }
     }
+    // The same recording as parquet reads the same.
+    let column = |name: &str, i: Option<usize>| {
+        let values: Vec<f64> = stamps
+            .iter()
+            .map(|&t| i.map_or(t, |i| value(t)[i]))
+            .collect();
+        polars::prelude::Column::new(name.into(), values)
+    };
+    let mut frame = polars::prelude::DataFrame::new(
+        stamps.len(),
+        vec![
+            column("x", Some(0)),
+            column("y", Some(1)),
+            column("z", Some(2)),
+            column("time_s", None),
+        ],
+    )
+    .unwrap();
+    let parquet = dir.path().join("stamped.parquet");
+    idmp::tables::write_parquet(&parquet, &mut frame, &[]).unwrap();
+    let from_parquet = read_demonstration(&parquet).unwrap();
+    assert_eq!(from_parquet.rows, demo.rows);
+    let mut frame = frame.drop("time_s").unwrap();
+    frame.rename("z", "w".into()).unwrap();
+    idmp::tables::write_parquet(&parquet, &mut frame, &[]).unwrap();
+    let refused = read_demonstration(&parquet).unwrap_err();
+    assert_eq!(refused.line, Some(1));
+    assert!(refused.reason.contains("columns"), "{refused}");
     // Without time_s the rows are taken as they are.
     let plain = dir.path().join("plain.csv");
     std::fs::write(&plain, "y,x,z\n1,2,3\n4.5,-5,6e1\n").unwrap();

@@ -78,7 +78,8 @@ pub struct RawParameters {
 pub struct RawKernels {
     /// Number of evenly spaced kernels (default 10).
     pub count: Option<usize>,
-    /// Width σ of every kernel (default 0.1).
+    /// Width σ of every kernel (default 0.1, or 1/count when an agent fits a
+    /// demonstration).
     pub width: Option<f64>,
     /// Explicit centres (with `widths`, instead of count/width).
     pub centres: Option<Vec<f64>>,
