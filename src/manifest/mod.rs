@@ -8,6 +8,7 @@ use std::path::{Path, PathBuf};
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 
+use crate::sim::fit::{Fit, fit_demonstration, minimum_rows};
 use crate::sim::{
     AGENT_NAMES, AgentKind, AgentSpec, Bump, COORDINATE_NAMES, DIMENSIONS, Kernels, Obstacle,
     Parameters, Scenario, Shape, Vector3, uncoupled_path_position, weights_from_bumps,
@@ -77,7 +78,8 @@ pub struct RawParameters {
 pub struct RawKernels {
     /// Number of evenly spaced kernels (default 10).
     pub count: Option<usize>,
-    /// Width σ of every kernel (default 0.1).
+    /// Width σ of every kernel (default 0.1, or 1/count when an agent fits a
+    /// demonstration).
     pub width: Option<f64>,
     /// Explicit centres (with `widths`, instead of count/width).
     pub centres: Option<Vec<f64>>,
@@ -175,6 +177,19 @@ pub enum RawAgentKind {
     Replay,
 }
 
+/// Weights fitted to a recorded path (docs/model.md, "Weights from a
+/// demonstration").
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct RawDemonstration {
+    /// CSV or parquet file with columns x, y, z (cm) and optionally time_s,
+    /// relative to the manifest's folder.
+    pub file: PathBuf,
+    /// Ridge λ of the least-squares fit (default 0).
+    #[serde(default)]
+    pub lambda: Option<f64>,
+}
+
 /// One agent as written in a manifest.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
@@ -182,15 +197,20 @@ pub struct RawAgent {
     /// "dmp" (default), "rigid" or "replay".
     #[serde(default)]
     pub kind: RawAgentKind,
-    /// Start s, cm (a replay defaults to its first row).
+    /// Start s, cm (default: a demonstration's or a replay's first row).
+    #[serde(default)]
     pub start: Option<Vector3>,
-    /// Goal g, cm (required for a DMP; a replay has none).
+    /// Goal g, cm (default: a demonstration's last row; a replay has none).
+    #[serde(default)]
     pub goal: Option<Vector3>,
     /// A replay's recorded rows, cm, one per 5 ms sample (at least 2).
     pub path: Option<Vec<Vector3>>,
     /// DMP weights (Eq. 5).
     #[serde(default)]
     pub weights: RawAgentWeights,
+    /// Fit every coordinate's weights to a recorded path instead of `weights`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub demonstration: Option<RawDemonstration>,
     /// Mass m (default 1).
     #[serde(default = "one")]
     pub mass: f64,
@@ -410,6 +430,19 @@ pub struct Jitter {
     pub seed: u64,
 }
 
+/// An agent whose weights were fitted to a demonstration.
+#[derive(Clone, Debug, PartialEq)]
+pub struct AgentFit {
+    /// "P" or "Q".
+    pub agent: String,
+    /// The demonstration file, resolved against the manifest's folder.
+    pub file: PathBuf,
+    /// Ridge λ used.
+    pub lambda: f64,
+    /// Weights and fit error per coordinate.
+    pub fit: Fit,
+}
+
 /// A validated single experiment.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Experiment {
@@ -421,6 +454,8 @@ pub struct Experiment {
     pub traces: bool,
     /// Per-trial jitter, if any.
     pub jitter: Option<Jitter>,
+    /// Agents whose weights were fitted to a demonstration, P before Q.
+    pub fits: Vec<AgentFit>,
 }
 
 /// Collects the file name for error messages.
@@ -717,6 +752,7 @@ impl RawAgent {
         field: &str,
         learning_rate: &Vector3,
         learns: &[bool; DIMENSIONS],
+        recorded: Option<Vec<Vector3>>,
     ) -> Result<AgentKind, ManifestError> {
         let never_learns = |what: &str| -> Result<(), ManifestError> {
             if learning_rate.iter().any(|mu| *mu != 0.0) {
@@ -762,10 +798,19 @@ impl RawAgent {
                 let zero = |v: &PerCoordinate| v.values().iter().all(|x| *x == 0.0);
                 not_for_replay("gamma_touch", !zero(&self.gamma_touch))?;
                 not_for_replay("gamma_vision", !zero(&self.gamma_vision))?;
+                if self.path.is_some() && recorded.is_some() {
+                    return Err(check.error(
+                        format!("{field}.path"),
+                        "give the recording once: `path` rows or a `demonstration` file",
+                    ));
+                }
+                if let Some(rows) = recorded {
+                    return Ok(AgentKind::Replay { path: rows.into() });
+                }
                 let path = self.path.as_ref().ok_or_else(|| {
                     check.error(
                         format!("{field}.path"),
-                        "a replay agent needs its recorded rows [[x, y, z], ...] (5 ms apart)",
+                        "a replay agent needs its recording: `path` rows [[x, y, z], ...] (5 ms apart) or a `demonstration` file",
                     )
                 })?;
                 if path.len() < 2 {
@@ -790,7 +835,7 @@ impl RawAgent {
         field: &str,
         parameters: &Parameters,
         kernels: &Kernels,
-    ) -> Result<AgentSpec, ManifestError> {
+    ) -> Result<(AgentSpec, Option<AgentFit>), ManifestError> {
         let weights = [&self.weights.x, &self.weights.y, &self.weights.z];
         let mut resolved: [Vec<f64>; DIMENSIONS] = Default::default();
         for i in 0..DIMENSIONS {
@@ -815,28 +860,86 @@ impl RawAgent {
         for (i, mu) in learning_rate.iter().enumerate() {
             check.non_negative(&format!("{field}.learning_rate[{i}]"), *mu)?;
         }
-        let kind = self.kind(check, field, &learning_rate, &learns)?;
+        let demonstration = match &self.demonstration {
+            Some(d) => {
+                if weights.iter().any(|w| w.is_some()) {
+                    return Err(check.error(
+                        format!("{field}.weights"),
+                        "is fitted from `demonstration`; give either `weights` or `demonstration`, not both",
+                    ));
+                }
+                let demo_field = format!("{field}.demonstration.file");
+                let path = match check.file.parent() {
+                    Some(folder) if d.file.is_relative() => folder.join(&d.file),
+                    _ => d.file.clone(),
+                };
+                let demo = crate::demonstration::read_demonstration_cached(&path)
+                    .map_err(|e| check.error(&demo_field, e.to_string()))?;
+                // A replay needs 2 rows; a fit needs T + 2 (docs/model.md).
+                let rows = if self.kind == RawAgentKind::Replay {
+                    2
+                } else {
+                    minimum_rows(parameters)
+                };
+                demo.require_rows(rows)
+                    .map_err(|e| check.error(&demo_field, e.to_string()))?;
+                let lambda = check.non_negative(
+                    &format!("{field}.demonstration.lambda"),
+                    d.lambda.unwrap_or(0.0),
+                )?;
+                Some((path, demo, lambda))
+            }
+            None => None,
+        };
+        let recorded = demonstration.as_ref().map(|(_, d, _)| d.rows.clone());
+        let kind = self.kind(check, field, &learning_rate, &learns, recorded)?;
+        let first = demonstration.as_ref().map(|(_, d, _)| d.rows[0]);
+        let last = demonstration
+            .as_ref()
+            .and_then(|(_, d, _)| d.rows.last().copied());
+        let required = |name: &str| {
+            check.error(
+                format!("{field}.{name}"),
+                "is required (it defaults to the demonstration's first or last row only with a `demonstration`)",
+            )
+        };
         let start = match (self.start, &kind) {
             (Some(start), _) => check.vector(&format!("{field}.start"), start)?,
             (None, AgentKind::Replay { path }) => path[0],
-            (None, _) => {
-                return Err(check.error(
-                    format!("{field}.start"),
-                    "is required: give [x, y, z] in cm",
-                ));
-            }
+            (None, _) => check.vector(
+                &format!("{field}.start"),
+                first.ok_or_else(|| required("start"))?,
+            )?,
         };
         let goal = match (self.goal, &kind) {
             (Some(goal), _) => check.vector(&format!("{field}.goal"), goal)?,
             // A replay has no DMP: its ramp stays at its start.
             (None, AgentKind::Replay { .. }) => start,
-            (None, _) => {
-                return Err(
-                    check.error(format!("{field}.goal"), "is required: give [x, y, z] in cm")
-                );
-            }
+            (None, _) => check.vector(
+                &format!("{field}.goal"),
+                last.ok_or_else(|| required("goal"))?,
+            )?,
         };
-        Ok(AgentSpec {
+        let fit = match demonstration.filter(|_| !matches!(kind, AgentKind::Replay { .. })) {
+            Some((path, demo, lambda)) => {
+                let fit = fit_demonstration(parameters, kernels, &demo.rows, start, goal, lambda)
+                    .map_err(|e| {
+                    check.error(
+                        format!("{field}.demonstration"),
+                        format!("{}: {e}", path.display()),
+                    )
+                })?;
+                resolved = fit.weights();
+                Some(AgentFit {
+                    agent: field.rsplit('.').next().unwrap_or(field).to_string(),
+                    file: path,
+                    lambda,
+                    fit,
+                })
+            }
+            None => None,
+        };
+        let spec = AgentSpec {
             kind,
             start,
             goal,
@@ -848,7 +951,8 @@ impl RawAgent {
                 .vector(&format!("{field}.gamma_vision"), self.gamma_vision.values())?,
             learning_rate,
             learns,
-        })
+        };
+        Ok((spec, fit))
     }
 }
 
@@ -936,15 +1040,23 @@ impl RawExperiment {
     pub fn validate(&self, file: &Path) -> Result<Experiment, ManifestError> {
         let check = Checker { file };
         let parameters = self.parameters.validate(&check)?;
-        let kernels = self.kernels.validate(&check)?;
-        let agents = [
-            self.agents
-                .p
-                .validate(&check, "agents.P", &parameters, &kernels)?,
-            self.agents
-                .q
-                .validate(&check, "agents.Q", &parameters, &kernels)?,
-        ];
+        let mut kernels = self.kernels.validate(&check)?;
+        let fits_any =
+            self.agents.p.demonstration.is_some() || self.agents.q.demonstration.is_some();
+        if fits_any && self.kernels.width.is_none() && self.kernels.centres.is_none() {
+            // A fit's default width is 1/count (docs/model.md).
+            kernels = crate::sim::fit::fit_kernels(kernels.len(), None);
+        }
+        let (p, p_fit) = self
+            .agents
+            .p
+            .validate(&check, "agents.P", &parameters, &kernels)?;
+        let (q, q_fit) = self
+            .agents
+            .q
+            .validate(&check, "agents.Q", &parameters, &kernels)?;
+        let agents = [p, q];
+        let fits: Vec<AgentFit> = p_fit.into_iter().chain(q_fit).collect();
         let obstacles = resolve_obstacles(&check, &self.obstacles, &parameters, &kernels, &agents)?;
         let max_learning_trials = check.count(
             "max_learning_trials",
@@ -992,6 +1104,7 @@ impl RawExperiment {
             },
             traces: self.traces,
             jitter: self.jitter.map(|j| j.validate(&check)).transpose()?,
+            fits,
         })
     }
 }
