@@ -407,3 +407,60 @@ fn a_manifest_with_a_demonstration_runs_end_to_end() {
         .collect();
     assert_eq!(omega, expected);
 }
+
+/// A replay agent may take its recording from a demonstration file: in
+/// sample n it is at the file's row min(n, N − 1), translated to its start.
+#[test]
+fn a_replay_agent_replays_its_demonstration_file() {
+    use idmp::sim::{AgentSignals, CoupledState, SampleObserver, TrialShift, run_session};
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::create_dir(dir.path().join("demos")).unwrap();
+    std::fs::copy(
+        repo("experiments/demos/reach.csv"),
+        dir.path().join("demos/reach.csv"),
+    )
+    .unwrap();
+    let manifest = dir.path().join("replay.json");
+    std::fs::write(
+        &manifest,
+        r#"{ "agents": {
+            "P": { "kind": "replay", "start": [0, 30, 0], "demonstration": { "file": "demos/reach.csv" } },
+            "Q": { "start": [0, -20, 0], "goal": [200, -20, 0], "learning_rate": 0.2, "learns": ["y"] } },
+            "max_learning_trials": 6 }"#,
+    )
+    .unwrap();
+    let experiment = idmp::manifest::load_experiment(&manifest).unwrap();
+    let rows: Vec<[f64; 3]> = std::fs::read_to_string(repo("experiments/demos/reach.csv"))
+        .unwrap()
+        .lines()
+        .skip(1)
+        .map(|l| {
+            let v: Vec<f64> = l.split(',').map(|x| x.parse().unwrap()).collect();
+            [v[0], v[1], v[2]]
+        })
+        .collect();
+    struct Positions(Vec<(usize, [f64; 3])>);
+    impl SampleObserver for Positions {
+        fn observe(
+            &mut self,
+            _: usize,
+            _: usize,
+            n: usize,
+            before: &CoupledState,
+            _: &CoupledState,
+            _: &[AgentSignals; 2],
+        ) {
+            self.0.push((n, before.agents[0].position));
+        }
+    }
+    let mut seen = Positions(Vec::new());
+    run_session(&experiment.scenario, |_| TrialShift::default(), &mut seen);
+    assert!(!seen.0.is_empty());
+    let start = [0.0, 30.0, 0.0];
+    for (n, position) in seen.0 {
+        let row = rows[n.min(rows.len() - 1)];
+        for i in 0..3 {
+            assert_eq!(position[i], start[i] + (row[i] - rows[0][i]), "sample {n}");
+        }
+    }
+}
