@@ -84,24 +84,48 @@ impl ForcingTable {
 }
 
 /// Position of one agent on its *uncoupled planned path* after `samples`
-/// integration steps from its start (docs/model.md §5): only its DMP (Eqs. 1–6,
-/// semi-implicit Euler, dt = 1 sample), no spring, no sensors, no learning.
-/// Eq. (5) is evaluated for any n, also past the trial length. Cost: O(samples·kernels).
+/// integration steps from its start (docs/model.md §5): only its DMP
+/// (Eqs. 1–6, semi-implicit Euler, dt = 1 sample), no spring, no sensors,
+/// no learning; [`lone_path`]'s row `samples`. Cost: O(samples·kernels).
 pub fn uncoupled_path_position(
     parameters: &Parameters,
     kernels: &Kernels,
     agent: &AgentSpec,
     samples: usize,
 ) -> Vector3 {
+    let path = lone_path(
+        parameters,
+        kernels,
+        agent.start,
+        agent.goal,
+        &agent.weights,
+        samples + 1,
+    );
+    path[samples]
+}
+
+/// The lone DMP (Eqs. 1–6, semi-implicit Euler, no spring, sensors or
+/// learning) from `start` to `goal` with `weights`: y(n) for n = 0..samples−1,
+/// y(0) = start. The whole path in one pass, O(samples·kernels).
+pub fn lone_path(
+    parameters: &Parameters,
+    kernels: &Kernels,
+    start: Vector3,
+    goal: Vector3,
+    weights: &[Vec<f64>; DIMENSIONS],
+    samples: usize,
+) -> Vec<Vector3> {
     let xi = canonical_phase(parameters, samples);
-    let mut position = agent.start;
+    let mut position = start;
     let mut velocity = [0.0; DIMENSIONS];
+    let mut path = Vec::with_capacity(samples);
     for (n, &phase) in xi.iter().enumerate() {
+        path.push(position);
         let activations = kernel_activations(kernels, n, parameters.ramp_samples);
+        let progress = ramp_progress(n, parameters.ramp_samples);
         for i in 0..DIMENSIONS {
-            let progress = ramp_progress(n, parameters.ramp_samples);
-            let r = goal_ramp(agent.start[i], agent.goal[i], progress);
-            let f = forcing_at(parameters, &activations, &agent.weights[i], phase);
+            let r = goal_ramp(start[i], goal[i], progress);
+            let f = forcing_at(parameters, &activations, &weights[i], phase);
             let acceleration = dmp_acceleration(
                 parameters.alpha,
                 parameters.beta,
@@ -113,5 +137,5 @@ pub fn uncoupled_path_position(
             (position[i], velocity[i]) = integrate(position[i], velocity[i], acceleration);
         }
     }
-    position
+    path
 }

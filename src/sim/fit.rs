@@ -5,8 +5,8 @@
 
 use nalgebra::{DMatrix, DVector};
 
-use super::dmp::{canonical_phase, forcing_at, kernel_activations};
-use super::equations::{dmp_acceleration, goal_ramp, integrate, ramp_progress};
+use super::dmp::{canonical_phase, kernel_activations};
+use super::equations::{dmp_acceleration, goal_ramp, ramp_progress};
 use super::params::{DIMENSIONS, Kernels, Parameters, Vector3};
 
 /// The kernels a fit uses: `count` evenly spaced centres of width `width`,
@@ -139,41 +139,7 @@ pub fn least_squares(phi: &DMatrix<f64>, targets: &[f64], lambda: f64) -> Vec<f6
     (v_t.transpose() * scaled).iter().copied().collect()
 }
 
-/// The lone DMP (Eqs. 1–6, semi-implicit Euler, no spring, sensors or
-/// learning) from `start` to `goal` with `weights`: y(n) for n = 0..samples−1,
-/// y(0) = start. The whole path in one pass, O(samples·kernels).
-pub fn lone_path(
-    parameters: &Parameters,
-    kernels: &Kernels,
-    start: Vector3,
-    goal: Vector3,
-    weights: &[Vec<f64>; DIMENSIONS],
-    samples: usize,
-) -> Vec<Vector3> {
-    let xi = canonical_phase(parameters, samples);
-    let mut position = start;
-    let mut velocity = [0.0; DIMENSIONS];
-    let mut path = Vec::with_capacity(samples);
-    for (n, &phase) in xi.iter().enumerate() {
-        path.push(position);
-        let activations = kernel_activations(kernels, n, parameters.ramp_samples);
-        let progress = ramp_progress(n, parameters.ramp_samples);
-        for i in 0..DIMENSIONS {
-            let r = goal_ramp(start[i], goal[i], progress);
-            let f = forcing_at(parameters, &activations, &weights[i], phase);
-            let acceleration = dmp_acceleration(
-                parameters.alpha,
-                parameters.beta,
-                r,
-                position[i],
-                velocity[i],
-                f,
-            );
-            (position[i], velocity[i]) = integrate(position[i], velocity[i], acceleration);
-        }
-    }
-    path
-}
+pub use super::dmp::lone_path;
 
 /// Fits every coordinate of `rows` (y_d, one row per 5 ms sample) from
 /// `start` to `goal` with ridge `lambda` (0: plain least squares), and
