@@ -82,13 +82,27 @@ fn every_width_thread_count_and_lane_position_gives_identical_outcomes() {
             assert_identical(&actual, &expected, &format!("{width:?}, {threads} threads"));
         }
         // Rotating the queue puts each session into each lane position.
-        for shift in 0..width.lanes() {
-            let mut rotated = specs.clone();
-            rotated.rotate_left(shift);
-            let mut actual = run(&rotated, plan.seed, Runner { width, threads: 1 });
-            actual.rotate_right(shift);
-            assert_identical(&actual, &expected, &format!("{width:?}, rotated {shift}"));
-        }
+        let shifts: Vec<usize> = (0..width.lanes()).collect();
+        assert_rotations_identical(&specs, plan.seed, width, 1, &shifts, &expected);
+    }
+}
+
+/// Runs `specs` rotated left by each of `shifts` (so sessions land in other
+/// lanes) and checks every outcome against `expected`.
+fn assert_rotations_identical(
+    specs: &[SessionSpec],
+    seed: u64,
+    width: LaneWidth,
+    threads: usize,
+    shifts: &[usize],
+    expected: &[SessionOutcome],
+) {
+    for &shift in shifts {
+        let mut rotated = specs.to_vec();
+        rotated.rotate_left(shift);
+        let mut actual = run(&rotated, seed, Runner { width, threads });
+        actual.rotate_right(shift);
+        assert_identical(&actual, expected, &format!("{width:?}, rotated {shift}"));
     }
 }
 
@@ -304,13 +318,7 @@ fn shaped_obstacles_give_identical_outcomes_at_every_width_and_lane() {
     let specs = specs(&plan);
     let expected = run(&specs, plan.seed, Runner::single());
     for width in widths() {
-        for shift in [0, 1, 5] {
-            let mut rotated = specs.clone();
-            rotated.rotate_left(shift);
-            let mut actual = run(&rotated, plan.seed, Runner { width, threads: 1 });
-            actual.rotate_right(shift);
-            assert_identical(&actual, &expected, &format!("{width:?}, rotated {shift}"));
-        }
+        assert_rotations_identical(&specs, plan.seed, width, 1, &[0, 1, 5], &expected);
     }
 }
 
@@ -392,12 +400,6 @@ fn agent_kinds_give_identical_outcomes_at_every_width_and_lane() {
     assert_eq!(kinds.len(), 3, "{kinds:?}");
     let expected = run(&specs, plan.seed, Runner::single());
     for width in widths() {
-        for shift in [0, 1, 7] {
-            let mut rotated = specs.clone();
-            rotated.rotate_left(shift);
-            let mut actual = run(&rotated, plan.seed, Runner { width, threads: 2 });
-            actual.rotate_right(shift);
-            assert_identical(&actual, &expected, &format!("{width:?}, rotated {shift}"));
-        }
+        assert_rotations_identical(&specs, plan.seed, width, 2, &[0, 1, 7], &expected);
     }
 }
