@@ -8,8 +8,8 @@ use crate::manifest::Experiment;
 use crate::plots::{PlotError, plot_run};
 use crate::sim::{SessionOutcome, run_session};
 use crate::tables::{
-    SessionRows, TableError, TraceRecorder, TrialRows, obstacle_frame, write_fit_tables,
-    write_parquet,
+    SessionRows, TableError, TraceRecorder, TrialRows, demonstration_frame, obstacle_frame,
+    write_fit_tables, write_parquet,
 };
 
 /// Errors while running or writing a run folder.
@@ -228,6 +228,14 @@ pub fn run_experiment(
     )?;
     if let Some(traces) = &traces {
         write("traces.parquet", traces.to_frame())?;
+    }
+    if !experiment.fits.is_empty() {
+        let recorded: Vec<(&str, &[crate::sim::Vector3])> = experiment
+            .fits
+            .iter()
+            .map(|f| (f.agent.as_str(), &f.rows[..]))
+            .collect();
+        write("demonstrations.parquet", demonstration_frame(&recorded))?;
     }
     files.extend(write_fit_tables(
         out_dir,

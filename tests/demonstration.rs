@@ -464,3 +464,103 @@ fn a_replay_agent_replays_its_demonstration_file() {
         }
     }
 }
+
+/// The shipped Fig. 5 demonstrations `experiments/demos/fig5_{p,q}.csv`, as
+/// their README gives them: τ = min(n/800, 1), n = 0..999;
+/// x = 200·sin²(πτ), y = y0 + 20·sin(2πτ), z = 6·sin²(πτ), y0 = ±25.
+fn fig5_csv(y0: f64) -> String {
+    let mut text = String::from("x,y,z\n");
+    for n in 0..1000 {
+        let tau = (n as f64 / 800.0).min(1.0);
+        let x = 200.0 * (PI * tau).sin().powi(2);
+        let y = y0 + 20.0 * (2.0 * PI * tau).sin();
+        let z = 6.0 * (PI * tau).sin().powi(2);
+        text.push_str(&format!("{x:.6},{y:.6},{z:.6}\n"));
+    }
+    text
+}
+
+#[test]
+fn shipped_fig5_demonstrations_match_their_generator() {
+    for (name, y0) in [("fig5_p", 25.0), ("fig5_q", -25.0)] {
+        let path = repo(&format!("experiments/demos/{name}.csv"));
+        if std::env::var("IDMP_WRITE_DEMOS").is_ok_and(|v| v == "1") {
+            std::fs::write(&path, fig5_csv(y0)).unwrap();
+        }
+        let shipped = std::fs::read_to_string(&path).unwrap();
+        // Python wrote them with the same formula; compare the numbers.
+        for (a, b) in shipped.lines().zip(fig5_csv(y0).lines()).skip(1) {
+            let parse =
+                |l: &str| -> Vec<f64> { l.split(',').map(|v| v.parse().unwrap()).collect() };
+            for (x, y) in parse(a).iter().zip(parse(b)) {
+                assert!((x - y).abs() <= 1e-6, "{name}: {a} vs {b}");
+            }
+        }
+    }
+}
+
+/// Fig. 5 in simulation (experiments/fig5_robot_robot.json): closed paths
+/// fitted from the shipped demonstrations; alone (no spring) each robot's
+/// avoidance clears its obstacle; coupled, both touch before learning and
+/// not after, the peak force falls and both converge.
+#[test]
+fn fig5_the_pair_hits_the_obstacles_before_learning_and_not_after() {
+    use idmp::sim::{TrialShift, run_session};
+    let fig5 = load_experiment(&repo("experiments/fig5_robot_robot.json")).unwrap();
+    assert_eq!(fig5.fits.len(), 2);
+    for agent in &fig5.scenario.agents {
+        assert_eq!(agent.start, agent.goal, "closed paths");
+    }
+    let mut alone = fig5.scenario.clone();
+    alone.parameters.spring_constant = 1e-12;
+    let uncoupled = run_session(&alone, |_| TrialShift::default(), &mut ());
+    for record in &uncoupled.trials {
+        assert_eq!(
+            record.agents.map(|a| a.touch_samples),
+            [0, 0],
+            "alone, trial {}",
+            record.trial
+        );
+    }
+    let outcome = run_session(&fig5.scenario, |_| TrialShift::default(), &mut ());
+    let control = outcome.control().unwrap();
+    let last = outcome.final_trial().unwrap();
+    for j in 0..2 {
+        assert!(
+            control.agents[j].touch_samples > 0,
+            "agent {j} touches before learning"
+        );
+        assert_eq!(
+            last.agents[j].touch_samples, 0,
+            "agent {j} touches after learning"
+        );
+        assert!(outcome.trials_to_learn[j].is_some(), "agent {j} converges");
+    }
+    assert!(last.agents[0].peak_force < 0.5 * control.agents[0].peak_force);
+}
+
+/// A run folder whose manifest fits a demonstration carries the recorded
+/// rows in demonstrations.parquet, exactly as the file holds them.
+#[test]
+fn run_folders_carry_the_demonstration_rows() {
+    let manifest = repo("experiments/demo_fit.json");
+    let text = std::fs::read_to_string(&manifest).unwrap();
+    let experiment = load_experiment(&manifest).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    idmp::run::run_experiment(&experiment, &manifest, &text, dir.path(), false).unwrap();
+    let frame = read_parquet(&dir.path().join("demonstrations.parquet")).unwrap();
+    let csv = read_demonstration(&repo("experiments/demos/reach.csv")).unwrap();
+    assert_eq!(frame.height(), csv.rows.len());
+    for (i, name) in ["x", "y", "z"].into_iter().enumerate() {
+        let column: Vec<f64> = frame
+            .column(name)
+            .unwrap()
+            .f64()
+            .unwrap()
+            .into_no_null_iter()
+            .collect();
+        for (value, row) in column.iter().zip(&csv.rows) {
+            assert_eq!(*value, row[i]);
+        }
+    }
+}

@@ -441,6 +441,8 @@ pub struct AgentFit {
     pub lambda: f64,
     /// Weights and fit error per coordinate.
     pub fit: Fit,
+    /// The demonstration's rows as fitted (after any resampling), cm.
+    pub rows: std::sync::Arc<[Vector3]>,
 }
 
 /// A validated single experiment.
@@ -935,6 +937,7 @@ impl RawAgent {
                     file: path,
                     lambda,
                     fit,
+                    rows: demo.rows.clone().into(),
                 })
             }
             None => None,

@@ -75,6 +75,16 @@ pub fn plot_trajectories(run_dir: &Path, title: &str) -> Result<PathBuf, PlotErr
     let position = table.float_columns(columns::xyz(columns::POSITION))?;
     let planned = table.float_columns(columns::xyz(columns::PLANNED))?;
     let obstacle_xyz = obstacles.float_columns(columns::OBSTACLE_COORDINATES)?;
+    // The recordings fitted agents' weights come from, if any.
+    let demonstrations = run_dir.join("demonstrations.parquet");
+    let demonstrations = if demonstrations.exists() {
+        let table = Table::read(&demonstrations)?;
+        let agent = table.strings(columns::AGENT)?;
+        let xyz = table.float_columns(columns::OBSTACLE_COORDINATES)?;
+        Some((agent, xyz))
+    } else {
+        None
+    };
     let last_trial = trial.iter().copied().fold(0.0, f64::max);
     let slice = |name: &str, t: f64| TraceSlice {
         rows: (0..table.height())
@@ -123,6 +133,23 @@ pub fn plot_trajectories(run_dir: &Path, title: &str) -> Result<PathBuf, PlotErr
                 dashed: false,
                 width: 3,
             });
+        }
+        if let Some((agent, xyz)) = &demonstrations {
+            for (j, name) in ["P", "Q"].iter().enumerate() {
+                let points: Vec<(f64, f64)> = (0..agent.len())
+                    .filter(|&r| agent[r] == *name)
+                    .map(|r| (xyz[0][r], xyz[*axis][r]))
+                    .collect();
+                if !points.is_empty() {
+                    lines.push(Line {
+                        label: format!("{name} demonstration"),
+                        colour: [RGBColor(44, 160, 44), RGBColor(148, 103, 189)][j],
+                        points,
+                        dashed: true,
+                        width: 1,
+                    });
+                }
+            }
         }
         let markers: Vec<(f64, f64)> = (0..obstacles.height())
             .map(|r| (obstacle_xyz[0][r], obstacle_xyz[*axis][r]))

@@ -131,6 +131,9 @@ pub const MEAN_PEAK_FORCE_CONTROL: &str = "mean_peak_force_control";
 /// Mean peak force of the final trial.
 pub const MEAN_PEAK_FORCE_FINAL: &str = "mean_peak_force_final";
 
+// `demonstrations.parquet` (runs whose manifest fits a demonstration):
+// agent, sample and the recorded position x, y, z (`OBSTACLE_COORDINATES`).
+
 // `weights.parquet` (runs whose manifest fits a demonstration; `idmp fit`).
 
 /// Coordinate name, x, y or z (`weights`, `fits`).

@@ -495,3 +495,29 @@ pub fn read_parquet_metadata(path: &Path) -> Result<Vec<(String, String)>, Table
         .map(|kv| (kv.key.clone(), kv.value.clone().unwrap_or_default()))
         .collect())
 }
+
+/// `demonstrations.parquet`: the recorded rows each fitted agent's weights
+/// come from (agent, sample, x, y, z in cm), so plots can draw them.
+pub fn demonstration_frame(fits: &[(&str, &[Vector3])]) -> PolarsResult<DataFrame> {
+    let mut agent = Vec::new();
+    let mut sample = Vec::new();
+    let mut xyz: [Vec<f64>; DIMENSIONS] = Default::default();
+    for (name, rows) in fits {
+        for (n, row) in rows.iter().enumerate() {
+            agent.push(*name);
+            sample.push(n as u32);
+            push_vector(&mut xyz, row);
+        }
+    }
+    let mut columns = vec![
+        Column::new(columns::AGENT.into(), agent),
+        Column::new(columns::SAMPLE.into(), sample),
+    ];
+    columns.extend(
+        columns::OBSTACLE_COORDINATES
+            .into_iter()
+            .zip(&xyz)
+            .map(|(n, v)| Column::new(n.into(), v)),
+    );
+    DataFrame::new(xyz[0].len(), columns)
+}
