@@ -217,7 +217,7 @@ pub fn run_experiment(
         Ok(())
     };
     let mut sessions = SessionRows::default();
-    sessions.push(0, &outcome);
+    sessions.push(0, &experiment.scenario, &outcome);
     let mut trials = TrialRows::default();
     trials.push(0, &outcome);
     write("sessions.parquet", sessions.to_frame())?;

@@ -564,3 +564,41 @@ fn run_folders_carry_the_demonstration_rows() {
         }
     }
 }
+
+/// `"replay": { "file": … }` plays a recording back; the run folder's
+/// sessions.parquet says which kind each agent was.
+#[test]
+fn a_replay_file_runs_end_to_end_and_sessions_name_the_kinds() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::copy(
+        repo("experiments/demos/reach.csv"),
+        dir.path().join("human.csv"),
+    )
+    .unwrap();
+    let manifest = dir.path().join("replay.json");
+    let text = r#"{ "agents": {
+        "P": { "kind": "replay", "replay": { "file": "human.csv" } },
+        "Q": { "start": [0, -25, 0], "goal": [200, -25, 0], "learning_rate": 0.04, "learns": ["y"] } },
+        "traces": false }"#;
+    std::fs::write(&manifest, text).unwrap();
+    let experiment = load_experiment(&manifest).unwrap();
+    let rows = read_demonstration(&dir.path().join("human.csv"))
+        .unwrap()
+        .rows;
+    assert_eq!(experiment.scenario.agents[0].start, rows[0]);
+    let out = dir.path().join("out");
+    idmp::run::run_experiment(&experiment, &manifest, text, &out, false).unwrap();
+    let sessions = read_parquet(&out.join("sessions.parquet")).unwrap();
+    let kinds: Vec<Option<&str>> = sessions
+        .column("kind")
+        .unwrap()
+        .str()
+        .unwrap()
+        .iter()
+        .collect();
+    assert_eq!(kinds, [Some("replay"), Some("dmp")]);
+    // A replay file on a DMP agent is refused, naming the field.
+    std::fs::write(&manifest, text.replace(r#""kind": "replay", "#, "")).unwrap();
+    let error = load_experiment(&manifest).unwrap_err();
+    assert_eq!(error.field, "agents.P.replay.file", "{error}");
+}

@@ -190,6 +190,9 @@ fn assert_same_table(expected: &Path, actual: &Path) {
         read_parquet(expected).unwrap(),
         read_parquet(actual).unwrap(),
     );
+    // Columns added since the references were written (sessions' `kind`)
+    // are not part of the comparison; every reference column is.
+    let a = a.select(e.get_column_names_owned()).unwrap();
     assert!(
         e.equals_missing(&a),
         "{} differs from {}",

@@ -190,6 +190,14 @@ pub struct RawDemonstration {
     pub lambda: Option<f64>,
 }
 
+/// The recording a replay agent plays back.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct RawReplay {
+    /// CSV or parquet file with columns x, y, z (cm) and optionally time_s.
+    pub file: PathBuf,
+}
+
 /// One agent as written in a manifest.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
@@ -211,6 +219,10 @@ pub struct RawAgent {
     /// Fit every coordinate's weights to a recorded path instead of `weights`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub demonstration: Option<RawDemonstration>,
+    /// A replay agent's recorded path as a file (CSV or parquet, like a
+    /// demonstration), relative to the manifest's folder.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub replay: Option<RawReplay>,
     /// Mass m (default 1).
     #[serde(default = "one")]
     pub mass: f64,
@@ -893,7 +905,31 @@ impl RawAgent {
             }
             None => None,
         };
-        let recorded = demonstration.as_ref().map(|(_, d, _)| d.rows.clone());
+        let replayed = match &self.replay {
+            Some(r) => {
+                let replay_field = format!("{field}.replay.file");
+                if self.kind != RawAgentKind::Replay || self.demonstration.is_some() {
+                    return Err(check.error(
+                        replay_field,
+                        "is the recording of a replay agent: add \"kind\": \"replay\" and give no `demonstration`",
+                    ));
+                }
+                let path = match check.file.parent() {
+                    Some(folder) if r.file.is_relative() => folder.join(&r.file),
+                    _ => r.file.clone(),
+                };
+                let demo = crate::demonstration::read_demonstration_cached(&path)
+                    .map_err(|e| check.error(&replay_field, e.to_string()))?;
+                demo.require_rows(2)
+                    .map_err(|e| check.error(&replay_field, e.to_string()))?;
+                Some(demo.rows.clone())
+            }
+            None => None,
+        };
+        let recorded = demonstration
+            .as_ref()
+            .map(|(_, d, _)| d.rows.clone())
+            .or(replayed);
         let kind = self.kind(check, field, &learning_rate, &learns, recorded)?;
         let first = demonstration.as_ref().map(|(_, d, _)| d.rows[0]);
         let last = demonstration

@@ -147,7 +147,7 @@ fn block_frames(
     let mut sessions = SessionRows::default();
     let mut trials = TrialRows::default();
     for (spec, outcome) in results {
-        sessions.push(spec.index as u32, outcome);
+        sessions.push(spec.index as u32, &spec.experiment.scenario, outcome);
         trials.push(spec.index as u32, outcome);
     }
     let specs: Vec<&SessionSpec> = results.iter().map(|r| &r.0).collect();

@@ -16,6 +16,8 @@ pub fn xyz(prefix: &str) -> [String; DIMENSIONS] {
 
 /// Session index (`sessions`, `trials`).
 pub const SESSION: &str = "session";
+/// What drove the agent: dmp, rigid or replay (`sessions`; docs/model.md §10).
+pub const KIND: &str = "kind";
 /// Agent name, P or Q (every table but `obstacles`).
 pub const AGENT: &str = "agent";
 /// Trial index, 0 = control (`trials`, `traces`).

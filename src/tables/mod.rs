@@ -10,8 +10,8 @@ use polars::prelude::*;
 
 use crate::sim::fit::Fit;
 use crate::sim::{
-    AGENT_NAMES, AgentSignals, COORDINATE_NAMES, CoupledState, DIMENSIONS, Kernels, Obstacle,
-    SampleObserver, SessionOutcome, Shape, StopReason, Vector3,
+    AGENT_NAMES, AgentKind, AgentSignals, COORDINATE_NAMES, CoupledState, DIMENSIONS, Kernels,
+    Obstacle, SampleObserver, Scenario, SessionOutcome, Shape, StopReason, Vector3,
 };
 use columns::xyz;
 
@@ -73,6 +73,7 @@ fn push_vector(into: &mut [Vec<f64>; DIMENSIONS], value: &Vector3) {
 pub struct SessionRows {
     session: Vec<u32>,
     agent: Vec<&'static str>,
+    kind: Vec<&'static str>,
     status: Vec<&'static str>,
     trials_to_learn: Vec<Option<u32>>,
     trials_run: Vec<u32>,
@@ -86,9 +87,9 @@ pub struct SessionRows {
 }
 
 impl SessionRows {
-    /// Appends both agents of one session. Final figures are null for a
-    /// diverged session; trials-to-learn is null unless converged.
-    pub fn push(&mut self, session: u32, outcome: &SessionOutcome) {
+    /// Appends both agents of one session of `scenario`. Final figures are
+    /// null for a diverged session; trials-to-learn is null unless converged.
+    pub fn push(&mut self, session: u32, scenario: &Scenario, outcome: &SessionOutcome) {
         let control = outcome.control();
         let last = outcome.final_trial();
         let divergence = match outcome.stop {
@@ -99,6 +100,11 @@ impl SessionRows {
             let status = outcome.status(j);
             self.session.push(session);
             self.agent.push(name);
+            self.kind.push(match scenario.agents[j].kind {
+                AgentKind::Dmp => "dmp",
+                AgentKind::Rigid => "rigid",
+                AgentKind::Replay { .. } => "replay",
+            });
             self.status.push(status.as_str());
             self.trials_to_learn.push(match status {
                 crate::sim::AgentStatus::Converged => outcome.trials_to_learn[j].map(|t| t as u32),
@@ -137,6 +143,7 @@ impl SessionRows {
         let mut columns = vec![
             Column::new(columns::SESSION.into(), &self.session),
             Column::new(columns::AGENT.into(), &self.agent),
+            Column::new(columns::KIND.into(), &self.kind),
             Column::new(columns::STATUS.into(), &self.status),
             Column::new(columns::TRIALS_TO_LEARN.into(), &self.trials_to_learn),
             Column::new(columns::TRIALS_RUN.into(), &self.trials_run),
