@@ -6,7 +6,7 @@
 # daemons it started and contacts no address outside this machine.
 set -euo pipefail
 root=$(cd "$(dirname "$0")/../.." && pwd)
-bin="$root/target/debug/idmp"
+bin="${CARGO_TARGET_DIR:-$root/target}/debug/idmp"
 [ -x "$bin" ] || (cd "$root" && cargo build --quiet)
 started=$(date +%s)
 
