@@ -25,6 +25,30 @@ fn repo(path: &str) -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join(path)
 }
 
+/// Runs `idmp run manifest --out out` (it must succeed) and returns the
+/// omega column of the folder's weights.parquet.
+fn run_and_read_omega(manifest: &Path, out: &Path) -> Vec<f64> {
+    let output = idmp(&[
+        "run",
+        manifest.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(
+        output.status.success(),
+        "{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    let weights = read_parquet(&out.join("weights.parquet")).unwrap();
+    weights
+        .column("omega")
+        .unwrap()
+        .f64()
+        .unwrap()
+        .into_no_null_iter()
+        .collect()
+}
+
 /// The shipped demonstration `experiments/demos/reach.csv`, as its README
 /// gives it: τ = min(n/800, 1), n = 0..999 (5 ms rows);
 /// x = 200·(10τ³ − 15τ⁴ + 6τ⁵), y = 25 + 4·sin(2πτ), z = 12·sin²(πτ).
@@ -324,25 +348,7 @@ fn a_manifest_with_a_demonstration_runs_end_to_end() {
     assert_eq!(experiment.scenario.agents[0].start, [0.0, 25.0, 0.0]);
     assert_eq!(experiment.scenario.agents[0].weights, fit.weights());
     let out = dir.path().join("run");
-    let output = idmp(&[
-        "run",
-        manifest.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-    ]);
-    assert!(
-        output.status.success(),
-        "{}",
-        String::from_utf8_lossy(&output.stderr)
-    );
-    let weights = read_parquet(&out.join("weights.parquet")).unwrap();
-    let omega: Vec<f64> = weights
-        .column("omega")
-        .unwrap()
-        .f64()
-        .unwrap()
-        .into_no_null_iter()
-        .collect();
+    let omega = run_and_read_omega(&manifest, &out);
     let expected: Vec<f64> = fit
         .coordinates
         .iter()
@@ -386,25 +392,7 @@ fn a_manifest_with_a_demonstration_runs_end_to_end() {
     assert!(!out.join("sessions.parquet").exists());
     let manifest = demo_manifest(dir.path(), p, sweep);
     let out = dir.path().join("sweep");
-    let output = idmp(&[
-        "run",
-        manifest.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-    ]);
-    assert!(
-        output.status.success(),
-        "{}",
-        String::from_utf8_lossy(&output.stderr)
-    );
-    let weights = read_parquet(&out.join("weights.parquet")).unwrap();
-    let omega: Vec<f64> = weights
-        .column("omega")
-        .unwrap()
-        .f64()
-        .unwrap()
-        .into_no_null_iter()
-        .collect();
+    let omega = run_and_read_omega(&manifest, &out);
     assert_eq!(omega, expected);
 }
 
