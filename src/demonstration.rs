@@ -199,7 +199,7 @@ fn read_parquet_columns(path: &Path) -> Result<Columns, DemonstrationError> {
         line,
         reason,
     };
-    let frame: DataFrame = crate::tables::read_parquet(path)
+    let frame: DataFrame = crate::tables::read_user_parquet(path)
         .map_err(|e| error(None, format!("cannot read the parquet file: {e}")))?;
     let columns: Vec<String> = frame
         .get_column_names()

@@ -7,6 +7,7 @@
 //! - [`bench`]: the measurements behind `idmp bench`;
 //! - [`stability`]: Appendix A closed forms and their numerical check;
 //! - [`demonstration`]: recorded paths (CSV, parquet) read and resampled;
+//! - [`folder`]: a run folder's lock, atomic writes, checksums, own files;
 //! - [`manifest`]: JSON manifests validated into experiments;
 //! - [`jitter`]: seeded per-trial start and goal shifts (outside the core);
 //! - [`runner`]: the one entry point for running sessions (lanes, threads);
@@ -36,6 +37,7 @@
 
 pub mod bench;
 pub mod demonstration;
+pub mod folder;
 pub mod jitter;
 pub mod manifest;
 pub mod plots;

@@ -3,6 +3,7 @@
 
 use std::path::{Path, PathBuf};
 
+use crate::folder::{Checksum, FolderLock, Inventory, remove_own_files, write_bytes_atomic};
 use crate::jitter::ShiftGenerator;
 use crate::manifest::Experiment;
 use crate::plots::{PlotError, plot_run};
@@ -21,7 +22,7 @@ pub enum RunError {
     )]
     Exists(PathBuf),
     /// A file or folder could not be written.
-    #[error("{path}: {source}")]
+    #[error("{path}: {source}; {}", crate::folder::advice(.source))]
     Io {
         /// The path concerned.
         path: PathBuf,
@@ -46,7 +47,7 @@ pub enum RunError {
     )]
     Commit {
         /// The write error.
-        source: TableError,
+        source: Box<RunError>,
         /// Chunks committed.
         committed: u64,
         /// Chunks in the plan.
@@ -65,6 +66,19 @@ pub enum RunError {
     /// A run folder does not fit the request.
     #[error("{0}")]
     Folder(String),
+    /// The folder is locked by another process, or its lock failed.
+    #[error(transparent)]
+    Lock(#[from] crate::folder::LockError),
+    /// The folder holds files idmp did not write.
+    #[error(
+        "{dir} holds files idmp did not write ({entries}); choose a new or empty --out, or pass --force to write beside them (idmp then removes only its own files)"
+    )]
+    Foreign {
+        /// The folder.
+        dir: PathBuf,
+        /// The foreign entries, described.
+        entries: String,
+    },
 }
 
 /// Where a run came from: written to `run.json` and to every parquet file's
@@ -165,12 +179,134 @@ fn io_error(path: &Path) -> impl FnOnce(std::io::Error) -> RunError + '_ {
     }
 }
 
-/// Prepares `out_dir`: refuses a folder that already holds a run unless `force`.
-pub fn prepare_out_dir(out_dir: &Path, force: bool) -> Result<(), RunError> {
-    if out_dir.join("sessions.parquet").exists() && !force {
+/// Refuses `out_dir` if it holds anything idmp did not write, unless
+/// `force` (then those entries are left alone); returns its inventory.
+pub fn check_foreign(out_dir: &Path, force: bool) -> Result<Inventory, RunError> {
+    let inventory = Inventory::scan(out_dir).map_err(io_error(out_dir))?;
+    if !inventory.foreign.is_empty() && !force {
+        return Err(RunError::Foreign {
+            dir: out_dir.to_path_buf(),
+            entries: inventory.describe_foreign(),
+        });
+    }
+    Ok(inventory)
+}
+
+/// Locks `out_dir` for a run folder that is written in one go (a single
+/// run, a merge): refuses foreign files and earlier results unless
+/// `force`, which removes the tool's own files only.
+pub fn prepare_out_dir(out_dir: &Path, force: bool) -> Result<FolderLock, RunError> {
+    let lock = FolderLock::acquire(out_dir)?;
+    let inventory = check_foreign(out_dir, force)?;
+    if inventory.has_results() && !force {
         return Err(RunError::Exists(out_dir.to_path_buf()));
     }
-    std::fs::create_dir_all(out_dir).map_err(io_error(out_dir))
+    remove_own_files(out_dir, &inventory).map_err(io_error(out_dir))?;
+    Ok(lock)
+}
+
+/// Why a run folder is not complete.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Incomplete {
+    /// True when `run.json` records outputs (the folder was complete once).
+    pub recorded: bool,
+    /// What is missing or differs.
+    pub reason: String,
+}
+
+/// Checks that `dir` is a complete run folder: its `run.json` records the
+/// outputs and each still matches its length and BLAKE3 hash. Returns the
+/// files.
+pub fn verify_outputs(dir: &Path) -> Result<Vec<PathBuf>, Incomplete> {
+    let not = |recorded, reason: String| Incomplete { recorded, reason };
+    let path = dir.join("run.json");
+    let bytes = crate::folder::read_bytes(&path).map_err(|e| {
+        not(
+            false,
+            if e.kind() == std::io::ErrorKind::NotFound {
+                if dir.exists() {
+                    format!(
+                        "{} is missing: not a run folder, or one that never finished",
+                        path.display()
+                    )
+                } else {
+                    format!("{} does not exist", dir.display())
+                }
+            } else {
+                format!("{}: {e}", path.display())
+            },
+        )
+    })?;
+    let info: serde_json::Value = serde_json::from_slice(&bytes)
+        .map_err(|e| not(false, format!("{}: unreadable ({e})", path.display())))?;
+    let Some(outputs) = info.get("outputs").and_then(|o| o.as_object()) else {
+        return Err(not(
+            false,
+            format!(
+                "{} records no outputs: the run did not finish (resume it with --resume), or was written by idmp before 0.1.0's storage checks",
+                path.display()
+            ),
+        ));
+    };
+    let mut files = Vec::new();
+    for (name, wanted) in outputs {
+        let wanted: Checksum = serde_json::from_value(wanted.clone())
+            .map_err(|e| not(true, format!("{}: outputs.{name}: {e}", path.display())))?;
+        let file = dir.join(name);
+        match Checksum::of_file(&file) {
+            Ok(found) if found == wanted => files.push(file),
+            Ok(found) => {
+                return Err(not(
+                    true,
+                    format!(
+                        "{} differs from what run.json records ({} bytes, recorded {}{})",
+                        file.display(),
+                        found.bytes,
+                        wanted.bytes,
+                        if found.bytes == wanted.bytes {
+                            ", hash differs"
+                        } else {
+                            ""
+                        }
+                    ),
+                ));
+            }
+            Err(e) => return Err(not(true, format!("{}: {e}", file.display()))),
+        }
+    }
+    Ok(files)
+}
+
+/// Records `dir` complete: `run.json` with the length and hash of each of
+/// `files` (run.json itself aside), written last.
+pub fn finish_folder(
+    dir: &Path,
+    files: &[PathBuf],
+    manifest_file: &Path,
+    manifest_text: &str,
+    name: &str,
+    provenance: &Provenance,
+) -> Result<PathBuf, RunError> {
+    let mut outputs = std::collections::BTreeMap::new();
+    for file in files {
+        let Some(file_name) = file.file_name().map(|n| n.to_string_lossy().into_owned()) else {
+            continue;
+        };
+        if file_name == "run.json" {
+            continue;
+        }
+        let checksum = Checksum::of_file(file).map_err(io_error(file))?;
+        outputs.insert(file_name, checksum);
+    }
+    let written = write_run_files(
+        dir,
+        manifest_file,
+        manifest_text,
+        name,
+        provenance,
+        Some(&outputs),
+    )?;
+    Ok(written[1].clone())
 }
 
 /// Runs session 0 of `experiment` (jitter stream 0), recording traces if asked.
@@ -199,7 +335,7 @@ pub fn run_experiment(
     out_dir: &Path,
     force: bool,
 ) -> Result<RunSummary, RunError> {
-    prepare_out_dir(out_dir, force)?;
+    let _lock = prepare_out_dir(out_dir, force)?;
     let provenance = Provenance::new(manifest_text);
     let metadata = provenance.key_values();
     let (outcome, traces) = simulate(experiment);
@@ -249,8 +385,17 @@ pub fn run_experiment(
         manifest_text,
         &experiment.name,
         &provenance,
+        None,
     )?);
     files.extend(plot_run(out_dir, &experiment.name)?);
+    finish_folder(
+        out_dir,
+        &files,
+        manifest_file,
+        manifest_text,
+        &experiment.name,
+        &provenance,
+    )?;
     Ok(RunSummary {
         outcome,
         out_dir: out_dir.to_path_buf(),
@@ -267,19 +412,42 @@ pub fn fit_rows(experiment: &Experiment) -> Vec<(&str, &crate::sim::fit::Fit)> {
         .collect()
 }
 
+/// Updates the checksums `run.json` records for `files` (rewritten in
+/// place, e.g. by `idmp plot`).
+pub fn refresh_outputs(dir: &Path, files: &[PathBuf]) -> Result<(), RunError> {
+    let path = dir.join("run.json");
+    let bytes = crate::folder::read_bytes(&path).map_err(io_error(&path))?;
+    let mut info: serde_json::Value = serde_json::from_slice(&bytes)
+        .map_err(|e| RunError::Folder(format!("{}: unreadable ({e})", path.display())))?;
+    for file in files {
+        let Some(name) = file.file_name().map(|n| n.to_string_lossy().into_owned()) else {
+            continue;
+        };
+        let checksum = Checksum::of_file(file).map_err(io_error(file))?;
+        info["outputs"][name] = serde_json::to_value(checksum).unwrap_or_default();
+    }
+    let text = serde_json::to_string_pretty(&info).unwrap_or_default() + "\n";
+    write_bytes_atomic(&path, text.as_bytes()).map_err(io_error(&path))?;
+    Ok(())
+}
+
 /// Writes `manifest.json` (the manifest as given) and `run.json` (crate
-/// version, git commit, time, manifest file and hash, name).
+/// version, git commit, time, manifest file and hash, name, and — once the
+/// folder is complete — `outputs`: each file's length and BLAKE3 hash),
+/// each atomically. Returns the two files.
 pub fn write_run_files(
     out_dir: &Path,
     manifest_file: &Path,
     manifest_text: &str,
     name: &str,
     provenance: &Provenance,
+    outputs: Option<&std::collections::BTreeMap<String, Checksum>>,
 ) -> Result<Vec<PathBuf>, RunError> {
     let manifest_copy = out_dir.join("manifest.json");
-    std::fs::write(&manifest_copy, manifest_text).map_err(io_error(&manifest_copy))?;
+    write_bytes_atomic(&manifest_copy, manifest_text.as_bytes())
+        .map_err(io_error(&manifest_copy))?;
     let run_json = out_dir.join("run.json");
-    let info = serde_json::json!({
+    let mut info = serde_json::json!({
         "crate_version": provenance.crate_version,
         "git_commit": provenance.git_commit,
         "created_utc": provenance.created_utc,
@@ -287,10 +455,10 @@ pub fn write_run_files(
         "manifest_hash": provenance.manifest_hash,
         "name": name,
     });
-    std::fs::write(
-        &run_json,
-        serde_json::to_string_pretty(&info).unwrap_or_default() + "\n",
-    )
-    .map_err(io_error(&run_json))?;
+    if let Some(outputs) = outputs {
+        info["outputs"] = serde_json::to_value(outputs).unwrap_or_default();
+    }
+    let text = serde_json::to_string_pretty(&info).unwrap_or_default() + "\n";
+    write_bytes_atomic(&run_json, text.as_bytes()).map_err(io_error(&run_json))?;
     Ok(vec![manifest_copy, run_json])
 }

@@ -159,13 +159,16 @@ fn a_write_failure_keeps_committed_chunks_and_is_resumable() {
     let m = manifest.to_str().unwrap();
     let out = dir.path().join("failing");
     let o = out.to_str().unwrap();
-    // A folder where chunk 3's temporary file must go: creating it fails, even for root.
-    std::fs::create_dir_all(out.join("parts/.tmp-trials-00000003.parquet")).unwrap();
-    let failed = run(&["run", m, "--out", o, "--chunk-size", "20"]);
+    // Creating chunk 3's trials part fails (an injected permission error).
+    let failed = idmp()
+        .args(["run", m, "--out", o, "--chunk-size", "20"])
+        .env("IDMP_FAULT", "eacces:trials-00000003.parquet")
+        .output()
+        .unwrap();
     assert_eq!(failed.status.code(), Some(3), "run failure exit code");
     let stderr = String::from_utf8_lossy(&failed.stderr);
     assert!(
-        stderr.contains(".tmp-trials-00000003.parquet") && stderr.contains("--resume"),
+        stderr.contains("trials-00000003.parquet") && stderr.contains("--resume"),
         "{stderr}"
     );
     let committed = idmp::sweep::committed_chunks(&out);
@@ -174,7 +177,6 @@ fn a_write_failure_keeps_committed_chunks_and_is_resumable() {
         vec![0, 1, 2],
         "chunks before the failure are intact"
     );
-    std::fs::remove_dir(out.join("parts/.tmp-trials-00000003.parquet")).unwrap();
     let resumed = run(&["run", m, "--out", o, "--resume"]);
     assert!(
         resumed.status.success(),

@@ -9,7 +9,7 @@ use clap::{Parser, Subcommand};
 
 use idmp::manifest::{Experiment, experiment_from_text, parse_json, read_text};
 use idmp::stability::StabilityInput;
-use idmp::sweep::{Plan, Shard, SweepOptions, load_plan, plan_from_text};
+use idmp::sweep::{Plan, Shard, SweepOptions, load_plan, plan_unvalidated};
 
 use super::{BadFlag, Task};
 
@@ -46,9 +46,10 @@ pub enum Command {
         /// JOB_COMPLETION_INDEX/IDMP_SHARD_COUNT when not given.
         #[arg(long, value_name = "I/N")]
         shard: Option<String>,
-        /// Sessions per committed chunk (the unit of resume and sharding).
-        #[arg(long, default_value_t = 1024)]
-        chunk_size: usize,
+        /// Sessions per committed chunk (the unit of resume and sharding;
+        /// default 1024, or on --resume the folder's own).
+        #[arg(long)]
+        chunk_size: Option<usize>,
     },
     /// Merge shard folders of one sweep into the tables and plots of an unsharded run.
     Merge {
@@ -160,7 +161,7 @@ pub fn read_manifest(path: &Path) -> Result<(ManifestFile, Manifest)> {
     let text = read_text(path)?;
     let value: serde_json::Value = parse_json(path, &text)?;
     let manifest = if value.get("sweep").is_some() {
-        Manifest::Sweep(Box::new(plan_from_text(path, &text)?))
+        Manifest::Sweep(Box::new(plan_unvalidated(path, &text)?))
     } else {
         Manifest::Experiment(Box::new(experiment_from_text(path, &text)?))
     };
@@ -215,7 +216,11 @@ impl Cli {
                             threads,
                             force,
                             resume,
-                            block_size: at_least_one("--chunk-size", chunk_size, "")?,
+                            block_size: chunk_size
+                                .map(|c| at_least_one("--chunk-size", c, ""))
+                                .transpose()?
+                                .unwrap_or(SweepOptions::default().block_size),
+                            folder_chunk_size: chunk_size.is_none(),
                             shard,
                             ..SweepOptions::default()
                         };

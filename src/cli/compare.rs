@@ -1,29 +1,103 @@
-//! `idmp compare`: are two run folders' tables identical?
+//! `idmp compare`: are two complete run folders' tables identical?
 
 use std::path::Path;
 
 use anyhow::Result;
+use polars::prelude::*;
 
-use super::Different;
+use super::{BadFlag, Different};
 
-/// Compares the tables of run folders `a` and `b`.
-pub fn run(a: &Path, b: &Path) -> Result<()> {
-    let mut differences = Vec::new();
-    for table in ["sessions.parquet", "trials.parquet", "summary.parquet"] {
-        let (pa, pb) = (a.join(table), b.join(table));
-        if !pa.exists() && !pb.exists() {
+/// Refuses `dir` unless it is a complete run folder whose outputs match
+/// their checksums in `run.json`.
+fn complete(dir: &Path) -> Result<Vec<String>> {
+    if !dir.is_dir() {
+        return Err(BadFlag(format!(
+            "{} is not a folder; give two run folders (the --out of `idmp run` or `idmp merge`)",
+            dir.display()
+        ))
+        .into());
+    }
+    if let Ok(Some(plan)) = idmp::sweep::read_folder_plan(dir)
+        && let Some(shard) = plan.shard
+    {
+        return Err(BadFlag(format!(
+            "{} holds shard {}/{} of a sweep, not a complete run; merge the shards first (idmp merge --out DIR SHARD_DIR...) and compare the merged folder",
+            dir.display(),
+            shard.index,
+            shard.count
+        ))
+        .into());
+    }
+    let files = idmp::run::verify_outputs(dir).map_err(|e| {
+        BadFlag(format!(
+            "{} is not a complete, verified run folder: {}",
+            dir.display(),
+            e.reason
+        ))
+    })?;
+    Ok(files
+        .iter()
+        .filter_map(|f| f.file_name().map(|n| n.to_string_lossy().into_owned()))
+        .filter(|n| n.ends_with(".parquet"))
+        .collect())
+}
+
+/// Where `a` and `b` first differ: a column, then a row.
+fn first_difference(a: &DataFrame, b: &DataFrame) -> Option<String> {
+    if a.height() != b.height() {
+        return Some(format!("{} rows vs {} rows", a.height(), b.height()));
+    }
+    for column in a.columns() {
+        let name = column.name();
+        let Ok(other) = b.column(name) else {
+            return Some(format!("column `{name}` is only in the first"));
+        };
+        if column.equals_missing(other) {
             continue;
         }
-        let fa = idmp::tables::read_parquet(&pa)?;
-        let fb = idmp::tables::read_parquet(&pb)?;
-        if fa.equals_missing(&fb) {
-            println!("{table}: identical ({} rows)", fa.height());
-        } else {
+        let row = (0..a.height()).find(|&r| {
+            column.get(r).ok().map(|v| v.into_static())
+                != other.get(r).ok().map(|v| v.into_static())
+        });
+        return Some(match row {
+            Some(r) => format!(
+                "column `{name}` first differs at row {r}: {} vs {}",
+                column.get(r).map(|v| v.to_string()).unwrap_or_default(),
+                other.get(r).map(|v| v.to_string()).unwrap_or_default()
+            ),
+            None => format!(
+                "column `{name}` differs (types {} vs {})",
+                column.dtype(),
+                other.dtype()
+            ),
+        });
+    }
+    b.columns()
+        .iter()
+        .find(|c| a.column(c.name()).is_err())
+        .map(|c| format!("column `{}` is only in the second", c.name()))
+}
+
+/// Compares the tables of complete run folders `a` and `b`.
+pub fn run(a: &Path, b: &Path) -> Result<()> {
+    let (tables_a, tables_b) = (complete(a)?, complete(b)?);
+    let mut differences = Vec::new();
+    let mut tables: Vec<&String> = tables_a.iter().chain(&tables_b).collect();
+    tables.sort();
+    tables.dedup();
+    for table in tables {
+        if !tables_a.contains(table) || !tables_b.contains(table) {
             differences.push(format!(
-                "{table}: {} rows vs {} rows, values differ",
-                fa.height(),
-                fb.height()
+                "{table} is only in {}",
+                if tables_a.contains(table) { a } else { b }.display()
             ));
+            continue;
+        }
+        let fa = idmp::tables::read_parquet(&a.join(table))?;
+        let fb = idmp::tables::read_parquet(&b.join(table))?;
+        match first_difference(&fa, &fb) {
+            None => println!("{table}: identical ({} rows)", fa.height()),
+            Some(what) => differences.push(format!("{table}: {what}")),
         }
     }
     if differences.is_empty() {

@@ -160,7 +160,11 @@ pub struct Different(pub String);
 
 /// The process exit code for `error`.
 pub fn exit_code(error: &anyhow::Error) -> u8 {
+    use idmp::folder::LockError;
     use idmp::run::RunError;
+    if idmp::sweep::INTERRUPTED.load(std::sync::atomic::Ordering::SeqCst) {
+        return EXIT_INTERRUPTED;
+    }
     if error.downcast_ref::<Different>().is_some() {
         return EXIT_DIFFERENT;
     }
@@ -176,7 +180,13 @@ pub fn exit_code(error: &anyhow::Error) -> u8 {
     }
     match error.downcast_ref::<RunError>() {
         Some(RunError::Interrupted { .. }) => EXIT_INTERRUPTED,
-        Some(RunError::Manifest(_) | RunError::Exists(_) | RunError::Folder(_)) => EXIT_BAD_INPUT,
+        Some(
+            RunError::Manifest(_)
+            | RunError::Exists(_)
+            | RunError::Folder(_)
+            | RunError::Foreign { .. }
+            | RunError::Lock(LockError::Busy { .. }),
+        ) => EXIT_BAD_INPUT,
         Some(_) => EXIT_RUN_FAILED,
         None => EXIT_RUN_FAILED,
     }
@@ -190,7 +200,7 @@ pub fn install_interrupt_handler() {
             std::process::exit(i32::from(EXIT_INTERRUPTED));
         }
         eprintln!(
-            "\n[idmp] interrupted: committing finished chunks (press Ctrl-C again to quit at once)"
+            "\n[idmp] interrupted: stopping after what is in flight (press Ctrl-C again to quit at once)"
         );
     });
 }

@@ -4,13 +4,29 @@ use std::path::Path;
 
 use anyhow::Result;
 
-/// Redraws every plot of `run_dir`.
+use super::BadFlag;
+
+/// Redraws every plot of `run_dir` (locked while it does), and updates the
+/// checksums `run.json` records for them if the folder was complete.
 pub fn run(run_dir: &Path) -> Result<()> {
+    if !run_dir.is_dir() {
+        return Err(BadFlag(format!(
+            "{} is not a folder; give a run folder (the --out of `idmp run`)",
+            run_dir.display()
+        ))
+        .into());
+    }
+    let _lock = idmp::folder::FolderLock::acquire(run_dir).map_err(idmp::run::RunError::from)?;
+    let was_complete = idmp::run::verify_outputs(run_dir).is_ok();
     let title = run_dir
         .file_name()
         .map(|n| n.to_string_lossy().into_owned())
         .unwrap_or_default();
-    for file in idmp::plots::plot_run(run_dir, &title)? {
+    let files = idmp::plots::plot_run(run_dir, &title)?;
+    if was_complete {
+        idmp::run::refresh_outputs(run_dir, &files)?;
+    }
+    for file in &files {
         println!("wrote {}", file.display());
     }
     Ok(())

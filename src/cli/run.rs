@@ -66,6 +66,13 @@ pub fn sweep(
             error.context(hint)
         }
     })?;
+    if result.already_complete {
+        println!(
+            "{} is complete: every output matches its checksum in run.json; nothing to do",
+            result.out_dir.display()
+        );
+        return Ok(());
+    }
     if !result.complete {
         println!(
             "shard done: {} sessions computed here; all chunks of this shard are committed in {}; merge the shards with: idmp merge --out DIR SHARD_DIR...",

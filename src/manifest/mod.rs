@@ -37,6 +37,8 @@ pub const MAX_TRACE_ROWS: u64 = 40_000_000;
 pub const MAX_LEARNING_TRIALS: usize = 100_000;
 /// Largest number of kernels accepted.
 pub const MAX_KERNELS: usize = 1_000;
+/// Largest start or goal shift half width (jitter, session shift), cm.
+pub const MAX_SHIFT_CM: f64 = 1e6;
 
 /// Global constants as written in a manifest; absent fields take the
 /// paper's values, and an absent β is α/4 (critical damping, Sec. 4.1).
@@ -511,6 +513,18 @@ impl Checker<'_> {
             Ok(value)
         } else {
             Err(self.error(field, format!("must be a finite number >= 0, got {value}")))
+        }
+    }
+
+    /// A shift half width in cm: finite, >= 0 and at most [`MAX_SHIFT_CM`].
+    pub(crate) fn shift(&self, field: &str, value: f64) -> Result<f64, ManifestError> {
+        if value.is_finite() && (0.0..=MAX_SHIFT_CM).contains(&value) {
+            Ok(value)
+        } else {
+            Err(self.error(
+                field,
+                format!("must be a number of cm between 0 and {MAX_SHIFT_CM:e}, got {value}"),
+            ))
         }
     }
 
@@ -1066,8 +1080,8 @@ pub(crate) fn resolve_obstacles(
 impl RawJitter {
     pub(crate) fn validate(&self, check: &Checker<'_>) -> Result<Jitter, ManifestError> {
         Ok(Jitter {
-            start: check.non_negative("jitter.start", self.start)?,
-            goal: check.non_negative("jitter.goal", self.goal)?,
+            start: check.shift("jitter.start", self.start)?,
+            goal: check.shift("jitter.goal", self.goal)?,
             per_agent: self.per_agent,
             seed: self.seed,
         })

@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 
 use plotters::prelude::*;
 
-use super::{COORDINATE_COLOURS, Line, PlotError, canvas, draw_error, line_panel};
+use super::{COORDINATE_COLOURS, Line, PlotError, blank, canvas, draw_error, line_panel, save_png};
 use crate::sim::{COORDINATE_NAMES, Vector3};
 use crate::tables::SAMPLE_SECONDS;
 
@@ -18,7 +18,9 @@ pub fn plot_fit(
     demo: &[Vector3],
     lone: &[Vector3],
 ) -> Result<PathBuf, PlotError> {
-    let root = canvas(path, (1200, 1100), title)?;
+    let size = (1200, 1100);
+    let mut pixels = blank(size);
+    let root = canvas(&mut pixels, path, size, title)?;
     let panels = root.split_evenly((COORDINATE_NAMES.len(), 1));
     let series = |rows: &[Vector3], i: usize| -> Vec<(f64, f64)> {
         rows.iter()
@@ -60,5 +62,6 @@ pub fn plot_fit(
         .map_err(|e| draw_error(path)(e.to_string()))?;
     drop(panels);
     drop(root);
+    save_png(path, &pixels, size)?;
     Ok(path.to_path_buf())
 }

@@ -5,7 +5,8 @@ use std::path::{Path, PathBuf};
 use plotters::prelude::*;
 
 use super::{
-    AGENT_COLOURS, COORDINATE_COLOURS, Line, PlotError, Table, canvas, draw_error, line_panel,
+    AGENT_COLOURS, COORDINATE_COLOURS, Line, PlotError, Table, blank, canvas, draw_error,
+    line_panel, save_png,
 };
 use crate::sim::COORDINATE_NAMES;
 use crate::tables::columns;
@@ -24,7 +25,9 @@ pub fn plot_learning(run_dir: &Path, title: &str) -> Result<PathBuf, PlotError> 
     let touch = table.floats(columns::TOUCH_SAMPLES)?;
     let rho = table.float_columns(columns::xyz(columns::RHO))?;
     let path = run_dir.join("learning.png");
-    let root = canvas(&path, (1500, 500), title)?;
+    let size = (1500, 500);
+    let mut pixels = blank(size);
+    let root = canvas(&mut pixels, &path, size, title)?;
     let panels = root.split_evenly((1, 3));
     let mut force_lines = Vec::new();
     let mut rho_lines = Vec::new();
@@ -103,5 +106,6 @@ pub fn plot_learning(run_dir: &Path, title: &str) -> Result<PathBuf, PlotError> 
         .map_err(|e| draw_error(&path)(e.to_string()))?;
     drop(panels);
     drop(root);
+    save_png(&path, &pixels, size)?;
     Ok(path)
 }

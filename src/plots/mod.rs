@@ -262,14 +262,36 @@ fn line_panel(
     Ok(())
 }
 
+/// White-to-be RGB pixels for a plot of `size`.
+fn blank(size: (u32, u32)) -> Vec<u8> {
+    vec![0; size.0 as usize * size.1 as usize * 3]
+}
+
+/// Writes RGB `pixels` of `size` to `path` as a PNG, atomically.
+fn save_png(path: &Path, pixels: &[u8], size: (u32, u32)) -> Result<(), PlotError> {
+    use image::ImageEncoder;
+    crate::folder::write_atomic(path, |writer| {
+        image::codecs::png::PngEncoder::new(writer)
+            .write_image(pixels, size.0, size.1, image::ColorType::Rgb8)
+            .map_err(|e| match e {
+                image::ImageError::IoError(io) => io,
+                other => std::io::Error::other(other.to_string()),
+            })
+    })
+    .map(|_| ())
+    .map_err(|e| draw_error(path)(format!("{e}; {}", crate::folder::advice(&e))))
+}
+
+/// The drawing area of a plot into `pixels` (saved by [`save_png`]).
 fn canvas<'a>(
-    path: &'a Path,
+    pixels: &'a mut [u8],
+    path: &Path,
     size: (u32, u32),
     title: &str,
 ) -> Result<DrawingArea<BitMapBackend<'a>, Shift>, PlotError> {
     register_font()?;
     let err = draw_error(path);
-    let root = BitMapBackend::new(path, size).into_drawing_area();
+    let root = BitMapBackend::with_buffer(pixels, size).into_drawing_area();
     root.fill(&WHITE).map_err(|e| err(e.to_string()))?;
     root.titled(title, (FAMILY, 24))
         .map_err(|e| err(e.to_string()))

@@ -4,7 +4,9 @@ use std::path::{Path, PathBuf};
 
 use plotters::prelude::*;
 
-use super::{COORDINATE_COLOURS, Line, PlotError, Table, canvas, draw_error, line_panel};
+use super::{
+    COORDINATE_COLOURS, Line, PlotError, Table, blank, canvas, draw_error, line_panel, save_png,
+};
 use crate::sim::COORDINATE_NAMES;
 use crate::tables::{SAMPLE_SECONDS, columns};
 
@@ -31,7 +33,9 @@ pub fn plot_signals(run_dir: &Path, title: &str) -> Result<PathBuf, PlotError> {
         (columns::RHO, "Interaction weight ρ (Eq. 18)", "ρ"),
     ];
     let path = run_dir.join("signals.png");
-    let root = canvas(&path, (1600, 1300), title)?;
+    let size = (1600, 1300);
+    let mut pixels = blank(size);
+    let root = canvas(&mut pixels, &path, size, title)?;
     let panels = root.split_evenly((signals.len(), 2));
     for (row, (column, caption, unit)) in signals.iter().enumerate() {
         let values = table.float_columns(columns::xyz(column))?;
@@ -69,5 +73,6 @@ pub fn plot_signals(run_dir: &Path, title: &str) -> Result<PathBuf, PlotError> {
         .map_err(|e| draw_error(&path)(e.to_string()))?;
     drop(panels);
     drop(root);
+    save_png(&path, &pixels, size)?;
     Ok(path)
 }

@@ -7,8 +7,8 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 
 use super::{
-    AGENT_COLOURS, FAMILY, Line, PlotError, Table, canvas, draw_error, lighter, line_panel,
-    padded_range, tick,
+    AGENT_COLOURS, FAMILY, Line, PlotError, Table, blank, canvas, draw_error, lighter, line_panel,
+    padded_range, save_png, tick,
 };
 use crate::tables::columns;
 
@@ -127,7 +127,9 @@ pub fn plot_sweep(run_dir: &Path, title: &str) -> Result<Vec<PathBuf>, PlotError
         .unwrap_or_else(|| "(no grid axis)".into());
     let path = run_dir.join("summary.png");
     let written = path.clone();
-    let root = canvas(&path, (1500, 1000), title)?;
+    let size = (1500, 1000);
+    let mut pixels = blank(size);
+    let root = canvas(&mut pixels, &path, size, title)?;
     let (top, bottom) = root.split_vertically(560);
     let lower = bottom.split_evenly((1, 2));
     draw_trials_panel(&top, &path, &series, &x_name, log_x)?;
@@ -180,6 +182,8 @@ pub fn plot_sweep(run_dir: &Path, title: &str) -> Result<Vec<PathBuf>, PlotError
     )?;
     root.present()
         .map_err(|e| draw_error(&path)(e.to_string()))?;
+    drop((top, bottom, lower, root));
+    save_png(&path, &pixels, size)?;
     Ok(vec![written])
 }
 

@@ -4,7 +4,9 @@ use std::path::{Path, PathBuf};
 
 use plotters::prelude::*;
 
-use super::{AGENT_COLOURS, Line, PlotError, Table, canvas, draw_error, lighter, line_panel};
+use super::{
+    AGENT_COLOURS, Line, PlotError, Table, blank, canvas, draw_error, lighter, line_panel, save_png,
+};
 use crate::sim::COORDINATE_NAMES;
 use crate::tables::columns;
 
@@ -99,7 +101,9 @@ pub fn plot_trajectories(run_dir: &Path, title: &str) -> Result<PathBuf, PlotErr
         vec![(1, COORDINATE_NAMES[1])]
     };
     let path = run_dir.join("trajectories.png");
-    let root = canvas(&path, (1400, 520 * views.len() as u32), title)?;
+    let size = (1400, 520 * views.len() as u32);
+    let mut pixels = blank(size);
+    let root = canvas(&mut pixels, &path, size, title)?;
     let panels = root.split_evenly((views.len(), 1));
     for (panel, (axis, axis_name)) in panels.iter().zip(&views) {
         let mut lines = Vec::new();
@@ -187,5 +191,6 @@ pub fn plot_trajectories(run_dir: &Path, title: &str) -> Result<PathBuf, PlotErr
         .map_err(|e| draw_error(&path)(e.to_string()))?;
     drop(panels);
     drop(root);
+    save_png(&path, &pixels, size)?;
     Ok(path)
 }

@@ -36,6 +36,9 @@ pub struct SweepOptions {
     pub resume: bool,
     /// Sessions per committed chunk (one row group of the final tables).
     pub block_size: usize,
+    /// On resume, take the chunk size of the folder (checked against its
+    /// ledger) instead of `block_size`: the flag was not given.
+    pub folder_chunk_size: bool,
     /// Run only chunks k with k mod count = index.
     pub shard: Option<Shard>,
     /// Show progress on stderr (a bar on a terminal, log lines otherwise).
@@ -52,6 +55,7 @@ impl Default for SweepOptions {
             force: false,
             resume: false,
             block_size: 1024,
+            folder_chunk_size: false,
             shard: None,
             progress: true,
             max_lanes: None,
@@ -80,6 +84,9 @@ pub struct SweepResult {
     pub computed: u64,
     /// False for a shard, whose tables are assembled by `merge`.
     pub complete: bool,
+    /// True when `--resume` found the folder already complete and verified
+    /// every output against `run.json` (nothing was written).
+    pub already_complete: bool,
 }
 
 /// The swept columns of one block: per grid axis, random axis and session
@@ -166,10 +173,10 @@ fn block_frames(
 /// Receives finished chunks' frames and commits them to `store`, in the
 /// order received, until the sender hangs up or a commit fails.
 fn commit_chunks(
-    store: &ChunkStore,
+    store: &mut ChunkStore,
     metadata: &[(String, String)],
     chunks: Receiver<(u64, DataFrame, DataFrame)>,
-) -> Result<(), TableError> {
+) -> Result<(), RunError> {
     for (k, mut sessions, mut trials) in chunks {
         store.commit(k, &mut sessions, &mut trials, metadata)?;
     }
@@ -197,17 +204,9 @@ pub fn run_sweep(
     options: &SweepOptions,
 ) -> Result<SweepResult, RunError> {
     let started = Instant::now();
-    let store = ChunkStore::open(
-        plan,
-        out_dir,
-        options.block_size,
-        options.shard,
-        options.resume,
-        options.force,
-    )?;
-    let folder = store.plan();
-    if folder.shard.is_none() && options.resume && out_dir.join("summary.parquet").exists() {
-        // Already assembled: nothing to recompute.
+    let (store, opened) = ChunkStore::open(plan, out_dir, options)?;
+    let folder = store.plan().clone();
+    if opened.complete {
         return Ok(SweepResult {
             out_dir: out_dir.to_path_buf(),
             sessions: plan.sessions(),
@@ -216,7 +215,14 @@ pub fn run_sweep(
             seconds: started.elapsed().as_secs_f64(),
             computed: 0,
             complete: true,
+            already_complete: true,
         });
+    }
+    if let Some(reason) = &opened.damaged {
+        eprintln!("[idmp] {reason}: rebuilding the run's tables and plots");
+    }
+    for (k, reason) in &opened.recomputing {
+        eprintln!("[idmp] {reason}: chunk {k} is recomputed");
     }
     let metadata = sweep_metadata(plan);
     let pool = rayon::ThreadPoolBuilder::new()
@@ -225,7 +231,7 @@ pub fn run_sweep(
         .map_err(|e| RunError::Threads(e.to_string()))?;
     let committed = store.committed_chunks();
     let todo: Vec<u64> = (0..folder.chunks())
-        .filter(|k| folder.shard.is_none_or(|s| s.owns(*k)) && !committed.contains(k))
+        .filter(|k| folder.owns(*k) && !committed.contains(k))
         .collect();
     let todo_sessions: u64 = todo
         .iter()
@@ -234,13 +240,18 @@ pub fn run_sweep(
     let progress = Progress::new(todo_sessions, options.progress);
     let (sender, receiver) = sync_channel::<(u64, DataFrame, DataFrame)>(2);
     let writer = {
-        let store = store.clone();
+        let mut store = store;
         let metadata = metadata.clone();
-        std::thread::spawn(move || commit_chunks(&store, &metadata, receiver))
+        std::thread::spawn(move || {
+            let written = commit_chunks(&mut store, &metadata, receiver);
+            (store, written)
+        })
     };
     let width = options
         .max_lanes
         .map_or_else(LaneWidth::detect, LaneWidth::at_most);
+    let batch = plan.sessions_per_batch() as u64;
+    let released = std::sync::Arc::new(crate::sim::ForcingTable { values: Vec::new() });
     let mut failure = None;
     let mut computed = 0;
     for &k in &todo {
@@ -249,21 +260,30 @@ pub fn run_sweep(
         }
         let range = folder.range(k);
         let results = pool.install(|| {
-            let specs = range
-                .clone()
-                .map(|i| plan.session(i))
-                .collect::<Result<Vec<_>, _>>()?;
             let runner = Runner {
                 width,
                 threads: pool.current_num_threads(),
             };
-            let outcomes = run_specs(&specs, plan.seed, &runner);
-            for outcome in &outcomes {
-                progress.record(outcome);
+            let mut results = Vec::with_capacity((range.end - range.start) as usize);
+            let mut first = range.start;
+            // Sessions with their own forcing tables (random axes) run in
+            // batches whose tables fit the plan's memory budget.
+            while first < range.end {
+                let last = first.saturating_add(batch).min(range.end);
+                let specs = (first..last)
+                    .map(|i| plan.session(i))
+                    .collect::<Result<Vec<_>, _>>()?;
+                let outcomes = run_specs(&specs, plan.seed, &runner);
+                for outcome in &outcomes {
+                    progress.record(outcome);
+                }
+                results.extend(specs.into_iter().zip(outcomes).map(|(mut spec, outcome)| {
+                    spec.forcing = std::sync::Arc::clone(&released);
+                    (spec, outcome)
+                }));
+                first = last;
             }
-            Ok::<_, crate::manifest::ManifestError>(
-                specs.into_iter().zip(outcomes).collect::<Vec<_>>(),
-            )
+            Ok::<_, crate::manifest::ManifestError>(results)
         });
         let results = match results {
             Ok(r) => r,
@@ -274,7 +294,7 @@ pub fn run_sweep(
         };
         let (sessions, trials) =
             block_frames(plan, &results).map_err(|source| TableError::Polars {
-                path: store.part_path("sessions", k).display().to_string(),
+                path: out_dir.join("parts").display().to_string(),
                 source,
             })?;
         if sender.send((k, sessions, trials)).is_err() {
@@ -283,28 +303,26 @@ pub fn run_sweep(
         computed += results.len() as u64;
     }
     drop(sender);
-    let written = writer
+    let (store, written) = writer
         .join()
         .map_err(|_| RunError::Threads("the parquet writer thread panicked".into()))?;
     progress.finish();
     if let Err(e) = written {
-        return Err(RunError::Commit {
-            source: e,
-            committed: store.committed_chunks().len() as u64,
-            chunks: folder.chunks(),
+        return Err(match e {
+            RunError::Lock(lock) => RunError::Lock(lock),
+            other => RunError::Commit {
+                source: Box::new(other),
+                committed: store.committed_chunks().len() as u64,
+                chunks: folder.chunks(),
+            },
         });
     }
     if let Some(e) = failure {
         return Err(e);
     }
     let done = store.committed_chunks();
-    let mine = (0..folder.chunks())
-        .filter(|k| folder.shard.is_none_or(|s| s.owns(*k)))
-        .count() as u64;
-    let mine_done = done
-        .iter()
-        .filter(|k| folder.shard.is_none_or(|s| s.owns(**k)))
-        .count() as u64;
+    let mine = (0..folder.chunks()).filter(|k| folder.owns(*k)).count() as u64;
+    let mine_done = done.iter().filter(|k| folder.owns(**k)).count() as u64;
     if mine_done < mine {
         let sessions_done: u64 = done
             .iter()
@@ -327,16 +345,28 @@ pub fn run_sweep(
             seconds: started.elapsed().as_secs_f64(),
             computed,
             complete: false,
+            already_complete: false,
         });
     }
-    let (files, summary) = assemble(
+    let (mut files, summary) = assemble(
         plan,
         std::slice::from_ref(&store),
         folder.chunks(),
         out_dir,
         &metadata,
     )?;
-    store.drop_parts();
+    files.push(store.write_final_ledger(out_dir)?);
+    files.push(out_dir.join("plan.json"));
+    let provenance = Provenance::new(&plan.manifest_text);
+    files.push(crate::run::finish_folder(
+        out_dir,
+        &files,
+        &plan.file,
+        &plan.manifest_text,
+        &plan.name,
+        &provenance,
+    )?);
+    store.drop_parts()?;
     Ok(SweepResult {
         out_dir: out_dir.to_path_buf(),
         sessions: plan.sessions(),
@@ -345,6 +375,7 @@ pub fn run_sweep(
         seconds: started.elapsed().as_secs_f64(),
         computed,
         complete: true,
+        already_complete: false,
     })
 }
 
@@ -400,6 +431,7 @@ fn assemble(
         &plan.manifest_text,
         &plan.name,
         &Provenance::new(&plan.manifest_text),
+        None,
     )?);
     files.extend(crate::plots::plot_sweep(out_dir, &plan.name)?);
     Ok((files, frame))
@@ -425,9 +457,17 @@ pub fn merge_shards(
     let hash = crate::run::manifest_hash(&plan.manifest_text);
     let sources = ChunkStore::open_shards(shard_dirs, &hash)?;
     let chunks = sources.last().expect("at least one folder").plan().chunks();
-    crate::run::prepare_out_dir(out_dir, force)?;
+    let _lock = crate::run::prepare_out_dir(out_dir, force)?;
     let metadata = sweep_metadata(&plan);
-    let (files, summary) = assemble(&plan, &sources, chunks, out_dir, &metadata)?;
+    let (mut files, summary) = assemble(&plan, &sources, chunks, out_dir, &metadata)?;
+    files.push(crate::run::finish_folder(
+        out_dir,
+        &files,
+        &manifest_file,
+        &plan.manifest_text,
+        &plan.name,
+        &Provenance::new(&plan.manifest_text),
+    )?);
     Ok(SweepResult {
         out_dir: out_dir.to_path_buf(),
         sessions: plan.sessions(),
@@ -436,5 +476,6 @@ pub fn merge_shards(
         seconds: started.elapsed().as_secs_f64(),
         computed: 0,
         complete: true,
+        already_complete: false,
     })
 }

@@ -29,7 +29,7 @@ pub use execute::{INTERRUPTED, SweepOptions, SweepResult, merge_shards, run_swee
 pub use path::Axis;
 pub use plan::{
     GridAxis, MAX_CELLS, MAX_SESSIONS, MAX_TABLE_BYTES, Plan, SessionSpec, load_plan,
-    plan_from_text,
+    plan_from_text, plan_unvalidated,
 };
 pub use run_specs::{PlannedSessions, ShiftSource, run_specs};
 pub use store::{FolderPlan, Shard, committed_chunks, read_folder_plan};

@@ -22,6 +22,12 @@ pub const MAX_SESSIONS: u64 = 10_000_000;
 pub const MAX_CELLS: u64 = 10_000;
 /// Largest memory the plan's forcing tables may take, bytes.
 pub const MAX_TABLE_BYTES: u64 = 2 << 30;
+/// Largest memory the forcing tables of sessions in flight may take, bytes
+/// (random axes give every session its own table; sessions then run in
+/// batches that fit).
+pub const MAX_FLIGHT_BYTES: u64 = 256 << 20;
+/// Bytes of a forcing table per sample (2 agents x 3 coordinates x f64).
+const TABLE_BYTES_PER_SAMPLE: u64 = 48;
 
 /// A grid axis with its values.
 #[derive(Clone, Debug, PartialEq)]
@@ -66,6 +72,7 @@ pub struct Plan {
     pub base_experiment: Arc<Experiment>,
     base: Value,
     cells: Vec<(Arc<Experiment>, Arc<ForcingTable>)>,
+    largest_trial: u64,
 }
 
 /// One session of a plan, ready to run.
@@ -130,8 +137,20 @@ pub fn load_plan(file: &Path) -> Result<Plan, ManifestError> {
 
 /// Validates manifest text (named `file` in errors) into a plan; every
 /// session is validated here, before any work. Cost: one validation per
-/// grid cell, plus one per session when random axes are present.
+/// grid cell, plus one per session when random axes are present
+/// ([`Plan::validate_sessions`]).
 pub fn plan_from_text(file: &Path, text: &str) -> Result<Plan, ManifestError> {
+    let plan = plan_unvalidated(file, text)?;
+    plan.validate_sessions()?;
+    Ok(plan)
+}
+
+/// Like [`plan_from_text`], but the sessions of random axes are not yet
+/// validated one by one: `idmp run` does that once the run folder is
+/// locked, and skips it when resuming a folder that records it was done
+/// for this manifest (each session is validated again when it runs, so
+/// skipping it only moves when an error is seen).
+pub fn plan_unvalidated(file: &Path, text: &str) -> Result<Plan, ManifestError> {
     let check = Checker { file };
     let mut value: Value = parse_json(file, text)?;
     let raw: RawExperiment = crate::manifest::from_value(file, value.clone())?;
@@ -220,8 +239,8 @@ pub fn plan_from_text(file: &Path, text: &str) -> Result<Plan, ManifestError> {
     )?;
     let session_shift = match sweep.session_shift {
         Some(s) => Some(SessionShift {
-            start: check.non_negative("sweep.session_shift.start", s.start)?,
-            goal: check.non_negative("sweep.session_shift.goal", s.goal)?,
+            start: check.shift("sweep.session_shift.start", s.start)?,
+            goal: check.shift("sweep.session_shift.goal", s.goal)?,
             per_agent: s.per_agent,
         }),
         None => None,
@@ -250,22 +269,28 @@ pub fn plan_from_text(file: &Path, text: &str) -> Result<Plan, ManifestError> {
             format!("the grid has {cells} cells, more than {MAX_CELLS}; sample dense spaces with `random` axes instead"),
         ));
     }
-    // Forcing tables: one per cell (or per session with random axes), 48 bytes a sample.
-    let tables = if random.is_empty() { cells } else { cells + 1 };
-    let largest_trial = (base_experiment.scenario.parameters.trial_samples as u64).max(
-        grid.iter()
-            .filter(|g| g.axis.parameter.ends_with("trial_samples"))
-            .flat_map(|g| g.values.iter().filter_map(Value::as_u64))
-            .max()
-            .unwrap_or(0),
-    );
-    let bytes = tables.saturating_mul(largest_trial).saturating_mul(48);
+    check_column_names(&check, &grid, &random, session_shift.is_some())?;
+    // Forcing tables: one per cell, kept for the run, plus, with random
+    // axes, those of the sessions in flight (batched to MAX_FLIGHT_BYTES).
+    let largest_trial = largest_trial(&base_experiment, &grid, &random);
+    let table = largest_trial.saturating_mul(TABLE_BYTES_PER_SAMPLE);
+    let flight = if random.is_empty() {
+        0
+    } else {
+        table.max(MAX_FLIGHT_BYTES.min(table.saturating_mul(MAX_SESSIONS)))
+    };
+    let bytes = cells.saturating_mul(table).saturating_add(flight);
     if bytes > MAX_TABLE_BYTES {
         return Err(check.error(
             "sweep",
             format!(
-                "the plan needs about {:.1} GiB of forcing tables ({tables} cells x {largest_trial} samples x 48 bytes), more than {} GiB; use fewer cells or shorter trials",
+                "the plan needs about {:.1} GiB of forcing tables ({cells} cells x {largest_trial} samples x {TABLE_BYTES_PER_SAMPLE} bytes{}), more than {} GiB; use fewer cells or shorter trials",
                 bytes as f64 / (1u64 << 30) as f64,
+                if random.is_empty() {
+                    String::new()
+                } else {
+                    format!(", plus {:.2} GiB for the sessions of random axes in flight", flight as f64 / (1u64 << 30) as f64)
+                },
                 MAX_TABLE_BYTES >> 30
             ),
         ));
@@ -284,6 +309,7 @@ pub fn plan_from_text(file: &Path, text: &str) -> Result<Plan, ManifestError> {
         base_experiment: Arc::new(base_experiment),
         base: value,
         cells: Vec::new(),
+        largest_trial,
     };
     let cells = plan.cell_count();
     plan.cells = (0..cells)
@@ -296,12 +322,115 @@ pub fn plan_from_text(file: &Path, text: &str) -> Result<Plan, ManifestError> {
             })
         })
         .collect::<Result<_, _>>()?;
-    if !plan.random.is_empty() {
-        (0..plan.sessions())
-            .into_par_iter()
-            .try_for_each(|i| plan.session(i).map(|_| ()))?;
-    }
     Ok(plan)
+}
+
+impl Plan {
+    /// Validates every drawn session of the random axes (not its forcing
+    /// table, which is built when it runs). Ctrl-C or SIGTERM stops it.
+    /// Cost: one validation per session; none without random axes.
+    pub fn validate_sessions(&self) -> Result<(), ManifestError> {
+        if self.random.is_empty() {
+            return Ok(());
+        }
+        let check = Checker { file: &self.file };
+        (0..self.sessions()).into_par_iter().try_for_each(|i| {
+            if super::execute::INTERRUPTED.load(std::sync::atomic::Ordering::Relaxed) {
+                return Err(check.error("sweep", "planning interrupted"));
+            }
+            self.session_experiment(i).map(|_| ())
+        })
+    }
+}
+
+/// The longest trial any session may have: the base's, a grid value or
+/// the upper end of a random axis on `trial_samples`.
+fn largest_trial(base: &Experiment, grid: &[GridAxis], random: &[RandomAxis]) -> u64 {
+    let on_trial = |parameter: &str| parameter.ends_with("trial_samples");
+    let from_grid = grid
+        .iter()
+        .filter(|g| on_trial(&g.axis.parameter))
+        .flat_map(|g| g.values.iter().filter_map(Value::as_f64))
+        .fold(0.0f64, f64::max);
+    let from_random = random
+        .iter()
+        .filter(|r| on_trial(&r.axis.parameter))
+        .map(|r| match &r.draw {
+            Draw::Uniform(_, [_, high]) => *high,
+            Draw::Normal(n) => n.mean() + 6.0 * n.std_dev(),
+            Draw::Choice(values) => values.iter().filter_map(Value::as_f64).fold(0.0, f64::max),
+        })
+        .fold(0.0f64, f64::max);
+    let extra = from_grid.max(from_random);
+    let extra = if extra.is_finite() {
+        extra.ceil() as u64
+    } else {
+        u64::MAX
+    };
+    (base.scenario.parameters.trial_samples as u64).max(extra)
+}
+
+/// Every column the tables of a sweep write, besides the axes'.
+fn result_columns(shift: bool) -> Vec<(String, &'static str)> {
+    let mut names = Vec::new();
+    let mut add = |frame: PolarsResultFrame, table: &'static str| {
+        if let Ok(frame) = frame {
+            for name in frame.get_column_names() {
+                names.push((name.to_string(), table));
+            }
+        }
+    };
+    add(
+        crate::tables::SessionRows::default().to_frame(),
+        "sessions.parquet",
+    );
+    add(
+        crate::tables::TrialRows::default().to_frame(),
+        "trials.parquet",
+    );
+    add(
+        super::summary::SummaryAccumulator::new(0).to_frame(&[], 0),
+        "summary.parquet",
+    );
+    if shift {
+        for prefix in [
+            crate::tables::columns::SESSION_START_SHIFT,
+            crate::tables::columns::SESSION_GOAL_SHIFT,
+        ] {
+            for c in crate::sim::COORDINATE_NAMES {
+                names.push((format!("{prefix}_{c}"), "sessions.parquet"));
+            }
+        }
+    }
+    names
+}
+
+type PolarsResultFrame = polars::prelude::PolarsResult<polars::prelude::DataFrame>;
+
+/// Axis column names must be new: not a result column, not another axis.
+fn check_column_names(
+    check: &Checker<'_>,
+    grid: &[GridAxis],
+    random: &[RandomAxis],
+    shift: bool,
+) -> Result<(), ManifestError> {
+    let results = result_columns(shift);
+    let axes = grid
+        .iter()
+        .map(|g| &g.axis)
+        .chain(random.iter().map(|r| &r.axis));
+    for axis in axes {
+        if let Some((_, table)) = results.iter().find(|(name, _)| *name == axis.name) {
+            return Err(check.error(
+                format!("{}.name", axis.field),
+                format!(
+                    "the column name `{}` is already a result column of {table}; give the axis another `name`",
+                    axis.name
+                ),
+            ));
+        }
+    }
+    Ok(())
 }
 
 fn validate_value(file: &Path, value: &Value) -> Result<Experiment, ManifestError> {
@@ -380,15 +509,31 @@ impl Plan {
         self.validate_with(&value, || self.describe_cell(cell))
     }
 
-    /// Session `index`: its cell, its random draws (from the session's own
-    /// stream of the master seed) and its experiment. Pure in (plan, index).
-    pub fn session(&self, index: u64) -> Result<SessionSpec, ManifestError> {
+    /// Sessions that run together so that the forcing tables in flight
+    /// stay within [`MAX_FLIGHT_BYTES`] (without random axes every session
+    /// shares its cell's table: no limit).
+    pub fn sessions_per_batch(&self) -> usize {
+        if self.random.is_empty() {
+            return usize::MAX;
+        }
+        let table = self
+            .largest_trial
+            .saturating_mul(TABLE_BYTES_PER_SAMPLE)
+            .max(1);
+        (MAX_FLIGHT_BYTES / table).max(1) as usize
+    }
+
+    /// Session `index`'s validated experiment and draws, without its
+    /// forcing table (a random-axis session's is built by [`Plan::session`]).
+    fn session_experiment(
+        &self,
+        index: u64,
+    ) -> Result<(usize, Arc<Experiment>, Vec<Value>, TrialShift), ManifestError> {
         let cell = (index / self.replicates as u64) as usize;
         let (random_values, session_shift) =
             session_draws(self.seed, index, &self.random, self.session_shift);
-        let (experiment, forcing) = if self.random.is_empty() {
-            let (e, f) = &self.cells[cell];
-            (Arc::clone(e), Arc::clone(f))
+        let experiment = if self.random.is_empty() {
+            Arc::clone(&self.cells[cell].0)
         } else {
             let mut value = self.cell_value(cell)?;
             for (axis, v) in self.random.iter().zip(&random_values) {
@@ -402,14 +547,27 @@ impl Plan {
                     .map(|(r, v)| format!("{} = {v}", r.axis.field))
                     .collect();
                 format!(
-                    "session {index}: {}; {}",
+                    "session {index}: {}{}{}",
                     self.describe_cell(cell),
+                    if self.grid.is_empty() { "" } else { "; " },
                     draws.join(", ")
                 )
             })?;
+            Arc::new(experiment)
+        };
+        Ok((cell, experiment, random_values, session_shift))
+    }
+
+    /// Session `index`: its cell, its random draws (from the session's own
+    /// stream of the master seed), its experiment and its forcing table.
+    /// Pure in (plan, index).
+    pub fn session(&self, index: u64) -> Result<SessionSpec, ManifestError> {
+        let (cell, experiment, random_values, session_shift) = self.session_experiment(index)?;
+        let forcing = if self.random.is_empty() {
+            Arc::clone(&self.cells[cell].1)
+        } else {
             let s = &experiment.scenario;
-            let forcing = Arc::new(ForcingTable::new(&s.parameters, &s.kernels, &s.agents));
-            (Arc::new(experiment), forcing)
+            Arc::new(ForcingTable::new(&s.parameters, &s.kernels, &s.agents))
         };
         Ok(SessionSpec {
             index,

@@ -1,18 +1,27 @@
 //! The chunk store of a run folder: `plan.json` (what the folder was
-//! started for), every committed chunk as its own pair of parquet parts in
-//! `parts/` (written to a temporary name, then renamed, so a run killed at
-//! any moment keeps every committed chunk), the ledger of commits, resuming
-//! a folder, checking shard folders for a merge, and streaming the parts
-//! into the final tables in chunk (session) order.
+//! started for, checked against the manifest and flags, never trusted),
+//! every committed chunk as its own pair of parquet parts in `parts/`
+//! (each written atomically), the ledger of commits with each part's
+//! length and BLAKE3 hash, resuming a folder (only chunks whose parts match
+//! the ledger count as committed; the rest are recomputed), checking shard
+//! folders for a merge, and streaming the verified parts into the final
+//! tables in chunk (session) order. The folder is locked by its one writer
+//! ([`FolderLock`]) for as long as the store is open.
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
 use polars::prelude::*;
 
 use super::plan::Plan;
+use crate::folder::{
+    Checksum, FolderLock, PARTS_DIR, part_chunk, read_bytes, remove_empty_parts, remove_own_files,
+    write_atomic, write_bytes_atomic,
+};
 use crate::run::RunError;
-use crate::tables::{TableError, read_parquet, write_parquet};
+use crate::tables::{TableError, columns, parquet_from_bytes};
+use std::os::unix::fs::OpenOptionsExt;
 
 /// A share of a plan: chunks k with k mod `count` = `index`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
@@ -49,9 +58,17 @@ impl Shard {
     }
 }
 
-/// What a run folder was started for, in `plan.json`.
+/// Version of the `plan.json` and ledger format.
+pub const FOLDER_FORMAT: u32 = 2;
+
+/// What a run folder was started for, in `plan.json`. Every field is
+/// derived from the manifest and the command's flags, and checked against
+/// them on `--resume`: the file is a record, not an input.
 #[derive(Clone, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub struct FolderPlan {
+    /// Format version ([`FOLDER_FORMAT`]; 1 for folders of idmp before it).
+    #[serde(default = "format_one")]
+    pub format: u32,
     /// Hash of the normalised manifest.
     pub manifest_hash: String,
     /// Sessions in the whole plan.
@@ -60,6 +77,15 @@ pub struct FolderPlan {
     pub chunk_size: u64,
     /// The shard this folder holds, if any.
     pub shard: Option<Shard>,
+    /// Every session of the random axes was validated before the folder
+    /// was started (a cache: not checked against the manifest, since each
+    /// session is validated again when it runs).
+    #[serde(default)]
+    pub sessions_validated: bool,
+}
+
+fn format_one() -> u32 {
+    1
 }
 
 impl FolderPlan {
@@ -72,42 +98,235 @@ impl FolderPlan {
     pub fn range(&self, k: u64) -> std::ops::Range<u64> {
         k * self.chunk_size..((k + 1) * self.chunk_size).min(self.sessions)
     }
+
+    /// True when this folder computes chunk `k`.
+    pub fn owns(&self, k: u64) -> bool {
+        k < self.chunks() && self.shard.is_none_or(|s| s.owns(k))
+    }
+
+    /// The first field where `self` (found in `plan.json`) differs from
+    /// `wanted` (derived now), as an error naming it and what to do.
+    fn check(&self, wanted: &Self, path: &Path, manifest_json: &Path) -> Result<(), RunError> {
+        let differ = |field: &str, found: String, now: String, next: &str| {
+            Err(RunError::Folder(format!(
+                "{}: `{field}` is {found}, but {now}; {next}",
+                path.display()
+            )))
+        };
+        if self.manifest_hash != wanted.manifest_hash {
+            return differ(
+                "manifest_hash",
+                self.manifest_hash.clone(),
+                format!("this manifest's is {}", wanted.manifest_hash),
+                &format!(
+                    "the folder was written by a different manifest: resume it with its own ({}), or choose another --out",
+                    manifest_json.display()
+                ),
+            );
+        }
+        if self.format != wanted.format {
+            return differ(
+                "format",
+                self.format.to_string(),
+                format!("this idmp writes format {}", wanted.format),
+                "the folder was started by another version of idmp: rerun with --force to start over, or choose another --out",
+            );
+        }
+        if self.sessions != wanted.sessions {
+            return differ(
+                "sessions",
+                self.sessions.to_string(),
+                format!("the manifest plans {}", wanted.sessions),
+                "plan.json was edited or damaged: restore it, or rerun with --force to start over",
+            );
+        }
+        if self.chunk_size != wanted.chunk_size {
+            return differ(
+                "chunk_size",
+                self.chunk_size.to_string(),
+                format!(
+                    "this command uses {} (--chunk-size, default 1024)",
+                    wanted.chunk_size
+                ),
+                &format!(
+                    "resume with --chunk-size {} if the folder was started with it; if plan.json was edited, restore it or rerun with --force",
+                    self.chunk_size
+                ),
+            );
+        }
+        if self.shard != wanted.shard {
+            let show = |s: Option<Shard>| {
+                s.map_or("no shard".to_string(), |s| {
+                    format!("shard {}/{}", s.index, s.count)
+                })
+            };
+            return differ(
+                "shard",
+                show(self.shard),
+                format!("this command runs {}", show(wanted.shard)),
+                "resume with the same --shard",
+            );
+        }
+        Ok(())
+    }
 }
 
-fn parts_dir(out_dir: &Path) -> PathBuf {
-    out_dir.join("parts")
+/// One line of the ledger: a committed chunk and its parts' checksums.
+#[derive(Clone, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub struct LedgerEntry {
+    /// Chunk index.
+    pub chunk: u64,
+    /// Its first session.
+    pub first_session: u64,
+    /// Its number of sessions.
+    pub sessions: u64,
+    /// `parts/trials-<chunk>.parquet`.
+    pub trials_part: Checksum,
+    /// `parts/sessions-<chunk>.parquet`.
+    pub sessions_part: Checksum,
+    /// When it was committed, UTC.
+    pub committed_utc: String,
+}
+
+/// Creates `parts/`, refusing a file or a link in its place.
+fn ensure_parts(out_dir: &Path) -> Result<(), RunError> {
+    let parts = out_dir.join(PARTS_DIR);
+    if std::fs::symlink_metadata(&parts).is_ok_and(|m| !m.is_dir()) {
+        return Err(RunError::Folder(format!(
+            "{} is not a folder (a file or a symbolic link, which idmp never follows); remove it, or choose another --out",
+            parts.display()
+        )));
+    }
+    std::fs::create_dir_all(&parts).map_err(|source| RunError::Io {
+        path: parts.clone(),
+        source,
+    })
 }
 
 fn part_path(out_dir: &Path, table: &str, chunk: u64) -> PathBuf {
-    parts_dir(out_dir).join(format!("{table}-{chunk:08}.parquet"))
+    out_dir
+        .join(PARTS_DIR)
+        .join(format!("{table}-{chunk:08}.parquet"))
 }
 
-/// Chunks committed in `out_dir` (their sessions part, written last, exists).
-pub fn committed_chunks(out_dir: &Path) -> std::collections::BTreeSet<u64> {
-    let Ok(entries) = std::fs::read_dir(parts_dir(out_dir)) else {
-        return Default::default();
+fn ledger_path(out_dir: &Path) -> PathBuf {
+    out_dir.join(PARTS_DIR).join("ledger.jsonl")
+}
+
+/// Reads the ledger lines that parse (a line cut by a kill does not).
+fn read_ledger(out_dir: &Path) -> Vec<LedgerEntry> {
+    let Ok(bytes) = read_bytes(&ledger_path(out_dir)) else {
+        return Vec::new();
     };
-    entries
-        .flatten()
-        .filter_map(|e| {
-            let name = e.file_name().to_string_lossy().into_owned();
-            let k = name
-                .strip_prefix("sessions-")?
-                .strip_suffix(".parquet")?
-                .parse()
-                .ok()?;
-            part_path(out_dir, "trials", k).exists().then_some(k)
-        })
+    String::from_utf8_lossy(&bytes)
+        .lines()
+        .filter_map(|line| serde_json::from_str(line).ok())
         .collect()
 }
 
-/// Reads `plan.json` of a run folder.
+/// Why a chunk's parts cannot be trusted, if they cannot.
+fn verify_entry(out_dir: &Path, plan: &FolderPlan, entry: &LedgerEntry) -> Result<(), String> {
+    let range = plan.range(entry.chunk);
+    if !plan.owns(entry.chunk)
+        || entry.first_session != range.start
+        || entry.sessions != range.end - range.start
+    {
+        return Err(format!(
+            "the ledger's chunk {} (sessions {}..{}) is not a chunk of this plan",
+            entry.chunk,
+            entry.first_session,
+            entry.first_session + entry.sessions
+        ));
+    }
+    for (table, wanted) in [
+        ("trials", &entry.trials_part),
+        ("sessions", &entry.sessions_part),
+    ] {
+        let path = part_path(out_dir, table, entry.chunk);
+        match Checksum::of_file(&path) {
+            Ok(found) if found == *wanted => {}
+            Ok(found) if found.bytes != wanted.bytes => {
+                return Err(format!(
+                    "{} has {} bytes, the ledger says {} (truncated or replaced)",
+                    path.display(),
+                    found.bytes,
+                    wanted.bytes
+                ));
+            }
+            Ok(_) => {
+                return Err(format!(
+                    "{} does not match its BLAKE3 hash in the ledger (corrupted or replaced)",
+                    path.display()
+                ));
+            }
+            Err(e) => return Err(format!("{}: {e}", path.display())),
+        }
+    }
+    Ok(())
+}
+
+/// The chunks of `out_dir` whose parts match the ledger, for `plan`.
+fn verified_chunks(
+    out_dir: &Path,
+    plan: &FolderPlan,
+    mut on_bad: impl FnMut(u64, String),
+) -> BTreeMap<u64, LedgerEntry> {
+    let mut verified = BTreeMap::new();
+    for entry in read_ledger(out_dir) {
+        if verified.contains_key(&entry.chunk) {
+            continue; // Listed twice: the first good line counts.
+        }
+        match verify_entry(out_dir, plan, &entry) {
+            Ok(()) => {
+                verified.insert(entry.chunk, entry);
+            }
+            Err(reason) => on_bad(entry.chunk, reason),
+        }
+    }
+    verified
+}
+
+/// Checks `plan.json`'s chunk size against the ledger's entries (each
+/// records its first session and length), so an edited chunk size is
+/// found even when the command takes the folder's.
+fn check_chunk_size(out_dir: &Path, found: &FolderPlan) -> Result<(), RunError> {
+    for entry in read_ledger(out_dir) {
+        let wanted = found.range(entry.chunk);
+        if entry.first_session != wanted.start
+            || entry.first_session + entry.sessions > found.sessions
+            || entry.sessions > found.chunk_size
+        {
+            return Err(RunError::Folder(format!(
+                "{}: `chunk_size` is {}, but its ledger's chunk {} holds sessions {}..{}; plan.json was edited or damaged: restore it, or rerun with --force to start over",
+                out_dir.join("plan.json").display(),
+                found.chunk_size,
+                entry.chunk,
+                entry.first_session,
+                entry.first_session + entry.sessions
+            )));
+        }
+    }
+    Ok(())
+}
+
+/// Chunks committed in `out_dir`: listed in its ledger with parts that
+/// match their checksums (a folder without `plan.json` has none).
+pub fn committed_chunks(out_dir: &Path) -> BTreeSet<u64> {
+    match read_folder_plan(out_dir) {
+        Ok(Some(plan)) => verified_chunks(out_dir, &plan, |_, _| {})
+            .into_keys()
+            .collect(),
+        _ => BTreeSet::new(),
+    }
+}
+
+/// Reads `plan.json` of a run folder (a link there is refused).
 pub fn read_folder_plan(out_dir: &Path) -> Result<Option<FolderPlan>, RunError> {
     let path = out_dir.join("plan.json");
-    match std::fs::read_to_string(&path) {
-        Ok(text) => serde_json::from_str(&text).map(Some).map_err(|e| {
+    match read_bytes(&path) {
+        Ok(bytes) => serde_json::from_slice(&bytes).map(Some).map_err(|e| {
             RunError::Folder(format!(
-                "{}: unreadable ({e}); remove the folder or choose another --out",
+                "{}: unreadable ({e}); restore it, rerun with --force to start over, or choose another --out",
                 path.display()
             ))
         }),
@@ -116,131 +335,227 @@ pub fn read_folder_plan(out_dir: &Path) -> Result<Option<FolderPlan>, RunError> 
     }
 }
 
-/// Writes `frame` to `path` through a temporary file in the same folder,
-/// renamed into place once complete (so a kill never leaves half a file).
-fn write_atomically(
-    path: &Path,
-    frame: &mut DataFrame,
-    metadata: &[(String, String)],
-) -> Result<(), TableError> {
-    let name = path
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_default();
-    let temporary = path.with_file_name(format!(".tmp-{name}"));
-    write_parquet(&temporary, frame, metadata)?;
-    std::fs::rename(&temporary, path).map_err(|source| TableError::Io {
-        path: path.display().to_string(),
-        source,
-    })
+/// Serialises `frame` to parquet bytes (zstd, with `metadata`).
+fn parquet_bytes(frame: &mut DataFrame, metadata: &[(String, String)]) -> PolarsResult<Vec<u8>> {
+    let mut bytes = Vec::new();
+    ParquetWriter::new(&mut bytes)
+        .with_compression(ParquetCompression::Zstd(None))
+        .with_key_value_metadata(Some(KeyValueMetadata::from_static(metadata.to_vec())))
+        .finish(frame)?;
+    Ok(bytes)
+}
+
+/// How a store was opened.
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub(crate) struct Opened {
+    /// Chunks found bad (corrupt, duplicated, not in the ledger) and to be
+    /// recomputed, with the reason.
+    pub recomputing: Vec<(u64, String)>,
+    /// The folder was already complete and verified.
+    pub complete: bool,
+    /// The folder was recorded complete, but an output no longer matches
+    /// its checksum: why (its tables are rebuilt).
+    pub damaged: Option<String>,
 }
 
 /// A run folder's chunks: where they are committed, which are, and what
-/// the folder was started for (its `plan.json`).
+/// the folder was started for (its `plan.json`). Holds the folder's lock.
 #[derive(Clone, Debug)]
 pub(crate) struct ChunkStore {
     dir: PathBuf,
     plan: FolderPlan,
+    committed: BTreeMap<u64, LedgerEntry>,
+    lock: Arc<FolderLock>,
 }
 
 impl ChunkStore {
-    /// Opens `out_dir` for `plan` in chunks of `chunk_size` sessions: a new
-    /// folder gets `plan.json` and the run files; an existing one must be
-    /// resumed (same manifest and shard) or forced (its results removed).
+    /// Locks `out_dir` and opens it for `plan` in chunks of `chunk_size`
+    /// sessions: a new folder gets `plan.json` and the run files; an
+    /// existing one must be resumed (same manifest, chunk size and shard)
+    /// or forced (its own files removed, nothing else). A folder holding
+    /// files idmp did not write is refused without `force`.
     pub(crate) fn open(
         plan: &Plan,
         out_dir: &Path,
-        chunk_size: usize,
-        shard: Option<Shard>,
-        resume: bool,
-        force: bool,
-    ) -> Result<Self, RunError> {
-        let wanted = FolderPlan {
+        options: &super::SweepOptions,
+    ) -> Result<(Self, Opened), RunError> {
+        let (shard, resume, force) = (options.shard, options.resume, options.force);
+        let chunk_size = options.block_size;
+        let lock = Arc::new(FolderLock::acquire(out_dir)?);
+        let mut wanted = FolderPlan {
+            format: FOLDER_FORMAT,
             manifest_hash: crate::run::manifest_hash(&plan.manifest_text),
             sessions: plan.sessions(),
             chunk_size: chunk_size.max(1) as u64,
             shard,
+            sessions_validated: true,
         };
-        let existing = read_folder_plan(out_dir)?;
-        let has_results =
-            out_dir.join("sessions.parquet").exists() || !committed_chunks(out_dir).is_empty();
+        let inventory = crate::run::check_foreign(out_dir, force)?;
+        let mut opened = Opened::default();
+        let existing = if force {
+            None
+        } else {
+            read_folder_plan(out_dir)?
+        };
         let folder = match existing {
-            Some(found) if resume && !force => {
-                if found.manifest_hash != wanted.manifest_hash {
-                    return Err(RunError::Folder(format!(
-                        "{} was written by a different manifest (hash {}, this manifest {}); resume it with its own manifest ({}), or choose another --out",
-                        out_dir.display(),
-                        found.manifest_hash,
-                        wanted.manifest_hash,
-                        out_dir.join("manifest.json").display()
-                    )));
+            Some(found) if resume => {
+                if options.folder_chunk_size {
+                    check_chunk_size(out_dir, &found)?;
+                    wanted.chunk_size = found.chunk_size;
                 }
-                if found.shard != wanted.shard {
-                    return Err(RunError::Folder(format!(
-                        "{} holds shard {:?}, not {:?}; resume it with the same --shard",
-                        out_dir.display(),
-                        found.shard,
-                        wanted.shard
-                    )));
+                found.check(
+                    &wanted,
+                    &out_dir.join("plan.json"),
+                    &out_dir.join("manifest.json"),
+                )?;
+                if !found.sessions_validated {
+                    plan.validate_sessions()?;
                 }
                 found
             }
-            _ if resume && !force && has_results => {
+            None if resume && inventory.has_results() => {
                 return Err(RunError::Folder(format!(
                     "{} holds results without a plan.json; choose another --out or pass --force to start over",
                     out_dir.display()
                 )));
             }
-            Some(_) if !force => return Err(RunError::Exists(out_dir.to_path_buf())),
-            None if has_results && !force => return Err(RunError::Exists(out_dir.to_path_buf())),
-            _ => {
-                if force {
-                    for stale in [
-                        "parts",
-                        "sessions.parquet",
-                        "trials.parquet",
-                        "summary.parquet",
-                        "plan.json",
-                        "ledger.jsonl",
-                    ] {
-                        let path = out_dir.join(stale);
-                        let _ = if path.is_dir() {
-                            std::fs::remove_dir_all(&path)
-                        } else {
-                            std::fs::remove_file(&path)
-                        };
-                    }
-                }
-                std::fs::create_dir_all(parts_dir(out_dir)).map_err(|source| RunError::Io {
-                    path: parts_dir(out_dir),
+            Some(_) => return Err(RunError::Exists(out_dir.to_path_buf())),
+            None if inventory.has_results() && !force => {
+                return Err(RunError::Exists(out_dir.to_path_buf()));
+            }
+            None => {
+                plan.validate_sessions()?;
+                remove_own_files(out_dir, &inventory).map_err(|source| RunError::Io {
+                    path: out_dir.to_path_buf(),
                     source,
                 })?;
-                let path = out_dir.join("plan.json");
-                std::fs::write(
-                    &path,
-                    serde_json::to_string_pretty(&wanted).unwrap_or_default() + "\n",
-                )
-                .map_err(|source| RunError::Io { path, source })?;
-                crate::run::write_run_files(
-                    out_dir,
-                    &plan.file,
-                    &plan.manifest_text,
-                    &plan.name,
-                    &crate::run::Provenance::new(&plan.manifest_text),
-                )?;
+                Self::start(plan, out_dir, &wanted)?;
                 wanted
             }
         };
-        Ok(Self {
+        let mut store = Self {
             dir: out_dir.to_path_buf(),
             plan: folder,
-        })
+            committed: BTreeMap::new(),
+            lock,
+        };
+        if resume && store.plan.shard.is_none() {
+            match crate::run::verify_outputs(out_dir) {
+                Ok(_) => {
+                    store.drop_parts()?;
+                    opened.complete = true;
+                    return Ok((store, opened));
+                }
+                Err(incomplete) if incomplete.recorded => {
+                    // No longer complete: say so on disk before rebuilding.
+                    crate::run::write_run_files(
+                        out_dir,
+                        &plan.file,
+                        &plan.manifest_text,
+                        &plan.name,
+                        &crate::run::Provenance::new(&plan.manifest_text),
+                        None,
+                    )?;
+                    opened.damaged = Some(incomplete.reason);
+                }
+                Err(_) => {}
+            }
+        }
+        ensure_parts(out_dir)?;
+        let committed = verified_chunks(out_dir, &store.plan, |k, reason| {
+            opened.recomputing.push((k, reason));
+        });
+        // Parts on disk but not in the ledger were never committed.
+        if let Ok(entries) = std::fs::read_dir(out_dir.join(PARTS_DIR)) {
+            let mut unlisted: BTreeSet<u64> = BTreeSet::new();
+            for entry in entries.flatten() {
+                if let Some((_, k)) = part_chunk(&entry.file_name().to_string_lossy())
+                    && !committed.contains_key(&k)
+                    && !opened.recomputing.iter().any(|(bad, _)| *bad == k)
+                    && entry.file_type().is_ok_and(|t| t.is_file())
+                {
+                    unlisted.insert(k);
+                }
+            }
+            for k in unlisted {
+                if store.plan.owns(k) {
+                    opened.recomputing.push((
+                        k,
+                        format!("chunk {k} has parts but no ledger line (not committed)"),
+                    ));
+                }
+            }
+        }
+        store.clean_parts(&committed)?;
+        store.committed = committed;
+        store.rewrite_ledger()?;
+        Ok((store, opened))
+    }
+
+    /// Starts a new folder: `parts/`, `plan.json`, `manifest.json` and
+    /// `run.json` (without outputs: not complete).
+    fn start(plan: &Plan, out_dir: &Path, wanted: &FolderPlan) -> Result<(), RunError> {
+        ensure_parts(out_dir)?;
+        let path = out_dir.join("plan.json");
+        let text = serde_json::to_string_pretty(wanted).unwrap_or_default() + "\n";
+        write_bytes_atomic(&path, text.as_bytes())
+            .map_err(|source| RunError::Io { path, source })?;
+        crate::run::write_run_files(
+            out_dir,
+            &plan.file,
+            &plan.manifest_text,
+            &plan.name,
+            &crate::run::Provenance::new(&plan.manifest_text),
+            None,
+        )?;
+        Ok(())
+    }
+
+    /// Removes part files (and temporaries) in `parts/` that are not in
+    /// `keep`: they are the tool's own by name and were never committed.
+    fn clean_parts(&self, keep: &BTreeMap<u64, LedgerEntry>) -> Result<(), RunError> {
+        let Ok(entries) = std::fs::read_dir(self.dir.join(PARTS_DIR)) else {
+            return Ok(());
+        };
+        for entry in entries.flatten() {
+            let name = entry.file_name().to_string_lossy().into_owned();
+            if !entry.file_type().is_ok_and(|t| t.is_file()) {
+                continue;
+            }
+            let stale = match part_chunk(&name) {
+                Some((_, k)) => !keep.contains_key(&k),
+                None => name.starts_with(crate::folder::TEMPORARY_PREFIX),
+            };
+            if stale {
+                let path = entry.path();
+                std::fs::remove_file(&path).map_err(|source| RunError::Io { path, source })?;
+            }
+        }
+        Ok(())
+    }
+
+    /// Rewrites the ledger with the verified entries only, each once.
+    fn rewrite_ledger(&self) -> Result<(), RunError> {
+        let path = ledger_path(&self.dir);
+        if !self.dir.join(PARTS_DIR).is_dir() {
+            return Ok(());
+        }
+        let mut entries: Vec<&LedgerEntry> = self.committed.values().collect();
+        entries.sort_by(|a, b| (&a.committed_utc, a.chunk).cmp(&(&b.committed_utc, b.chunk)));
+        let text: String = entries
+            .iter()
+            .map(|e| serde_json::to_string(e).unwrap_or_default() + "\n")
+            .collect();
+        write_bytes_atomic(&path, text.as_bytes())
+            .map_err(|source| RunError::Io { path, source })?;
+        Ok(())
     }
 
     /// Opens shard folders of the manifest with hash `hash` for a
-    /// merge: checks that every folder has a `plan.json` of that manifest,
-    /// that they agree on chunk size and session count, and that every
-    /// chunk of the plan is committed in exactly one of them.
+    /// merge: locks each, checks that every folder has a `plan.json` of
+    /// that manifest, that they agree on chunk size and session count, and
+    /// that every chunk of the plan is committed, verified, in exactly one
+    /// of them.
     pub(crate) fn open_shards(shard_dirs: &[PathBuf], hash: &str) -> Result<Vec<Self>, RunError> {
         let Some(first) = shard_dirs.first() else {
             return Err(RunError::Folder(
@@ -250,6 +565,13 @@ impl ChunkStore {
         let mut stores: Vec<Self> = Vec::new();
         let mut owner: BTreeMap<u64, PathBuf> = Default::default();
         for dir in shard_dirs {
+            if !dir.is_dir() {
+                return Err(RunError::Folder(format!(
+                    "{} is not a folder; give the shard folders of `idmp run --shard`",
+                    dir.display()
+                )));
+            }
+            let lock = Arc::new(FolderLock::acquire(dir)?);
             let found = read_folder_plan(dir)?.ok_or_else(|| {
                 RunError::Folder(format!(
                     "{} has no plan.json: is it a shard folder of `idmp run --shard`?",
@@ -273,7 +595,21 @@ impl ChunkStore {
                     first.display()
                 )));
             }
-            for k in committed_chunks(dir) {
+            let mut bad = Vec::new();
+            let committed = verified_chunks(dir, &found, |k, reason| bad.push((k, reason)));
+            if let Some((k, reason)) = bad.into_iter().find(|(k, _)| !committed.contains_key(k)) {
+                let shard = found
+                    .shard
+                    .map(|s| format!(" --shard {}/{}", s.index, s.count))
+                    .unwrap_or_default();
+                return Err(RunError::Folder(format!(
+                    "chunk {k} of {} cannot be trusted: {reason}; recompute it with: idmp run {} --out {}{shard} --resume",
+                    dir.display(),
+                    dir.join("manifest.json").display(),
+                    dir.display()
+                )));
+            }
+            for &k in committed.keys() {
                 if let Some(previous) = owner.insert(k, dir.clone()) {
                     return Err(RunError::Folder(format!(
                         "chunk {k} (sessions {:?}) is in both {} and {}; merge each shard once",
@@ -286,6 +622,8 @@ impl ChunkStore {
             stores.push(Self {
                 dir: dir.clone(),
                 plan: found,
+                committed,
+                lock,
             });
         }
         let folder = &stores.last().expect("at least one folder").plan;
@@ -295,7 +633,7 @@ impl ChunkStore {
         if !missing.is_empty() {
             let shown: Vec<String> = missing.iter().take(10).map(|k| k.to_string()).collect();
             return Err(RunError::Folder(format!(
-                "{} of {} chunks are missing (chunks {}{}); run or resume the shards that own them (chunk k belongs to shard k mod N)",
+                "{} of {} chunks are missing or unverified (chunks {}{}); run or resume the shards that own them (chunk k belongs to shard k mod N)",
                 missing.len(),
                 folder.chunks(),
                 shown.join(", "),
@@ -315,54 +653,130 @@ impl ChunkStore {
         part_path(&self.dir, table, chunk)
     }
 
-    /// The ledger: one JSON line per committed chunk, in commit order.
-    pub(crate) fn ledger(&self) -> PathBuf {
-        parts_dir(&self.dir).join("ledger.jsonl")
-    }
-
-    /// Chunks committed so far.
+    /// Chunks committed (and verified) so far.
     pub(crate) fn committed_chunks(&self) -> BTreeSet<u64> {
-        committed_chunks(&self.dir)
+        self.committed.keys().copied().collect()
     }
 
-    /// Commits chunk `chunk`: writes its parts, trials first and sessions
-    /// last (the sessions part marks the chunk committed), each by rename,
-    /// then appends a line to the ledger.
+    /// Commits chunk `chunk`: checks that this process still owns the
+    /// folder, writes its parts (trials, then sessions), each atomically,
+    /// then appends a ledger line with their lengths and hashes, synced.
+    /// The chunk is committed once that line is on disk.
     pub(crate) fn commit(
-        &self,
+        &mut self,
         chunk: u64,
         sessions: &mut DataFrame,
         trials: &mut DataFrame,
         metadata: &[(String, String)],
-    ) -> Result<(), TableError> {
+    ) -> Result<(), RunError> {
         use std::io::Write;
+        self.lock.check()?;
         let k = chunk;
-        let ledger_path = self.ledger();
-        let io = |path: &Path| {
-            let path = path.display().to_string();
-            move |source| TableError::Io { path, source }
+        let mut checksums = Vec::new();
+        for (table, frame) in [("trials", &mut *trials), ("sessions", &mut *sessions)] {
+            let path = self.part_path(table, k);
+            let bytes = parquet_bytes(frame, metadata).map_err(|source| TableError::Polars {
+                path: path.display().to_string(),
+                source,
+            })?;
+            let checksum = write_bytes_atomic(&path, &bytes)
+                .map_err(|source| RunError::Io { path, source })?;
+            checksums.push(checksum);
+        }
+        let range = self.plan.range(k);
+        let entry = LedgerEntry {
+            chunk: k,
+            first_session: range.start,
+            sessions: range.end - range.start,
+            trials_part: checksums.remove(0),
+            sessions_part: checksums.remove(0),
+            committed_utc: crate::run::utc_now(),
         };
-        write_atomically(&self.part_path("trials", k), trials, metadata)?;
-        write_atomically(&self.part_path("sessions", k), sessions, metadata)?;
-        let mut ledger = std::fs::OpenOptions::new()
+        let ledger = ledger_path(&self.dir);
+        let io = |source| RunError::Io {
+            path: ledger.clone(),
+            source,
+        };
+        crate::folder::fault(crate::folder::Stage::Write, &ledger).map_err(io)?;
+        let mut file = std::fs::OpenOptions::new()
             .create(true)
             .append(true)
-            .open(&ledger_path)
-            .map_err(io(&ledger_path))?;
-        writeln!(
-            ledger,
-            "{{\"chunk\":{k},\"sessions\":{},\"committed_utc\":\"{}\"}}",
-            sessions.height() / 2,
-            crate::run::utc_now()
-        )
-        .map_err(io(&ledger_path))?;
+            .custom_flags(libc::O_NOFOLLOW)
+            .open(&ledger)
+            .map_err(io)?;
+        let line = serde_json::to_string(&entry).unwrap_or_default() + "\n";
+        file.write_all(line.as_bytes()).map_err(io)?;
+        file.sync_data().map_err(io)?;
+        self.committed.insert(k, entry);
         Ok(())
     }
 
-    /// Streams the parts of chunks `0..chunks` (each from the first of
-    /// `sources` that has it) into `sessions.parquet` and `trials.parquet`
-    /// of `out_dir`, in chunk order, handing every sessions part to
-    /// `on_sessions` on the way; returns the two files.
+    /// Reads chunk `k`'s part of `table`, verified against the ledger: its
+    /// bytes must match the checksum and its `session` column the chunk's
+    /// sessions.
+    fn read_part(&self, table: &str, k: u64) -> Result<DataFrame, RunError> {
+        let path = self.part_path(table, k);
+        let entry = self.committed.get(&k).ok_or_else(|| {
+            RunError::Folder(format!(
+                "chunk {k} is not committed in {}",
+                self.dir.display()
+            ))
+        })?;
+        let wanted = if table == "trials" {
+            &entry.trials_part
+        } else {
+            &entry.sessions_part
+        };
+        let bytes = read_bytes(&path).map_err(|source| RunError::Io {
+            path: path.clone(),
+            source,
+        })?;
+        let untrusted = |reason: String| {
+            RunError::Folder(format!(
+                "{}: {reason}; rerun the same command with --resume to recompute it",
+                path.display()
+            ))
+        };
+        if Checksum::of(&bytes) != *wanted {
+            return Err(untrusted(
+                "changed since it was committed (checksum differs)".into(),
+            ));
+        }
+        let frame = parquet_from_bytes(&path, bytes)?;
+        let range = self.plan.range(k);
+        let sessions = frame
+            .column(columns::SESSION)
+            .and_then(|c| c.cast(&DataType::UInt64))
+            .map_err(|source| TableError::Polars {
+                path: path.display().to_string(),
+                source,
+            })?;
+        let sessions = sessions.u64().map_err(|source| TableError::Polars {
+            path: path.display().to_string(),
+            source,
+        })?;
+        let (low, high) = (sessions.min(), sessions.max());
+        // Every sessions part covers its chunk; a trials part lies within
+        // it (a session may have no trial rows).
+        let fits = if table == "sessions" {
+            low == Some(range.start) && high == Some(range.end - 1)
+        } else {
+            frame.height() == 0
+                || low.is_some_and(|l| l >= range.start) && high.is_some_and(|h| h < range.end)
+        };
+        if !fits {
+            return Err(untrusted(format!(
+                "holds sessions {low:?}..={high:?}, not chunk {k}'s {}..{}",
+                range.start, range.end
+            )));
+        }
+        Ok(frame)
+    }
+
+    /// Streams the verified parts of chunks `0..chunks` (each from the
+    /// store of `sources` that committed it) into `sessions.parquet` and
+    /// `trials.parquet` of `out_dir`, in chunk order, handing every
+    /// sessions part to `on_sessions` on the way; returns the two files.
     pub(crate) fn merge_parts(
         sources: &[Self],
         chunks: u64,
@@ -370,55 +784,57 @@ impl ChunkStore {
         metadata: &[(String, String)],
         mut on_sessions: impl FnMut(&DataFrame) -> PolarsResult<()>,
     ) -> Result<Vec<PathBuf>, RunError> {
-        let locate = |table: &str, k: u64| -> PathBuf {
+        let locate = |k: u64| -> Result<&Self, RunError> {
             sources
                 .iter()
-                .map(|s| s.part_path(table, k))
-                .find(|p| p.exists())
-                .unwrap_or_else(|| sources[0].part_path(table, k))
+                .find(|s| s.committed.contains_key(&k))
+                .ok_or_else(|| RunError::Folder(format!("chunk {k} is not committed")))
         };
         let mut files = Vec::new();
         for table in ["sessions", "trials"] {
             let path = out_dir.join(format!("{table}.parquet"));
-            let temporary = out_dir.join(format!(".tmp-{table}.parquet"));
-            let polars_error = |source| TableError::Polars {
-                path: path.display().to_string(),
-                source,
-            };
-            let mut writer: Option<BatchedWriter<std::fs::File>> = None;
-            for k in 0..chunks {
-                let frame = read_parquet(&locate(table, k))?;
-                if table == "sessions" {
-                    on_sessions(&frame).map_err(polars_error)?;
+            let mut failure: Option<RunError> = None;
+            let written = write_atomic(&path, |file| {
+                let mut writer: Option<BatchedWriter<_>> = None;
+                for k in 0..chunks {
+                    let frame = match locate(k).and_then(|s| s.read_part(table, k)) {
+                        Ok(frame) => frame,
+                        Err(e) => {
+                            failure = Some(e);
+                            return Err(std::io::Error::other("a part failed"));
+                        }
+                    };
+                    if table == "sessions" {
+                        on_sessions(&frame).map_err(crate::folder::polars_io_error)?;
+                    }
+                    if writer.is_none() {
+                        writer = Some(
+                            ParquetWriter::new(&mut *file)
+                                .with_compression(ParquetCompression::Zstd(None))
+                                .with_key_value_metadata(Some(KeyValueMetadata::from_static(
+                                    metadata.to_vec(),
+                                )))
+                                .batched(frame.schema())
+                                .map_err(crate::folder::polars_io_error)?,
+                        );
+                    }
+                    let mut frame = frame;
+                    frame.rechunk_mut();
+                    writer
+                        .as_mut()
+                        .expect("opened above")
+                        .write_batch(&frame)
+                        .map_err(crate::folder::polars_io_error)?;
                 }
-                if writer.is_none() {
-                    let file =
-                        std::fs::File::create(&temporary).map_err(|source| TableError::Io {
-                            path: temporary.display().to_string(),
-                            source,
-                        })?;
-                    writer = Some(
-                        ParquetWriter::new(file)
-                            .with_compression(ParquetCompression::Zstd(None))
-                            .with_key_value_metadata(Some(KeyValueMetadata::from_static(
-                                metadata.to_vec(),
-                            )))
-                            .batched(frame.schema())
-                            .map_err(polars_error)?,
-                    );
+                if let Some(writer) = writer {
+                    writer.finish().map_err(crate::folder::polars_io_error)?;
                 }
-                let mut frame = frame;
-                frame.rechunk_mut();
-                writer
-                    .as_mut()
-                    .expect("opened above")
-                    .write_batch(&frame)
-                    .map_err(polars_error)?;
+                Ok(())
+            });
+            if let Some(e) = failure {
+                return Err(e);
             }
-            if let Some(writer) = writer {
-                writer.finish().map_err(polars_error)?;
-            }
-            std::fs::rename(&temporary, &path).map_err(|source| RunError::Io {
+            written.map_err(|source| RunError::Io {
                 path: path.clone(),
                 source,
             })?;
@@ -427,10 +843,38 @@ impl ChunkStore {
         Ok(files)
     }
 
-    /// After assembly: keeps the ledger (which chunk was committed when)
-    /// next to the tables and drops the parts.
-    pub(crate) fn drop_parts(&self) {
-        let _ = std::fs::rename(self.ledger(), self.dir.join("ledger.jsonl"));
-        let _ = std::fs::remove_dir_all(parts_dir(&self.dir));
+    /// The ledger, each chunk once, as the run folder's `ledger.jsonl`.
+    pub(crate) fn write_final_ledger(&self, out_dir: &Path) -> Result<PathBuf, RunError> {
+        let path = out_dir.join("ledger.jsonl");
+        let mut entries: Vec<&LedgerEntry> = self.committed.values().collect();
+        entries.sort_by(|a, b| (&a.committed_utc, a.chunk).cmp(&(&b.committed_utc, b.chunk)));
+        let text: String = entries
+            .iter()
+            .map(|e| serde_json::to_string(e).unwrap_or_default() + "\n")
+            .collect();
+        write_bytes_atomic(&path, text.as_bytes()).map_err(|source| RunError::Io {
+            path: path.clone(),
+            source,
+        })?;
+        Ok(path)
+    }
+
+    /// After the run is recorded complete: drops the parts (the tool's own
+    /// files in `parts/` only) and `parts/` if it is then empty.
+    pub(crate) fn drop_parts(&self) -> Result<(), RunError> {
+        self.clean_parts(&BTreeMap::new())?;
+        let ledger = ledger_path(&self.dir);
+        match std::fs::remove_file(&ledger) {
+            Ok(()) => {}
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
+            Err(source) => {
+                return Err(RunError::Io {
+                    path: ledger,
+                    source,
+                });
+            }
+        }
+        remove_empty_parts(&self.dir);
+        Ok(())
     }
 }

@@ -30,7 +30,7 @@ pub enum TableError {
         source: PolarsError,
     },
     /// The file could not be opened or created.
-    #[error("{path}: {source}")]
+    #[error("{path}: {source}; {}", crate::folder::advice(.source))]
     Io {
         /// The file concerned.
         path: String,
@@ -458,26 +458,41 @@ pub fn write_fit_tables(
     Ok(vec![weights, fits_path])
 }
 
-/// Writes `frame` to `path` (zstd) with `metadata` as key-value pairs.
+/// Writes `frame` to `path` (zstd) with `metadata` as key-value pairs,
+/// atomically ([`crate::folder::write_atomic`]); returns its checksum.
 pub fn write_parquet(
     path: &Path,
     frame: &mut DataFrame,
     metadata: &[(String, String)],
-) -> Result<(), TableError> {
-    let file = File::create(path).map_err(|source| TableError::Io {
+) -> Result<crate::folder::Checksum, TableError> {
+    crate::folder::write_atomic(path, |writer| {
+        ParquetWriter::new(writer)
+            .with_compression(ParquetCompression::Zstd(None))
+            .with_key_value_metadata(Some(KeyValueMetadata::from_static(metadata.to_vec())))
+            .finish(frame)
+            .map(|_| ())
+            .map_err(crate::folder::polars_io_error)
+    })
+    .map_err(|source| TableError::Io {
+        path: path.display().to_string(),
+        source,
+    })
+}
+
+/// Reads a parquet file of a run folder into a DataFrame (a symbolic link
+/// at `path` is refused, not followed).
+pub fn read_parquet(path: &Path) -> Result<DataFrame, TableError> {
+    let file = crate::folder::open_read(path).map_err(|source| TableError::Io {
         path: path.display().to_string(),
         source,
     })?;
-    ParquetWriter::new(file)
-        .with_compression(ParquetCompression::Zstd(None))
-        .with_key_value_metadata(Some(KeyValueMetadata::from_static(metadata.to_vec())))
-        .finish(frame)
-        .map_err(polars_error(path))?;
-    Ok(())
+    ParquetReader::new(file)
+        .finish()
+        .map_err(polars_error(path))
 }
 
-/// Reads a parquet file into a DataFrame.
-pub fn read_parquet(path: &Path) -> Result<DataFrame, TableError> {
+/// Reads a parquet file the user points to (links followed).
+pub fn read_user_parquet(path: &Path) -> Result<DataFrame, TableError> {
     let file = File::open(path).map_err(|source| TableError::Io {
         path: path.display().to_string(),
         source,
@@ -487,9 +502,16 @@ pub fn read_parquet(path: &Path) -> Result<DataFrame, TableError> {
         .map_err(polars_error(path))
 }
 
+/// Reads parquet bytes (already read and verified) named `path` in errors.
+pub fn parquet_from_bytes(path: &Path, bytes: Vec<u8>) -> Result<DataFrame, TableError> {
+    ParquetReader::new(std::io::Cursor::new(bytes))
+        .finish()
+        .map_err(polars_error(path))
+}
+
 /// The key-value metadata of a parquet file.
 pub fn read_parquet_metadata(path: &Path) -> Result<Vec<(String, String)>, TableError> {
-    let file = File::open(path).map_err(|source| TableError::Io {
+    let file = crate::folder::open_read(path).map_err(|source| TableError::Io {
         path: path.display().to_string(),
         source,
     })?;

@@ -1,0 +1,659 @@
+//! A run folder as one writer sees it: the folder lock, atomic writes,
+//! reads that never follow a symbolic link, checksums, and which files are
+//! the tool's own.
+//!
+//! - **One writer.** [`FolderLock::acquire`] takes an exclusive advisory
+//!   lock (`flock(2)`) on `.idmp.lock` before anything in the folder is read
+//!   or written, and holds it until dropped. The lock file also holds an
+//!   owner record (PID, host, start time, a token); [`FolderLock::check`]
+//!   re-reads it before every commit, a second guard on file systems whose
+//!   locks cannot be trusted (see docs/storage.md).
+//! - **Atomic writes.** [`write_atomic`] writes to a new temporary file
+//!   created exclusively (`O_CREAT | O_EXCL | O_NOFOLLOW`: never an existing
+//!   path, never through a link), syncs it, renames it into place and syncs
+//!   the folder. A kill at any moment leaves either the old file or the new
+//!   one, and at worst a `.tmp-*` file that the next run removes.
+//! - **No links followed.** [`open_read`] opens with `O_NOFOLLOW`, and
+//!   [`Inventory`] counts a symbolic link as foreign whatever its name.
+//! - **Own files only.** [`Inventory::scan`] splits a folder into files the
+//!   tool writes (by exact name or name pattern, regular files only) and
+//!   everything else; only the former are ever removed.
+
+use std::fs::File;
+use std::io::{Read, Write};
+use std::os::unix::fs::OpenOptionsExt;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicU64, Ordering};
+
+/// The lock file of a run folder.
+pub const LOCK_FILE: &str = ".idmp.lock";
+/// The folder of committed chunk parts.
+pub const PARTS_DIR: &str = "parts";
+/// Prefix of temporary files.
+pub const TEMPORARY_PREFIX: &str = ".tmp-";
+
+/// Files the tool writes at the top of a run folder.
+pub const OWN_FILES: &[&str] = &[
+    "sessions.parquet",
+    "trials.parquet",
+    "summary.parquet",
+    "obstacles.parquet",
+    "traces.parquet",
+    "weights.parquet",
+    "fits.parquet",
+    "demonstrations.parquet",
+    "manifest.json",
+    "run.json",
+    "plan.json",
+    "ledger.jsonl",
+    "summary.png",
+    "learning.png",
+    "trajectories.png",
+    "signals.png",
+    "fit.png",
+    LOCK_FILE,
+];
+
+/// Length and BLAKE3 hash of a file's bytes.
+#[derive(Clone, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub struct Checksum {
+    /// Length in bytes.
+    pub bytes: u64,
+    /// BLAKE3 hash, hex.
+    pub blake3: String,
+}
+
+impl Checksum {
+    /// The checksum of `data`.
+    pub fn of(data: &[u8]) -> Self {
+        Self {
+            bytes: data.len() as u64,
+            blake3: blake3::hash(data).to_hex().to_string(),
+        }
+    }
+
+    /// The checksum of the file at `path` (not followed if a link).
+    pub fn of_file(path: &Path) -> std::io::Result<Self> {
+        let mut file = open_read(path)?;
+        let mut hasher = blake3::Hasher::new();
+        let bytes = std::io::copy(&mut file, &mut hasher)?;
+        Ok(Self {
+            bytes,
+            blake3: hasher.finalize().to_hex().to_string(),
+        })
+    }
+}
+
+/// What to do about an I/O error, for the end of an error message.
+pub fn advice(error: &std::io::Error) -> &'static str {
+    use std::io::ErrorKind as K;
+    match error.kind() {
+        K::StorageFull | K::QuotaExceeded => {
+            "the disk is full: free space, then rerun the same command (a sweep with --resume: committed chunks are kept)"
+        }
+        K::ReadOnlyFilesystem => "the file system is read-only: choose an --out on a writable disk",
+        K::PermissionDenied => {
+            "no permission: check the folder's owner and mode, or choose another --out"
+        }
+        K::NotADirectory => "a part of the path is a file, not a folder: choose another --out",
+        K::AlreadyExists => "it is in the way: move it, or choose another --out",
+        _ if error.raw_os_error() == Some(libc::ELOOP) => {
+            "it is a symbolic link, which idmp never follows inside a run folder: remove the link"
+        }
+        _ => "check the path, then rerun the same command",
+    }
+}
+
+/// Opens `path` for reading without following a symbolic link at its end.
+pub fn open_read(path: &Path) -> std::io::Result<File> {
+    fault(Stage::Read, path)?;
+    std::fs::OpenOptions::new()
+        .read(true)
+        .custom_flags(libc::O_NOFOLLOW)
+        .open(path)
+}
+
+/// Reads all of `path` (not followed if a link).
+pub fn read_bytes(path: &Path) -> std::io::Result<Vec<u8>> {
+    let mut bytes = Vec::new();
+    open_read(path)?.read_to_end(&mut bytes)?;
+    Ok(bytes)
+}
+
+/// A writer that hashes what passes through it.
+pub struct HashingWriter<W: Write> {
+    inner: W,
+    hasher: blake3::Hasher,
+    bytes: u64,
+}
+
+impl<W: Write> Write for HashingWriter<W> {
+    fn write(&mut self, data: &[u8]) -> std::io::Result<usize> {
+        let n = self.inner.write(data)?;
+        self.hasher.update(&data[..n]);
+        self.bytes += n as u64;
+        Ok(n)
+    }
+
+    fn flush(&mut self) -> std::io::Result<()> {
+        self.inner.flush()
+    }
+}
+
+static TEMPORARY_COUNTER: AtomicU64 = AtomicU64::new(0);
+
+/// Creates a new temporary file beside `path`, exclusively.
+fn create_temporary(path: &Path) -> std::io::Result<(PathBuf, File)> {
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    loop {
+        let n = TEMPORARY_COUNTER.fetch_add(1, Ordering::Relaxed);
+        let temporary = path.with_file_name(format!(
+            "{TEMPORARY_PREFIX}{name}.{}.{n}",
+            std::process::id()
+        ));
+        match std::fs::OpenOptions::new()
+            .write(true)
+            .create_new(true)
+            .custom_flags(libc::O_NOFOLLOW)
+            .mode(0o644)
+            .open(&temporary)
+        {
+            Ok(file) => return Ok((temporary, file)),
+            Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists && n < 1_000_000 => continue,
+            Err(e) => return Err(e),
+        }
+    }
+}
+
+/// Syncs the folder `dir` (so a rename in it survives a crash).
+fn sync_dir(dir: &Path) -> std::io::Result<()> {
+    File::open(dir)?.sync_all()
+}
+
+/// Writes `path` atomically: `write` fills a new temporary file beside it,
+/// which is synced and renamed into place; returns the checksum of what
+/// was written. On error the temporary file is removed and `path` is as
+/// before.
+pub fn write_atomic(
+    path: &Path,
+    write: impl FnOnce(&mut HashingWriter<std::io::BufWriter<File>>) -> std::io::Result<()>,
+) -> std::io::Result<Checksum> {
+    fault(Stage::Write, path)?;
+    let (temporary, file) = create_temporary(path)?;
+    let result = (|| {
+        let mut writer = HashingWriter {
+            inner: std::io::BufWriter::new(file),
+            hasher: blake3::Hasher::new(),
+            bytes: 0,
+        };
+        write(&mut writer)?;
+        writer.flush()?;
+        let checksum = Checksum {
+            bytes: writer.bytes,
+            blake3: writer.hasher.finalize().to_hex().to_string(),
+        };
+        let file = writer.inner.into_inner().map_err(|e| e.into_error())?;
+        file.sync_all()?;
+        drop(file);
+        fault(Stage::Rename, path)?;
+        std::fs::rename(&temporary, path)?;
+        Ok(checksum)
+    })();
+    match result {
+        Ok(checksum) => {
+            if let Some(dir) = path.parent() {
+                let dir = if dir.as_os_str().is_empty() {
+                    Path::new(".")
+                } else {
+                    dir
+                };
+                sync_dir(dir)?;
+            }
+            fault(Stage::Written, path)?;
+            Ok(checksum)
+        }
+        Err(e) => {
+            let _ = std::fs::remove_file(&temporary);
+            Err(e)
+        }
+    }
+}
+
+/// Writes `data` to `path` atomically.
+pub fn write_bytes_atomic(path: &Path, data: &[u8]) -> std::io::Result<Checksum> {
+    write_atomic(path, |w| w.write_all(data))
+}
+
+/// The io::Error inside a polars error, kind kept (so the advice fits).
+pub fn polars_io_error(error: polars::prelude::PolarsError) -> std::io::Error {
+    match error {
+        polars::prelude::PolarsError::IO { error, msg } => {
+            let message = match msg {
+                Some(m) => format!("{error} ({m})"),
+                None => error.to_string(),
+            };
+            std::io::Error::new(error.kind(), message)
+        }
+        other => std::io::Error::other(other.to_string()),
+    }
+}
+
+/// Creates `dir` (and its parents) as a folder, with a clear error if it
+/// is a file.
+pub fn create_folder(dir: &Path) -> std::io::Result<()> {
+    if let Ok(meta) = std::fs::symlink_metadata(dir)
+        && !meta.is_dir()
+        && !std::fs::metadata(dir).is_ok_and(|m| m.is_dir())
+    {
+        return Err(std::io::Error::new(
+            std::io::ErrorKind::NotADirectory,
+            "is an existing file, not a folder (choose a folder path for --out; it is created if missing)",
+        ));
+    }
+    fault(Stage::Write, dir)?;
+    std::fs::create_dir_all(dir)
+}
+
+/// Who holds a run folder's lock, as written in the lock file.
+#[derive(Clone, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub struct Owner {
+    /// Process id.
+    pub pid: u32,
+    /// Host name.
+    pub host: String,
+    /// When the lock was taken, UTC.
+    pub since_utc: String,
+    /// Unique per acquisition.
+    pub token: String,
+}
+
+impl std::fmt::Display for Owner {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "PID {} on host {} since {}",
+            self.pid, self.host, self.since_utc
+        )
+    }
+}
+
+fn host_name() -> String {
+    let mut buffer = [0u8; 256];
+    // SAFETY: the buffer is valid for its length; gethostname NUL-terminates
+    // within it or truncates.
+    let ok = unsafe { libc::gethostname(buffer.as_mut_ptr().cast(), buffer.len()) } == 0;
+    let end = buffer.iter().position(|&b| b == 0).unwrap_or(buffer.len());
+    if ok && end > 0 {
+        String::from_utf8_lossy(&buffer[..end]).into_owned()
+    } else {
+        "unknown".into()
+    }
+}
+
+/// Why a folder could not be locked.
+#[derive(Debug, thiserror::Error)]
+pub enum LockError {
+    /// Another process holds it.
+    #[error(
+        "{dir} is in use by another idmp process ({holder}); wait for it to finish or stop it, or choose another --out"
+    )]
+    Busy {
+        /// The folder.
+        dir: PathBuf,
+        /// Its holder, as its lock file says.
+        holder: String,
+    },
+    /// The lock file could not be opened or written.
+    #[error("{path}: {source}; {}", advice(.source))]
+    Io {
+        /// The lock file or folder.
+        path: PathBuf,
+        /// The error.
+        source: std::io::Error,
+    },
+    /// The owner record changed under us: the lock is not respected here.
+    #[error(
+        "{dir}: another process took over this folder ({holder}) although this one holds its lock; the file system does not honour advisory locks (see docs/storage.md): run one writer per folder"
+    )]
+    TakenOver {
+        /// The folder.
+        dir: PathBuf,
+        /// Who the lock file now names.
+        holder: String,
+    },
+}
+
+/// The exclusive lock on a run folder, held until dropped.
+#[derive(Debug)]
+pub struct FolderLock {
+    dir: PathBuf,
+    file: File,
+    owner: Owner,
+}
+
+impl FolderLock {
+    /// Creates `dir` if needed and locks it, at once or not at all.
+    pub fn acquire(dir: &Path) -> Result<Self, LockError> {
+        let io = |path: &Path| {
+            let path = path.to_path_buf();
+            move |source| LockError::Io { path, source }
+        };
+        create_folder(dir).map_err(io(dir))?;
+        let path = dir.join(LOCK_FILE);
+        let mut file = std::fs::OpenOptions::new()
+            .read(true)
+            .write(true)
+            .create(true)
+            .truncate(false)
+            .custom_flags(libc::O_NOFOLLOW)
+            .mode(0o644)
+            .open(&path)
+            .map_err(io(&path))?;
+        match file.try_lock() {
+            Ok(()) => {}
+            Err(std::fs::TryLockError::WouldBlock) => {
+                let mut text = String::new();
+                let _ = file.read_to_string(&mut text);
+                let holder = serde_json::from_str::<Owner>(text.trim())
+                    .map(|o| o.to_string())
+                    .unwrap_or_else(|_| "owner unknown".into());
+                return Err(LockError::Busy {
+                    dir: dir.to_path_buf(),
+                    holder,
+                });
+            }
+            Err(std::fs::TryLockError::Error(e)) => return Err(io(&path)(e)),
+        }
+        let now = std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map(|d| d.as_nanos())
+            .unwrap_or(0);
+        let owner = Owner {
+            pid: std::process::id(),
+            host: host_name(),
+            since_utc: crate::run::utc_now(),
+            token: format!("{}-{now:x}", std::process::id()),
+        };
+        let record = serde_json::to_string(&owner).unwrap_or_default() + "\n";
+        file.set_len(0).map_err(io(&path))?;
+        std::io::Seek::seek(&mut file, std::io::SeekFrom::Start(0)).map_err(io(&path))?;
+        file.write_all(record.as_bytes()).map_err(io(&path))?;
+        file.sync_all().map_err(io(&path))?;
+        Ok(Self {
+            dir: dir.to_path_buf(),
+            file,
+            owner,
+        })
+    }
+
+    /// The folder locked.
+    pub fn dir(&self) -> &Path {
+        &self.dir
+    }
+
+    /// Checks that the lock file still names this process (the second
+    /// guard where advisory locks are not enforced).
+    pub fn check(&self) -> Result<(), LockError> {
+        let path = self.dir.join(LOCK_FILE);
+        let text = std::fs::read_to_string(&path).unwrap_or_default();
+        match serde_json::from_str::<Owner>(text.trim()) {
+            Ok(found) if found == self.owner => Ok(()),
+            Ok(found) => Err(LockError::TakenOver {
+                dir: self.dir.clone(),
+                holder: found.to_string(),
+            }),
+            Err(_) => Err(LockError::TakenOver {
+                dir: self.dir.clone(),
+                holder: "lock file rewritten or removed".into(),
+            }),
+        }
+    }
+}
+
+impl Drop for FolderLock {
+    fn drop(&mut self) {
+        let _ = self.file.unlock();
+    }
+}
+
+/// A run folder's entries: the tool's own files and everything else.
+#[derive(Clone, Debug, Default)]
+pub struct Inventory {
+    /// Files the tool writes (regular files with an own name), relative.
+    pub own: Vec<PathBuf>,
+    /// Anything else (other names, folders, links), relative.
+    pub foreign: Vec<PathBuf>,
+}
+
+/// True for `sessions-NNNNNNNN.parquet` and `trials-NNNNNNNN.parquet`.
+pub fn is_part_name(name: &str) -> bool {
+    part_chunk(name).is_some()
+}
+
+/// The table and chunk of a part file name.
+pub fn part_chunk(name: &str) -> Option<(&str, u64)> {
+    let (table, rest) = name.split_once('-')?;
+    let digits = rest.strip_suffix(".parquet")?;
+    if !matches!(table, "sessions" | "trials")
+        || digits.len() != 8
+        || !digits.bytes().all(|b| b.is_ascii_digit())
+    {
+        return None;
+    }
+    Some((table, digits.parse().ok()?))
+}
+
+impl Inventory {
+    /// Scans `dir` (and its `parts/`). A missing folder is empty.
+    pub fn scan(dir: &Path) -> std::io::Result<Self> {
+        let mut inventory = Self::default();
+        let entries = match std::fs::read_dir(dir) {
+            Ok(entries) => entries,
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(inventory),
+            Err(e) => return Err(e),
+        };
+        for entry in entries {
+            let entry = entry?;
+            let name = entry.file_name().to_string_lossy().into_owned();
+            let kind = entry.file_type()?;
+            let relative = PathBuf::from(&name);
+            if name == PARTS_DIR && kind.is_dir() {
+                for part in std::fs::read_dir(entry.path())? {
+                    let part = part?;
+                    let part_name = part.file_name().to_string_lossy().into_owned();
+                    let own = part.file_type()?.is_file()
+                        && (is_part_name(&part_name)
+                            || part_name == "ledger.jsonl"
+                            || part_name.starts_with(TEMPORARY_PREFIX));
+                    let path = relative.join(&part_name);
+                    if own {
+                        inventory.own.push(path);
+                    } else {
+                        inventory.foreign.push(path);
+                    }
+                }
+                continue;
+            }
+            let own = kind.is_file()
+                && (OWN_FILES.contains(&name.as_str()) || name.starts_with(TEMPORARY_PREFIX));
+            if own {
+                inventory.own.push(relative);
+            } else {
+                inventory.foreign.push(relative);
+            }
+        }
+        inventory.own.sort();
+        inventory.foreign.sort();
+        Ok(inventory)
+    }
+
+    /// True when the folder holds results (own files other than the lock,
+    /// temporaries and the run files written at start).
+    pub fn has_results(&self) -> bool {
+        self.own.iter().any(|p| {
+            let name = p.to_string_lossy();
+            name != LOCK_FILE && !p.starts_with(PARTS_DIR) && !name.starts_with(TEMPORARY_PREFIX)
+                || p.file_name()
+                    .is_some_and(|n| is_part_name(&n.to_string_lossy()))
+        })
+    }
+
+    /// The foreign entries, for a message: up to five, then a count.
+    pub fn describe_foreign(&self) -> String {
+        let mut shown: Vec<String> = self
+            .foreign
+            .iter()
+            .take(5)
+            .map(|p| p.display().to_string())
+            .collect();
+        if self.foreign.len() > 5 {
+            shown.push(format!("and {} more", self.foreign.len() - 5));
+        }
+        shown.join(", ")
+    }
+}
+
+/// Removes the tool's own files in `dir` (all but the lock file), then
+/// `parts/` if it is left empty. Foreign entries are left alone.
+pub fn remove_own_files(dir: &Path, inventory: &Inventory) -> std::io::Result<()> {
+    for relative in &inventory.own {
+        if relative.as_os_str() == LOCK_FILE {
+            continue;
+        }
+        match std::fs::remove_file(dir.join(relative)) {
+            Ok(()) => {}
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
+            Err(e) => return Err(e),
+        }
+    }
+    remove_empty_parts(dir);
+    Ok(())
+}
+
+/// Removes `parts/` if it is an empty folder.
+pub fn remove_empty_parts(dir: &Path) {
+    let _ = std::fs::remove_dir(dir.join(PARTS_DIR));
+}
+
+/// Where injected faults strike (tests only; see [`fault`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Stage {
+    /// Before a file is created.
+    Write,
+    /// After a temporary file is complete, before its rename.
+    Rename,
+    /// After the rename.
+    Written,
+    /// Before a file is opened for reading.
+    Read,
+}
+
+/// Fault injection for the storage tests: `IDMP_FAULT=<action>:<file name>`
+/// (several separated by `,`), where action is `kill-before` (SIGKILL
+/// before the rename), `kill-after` (after it), `enospc`, `erofs` or
+/// `eacces` (that error instead of the write). Unset, it costs one check of
+/// a cached empty list.
+pub fn fault(stage: Stage, path: &Path) -> std::io::Result<()> {
+    static FAULTS: std::sync::OnceLock<Vec<(String, String)>> = std::sync::OnceLock::new();
+    let faults = FAULTS.get_or_init(|| {
+        std::env::var("IDMP_FAULT")
+            .unwrap_or_default()
+            .split(',')
+            .filter_map(|f| f.split_once(':'))
+            .map(|(a, n)| (a.to_string(), n.to_string()))
+            .collect()
+    });
+    if faults.is_empty() {
+        return Ok(());
+    }
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    for (action, target) in faults {
+        if *target != name {
+            continue;
+        }
+        let errno = match (action.as_str(), stage) {
+            ("kill-before", Stage::Rename) | ("kill-after", Stage::Written) => {
+                // SAFETY: sends SIGKILL to this process; never returns.
+                unsafe { libc::kill(libc::getpid(), libc::SIGKILL) };
+                None
+            }
+            ("enospc", Stage::Write) => Some(libc::ENOSPC),
+            ("erofs", Stage::Write) => Some(libc::EROFS),
+            ("eacces", Stage::Write) => Some(libc::EACCES),
+            ("eio-read", Stage::Read) => Some(libc::EIO),
+            _ => None,
+        };
+        if let Some(code) = errno {
+            return Err(std::io::Error::from_raw_os_error(code));
+        }
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn part_names_are_recognised_exactly() {
+        assert_eq!(
+            part_chunk("sessions-00000003.parquet"),
+            Some(("sessions", 3))
+        );
+        assert_eq!(
+            part_chunk("trials-12345678.parquet"),
+            Some(("trials", 12345678))
+        );
+        for name in [
+            "sessions-3.parquet",
+            "other-00000003.parquet",
+            "trials-0000000a.parquet",
+            "trials-00000003.parquet.bak",
+        ] {
+            assert_eq!(part_chunk(name), None, "{name}");
+        }
+    }
+
+    #[test]
+    fn an_atomic_write_replaces_a_planted_link_and_not_its_target() {
+        let dir = tempfile::tempdir().unwrap();
+        let outside = dir.path().join("outside.txt");
+        std::fs::write(&outside, "keep").unwrap();
+        let inside = dir.path().join("run");
+        std::fs::create_dir(&inside).unwrap();
+        std::os::unix::fs::symlink(&outside, inside.join("sessions.parquet")).unwrap();
+        let checksum = write_bytes_atomic(&inside.join("sessions.parquet"), b"new").unwrap();
+        assert_eq!(std::fs::read_to_string(&outside).unwrap(), "keep");
+        let meta = std::fs::symlink_metadata(inside.join("sessions.parquet")).unwrap();
+        assert!(meta.is_file());
+        assert_eq!(checksum, Checksum::of(b"new"));
+        assert_eq!(
+            Checksum::of_file(&inside.join("sessions.parquet")).unwrap(),
+            checksum
+        );
+    }
+
+    #[test]
+    fn a_second_lock_on_one_folder_is_refused_and_names_the_holder() {
+        let dir = tempfile::tempdir().unwrap();
+        let first = FolderLock::acquire(dir.path()).unwrap();
+        match FolderLock::acquire(dir.path()) {
+            Err(LockError::Busy { holder, .. }) => {
+                assert!(
+                    holder.contains(&format!("PID {}", std::process::id())),
+                    "{holder}"
+                )
+            }
+            other => panic!("expected Busy, got {other:?}"),
+        }
+        first.check().unwrap();
+        drop(first);
+        FolderLock::acquire(dir.path()).unwrap();
+    }
+}
