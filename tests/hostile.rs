@@ -853,3 +853,41 @@ fn weak_planning_stops_at_sigterm() {
     assert_eq!(output.status.code(), Some(4), "{}", stderr(&output));
     assert!(sent.elapsed() < Duration::from_secs(10));
 }
+
+/// Weak case: a 0-byte table in a folder recorded complete (as a kill in
+/// an older version left it) is recognised and rebuilt by `--resume`.
+#[test]
+fn weak_an_emptied_table_in_a_complete_folder_is_rebuilt_by_resume() {
+    let dir = tempfile::tempdir().unwrap();
+    let m = manifest(dir.path(), "m", 20, |_| {});
+    let clean = clean_run(dir.path(), &m, "16");
+    let out = clean_run(dir.path(), &manifest(dir.path(), "copy", 20, |_| {}), "16");
+    std::fs::write(out.join("summary.parquet"), b"").unwrap();
+    assert!(idmp::run::verify_outputs(&out).is_err());
+    let resumed = run(&["run", s(&m), "--out", s(&out), "--resume"]);
+    // The copy's manifest has another file name but the same content.
+    assert!(resumed.status.success(), "{}", stderr(&resumed));
+    assert!(
+        stderr(&resumed).contains("summary.parquet"),
+        "{}",
+        stderr(&resumed)
+    );
+    assert_finished(&out, 100u64.div_ceil(16));
+    assert_same_tables(&out, &clean);
+}
+
+/// `idmp plot` redraws into a complete folder and keeps it complete.
+#[test]
+fn plot_keeps_a_complete_folder_verified() {
+    let dir = tempfile::tempdir().unwrap();
+    let m = manifest(dir.path(), "m", 4, |_| {});
+    let out = clean_run(dir.path(), &m, "16");
+    std::fs::write(out.join("summary.png"), b"not a png").unwrap();
+    assert!(idmp::run::verify_outputs(&out).is_err());
+    let plotted = run(&["plot", s(&out)]);
+    assert!(plotted.status.success(), "{}", stderr(&plotted));
+    idmp::run::verify_outputs(&out).expect("verified after plot");
+    let missing = run(&["plot", s(&dir.path().join("nonexistent"))]);
+    assert_eq!(missing.status.code(), Some(2));
+    assert!(!dir.path().join("nonexistent").exists());
+}
