@@ -891,3 +891,32 @@ fn plot_keeps_a_complete_folder_verified() {
     assert_eq!(missing.status.code(), Some(2));
     assert!(!dir.path().join("nonexistent").exists());
 }
+
+/// Weak case: the sessions of random axes are validated once per folder,
+/// before it is started, not again on every `--resume`.
+#[test]
+fn weak_resume_does_not_validate_random_sessions_again() {
+    let dir = tempfile::tempdir().unwrap();
+    let m = manifest(dir.path(), "m", 20, |m| {
+        m["sweep"]["random"] = json!([{
+            "parameter": "agents.P.start[1]", "name": "p_start_y", "uniform": [24, 26]
+        }]);
+    });
+    let out = dir.path().join("x");
+    let args = ["run", s(&m), "--out", s(&out), "--chunk-size", "16"];
+    let killed = run_with_fault(&args, "kill-before:sessions.parquet");
+    assert_eq!(killed.status.signal(), Some(9));
+    assert!(
+        stderr(&killed).contains("validating the 100 sessions"),
+        "{}",
+        stderr(&killed)
+    );
+    let resumed = run(&[&args[..], &["--resume"]].concat());
+    assert!(resumed.status.success(), "{}", stderr(&resumed));
+    assert!(
+        !stderr(&resumed).contains("validating"),
+        "{}",
+        stderr(&resumed)
+    );
+    assert_finished(&out, 100u64.div_ceil(16));
+}

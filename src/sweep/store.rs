@@ -188,6 +188,18 @@ pub struct LedgerEntry {
     pub committed_utc: String,
 }
 
+/// Validates the sessions of the plan's random axes, saying so (it takes
+/// about 0.1 ms a session; `--resume` of a folder that did it skips it).
+fn validate_sessions(plan: &Plan) -> Result<(), crate::manifest::ManifestError> {
+    if !plan.random.is_empty() {
+        eprintln!(
+            "[idmp] validating the {} sessions drawn for the random axes",
+            plan.sessions()
+        );
+    }
+    plan.validate_sessions()
+}
+
 /// Creates `parts/`, refusing a file or a link in its place.
 fn ensure_parts(out_dir: &Path) -> Result<(), RunError> {
     let parts = out_dir.join(PARTS_DIR);
@@ -409,7 +421,7 @@ impl ChunkStore {
                     &out_dir.join("manifest.json"),
                 )?;
                 if !found.sessions_validated {
-                    plan.validate_sessions()?;
+                    validate_sessions(plan)?;
                 }
                 found
             }
@@ -424,7 +436,7 @@ impl ChunkStore {
                 return Err(RunError::Exists(out_dir.to_path_buf()));
             }
             None => {
-                plan.validate_sessions()?;
+                validate_sessions(plan)?;
                 remove_own_files(out_dir, &inventory).map_err(|source| RunError::Io {
                     path: out_dir.to_path_buf(),
                     source,
