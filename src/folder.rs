@@ -104,13 +104,132 @@ pub fn advice(error: &std::io::Error) -> &'static str {
     }
 }
 
-/// Opens `path` for reading without following a symbolic link at its end.
+/// The folder holding `path` (its parent, `.` for a bare name), opened
+/// as a directory handle without following a link at its last component.
+/// Every file operation of a run folder goes through such a handle
+/// (`openat`, `renameat`, `unlinkat`), so a folder swapped for a link
+/// while a run goes on is refused, never written through.
+struct Parent {
+    fd: std::os::fd::OwnedFd,
+    name: std::ffi::CString,
+}
+
+fn c_name(name: &std::ffi::OsStr) -> std::io::Result<std::ffi::CString> {
+    use std::os::unix::ffi::OsStrExt;
+    std::ffi::CString::new(name.as_bytes())
+        .map_err(|_| std::io::Error::new(std::io::ErrorKind::InvalidInput, "a NUL in the name"))
+}
+
+fn cvt(result: libc::c_int) -> std::io::Result<libc::c_int> {
+    if result < 0 {
+        Err(std::io::Error::last_os_error())
+    } else {
+        Ok(result)
+    }
+}
+
+/// Opens the directory `dir` without following a link at its end.
+fn open_dir(dir: &Path) -> std::io::Result<std::os::fd::OwnedFd> {
+    use std::os::fd::FromRawFd;
+    let dir = if dir.as_os_str().is_empty() {
+        Path::new(".")
+    } else {
+        dir
+    };
+    let c = c_name(dir.as_os_str())?;
+    // SAFETY: `c` is a valid NUL-terminated path; the fd returned is owned.
+    let fd = cvt(unsafe {
+        libc::open(
+            c.as_ptr(),
+            libc::O_RDONLY | libc::O_DIRECTORY | libc::O_NOFOLLOW | libc::O_CLOEXEC,
+        )
+    })?;
+    // SAFETY: `fd` was just opened and is owned by nothing else.
+    Ok(unsafe { std::os::fd::OwnedFd::from_raw_fd(fd) })
+}
+
+impl Parent {
+    fn of(path: &Path) -> std::io::Result<Self> {
+        let name = path
+            .file_name()
+            .ok_or_else(|| std::io::Error::new(std::io::ErrorKind::InvalidInput, "no file name"))?;
+        Ok(Self {
+            fd: open_dir(path.parent().unwrap_or(Path::new(".")))?,
+            name: c_name(name)?,
+        })
+    }
+
+    fn raw(&self) -> libc::c_int {
+        use std::os::fd::AsRawFd;
+        self.fd.as_raw_fd()
+    }
+
+    /// `openat` of `name` in this folder, never following a link.
+    fn open(&self, name: &std::ffi::CStr, flags: libc::c_int) -> std::io::Result<File> {
+        use std::os::fd::FromRawFd;
+        // SAFETY: valid fd and NUL-terminated name; the fd returned is owned.
+        let fd = cvt(unsafe {
+            libc::openat(
+                self.raw(),
+                name.as_ptr(),
+                flags | libc::O_NOFOLLOW | libc::O_CLOEXEC,
+                0o644 as libc::c_uint,
+            )
+        })?;
+        // SAFETY: `fd` was just opened and is owned by nothing else.
+        Ok(unsafe { File::from_raw_fd(fd) })
+    }
+
+    fn sync(&self) -> std::io::Result<()> {
+        // SAFETY: a valid fd.
+        cvt(unsafe { libc::fsync(self.raw()) }).map(|_| ())
+    }
+}
+
+/// Opens `path` for reading, never following a link at its end or at its
+/// folder's.
 pub fn open_read(path: &Path) -> std::io::Result<File> {
     fault(Stage::Read, path)?;
-    std::fs::OpenOptions::new()
-        .read(true)
-        .custom_flags(libc::O_NOFOLLOW)
-        .open(path)
+    let parent = Parent::of(path)?;
+    parent.open(&parent.name, libc::O_RDONLY)
+}
+
+/// Opens `path` for appending (created if missing), never through a link.
+pub fn open_append(path: &Path) -> std::io::Result<File> {
+    fault(Stage::Write, path)?;
+    let parent = Parent::of(path)?;
+    parent.open(
+        &parent.name,
+        libc::O_WRONLY | libc::O_APPEND | libc::O_CREAT,
+    )
+}
+
+/// Removes the file `path` (a link is removed itself), through its
+/// folder's handle; a missing file is not an error.
+pub fn remove_file(path: &Path) -> std::io::Result<()> {
+    let parent = match Parent::of(path) {
+        Ok(parent) => parent,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(()),
+        Err(e) => return Err(e),
+    };
+    // SAFETY: valid fd and NUL-terminated name.
+    match cvt(unsafe { libc::unlinkat(parent.raw(), parent.name.as_ptr(), 0) }) {
+        Ok(_) => Ok(()),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(()),
+        Err(e) => Err(e),
+    }
+}
+
+/// Creates the folder `path` if missing (in a folder that is not a link)
+/// and refuses anything but a real folder there.
+pub fn create_subfolder(path: &Path) -> std::io::Result<()> {
+    let parent = Parent::of(path)?;
+    // SAFETY: valid fd and NUL-terminated name.
+    match cvt(unsafe { libc::mkdirat(parent.raw(), parent.name.as_ptr(), 0o755) }) {
+        Ok(_) => Ok(()),
+        Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => open_dir(path).map(|_| ()),
+        Err(e) => Err(e),
+    }
 }
 
 /// Reads all of `path` (not followed if a link).
@@ -118,6 +237,14 @@ pub fn read_bytes(path: &Path) -> std::io::Result<Vec<u8>> {
     let mut bytes = Vec::new();
     open_read(path)?.read_to_end(&mut bytes)?;
     Ok(bytes)
+}
+
+/// `dir` created if missing and resolved to its real path once, so that
+/// every later operation in it can refuse links (a link given as `--out`
+/// is the user's choice and followed here, once).
+pub fn resolve_folder(dir: &Path) -> std::io::Result<PathBuf> {
+    create_folder(dir)?;
+    std::fs::canonicalize(dir)
 }
 
 /// A writer that hashes what passes through it.
@@ -142,47 +269,45 @@ impl<W: Write> Write for HashingWriter<W> {
 
 static TEMPORARY_COUNTER: AtomicU64 = AtomicU64::new(0);
 
-/// Creates a new temporary file beside `path`, exclusively.
-fn create_temporary(path: &Path) -> std::io::Result<(PathBuf, File)> {
-    let name = path
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_default();
-    loop {
-        let n = TEMPORARY_COUNTER.fetch_add(1, Ordering::Relaxed);
-        let temporary = path.with_file_name(format!(
-            "{TEMPORARY_PREFIX}{name}.{}.{n}",
-            std::process::id()
-        ));
-        match std::fs::OpenOptions::new()
-            .write(true)
-            .create_new(true)
-            .custom_flags(libc::O_NOFOLLOW)
-            .mode(0o644)
-            .open(&temporary)
-        {
-            Ok(file) => return Ok((temporary, file)),
-            Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists && n < 1_000_000 => continue,
-            Err(e) => return Err(e),
-        }
-    }
+/// True for the tool's own temporary names: `.tmp-<own name>.<pid>.<n>`.
+pub fn is_own_temporary(name: &str) -> bool {
+    let Some(rest) = name.strip_prefix(TEMPORARY_PREFIX) else {
+        return false;
+    };
+    let mut pieces = rest.rsplitn(3, '.');
+    let (Some(n), Some(pid), Some(base)) = (pieces.next(), pieces.next(), pieces.next()) else {
+        return false;
+    };
+    let digits = |t: &str| !t.is_empty() && t.bytes().all(|b| b.is_ascii_digit());
+    digits(n)
+        && digits(pid)
+        && (OWN_FILES.contains(&base) || is_part_name(base) || base == "ledger.jsonl")
 }
 
-/// Syncs the folder `dir` (so a rename in it survives a crash).
-fn sync_dir(dir: &Path) -> std::io::Result<()> {
-    File::open(dir)?.sync_all()
-}
-
-/// Writes `path` atomically: `write` fills a new temporary file beside it,
-/// which is synced and renamed into place; returns the checksum of what
-/// was written. On error the temporary file is removed and `path` is as
-/// before.
+/// Writes `path` atomically: `write` fills a new temporary file beside it
+/// (created exclusively through the folder's handle), which is synced and
+/// renamed into place in that same folder, which is then synced; returns
+/// the checksum of what was written. On error the temporary file is
+/// removed and `path` is as before.
 pub fn write_atomic(
     path: &Path,
     write: impl FnOnce(&mut HashingWriter<std::io::BufWriter<File>>) -> std::io::Result<()>,
 ) -> std::io::Result<Checksum> {
     fault(Stage::Write, path)?;
-    let (temporary, file) = create_temporary(path)?;
+    let parent = Parent::of(path)?;
+    let name = parent.name.to_string_lossy().into_owned();
+    let (temporary, file) = loop {
+        let n = TEMPORARY_COUNTER.fetch_add(1, Ordering::Relaxed);
+        let temporary = c_name(std::ffi::OsStr::new(&format!(
+            "{TEMPORARY_PREFIX}{name}.{}.{n}",
+            std::process::id()
+        )))?;
+        match parent.open(&temporary, libc::O_WRONLY | libc::O_CREAT | libc::O_EXCL) {
+            Ok(file) => break (temporary, file),
+            Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists && n < 1_000_000 => continue,
+            Err(e) => return Err(e),
+        }
+    };
     let result = (|| {
         let mut writer = HashingWriter {
             inner: std::io::BufWriter::new(file),
@@ -199,24 +324,26 @@ pub fn write_atomic(
         file.sync_all()?;
         drop(file);
         fault(Stage::Rename, path)?;
-        std::fs::rename(&temporary, path)?;
+        // SAFETY: valid fds and NUL-terminated names.
+        cvt(unsafe {
+            libc::renameat(
+                parent.raw(),
+                temporary.as_ptr(),
+                parent.raw(),
+                parent.name.as_ptr(),
+            )
+        })?;
         Ok(checksum)
     })();
     match result {
         Ok(checksum) => {
-            if let Some(dir) = path.parent() {
-                let dir = if dir.as_os_str().is_empty() {
-                    Path::new(".")
-                } else {
-                    dir
-                };
-                sync_dir(dir)?;
-            }
+            parent.sync()?;
             fault(Stage::Written, path)?;
             Ok(checksum)
         }
         Err(e) => {
-            let _ = std::fs::remove_file(&temporary);
+            // SAFETY: valid fd and NUL-terminated name.
+            unsafe { libc::unlinkat(parent.raw(), temporary.as_ptr(), 0) };
             Err(e)
         }
     }
@@ -355,11 +482,19 @@ impl FolderLock {
         match file.try_lock() {
             Ok(()) => {}
             Err(std::fs::TryLockError::WouldBlock) => {
-                let mut text = String::new();
-                let _ = file.read_to_string(&mut text);
-                let holder = serde_json::from_str::<Owner>(text.trim())
-                    .map(|o| o.to_string())
-                    .unwrap_or_else(|_| "owner unknown".into());
+                // The holder writes its record just after locking: wait
+                // for it briefly.
+                let mut holder = "owner unknown".to_string();
+                for _ in 0..20 {
+                    let mut text = String::new();
+                    let _ = std::io::Seek::seek(&mut file, std::io::SeekFrom::Start(0));
+                    let _ = file.read_to_string(&mut text);
+                    if let Ok(owner) = serde_json::from_str::<Owner>(text.trim()) {
+                        holder = owner.to_string();
+                        break;
+                    }
+                    std::thread::sleep(std::time::Duration::from_millis(25));
+                }
                 return Err(LockError::Busy {
                     dir: dir.to_path_buf(),
                     holder,
@@ -398,7 +533,9 @@ impl FolderLock {
     /// guard where advisory locks are not enforced).
     pub fn check(&self) -> Result<(), LockError> {
         let path = self.dir.join(LOCK_FILE);
-        let text = std::fs::read_to_string(&path).unwrap_or_default();
+        let text = read_bytes(&path)
+            .map(|b| String::from_utf8_lossy(&b).into_owned())
+            .unwrap_or_default();
         match serde_json::from_str::<Owner>(text.trim()) {
             Ok(found) if found == self.owner => Ok(()),
             Ok(found) => Err(LockError::TakenOver {
@@ -467,7 +604,7 @@ impl Inventory {
                     let own = part.file_type()?.is_file()
                         && (is_part_name(&part_name)
                             || part_name == "ledger.jsonl"
-                            || part_name.starts_with(TEMPORARY_PREFIX));
+                            || is_own_temporary(&part_name));
                     let path = relative.join(&part_name);
                     if own {
                         inventory.own.push(path);
@@ -477,8 +614,8 @@ impl Inventory {
                 }
                 continue;
             }
-            let own = kind.is_file()
-                && (OWN_FILES.contains(&name.as_str()) || name.starts_with(TEMPORARY_PREFIX));
+            let own =
+                kind.is_file() && (OWN_FILES.contains(&name.as_str()) || is_own_temporary(&name));
             if own {
                 inventory.own.push(relative);
             } else {
@@ -523,19 +660,20 @@ pub fn remove_own_files(dir: &Path, inventory: &Inventory) -> std::io::Result<()
         if relative.as_os_str() == LOCK_FILE {
             continue;
         }
-        match std::fs::remove_file(dir.join(relative)) {
-            Ok(()) => {}
-            Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
-            Err(e) => return Err(e),
-        }
+        remove_file(&dir.join(relative))?;
     }
     remove_empty_parts(dir);
     Ok(())
 }
 
-/// Removes `parts/` if it is an empty folder.
+/// Removes `parts/` if it is an empty folder (never a link).
 pub fn remove_empty_parts(dir: &Path) {
-    let _ = std::fs::remove_dir(dir.join(PARTS_DIR));
+    if let (Ok(parent), Ok(name)) = (open_dir(dir), c_name(std::ffi::OsStr::new(PARTS_DIR))) {
+        use std::os::fd::AsRawFd;
+        // SAFETY: valid fd and NUL-terminated name; AT_REMOVEDIR removes
+        // only an empty folder, not a link.
+        unsafe { libc::unlinkat(parent.as_raw_fd(), name.as_ptr(), libc::AT_REMOVEDIR) };
+    }
 }
 
 /// Where injected faults strike (tests only; see [`fault`]).
@@ -599,6 +737,35 @@ pub fn fault(stage: Stage, path: &Path) -> std::io::Result<()> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn own_temporaries_are_recognised_exactly() {
+        assert!(is_own_temporary(".tmp-sessions.parquet.123.4"));
+        assert!(is_own_temporary(".tmp-trials-00000003.parquet.9.0"));
+        for name in [
+            ".tmp-mydata.csv",
+            ".tmp-sessions.parquet",
+            ".tmp-sessions.parquet.x.1",
+        ] {
+            assert!(!is_own_temporary(name), "{name}");
+        }
+    }
+
+    #[test]
+    fn a_folder_swapped_for_a_link_is_not_written_through() {
+        let dir = tempfile::tempdir().unwrap();
+        let elsewhere = dir.path().join("elsewhere");
+        std::fs::create_dir(&elsewhere).unwrap();
+        let run = dir.path().join("run");
+        std::fs::create_dir(&run).unwrap();
+        std::os::unix::fs::symlink(&elsewhere, run.join("parts")).unwrap();
+        let part = run.join("parts/sessions-00000000.parquet");
+        assert!(write_bytes_atomic(&part, b"x").is_err());
+        assert!(open_append(&run.join("parts/ledger.jsonl")).is_err());
+        std::fs::write(elsewhere.join("sessions-00000000.parquet"), "theirs").unwrap();
+        assert!(remove_file(&part).is_err());
+        assert_eq!(std::fs::read_dir(&elsewhere).unwrap().count(), 1);
+    }
 
     #[test]
     fn part_names_are_recognised_exactly() {

@@ -12,7 +12,15 @@ fn main() -> ExitCode {
     match cli::args::Cli::parse().validate().and_then(cli::dispatch) {
         Ok(()) => ExitCode::SUCCESS,
         Err(error) => {
-            eprintln!("error: {error:#}");
+            // The chain, each cause once (a message often quotes its cause).
+            let mut message = error.to_string();
+            for cause in error.chain().skip(1) {
+                let cause = cause.to_string();
+                if !message.contains(&cause) {
+                    message = format!("{message}: {cause}");
+                }
+            }
+            eprintln!("error: {message}");
             ExitCode::from(cli::exit_code(&error))
         }
     }

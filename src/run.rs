@@ -192,12 +192,33 @@ pub fn check_foreign(out_dir: &Path, force: bool) -> Result<Inventory, RunError>
     Ok(inventory)
 }
 
+/// Refuses a folder (foreign, kept by `--force`) where idmp must write one
+/// of its own files: a rename cannot replace it.
+pub fn check_own_names_free(out_dir: &Path, inventory: &Inventory) -> Result<(), RunError> {
+    for entry in &inventory.foreign {
+        let name = entry.to_string_lossy();
+        let own_name = crate::folder::OWN_FILES.contains(&name.as_ref())
+            || entry.starts_with(crate::folder::PARTS_DIR)
+                && entry
+                    .file_name()
+                    .is_some_and(|n| crate::folder::is_part_name(&n.to_string_lossy()));
+        if own_name && std::fs::symlink_metadata(out_dir.join(entry)).is_ok_and(|m| m.is_dir()) {
+            return Err(RunError::Folder(format!(
+                "{} is a folder where idmp writes its own file; move it away, or choose another --out",
+                out_dir.join(entry).display()
+            )));
+        }
+    }
+    Ok(())
+}
+
 /// Locks `out_dir` for a run folder that is written in one go (a single
 /// run, a merge): refuses foreign files and earlier results unless
 /// `force`, which removes the tool's own files only.
 pub fn prepare_out_dir(out_dir: &Path, force: bool) -> Result<FolderLock, RunError> {
     let lock = FolderLock::acquire(out_dir)?;
     let inventory = check_foreign(out_dir, force)?;
+    check_own_names_free(out_dir, &inventory)?;
     if inventory.has_results() && !force {
         return Err(RunError::Exists(out_dir.to_path_buf()));
     }
@@ -248,8 +269,52 @@ pub fn verify_outputs(dir: &Path) -> Result<Vec<PathBuf>, Incomplete> {
             ),
         ));
     };
+    // What a finished folder must record: its tables and manifest (and a
+    // sweep's summary, plot, plan and ledger), and every file of the
+    // tool's own that it holds.
+    let mut required: Vec<String> = ["sessions.parquet", "trials.parquet", "manifest.json"]
+        .map(String::from)
+        .to_vec();
+    if dir.join("plan.json").exists() {
+        required.extend(
+            [
+                "summary.parquet",
+                "summary.png",
+                "plan.json",
+                "ledger.jsonl",
+            ]
+            .map(String::from),
+        );
+    }
+    if let Ok(inventory) = Inventory::scan(dir) {
+        for own in inventory.own {
+            let name = own.to_string_lossy().into_owned();
+            if own.components().count() == 1
+                && crate::folder::OWN_FILES.contains(&name.as_str())
+                && name != crate::folder::LOCK_FILE
+                && name != "run.json"
+            {
+                required.push(name);
+            }
+        }
+    }
+    if let Some(name) = required.iter().find(|n| !outputs.contains_key(n.as_str())) {
+        return Err(not(
+            true,
+            format!("{} does not record {name}", path.display()),
+        ));
+    }
     let mut files = Vec::new();
     for (name, wanted) in outputs {
+        if !crate::folder::OWN_FILES.contains(&name.as_str()) {
+            return Err(not(
+                true,
+                format!(
+                    "{} records {name:?}, which is not a file idmp writes",
+                    path.display()
+                ),
+            ));
+        }
         let wanted: Checksum = serde_json::from_value(wanted.clone())
             .map_err(|e| not(true, format!("{}: outputs.{name}: {e}", path.display())))?;
         let file = dir.join(name);
@@ -335,6 +400,7 @@ pub fn run_experiment(
     out_dir: &Path,
     force: bool,
 ) -> Result<RunSummary, RunError> {
+    let out_dir = &crate::folder::resolve_folder(out_dir).map_err(io_error(out_dir))?;
     let _lock = prepare_out_dir(out_dir, force)?;
     let provenance = Provenance::new(manifest_text);
     let metadata = provenance.key_values();

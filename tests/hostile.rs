@@ -102,6 +102,15 @@ fn assert_finished(dir: &Path, chunks: u64) {
         "parts/ is left in {}",
         dir.display()
     );
+    let temporaries: Vec<String> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|n| n.starts_with(".tmp-"))
+        .collect();
+    assert!(
+        temporaries.is_empty(),
+        "temporary files left: {temporaries:?}"
+    );
     idmp::run::verify_outputs(dir).expect("complete and verified");
     let mut listed = ledger_chunks(dir);
     listed.sort_unstable();
@@ -501,6 +510,7 @@ fn row10_foreign_files_are_refused_and_kept() {
     std::fs::create_dir_all(u.join("parts/important")).unwrap();
     std::fs::write(u.join("parts/important/ch1.tex"), "x").unwrap();
     std::fs::write(u.join("notes.txt"), "mine").unwrap();
+    std::fs::write(u.join(".tmp-mydata.csv"), "mine too").unwrap();
     let refused = run(&["run", s(&m), "--out", s(&u)]);
     assert_eq!(refused.status.code(), Some(2), "{}", stderr(&refused));
     let message = stderr(&refused);
@@ -528,6 +538,10 @@ fn row10_foreign_files_are_refused_and_kept() {
     assert_eq!(
         std::fs::read_to_string(u.join("notes.txt")).unwrap(),
         "mine"
+    );
+    assert_eq!(
+        std::fs::read_to_string(u.join(".tmp-mydata.csv")).unwrap(),
+        "mine too"
     );
     idmp::run::verify_outputs(&u).unwrap();
 }
@@ -737,16 +751,23 @@ fn weak_a_deleted_or_garbled_ledger_recomputes_and_lists_each_chunk_once() {
     let ledger = garbled.join("parts/ledger.jsonl");
     let text = std::fs::read_to_string(&ledger).unwrap();
     let lines: Vec<&str> = text.lines().collect();
-    // Line 0 twice, line 1 cut in half, a line of noise.
+    // Line 0 twice, line 1 cut in half, a line of noise, and line 3 made to
+    // claim chunk 4 (so chunks 1 and 3 are recomputed; chunk 4 keeps its
+    // own good line).
+    let renumbered = lines[3].replacen("\"chunk\":3,", "\"chunk\":4,", 1);
+    assert_ne!(renumbered, lines[3]);
     let garbage = format!(
-        "{}\n{}\n{}\n{{not json\n{}\n",
+        "{}\n{}\n{}\n{{not json\n{}\n{}\n",
         lines[0],
         lines[0],
         &lines[1][..lines[1].len() / 2],
-        lines[2..].join("\n")
+        lines[2],
+        [&[renumbered.as_str()][..], &lines[4..]]
+            .concat()
+            .join("\n")
     );
     std::fs::write(&ledger, garbage).unwrap();
-    for (out, recomputed) in [(&deleted, 7), (&garbled, 1)] {
+    for (out, recomputed) in [(&deleted, 7), (&garbled, 2)] {
         let resumed = run(&[
             "run",
             s(&m),
@@ -919,4 +940,184 @@ fn weak_resume_does_not_validate_random_sessions_again() {
         stderr(&resumed)
     );
     assert_finished(&out, 100u64.div_ceil(16));
+}
+
+/// Review finding: `parts/` swapped for a link to another folder while a
+/// run goes on; nothing is written, appended or removed there.
+#[test]
+fn parts_swapped_for_a_link_mid_run_is_never_written_through() {
+    let dir = tempfile::tempdir().unwrap();
+    let m = manifest(dir.path(), "m", 2000, |_| {});
+    let victim = dir.path().join("victim/parts");
+    std::fs::create_dir_all(&victim).unwrap();
+    std::fs::write(victim.join("ledger.jsonl"), "user data\n").unwrap();
+    std::fs::write(victim.join("sessions-00000009.parquet"), "theirs").unwrap();
+    let out = dir.path().join("w");
+    let mut child = idmp()
+        .args(["run", s(&m), "--out", s(&out), "--chunk-size", "128"])
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let deadline = Instant::now() + Duration::from_secs(60);
+    while !out.join("parts/ledger.jsonl").exists() {
+        assert!(Instant::now() < deadline);
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    std::fs::rename(out.join("parts"), out.join("parts.real")).unwrap();
+    std::os::unix::fs::symlink(&victim, out.join("parts")).unwrap();
+    let _ = child.wait().unwrap();
+    let mut names: Vec<String> = std::fs::read_dir(&victim)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    names.sort();
+    assert_eq!(names, ["ledger.jsonl", "sessions-00000009.parquet"]);
+    assert_eq!(
+        std::fs::read_to_string(victim.join("ledger.jsonl")).unwrap(),
+        "user data\n"
+    );
+    assert_eq!(
+        std::fs::read_to_string(victim.join("sessions-00000009.parquet")).unwrap(),
+        "theirs"
+    );
+}
+
+/// Review finding: an output dropped from run.json's record (with its file
+/// damaged or removed) makes the folder incomplete, not complete.
+#[test]
+fn an_output_missing_from_the_record_is_incomplete_and_rebuilt() {
+    let dir = tempfile::tempdir().unwrap();
+    let m = manifest(dir.path(), "m", 4, |_| {});
+    let clean = clean_run(dir.path(), &m, "16");
+    let out = clean_run(dir.path(), &manifest(dir.path(), "copy", 4, |_| {}), "16");
+    let mut bytes = std::fs::read(out.join("sessions.parquet")).unwrap();
+    let middle = bytes.len() / 2;
+    bytes[middle] ^= 1;
+    std::fs::write(out.join("sessions.parquet"), bytes).unwrap();
+    std::fs::remove_file(out.join("trials.parquet")).unwrap();
+    edit_json(&out.join("run.json"), |r| {
+        let outputs = r["outputs"].as_object_mut().unwrap();
+        outputs.remove("sessions.parquet");
+        outputs.remove("trials.parquet");
+    });
+    let compared = run(&["compare", s(&out), s(&clean)]);
+    assert_eq!(compared.status.code(), Some(2), "{}", stderr(&compared));
+    let resumed = run(&["run", s(&m), "--out", s(&out), "--resume"]);
+    assert!(resumed.status.success(), "{}", stderr(&resumed));
+    assert!(!String::from_utf8_lossy(&resumed.stdout).contains("nothing to do"));
+    assert_finished(&out, 20u64.div_ceil(16));
+    assert_same_tables(&out, &clean);
+}
+
+/// Review finding: a chunk whose parts match a forged ledger line but hold
+/// another chunk's sessions is recomputed, not a dead end.
+#[test]
+fn a_chunk_holding_another_chunks_sessions_is_recomputed() {
+    let dir = tempfile::tempdir().unwrap();
+    let m = manifest(dir.path(), "m", 20, |_| {});
+    let out = unassembled(dir.path(), &m, "x", "16");
+    for table in ["sessions", "trials"] {
+        std::fs::copy(
+            out.join(format!("parts/{table}-00000000.parquet")),
+            out.join(format!("parts/{table}-00000002.parquet")),
+        )
+        .unwrap();
+    }
+    let ledger = out.join("parts/ledger.jsonl");
+    let lines: Vec<Value> = std::fs::read_to_string(&ledger)
+        .unwrap()
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    let zero = lines.iter().find(|l| l["chunk"] == 0).unwrap().clone();
+    let forged: String = lines
+        .iter()
+        .map(|l| {
+            let mut l = l.clone();
+            if l["chunk"] == 2 {
+                l["trials_part"] = zero["trials_part"].clone();
+                l["sessions_part"] = zero["sessions_part"].clone();
+            }
+            l.to_string() + "\n"
+        })
+        .collect();
+    std::fs::write(&ledger, forged).unwrap();
+    let resumed = run(&[
+        "run",
+        s(&m),
+        "--out",
+        s(&out),
+        "--chunk-size",
+        "16",
+        "--resume",
+    ]);
+    assert!(resumed.status.success(), "{}", stderr(&resumed));
+    assert!(
+        stderr(&resumed).contains("chunk 2 is recomputed"),
+        "{}",
+        stderr(&resumed)
+    );
+    assert_same_tables(&out, &clean_run(dir.path(), &m, "16"));
+}
+
+/// Review finding: merge's errors name merge's own next step.
+#[test]
+fn merge_refuses_a_repeated_shard_and_its_own_output_with_the_reason() {
+    let dir = tempfile::tempdir().unwrap();
+    let m = manifest(dir.path(), "m", 4, |_| {});
+    let shards: Vec<PathBuf> = (0..2)
+        .map(|i| {
+            let out = dir.path().join(format!("shard{i}"));
+            let shard = format!("{i}/2");
+            let o = run(&[
+                "run",
+                s(&m),
+                "--out",
+                s(&out),
+                "--chunk-size",
+                "4",
+                "--shard",
+                &shard,
+            ]);
+            assert!(o.status.success(), "{}", stderr(&o));
+            out
+        })
+        .collect();
+    let twice = run(&[
+        "merge",
+        "--out",
+        s(&dir.path().join("m1")),
+        s(&shards[0]),
+        s(&shards[0]),
+    ]);
+    assert_eq!(twice.status.code(), Some(2));
+    assert!(
+        stderr(&twice).contains("listed twice"),
+        "{}",
+        stderr(&twice)
+    );
+    let into_shard = run(&[
+        "merge",
+        "--out",
+        s(&shards[1]),
+        s(&shards[0]),
+        s(&shards[1]),
+    ]);
+    assert_eq!(into_shard.status.code(), Some(2));
+    assert!(
+        stderr(&into_shard).contains("is one of the shard folders"),
+        "{}",
+        stderr(&into_shard)
+    );
+    let merged = dir.path().join("merged");
+    let args = ["merge", "--out", s(&merged), s(&shards[0]), s(&shards[1])];
+    assert!(run(&args).status.success());
+    let again = run(&args);
+    assert_eq!(again.status.code(), Some(2));
+    assert!(
+        stderr(&again).contains("--force") && !stderr(&again).contains("--resume"),
+        "{}",
+        stderr(&again)
+    );
 }

@@ -16,6 +16,7 @@ pub fn run(run_dir: &Path) -> Result<()> {
         ))
         .into());
     }
+    let run_dir = &std::fs::canonicalize(run_dir)?;
     let _lock = idmp::folder::FolderLock::acquire(run_dir).map_err(idmp::run::RunError::from)?;
     // A folder that records its outputs gets the new plots' checksums.
     let recorded = idmp::run::verify_outputs(run_dir).map_or_else(|e| e.recorded, |_| true);

@@ -204,6 +204,10 @@ pub fn run_sweep(
     options: &SweepOptions,
 ) -> Result<SweepResult, RunError> {
     let started = Instant::now();
+    let out_dir = &crate::folder::resolve_folder(out_dir).map_err(|source| RunError::Io {
+        path: out_dir.to_path_buf(),
+        source,
+    })?;
     let (store, opened) = ChunkStore::open(plan, out_dir, options)?;
     let folder = store.plan().clone();
     if opened.complete {
@@ -452,12 +456,53 @@ pub fn merge_shards(
             "merge needs at least one shard folder".into(),
         ));
     };
+    let resolve = |dir: &Path| {
+        if !dir.is_dir() {
+            return Err(RunError::Folder(format!(
+                "{} is not a folder; give the shard folders of `idmp run --shard`",
+                dir.display()
+            )));
+        }
+        std::fs::canonicalize(dir).map_err(|source| RunError::Io {
+            path: dir.to_path_buf(),
+            source,
+        })
+    };
+    let shard_dirs = shard_dirs
+        .iter()
+        .map(|d| resolve(d))
+        .collect::<Result<Vec<_>, _>>()?;
+    let shard_dirs = &shard_dirs[..];
+    for (i, dir) in shard_dirs.iter().enumerate() {
+        if shard_dirs[..i].contains(dir) {
+            return Err(RunError::Folder(format!(
+                "{} is listed twice; give each shard folder once",
+                dir.display()
+            )));
+        }
+    }
+    let out_dir = &crate::folder::resolve_folder(out_dir).map_err(|source| RunError::Io {
+        path: out_dir.to_path_buf(),
+        source,
+    })?;
+    if shard_dirs.contains(out_dir) {
+        return Err(RunError::Folder(format!(
+            "--out {} is one of the shard folders; merge into a new folder",
+            out_dir.display()
+        )));
+    }
     let manifest_file = first.join("manifest.json");
     let plan = load_plan(&manifest_file)?;
     let hash = crate::run::manifest_hash(&plan.manifest_text);
     let sources = ChunkStore::open_shards(shard_dirs, &hash)?;
     let chunks = sources.last().expect("at least one folder").plan().chunks();
-    let _lock = crate::run::prepare_out_dir(out_dir, force)?;
+    let _lock = crate::run::prepare_out_dir(out_dir, force).map_err(|e| match e {
+        RunError::Exists(dir) => RunError::Folder(format!(
+            "{} already holds a run; pass --force to replace it (idmp removes only its own files), or choose another --out",
+            dir.display()
+        )),
+        other => other,
+    })?;
     let metadata = sweep_metadata(&plan);
     let (mut files, summary) = assemble(&plan, &sources, chunks, out_dir, &metadata)?;
     files.push(crate::run::finish_folder(

@@ -48,13 +48,15 @@ impl Progress {
         let done = self.done.load(Ordering::Relaxed);
         let elapsed = self.start.elapsed().as_secs_f64().max(1e-9);
         let rate = done as f64 / elapsed;
-        let eta = if rate > 0.0 {
-            (self.total - done) as f64 / rate
+        let eta = if done >= self.total {
+            "done".to_string()
+        } else if rate > 0.0 {
+            format!("ETA {:.0} s", (self.total - done) as f64 / rate)
         } else {
-            f64::NAN
+            "ETA unknown".to_string()
         };
         format!(
-            "{done}/{} sessions, {rate:.1} sessions/s, ETA {eta:.0} s, {} not converged, {} diverged",
+            "{done}/{} sessions, {rate:.1} sessions/s, {eta}, {} not converged, {} diverged",
             self.total,
             self.not_converged.load(Ordering::Relaxed),
             self.diverged.load(Ordering::Relaxed)

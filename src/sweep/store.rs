@@ -21,7 +21,6 @@ use crate::folder::{
 };
 use crate::run::RunError;
 use crate::tables::{TableError, columns, parquet_from_bytes};
-use std::os::unix::fs::OpenOptionsExt;
 
 /// A share of a plan: chunks k with k mod `count` = `index`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
@@ -200,6 +199,22 @@ fn validate_sessions(plan: &Plan) -> Result<(), crate::manifest::ManifestError> 
     plan.validate_sessions()
 }
 
+/// Removes the tool's own temporary files at the top of `dir` (left by a
+/// kill; the folder is locked, so none is in use).
+fn remove_own_temporaries(dir: &Path) -> Result<(), RunError> {
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return Ok(());
+    };
+    for entry in entries.flatten() {
+        let name = entry.file_name().to_string_lossy().into_owned();
+        if entry.file_type().is_ok_and(|t| t.is_file()) && crate::folder::is_own_temporary(&name) {
+            let path = dir.join(&name);
+            crate::folder::remove_file(&path).map_err(|source| RunError::Io { path, source })?;
+        }
+    }
+    Ok(())
+}
+
 /// Creates `parts/`, refusing a file or a link in its place.
 fn ensure_parts(out_dir: &Path) -> Result<(), RunError> {
     let parts = out_dir.join(PARTS_DIR);
@@ -209,7 +224,7 @@ fn ensure_parts(out_dir: &Path) -> Result<(), RunError> {
             parts.display()
         )));
     }
-    std::fs::create_dir_all(&parts).map_err(|source| RunError::Io {
+    crate::folder::create_subfolder(&parts).map_err(|source| RunError::Io {
         path: parts.clone(),
         source,
     })
@@ -273,8 +288,53 @@ fn verify_entry(out_dir: &Path, plan: &FolderPlan, entry: &LedgerEntry) -> Resul
             }
             Err(e) => return Err(format!("{}: {e}", path.display())),
         }
+        sessions_within(&path, table, range.clone())?;
     }
     Ok(())
+}
+
+/// Checks that the part at `path` holds the sessions of `range` (a
+/// sessions part all of them, a trials part some), reading only its
+/// `session` column.
+fn sessions_within(path: &Path, table: &str, range: std::ops::Range<u64>) -> Result<(), String> {
+    let file = crate::folder::open_read(path).map_err(|e| format!("{}: {e}", path.display()))?;
+    let frame = ParquetReader::new(file)
+        .with_columns(Some(vec![columns::SESSION.to_string()]))
+        .finish()
+        .map_err(|e| format!("{}: unreadable ({e})", path.display()))?;
+    session_range_fits(&frame, table, range)
+        .map_err(|reason| format!("{} {reason}", path.display()))
+}
+
+/// Whether `frame`'s `session` column fits chunk `range` (see
+/// [`sessions_within`]); the reason if not.
+fn session_range_fits(
+    frame: &DataFrame,
+    table: &str,
+    range: std::ops::Range<u64>,
+) -> Result<(), String> {
+    let sessions = frame
+        .column(columns::SESSION)
+        .and_then(|c| c.cast(&DataType::UInt64))
+        .map_err(|e| format!("has no usable session column ({e})"))?;
+    let sessions = sessions
+        .u64()
+        .map_err(|e| format!("has no usable session column ({e})"))?;
+    let (low, high) = (sessions.min(), sessions.max());
+    let fits = if table == "sessions" {
+        low == Some(range.start) && high == Some(range.end - 1)
+    } else {
+        frame.height() == 0
+            || low.is_some_and(|l| l >= range.start) && high.is_some_and(|h| h < range.end)
+    };
+    if fits {
+        Ok(())
+    } else {
+        Err(format!(
+            "holds sessions {low:?}..={high:?}, not its chunk's {}..{}",
+            range.start, range.end
+        ))
+    }
 }
 
 /// The chunks of `out_dir` whose parts match the ledger, for `plan`.
@@ -284,6 +344,7 @@ fn verified_chunks(
     mut on_bad: impl FnMut(u64, String),
 ) -> BTreeMap<u64, LedgerEntry> {
     let mut verified = BTreeMap::new();
+    let mut bad: BTreeMap<u64, String> = BTreeMap::new();
     for entry in read_ledger(out_dir) {
         if verified.contains_key(&entry.chunk) {
             continue; // Listed twice: the first good line counts.
@@ -292,7 +353,15 @@ fn verified_chunks(
             Ok(()) => {
                 verified.insert(entry.chunk, entry);
             }
-            Err(reason) => on_bad(entry.chunk, reason),
+            Err(reason) => {
+                bad.entry(entry.chunk).or_insert(reason);
+            }
+        }
+    }
+    // A chunk with a bad line and a good one is committed.
+    for (k, reason) in bad {
+        if !verified.contains_key(&k) && plan.owns(k) {
+            on_bad(k, reason);
         }
     }
     verified
@@ -302,11 +371,17 @@ fn verified_chunks(
 /// records its first session and length), so an edited chunk size is
 /// found even when the command takes the folder's.
 fn check_chunk_size(out_dir: &Path, found: &FolderPlan) -> Result<(), RunError> {
-    for entry in read_ledger(out_dir) {
+    let entries = read_ledger(out_dir);
+    let fits = |entry: &LedgerEntry| {
         let wanted = found.range(entry.chunk);
-        if entry.first_session != wanted.start
-            || entry.first_session + entry.sessions > found.sessions
-            || entry.sessions > found.chunk_size
+        entry.first_session == wanted.start && entry.sessions == wanted.end - wanted.start
+    };
+    // A ledger line that does not fit is a bad line (its chunk is
+    // recomputed); plan.json is wrong when no line fits it.
+    if entries.iter().any(fits) {
+        return Ok(());
+    }
+    if let Some(entry) = entries.first() {
         {
             return Err(RunError::Folder(format!(
                 "{}: `chunk_size` is {}, but its ledger's chunk {} holds sessions {}..{}; plan.json was edited or damaged: restore it, or rerun with --force to start over",
@@ -403,6 +478,7 @@ impl ChunkStore {
             sessions_validated: true,
         };
         let inventory = crate::run::check_foreign(out_dir, force)?;
+        crate::run::check_own_names_free(out_dir, &inventory)?;
         let mut opened = Opened::default();
         let existing = if force {
             None
@@ -536,14 +612,15 @@ impl ChunkStore {
             }
             let stale = match part_chunk(&name) {
                 Some((_, k)) => !keep.contains_key(&k),
-                None => name.starts_with(crate::folder::TEMPORARY_PREFIX),
+                None => crate::folder::is_own_temporary(&name),
             };
             if stale {
-                let path = entry.path();
-                std::fs::remove_file(&path).map_err(|source| RunError::Io { path, source })?;
+                let path = self.dir.join(PARTS_DIR).join(&name);
+                crate::folder::remove_file(&path)
+                    .map_err(|source| RunError::Io { path, source })?;
             }
         }
-        Ok(())
+        remove_own_temporaries(&self.dir)
     }
 
     /// Rewrites the ledger with the verified entries only, each once.
@@ -709,13 +786,7 @@ impl ChunkStore {
             path: ledger.clone(),
             source,
         };
-        crate::folder::fault(crate::folder::Stage::Write, &ledger).map_err(io)?;
-        let mut file = std::fs::OpenOptions::new()
-            .create(true)
-            .append(true)
-            .custom_flags(libc::O_NOFOLLOW)
-            .open(&ledger)
-            .map_err(io)?;
+        let mut file = crate::folder::open_append(&ledger).map_err(io)?;
         let line = serde_json::to_string(&entry).unwrap_or_default() + "\n";
         file.write_all(line.as_bytes()).map_err(io)?;
         file.sync_data().map_err(io)?;
@@ -755,33 +826,7 @@ impl ChunkStore {
             ));
         }
         let frame = parquet_from_bytes(&path, bytes)?;
-        let range = self.plan.range(k);
-        let sessions = frame
-            .column(columns::SESSION)
-            .and_then(|c| c.cast(&DataType::UInt64))
-            .map_err(|source| TableError::Polars {
-                path: path.display().to_string(),
-                source,
-            })?;
-        let sessions = sessions.u64().map_err(|source| TableError::Polars {
-            path: path.display().to_string(),
-            source,
-        })?;
-        let (low, high) = (sessions.min(), sessions.max());
-        // Every sessions part covers its chunk; a trials part lies within
-        // it (a session may have no trial rows).
-        let fits = if table == "sessions" {
-            low == Some(range.start) && high == Some(range.end - 1)
-        } else {
-            frame.height() == 0
-                || low.is_some_and(|l| l >= range.start) && high.is_some_and(|h| h < range.end)
-        };
-        if !fits {
-            return Err(untrusted(format!(
-                "holds sessions {low:?}..={high:?}, not chunk {k}'s {}..{}",
-                range.start, range.end
-            )));
-        }
+        session_range_fits(&frame, table, self.plan.range(k)).map_err(untrusted)?;
         Ok(frame)
     }
 
@@ -876,16 +921,10 @@ impl ChunkStore {
     pub(crate) fn drop_parts(&self) -> Result<(), RunError> {
         self.clean_parts(&BTreeMap::new())?;
         let ledger = ledger_path(&self.dir);
-        match std::fs::remove_file(&ledger) {
-            Ok(()) => {}
-            Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
-            Err(source) => {
-                return Err(RunError::Io {
-                    path: ledger,
-                    source,
-                });
-            }
-        }
+        crate::folder::remove_file(&ledger).map_err(|source| RunError::Io {
+            path: ledger,
+            source,
+        })?;
         remove_empty_parts(&self.dir);
         Ok(())
     }
