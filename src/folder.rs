@@ -148,13 +148,88 @@ fn open_dir(dir: &Path) -> std::io::Result<std::os::fd::OwnedFd> {
     Ok(unsafe { std::os::fd::OwnedFd::from_raw_fd(fd) })
 }
 
+/// Run folders locked by this process, each with a handle opened when it
+/// was locked: paths inside one are resolved from that handle, component
+/// by component with `O_NOFOLLOW`, so a folder swapped for a link later
+/// (the run folder itself or `parts/`) is never followed.
+static ANCHORS: std::sync::Mutex<Vec<(PathBuf, std::sync::Arc<std::os::fd::OwnedFd>)>> =
+    std::sync::Mutex::new(Vec::new());
+
+fn anchor(dir: &Path, fd: std::os::fd::OwnedFd) {
+    if let Ok(mut anchors) = ANCHORS.lock() {
+        anchors.push((dir.to_path_buf(), std::sync::Arc::new(fd)));
+    }
+}
+
+fn unanchor(dir: &Path) {
+    if let Ok(mut anchors) = ANCHORS.lock()
+        && let Some(i) = anchors.iter().rposition(|(d, _)| d == dir)
+    {
+        anchors.remove(i);
+    }
+}
+
+/// `openat(parent, name)` of a directory, never following a link.
+fn open_dir_at(
+    parent: libc::c_int,
+    name: &std::ffi::CStr,
+) -> std::io::Result<std::os::fd::OwnedFd> {
+    use std::os::fd::FromRawFd;
+    // SAFETY: valid fd and NUL-terminated name; the fd returned is owned.
+    let fd = cvt(unsafe {
+        libc::openat(
+            parent,
+            name.as_ptr(),
+            libc::O_RDONLY | libc::O_DIRECTORY | libc::O_NOFOLLOW | libc::O_CLOEXEC,
+        )
+    })?;
+    // SAFETY: `fd` was just opened and is owned by nothing else.
+    Ok(unsafe { std::os::fd::OwnedFd::from_raw_fd(fd) })
+}
+
+/// The folder `dir` as a handle: from the anchor of the locked run folder
+/// that contains it if there is one, else by path (last component not
+/// followed).
+fn folder_handle(dir: &Path) -> std::io::Result<std::os::fd::OwnedFd> {
+    use std::os::fd::AsRawFd;
+    let found = ANCHORS.lock().ok().and_then(|anchors| {
+        anchors
+            .iter()
+            .rev()
+            .filter_map(|(root, fd)| {
+                dir.strip_prefix(root)
+                    .ok()
+                    .map(|rest| (rest.to_path_buf(), fd.clone()))
+            })
+            .next()
+    });
+    let Some((rest, root)) = found else {
+        return open_dir(dir);
+    };
+    let mut current = root.try_clone()?;
+    for component in rest.components() {
+        let std::path::Component::Normal(name) = component else {
+            return Err(std::io::Error::new(
+                std::io::ErrorKind::InvalidInput,
+                "not a plain path inside the run folder",
+            ));
+        };
+        current = open_dir_at(current.as_raw_fd(), &c_name(name)?)?;
+    }
+    Ok(current)
+}
+
 impl Parent {
     fn of(path: &Path) -> std::io::Result<Self> {
         let name = path
             .file_name()
             .ok_or_else(|| std::io::Error::new(std::io::ErrorKind::InvalidInput, "no file name"))?;
+        let dir = match path.parent() {
+            Some(p) if !p.as_os_str().is_empty() => p,
+            _ => Path::new("."),
+        };
         Ok(Self {
-            fd: open_dir(path.parent().unwrap_or(Path::new(".")))?,
+            fd: folder_handle(dir)?,
             name: c_name(name)?,
         })
     }
@@ -227,7 +302,9 @@ pub fn create_subfolder(path: &Path) -> std::io::Result<()> {
     // SAFETY: valid fd and NUL-terminated name.
     match cvt(unsafe { libc::mkdirat(parent.raw(), parent.name.as_ptr(), 0o755) }) {
         Ok(_) => Ok(()),
-        Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => open_dir(path).map(|_| ()),
+        Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => {
+            open_dir_at(parent.raw(), &parent.name).map(|_| ())
+        }
         Err(e) => Err(e),
     }
 }
@@ -517,6 +594,7 @@ impl FolderLock {
         std::io::Seek::seek(&mut file, std::io::SeekFrom::Start(0)).map_err(io(&path))?;
         file.write_all(record.as_bytes()).map_err(io(&path))?;
         file.sync_all().map_err(io(&path))?;
+        anchor(dir, open_dir(dir).map_err(io(dir))?);
         Ok(Self {
             dir: dir.to_path_buf(),
             file,
@@ -552,6 +630,7 @@ impl FolderLock {
 
 impl Drop for FolderLock {
     fn drop(&mut self) {
+        unanchor(&self.dir);
         let _ = self.file.unlock();
     }
 }
@@ -668,7 +747,7 @@ pub fn remove_own_files(dir: &Path, inventory: &Inventory) -> std::io::Result<()
 
 /// Removes `parts/` if it is an empty folder (never a link).
 pub fn remove_empty_parts(dir: &Path) {
-    if let (Ok(parent), Ok(name)) = (open_dir(dir), c_name(std::ffi::OsStr::new(PARTS_DIR))) {
+    if let (Ok(parent), Ok(name)) = (folder_handle(dir), c_name(std::ffi::OsStr::new(PARTS_DIR))) {
         use std::os::fd::AsRawFd;
         // SAFETY: valid fd and NUL-terminated name; AT_REMOVEDIR removes
         // only an empty folder, not a link.
@@ -761,6 +840,16 @@ mod tests {
         std::os::unix::fs::symlink(&elsewhere, run.join("parts")).unwrap();
         let part = run.join("parts/sessions-00000000.parquet");
         assert!(write_bytes_atomic(&part, b"x").is_err());
+        // The run folder itself swapped for a link after it was locked.
+        let lock = FolderLock::acquire(&run).unwrap();
+        std::fs::rename(&run, dir.path().join("run.real")).unwrap();
+        std::os::unix::fs::symlink(&elsewhere, &run).unwrap();
+        assert!(write_bytes_atomic(&run.join("sessions.parquet"), b"x").is_ok());
+        assert!(!elsewhere.join("sessions.parquet").exists());
+        assert!(dir.path().join("run.real/sessions.parquet").exists());
+        drop(lock);
+        std::fs::remove_file(&run).unwrap();
+        std::fs::rename(dir.path().join("run.real"), &run).unwrap();
         assert!(open_append(&run.join("parts/ledger.jsonl")).is_err());
         std::fs::write(elsewhere.join("sessions-00000000.parquet"), "theirs").unwrap();
         assert!(remove_file(&part).is_err());

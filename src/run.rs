@@ -239,6 +239,16 @@ pub struct Incomplete {
 /// outputs and each still matches its length and BLAKE3 hash. Returns the
 /// files.
 pub fn verify_outputs(dir: &Path) -> Result<Vec<PathBuf>, Incomplete> {
+    verify_outputs_but(dir, |_| false)
+}
+
+/// [`verify_outputs`], but files for which `redrawn` is true need only be
+/// recorded, not match (`idmp plot` redraws the plots of a folder whose
+/// tables verify).
+pub fn verify_outputs_but(
+    dir: &Path,
+    redrawn: impl Fn(&str) -> bool,
+) -> Result<Vec<PathBuf>, Incomplete> {
     let not = |recorded, reason: String| Incomplete { recorded, reason };
     let path = dir.join("run.json");
     let bytes = crate::folder::read_bytes(&path).map_err(|e| {
@@ -320,6 +330,7 @@ pub fn verify_outputs(dir: &Path) -> Result<Vec<PathBuf>, Incomplete> {
         let file = dir.join(name);
         match Checksum::of_file(&file) {
             Ok(found) if found == wanted => files.push(file),
+            _ if redrawn(name) => files.push(file),
             Ok(found) => {
                 return Err(not(
                     true,

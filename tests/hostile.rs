@@ -1121,3 +1121,175 @@ fn merge_refuses_a_repeated_shard_and_its_own_output_with_the_reason() {
         stderr(&again)
     );
 }
+
+/// Second review: the run folder itself swapped for a link while a run
+/// goes on; the link's target is not written, appended or emptied.
+#[test]
+fn the_run_folder_swapped_for_a_link_mid_run_is_never_written_through() {
+    let dir = tempfile::tempdir().unwrap();
+    let m = manifest(dir.path(), "m", 2000, |_| {});
+    // The victim looks like a run folder of ours: same names everywhere.
+    let victim = unassembled(
+        dir.path(),
+        &manifest(dir.path(), "v", 20, |_| {}),
+        "victim",
+        "16",
+    );
+    let snapshot = |d: &Path| -> Vec<(String, Vec<u8>)> {
+        let mut files = Vec::new();
+        for sub in ["", "parts"] {
+            for e in std::fs::read_dir(d.join(sub)).unwrap() {
+                let e = e.unwrap();
+                if e.file_type().unwrap().is_file() {
+                    files.push((
+                        format!("{sub}/{}", e.file_name().to_string_lossy()),
+                        std::fs::read(e.path()).unwrap(),
+                    ));
+                }
+            }
+        }
+        files.sort();
+        files
+    };
+    let before = snapshot(&victim);
+    let out = dir.path().join("w");
+    let mut child = idmp()
+        .args(["run", s(&m), "--out", s(&out), "--chunk-size", "128"])
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let deadline = Instant::now() + Duration::from_secs(60);
+    while !out.join("parts/ledger.jsonl").exists() {
+        assert!(Instant::now() < deadline);
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    std::fs::rename(&out, dir.path().join("w.real")).unwrap();
+    std::os::unix::fs::symlink(&victim, &out).unwrap();
+    let status = child.wait().unwrap();
+    assert_eq!(snapshot(&victim), before, "the link's target changed");
+    // The run went on in its own (moved) folder.
+    assert!(status.success());
+    idmp::run::verify_outputs(&dir.path().join("w.real")).unwrap();
+}
+
+/// Second review: parts and their ledger line copied from a folder of
+/// another manifest are recomputed, not assembled.
+#[test]
+fn parts_from_another_manifest_are_recomputed() {
+    let dir = tempfile::tempdir().unwrap();
+    let m = manifest(dir.path(), "m", 20, |_| {});
+    let other = manifest(dir.path(), "other", 20, |m| m["sweep"]["seed"] = json!(999));
+    let y = unassembled(dir.path(), &m, "y", "16");
+    let x = unassembled(dir.path(), &other, "x", "16");
+    for table in ["sessions", "trials"] {
+        let name = format!("parts/{table}-00000003.parquet");
+        std::fs::copy(x.join(&name), y.join(&name)).unwrap();
+    }
+    let line = |d: &Path| -> String {
+        std::fs::read_to_string(d.join("parts/ledger.jsonl"))
+            .unwrap()
+            .lines()
+            .find(|l| l.contains("\"chunk\":3,"))
+            .unwrap()
+            .to_string()
+    };
+    let foreign = line(&x);
+    let ledger = std::fs::read_to_string(y.join("parts/ledger.jsonl")).unwrap();
+    std::fs::write(
+        y.join("parts/ledger.jsonl"),
+        ledger.replace(&line(&y), &foreign),
+    )
+    .unwrap();
+    let resumed = run(&[
+        "run",
+        s(&m),
+        "--out",
+        s(&y),
+        "--chunk-size",
+        "16",
+        "--resume",
+    ]);
+    assert!(resumed.status.success(), "{}", stderr(&resumed));
+    let message = stderr(&resumed);
+    assert!(
+        message.contains("another manifest") && message.contains("chunk 3 is recomputed"),
+        "{message}"
+    );
+    assert_same_tables(&y, &clean_run(dir.path(), &m, "16"));
+}
+
+/// Second review: `plot` of an unfinished folder is refused (it used to
+/// write learning.png into a sweep folder, which then never verified),
+/// and such a stray file is removed by `--resume`.
+#[test]
+fn plot_refuses_an_unfinished_folder_and_resume_removes_stray_plots() {
+    let dir = tempfile::tempdir().unwrap();
+    let m = manifest(dir.path(), "m", 4, |_| {});
+    let out = dir.path().join("p");
+    let args = ["run", s(&m), "--out", s(&out), "--chunk-size", "16"];
+    let killed = run_with_fault(&args, "kill-after:trials.parquet");
+    assert_eq!(killed.status.signal(), Some(9));
+    let plotted = run(&["plot", s(&out)]);
+    assert_eq!(plotted.status.code(), Some(2), "{}", stderr(&plotted));
+    assert!(
+        stderr(&plotted).contains("--resume"),
+        "{}",
+        stderr(&plotted)
+    );
+    assert!(!out.join("learning.png").exists());
+    std::fs::write(out.join("learning.png"), "stray").unwrap();
+    let resumed = run(&[&args[..], &["--resume"]].concat());
+    assert!(resumed.status.success(), "{}", stderr(&resumed));
+    assert!(!out.join("learning.png").exists());
+    assert_finished(&out, 20u64.div_ceil(16));
+}
+
+/// Second review: ledger numbers that overflow are bad lines (the chunk
+/// is recomputed), not a panic.
+#[test]
+fn ledger_numbers_that_overflow_are_bad_lines_not_a_panic() {
+    let dir = tempfile::tempdir().unwrap();
+    let m = manifest(dir.path(), "m", 20, |_| {});
+    let out = unassembled(dir.path(), &m, "x", "16");
+    let ledger = out.join("parts/ledger.jsonl");
+    let text = std::fs::read_to_string(&ledger).unwrap();
+    let max = u64::MAX.to_string();
+    let edited = text
+        .replacen("\"chunk\":0,", &format!("\"chunk\":{max},"), 1)
+        .replacen(
+            "\"first_session\":16,",
+            &format!("\"first_session\":{max},"),
+            1,
+        );
+    assert_ne!(edited, text);
+    std::fs::write(&ledger, edited).unwrap();
+    let resumed = run(&[
+        "run",
+        s(&m),
+        "--out",
+        s(&out),
+        "--chunk-size",
+        "16",
+        "--resume",
+    ]);
+    assert!(resumed.status.success(), "{}", stderr(&resumed));
+    assert_finished(&out, 100u64.div_ceil(16));
+    assert_same_tables(&out, &clean_run(dir.path(), &m, "16"));
+}
+
+/// Second review: `--resume --force` starts over; a failed merge leaves
+/// no output folder behind.
+#[test]
+fn resume_with_force_starts_over_and_a_failed_merge_creates_nothing() {
+    let dir = tempfile::tempdir().unwrap();
+    let m = manifest(dir.path(), "m", 4, |_| {});
+    let out = unassembled(dir.path(), &m, "x", "16");
+    let both = run(&["run", s(&m), "--out", s(&out), "--resume", "--force"]);
+    assert!(both.status.success(), "{}", stderr(&both));
+    idmp::run::verify_outputs(&out).unwrap();
+    let r2 = dir.path().join("r2");
+    let merge = run(&["merge", "--out", s(&r2), s(&out)]);
+    assert_eq!(merge.status.code(), Some(2), "{}", stderr(&merge));
+    assert!(!r2.exists(), "a failed merge created its --out");
+}

@@ -185,7 +185,7 @@ pub fn exit_code(error: &anyhow::Error) -> u8 {
             | RunError::Exists(_)
             | RunError::Folder(_)
             | RunError::Foreign { .. }
-            | RunError::Lock(LockError::Busy { .. }),
+            | RunError::Lock(LockError::Busy { .. } | LockError::Io { .. }),
         ) => EXIT_BAD_INPUT,
         Some(_) => EXIT_RUN_FAILED,
         None => EXIT_RUN_FAILED,

@@ -18,16 +18,29 @@ pub fn run(run_dir: &Path) -> Result<()> {
     }
     let run_dir = &std::fs::canonicalize(run_dir)?;
     let _lock = idmp::folder::FolderLock::acquire(run_dir).map_err(idmp::run::RunError::from)?;
-    // A folder that records its outputs gets the new plots' checksums.
-    let recorded = idmp::run::verify_outputs(run_dir).map_or_else(|e| e.recorded, |_| true);
+    // Only a finished folder whose tables verify is redrawn (its plots may
+    // be damaged or missing); it then records the new plots' checksums.
+    if let Err(incomplete) = idmp::run::verify_outputs_but(run_dir, |name| name.ends_with(".png")) {
+        let recorded = incomplete.recorded;
+        return Err(BadFlag(format!(
+            "{} is not a complete run folder ({}); {}",
+            run_dir.display(),
+            incomplete.reason,
+            if recorded {
+                "rerun its command with --resume (a sweep) or --force (a single run) to rebuild it, then plot"
+            } else {
+                "finish it first (idmp run MANIFEST --out DIR --resume, or rerun the merge), then plot"
+            }
+        ))
+        .into());
+    }
+
     let title = run_dir
         .file_name()
         .map(|n| n.to_string_lossy().into_owned())
         .unwrap_or_default();
     let files = idmp::plots::plot_run(run_dir, &title)?;
-    if recorded {
-        idmp::run::refresh_outputs(run_dir, &files)?;
-    }
+    idmp::run::refresh_outputs(run_dir, &files)?;
     for file in &files {
         println!("wrote {}", file.display());
     }

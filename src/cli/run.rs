@@ -44,26 +44,17 @@ pub fn sweep(
         plan.replicates,
         out_dir.display()
     );
-    let result = run_sweep(plan, out_dir, options).map_err(|e| {
-        let hint = match &e {
-            RunError::Interrupted { .. } | RunError::Commit { .. } => {
-                let shard = options
-                    .shard
-                    .map(|s| format!(" --shard {}/{}", s.index, s.count))
-                    .unwrap_or_default();
-                format!(
-                    "resume with: idmp run {} --out {}{shard} --resume",
-                    manifest.display(),
-                    out_dir.display()
-                )
-            }
-            _ => String::new(),
-        };
-        let error = anyhow::Error::from(e);
-        if hint.is_empty() {
-            error
-        } else {
-            error.context(hint)
+    let result = run_sweep(plan, out_dir, options).inspect_err(|e| {
+        if matches!(e, RunError::Interrupted { .. } | RunError::Commit { .. }) {
+            let shard = options
+                .shard
+                .map(|s| format!(" --shard {}/{}", s.index, s.count))
+                .unwrap_or_default();
+            eprintln!(
+                "[idmp] resume with: idmp run {} --out {}{shard} --resume",
+                manifest.display(),
+                out_dir.display()
+            );
         }
     })?;
     if result.already_complete {

@@ -481,11 +481,9 @@ pub fn merge_shards(
             )));
         }
     }
-    let out_dir = &crate::folder::resolve_folder(out_dir).map_err(|source| RunError::Io {
-        path: out_dir.to_path_buf(),
-        source,
-    })?;
-    if shard_dirs.contains(out_dir) {
+    if let Ok(existing) = std::fs::canonicalize(out_dir)
+        && shard_dirs.contains(&existing)
+    {
         return Err(RunError::Folder(format!(
             "--out {} is one of the shard folders; merge into a new folder",
             out_dir.display()
@@ -496,6 +494,10 @@ pub fn merge_shards(
     let hash = crate::run::manifest_hash(&plan.manifest_text);
     let sources = ChunkStore::open_shards(shard_dirs, &hash)?;
     let chunks = sources.last().expect("at least one folder").plan().chunks();
+    let out_dir = &crate::folder::resolve_folder(out_dir).map_err(|source| RunError::Io {
+        path: out_dir.to_path_buf(),
+        source,
+    })?;
     let _lock = crate::run::prepare_out_dir(out_dir, force).map_err(|e| match e {
         RunError::Exists(dir) => RunError::Folder(format!(
             "{} already holds a run; pass --force to replace it (idmp removes only its own files), or choose another --out",

@@ -95,7 +95,11 @@ impl FolderPlan {
 
     /// Sessions of chunk `k`.
     pub fn range(&self, k: u64) -> std::ops::Range<u64> {
-        k * self.chunk_size..((k + 1) * self.chunk_size).min(self.sessions)
+        let start = k.saturating_mul(self.chunk_size).min(self.sessions);
+        start
+            ..k.saturating_add(1)
+                .saturating_mul(self.chunk_size)
+                .min(self.sessions)
     }
 
     /// True when this folder computes chunk `k`.
@@ -199,6 +203,28 @@ fn validate_sessions(plan: &Plan) -> Result<(), crate::manifest::ManifestError> 
     plan.validate_sessions()
 }
 
+/// Files of idmp's own that a sweep never writes (a single run's); found
+/// in a sweep folder on `--resume`, they are stale and removed.
+const NOT_OF_A_SWEEP: &[&str] = &[
+    "obstacles.parquet",
+    "traces.parquet",
+    "demonstrations.parquet",
+    "learning.png",
+    "trajectories.png",
+    "signals.png",
+    "fit.png",
+];
+
+fn remove_not_of_a_sweep(dir: &Path, inventory: &crate::folder::Inventory) -> Result<(), RunError> {
+    for own in &inventory.own {
+        if NOT_OF_A_SWEEP.contains(&own.to_string_lossy().as_ref()) {
+            let path = dir.join(own);
+            crate::folder::remove_file(&path).map_err(|source| RunError::Io { path, source })?;
+        }
+    }
+    Ok(())
+}
+
 /// Removes the tool's own temporary files at the top of `dir` (left by a
 /// kill; the folder is locked, so none is in use).
 fn remove_own_temporaries(dir: &Path) -> Result<(), RunError> {
@@ -262,7 +288,7 @@ fn verify_entry(out_dir: &Path, plan: &FolderPlan, entry: &LedgerEntry) -> Resul
             "the ledger's chunk {} (sessions {}..{}) is not a chunk of this plan",
             entry.chunk,
             entry.first_session,
-            entry.first_session + entry.sessions
+            entry.first_session.saturating_add(entry.sessions)
         ));
     }
     for (table, wanted) in [
@@ -288,7 +314,7 @@ fn verify_entry(out_dir: &Path, plan: &FolderPlan, entry: &LedgerEntry) -> Resul
             }
             Err(e) => return Err(format!("{}: {e}", path.display())),
         }
-        sessions_within(&path, table, range.clone())?;
+        sessions_within(&path, table, range.clone(), &plan.manifest_hash)?;
     }
     Ok(())
 }
@@ -296,9 +322,32 @@ fn verify_entry(out_dir: &Path, plan: &FolderPlan, entry: &LedgerEntry) -> Resul
 /// Checks that the part at `path` holds the sessions of `range` (a
 /// sessions part all of them, a trials part some), reading only its
 /// `session` column.
-fn sessions_within(path: &Path, table: &str, range: std::ops::Range<u64>) -> Result<(), String> {
+fn sessions_within(
+    path: &Path,
+    table: &str,
+    range: std::ops::Range<u64>,
+    manifest_hash: &str,
+) -> Result<(), String> {
     let file = crate::folder::open_read(path).map_err(|e| format!("{}: {e}", path.display()))?;
-    let frame = ParquetReader::new(file)
+    let mut reader = ParquetReader::new(file);
+    let written_by = reader
+        .get_metadata()
+        .ok()
+        .and_then(|m| {
+            m.key_value_metadata().as_ref().and_then(|kv| {
+                kv.iter()
+                    .find(|kv| kv.key == "idmp.manifest_hash")
+                    .and_then(|kv| kv.value.clone())
+            })
+        })
+        .unwrap_or_default();
+    if written_by != manifest_hash {
+        return Err(format!(
+            "{} was written for another manifest (hash {written_by:?}, this one {manifest_hash})",
+            path.display()
+        ));
+    }
+    let frame = reader
         .with_columns(Some(vec![columns::SESSION.to_string()]))
         .finish()
         .map_err(|e| format!("{}: unreadable ({e})", path.display()))?;
@@ -389,7 +438,7 @@ fn check_chunk_size(out_dir: &Path, found: &FolderPlan) -> Result<(), RunError> 
                 found.chunk_size,
                 entry.chunk,
                 entry.first_session,
-                entry.first_session + entry.sessions
+                entry.first_session.saturating_add(entry.sessions)
             )));
         }
     }
@@ -501,7 +550,7 @@ impl ChunkStore {
                 }
                 found
             }
-            None if resume && inventory.has_results() => {
+            None if resume && !force && inventory.has_results() => {
                 return Err(RunError::Folder(format!(
                     "{} holds results without a plan.json; choose another --out or pass --force to start over",
                     out_dir.display()
@@ -527,6 +576,9 @@ impl ChunkStore {
             committed: BTreeMap::new(),
             lock,
         };
+        if resume {
+            remove_not_of_a_sweep(out_dir, &inventory)?;
+        }
         if resume && store.plan.shard.is_none() {
             match crate::run::verify_outputs(out_dir) {
                 Ok(_) => {
