@@ -273,10 +273,17 @@ pub fn open_read(path: &Path) -> std::io::Result<File> {
 pub fn open_append(path: &Path) -> std::io::Result<File> {
     fault(Stage::Write, path)?;
     let parent = Parent::of(path)?;
-    parent.open(
+    let file = parent.open(
         &parent.name,
         libc::O_WRONLY | libc::O_APPEND | libc::O_CREAT,
-    )
+    )?;
+    if std::os::unix::fs::MetadataExt::nlink(&file.metadata()?) > 1 {
+        return Err(std::io::Error::new(
+            std::io::ErrorKind::AlreadyExists,
+            "has other hard links, so appending would change another file",
+        ));
+    }
+    Ok(file)
 }
 
 /// Removes the file `path` (a link is removed itself), through its
@@ -556,6 +563,16 @@ impl FolderLock {
             .mode(0o644)
             .open(&path)
             .map_err(io(&path))?;
+        // A hard link would make the owner record land in someone else's file.
+        if std::os::unix::fs::MetadataExt::nlink(&file.metadata().map_err(io(&path))?) > 1 {
+            return Err(LockError::Io {
+                path: path.clone(),
+                source: std::io::Error::new(
+                    std::io::ErrorKind::AlreadyExists,
+                    "has other hard links, so it is not idmp's own lock file",
+                ),
+            });
+        }
         match file.try_lock() {
             Ok(()) => {}
             Err(std::fs::TryLockError::WouldBlock) => {

@@ -1293,3 +1293,129 @@ fn resume_with_force_starts_over_and_a_failed_merge_creates_nothing() {
     assert_eq!(merge.status.code(), Some(2), "{}", stderr(&merge));
     assert!(!r2.exists(), "a failed merge created its --out");
 }
+
+/// Third review: a lock file hard-linked to a file elsewhere is refused;
+/// the other file keeps its content.
+#[test]
+fn a_hard_linked_lock_file_is_refused_and_its_twin_kept() {
+    let dir = tempfile::tempdir().unwrap();
+    let victim = dir.path().join("victim.txt");
+    std::fs::write(&victim, "1\n2\n3\n").unwrap();
+    let out = dir.path().join("h");
+    std::fs::create_dir(&out).unwrap();
+    std::fs::hard_link(&victim, out.join(".idmp.lock")).unwrap();
+    let single = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("experiments/fig1.json");
+    let m = manifest(dir.path(), "m", 4, |_| {});
+    for args in [
+        vec!["run", s(&single), "--out", s(&out)],
+        vec!["run", s(&m), "--out", s(&out), "--force"],
+        vec!["plot", s(&out)],
+    ] {
+        let output = run(&args);
+        assert_eq!(
+            output.status.code(),
+            Some(2),
+            "{args:?}: {}",
+            stderr(&output)
+        );
+        assert!(
+            stderr(&output).contains("hard links"),
+            "{}",
+            stderr(&output)
+        );
+        assert_eq!(std::fs::read_to_string(&victim).unwrap(), "1\n2\n3\n");
+    }
+}
+
+fn copy_dir(from: &Path, to: &Path) {
+    std::fs::create_dir_all(to).unwrap();
+    for e in std::fs::read_dir(from).unwrap() {
+        let e = e.unwrap();
+        if e.file_type().unwrap().is_dir() {
+            copy_dir(&e.path(), &to.join(e.file_name()));
+        } else {
+            std::fs::copy(e.path(), to.join(e.file_name())).unwrap();
+        }
+    }
+}
+
+/// Third review: a part damaged and re-hashed into its ledger line can
+/// pass the open-time checks (checksum, metadata, session column) and
+/// fail only at assembly; the chunk is then dropped from the ledger, so
+/// the next `--resume` recomputes it instead of failing forever. The test
+/// searches for such a damage (one that the first check already catches,
+/// or that decodes silently, is not this case).
+#[test]
+fn a_rehashed_unreadable_part_is_recomputed_on_the_next_resume() {
+    let dir = tempfile::tempdir().unwrap();
+    let m = manifest(dir.path(), "m", 20, |_| {});
+    let pristine = unassembled(dir.path(), &m, "pristine", "16");
+    let clean = clean_run(dir.path(), &m, "16");
+    let name = "parts/trials-00000002.parquet";
+    let length = std::fs::metadata(pristine.join(name)).unwrap().len() as usize;
+    let mut found = false;
+    for step in 1..40 {
+        let out = dir.path().join(format!("try{step}"));
+        copy_dir(&pristine, &out);
+        let original = std::fs::read(out.join(name)).unwrap();
+        let mut bytes = original.clone();
+        bytes[length * step / 40] ^= 0xff;
+        std::fs::write(out.join(name), &bytes).unwrap();
+        let ledger = out.join("parts/ledger.jsonl");
+        let text = std::fs::read_to_string(&ledger).unwrap().replace(
+            &idmp::folder::Checksum::of(&original).blake3,
+            &idmp::folder::Checksum::of(&bytes).blake3,
+        );
+        std::fs::write(&ledger, text).unwrap();
+        let args = [
+            "run",
+            s(&m),
+            "--out",
+            s(&out),
+            "--chunk-size",
+            "16",
+            "--resume",
+        ];
+        let first = run(&args);
+        if !stderr(&first).contains("no longer listed as committed") {
+            continue;
+        }
+        assert_eq!(first.status.code(), Some(2), "{}", stderr(&first));
+        let second = run(&args);
+        assert!(second.status.success(), "{}", stderr(&second));
+        assert_finished(&out, 100u64.div_ceil(16));
+        assert_same_tables(&out, &clean);
+        found = true;
+        break;
+    }
+    assert!(found, "no damage reached assembly");
+}
+
+/// Third review: merge refuses an `--out` inside one of the shards.
+#[test]
+fn merge_refuses_an_out_inside_a_shard() {
+    let dir = tempfile::tempdir().unwrap();
+    let m = manifest(dir.path(), "m", 4, |_| {});
+    let shards: Vec<PathBuf> = (0..2)
+        .map(|i| {
+            let out = dir.path().join(format!("shard{i}"));
+            let shard = format!("{i}/2");
+            let o = run(&[
+                "run",
+                s(&m),
+                "--out",
+                s(&out),
+                "--chunk-size",
+                "4",
+                "--shard",
+                &shard,
+            ]);
+            assert!(o.status.success(), "{}", stderr(&o));
+            out
+        })
+        .collect();
+    let inside = shards[0].join("sub");
+    let merge = run(&["merge", "--out", s(&inside), s(&shards[0]), s(&shards[1])]);
+    assert_eq!(merge.status.code(), Some(2), "{}", stderr(&merge));
+    assert!(!inside.exists());
+}

@@ -441,6 +441,28 @@ fn assemble(
     Ok((files, frame))
 }
 
+/// `path` with its longest existing prefix resolved (links included).
+fn real_path(path: &Path) -> PathBuf {
+    let mut rest = Vec::new();
+    let mut current = path.to_path_buf();
+    loop {
+        if let Ok(real) = std::fs::canonicalize(&current) {
+            return rest.iter().rev().fold(real, |p, c| p.join(c));
+        }
+        match (current.file_name(), current.parent()) {
+            (Some(name), Some(parent)) => {
+                rest.push(name.to_os_string());
+                current = if parent.as_os_str().is_empty() {
+                    PathBuf::from(".")
+                } else {
+                    parent.to_path_buf()
+                };
+            }
+            _ => return path.to_path_buf(),
+        }
+    }
+}
+
 /// Merges shard folders of one plan into `out_dir`: checks that every
 /// folder was written by the same manifest and that every chunk of the
 /// plan is present exactly once, then writes the tables and plots an
@@ -481,11 +503,9 @@ pub fn merge_shards(
             )));
         }
     }
-    if let Ok(existing) = std::fs::canonicalize(out_dir)
-        && shard_dirs.contains(&existing)
-    {
+    if shard_dirs.iter().any(|d| real_path(out_dir).starts_with(d)) {
         return Err(RunError::Folder(format!(
-            "--out {} is one of the shard folders; merge into a new folder",
+            "--out {} is one of the shard folders or inside one; merge into a new folder",
             out_dir.display()
         )));
     }

@@ -866,10 +866,25 @@ impl ChunkStore {
             path: path.clone(),
             source,
         })?;
+        // A part that cannot be trusted is dropped from the ledger, so the
+        // next --resume (of this folder, or of the shard) recomputes it.
         let untrusted = |reason: String| {
+            let forgotten = self.forget(k);
+            let shard = self
+                .plan
+                .shard
+                .map(|s| format!(" --shard {}/{}", s.index, s.count))
+                .unwrap_or_default();
             RunError::Folder(format!(
-                "{}: {reason}; rerun the same command with --resume to recompute it",
-                path.display()
+                "{}: {reason}; {}recompute it with: idmp run {} --out {}{shard} --resume",
+                path.display(),
+                if forgotten.is_ok() {
+                    format!("chunk {k} is no longer listed as committed; ")
+                } else {
+                    String::new()
+                },
+                self.dir.join("manifest.json").display(),
+                self.dir.display()
             ))
         };
         if Checksum::of(&bytes) != *wanted {
@@ -877,9 +892,31 @@ impl ChunkStore {
                 "changed since it was committed (checksum differs)".into(),
             ));
         }
-        let frame = parquet_from_bytes(&path, bytes)?;
+        let frame =
+            parquet_from_bytes(&path, bytes).map_err(|e| untrusted(format!("unreadable ({e})")))?;
         session_range_fits(&frame, table, self.plan.range(k)).map_err(untrusted)?;
         Ok(frame)
+    }
+
+    /// Drops chunk `k` from the ledger on disk (and its parts), so that it
+    /// is recomputed.
+    fn forget(&self, k: u64) -> Result<(), RunError> {
+        let mut entries: Vec<&LedgerEntry> =
+            self.committed.values().filter(|e| e.chunk != k).collect();
+        entries.sort_by(|a, b| (&a.committed_utc, a.chunk).cmp(&(&b.committed_utc, b.chunk)));
+        let text: String = entries
+            .iter()
+            .map(|e| serde_json::to_string(e).unwrap_or_default() + "\n")
+            .collect();
+        let path = ledger_path(&self.dir);
+        write_bytes_atomic(&path, text.as_bytes())
+            .map_err(|source| RunError::Io { path, source })?;
+        for table in ["trials", "sessions"] {
+            let part = self.part_path(table, k);
+            crate::folder::remove_file(&part)
+                .map_err(|source| RunError::Io { path: part, source })?;
+        }
+        Ok(())
     }
 
     /// Streams the verified parts of chunks `0..chunks` (each from the
