@@ -155,6 +155,29 @@ fn unassembled(dir: &Path, manifest: &Path, name: &str, chunk_size: &str) -> Pat
     out
 }
 
+/// Shards 0/2 and 1/2 of `manifest` (chunks of 4) in `dir/shard0`, `dir/shard1`.
+fn two_shards(dir: &Path, manifest: &Path) -> Vec<PathBuf> {
+    (0..2)
+        .map(|i| {
+            let out = dir.join(format!("shard{i}"));
+            let shard = format!("{i}/2");
+            let args = [
+                "run",
+                s(manifest),
+                "--out",
+                s(&out),
+                "--chunk-size",
+                "4",
+                "--shard",
+                &shard,
+            ];
+            let output = run(&args);
+            assert!(output.status.success(), "{}", stderr(&output));
+            out
+        })
+        .collect()
+}
+
 fn edit_json(path: &Path, edit: impl FnOnce(&mut Value)) {
     let mut value: Value = serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
     edit(&mut value);
@@ -629,24 +652,7 @@ fn row13_compare_needs_two_complete_folders() {
     assert_eq!(missing.status.code(), Some(2), "{}", stderr(&missing));
     assert!(stderr(&missing).contains("/nonexistent1"));
     let m = manifest(dir.path(), "m", 4, |_| {});
-    let shards: Vec<PathBuf> = (0..2)
-        .map(|i| {
-            let out = dir.path().join(format!("shard{i}"));
-            let shard = format!("{i}/2");
-            let output = run(&[
-                "run",
-                s(&m),
-                "--out",
-                s(&out),
-                "--chunk-size",
-                "4",
-                "--shard",
-                &shard,
-            ]);
-            assert!(output.status.success(), "{}", stderr(&output));
-            out
-        })
-        .collect();
+    let shards = two_shards(dir.path(), &m);
     let shard_vs_shard = run(&["compare", s(&shards[0]), s(&shards[1])]);
     assert_eq!(
         shard_vs_shard.status.code(),
@@ -1066,24 +1072,7 @@ fn a_chunk_holding_another_chunks_sessions_is_recomputed() {
 fn merge_refuses_a_repeated_shard_and_its_own_output_with_the_reason() {
     let dir = tempfile::tempdir().unwrap();
     let m = manifest(dir.path(), "m", 4, |_| {});
-    let shards: Vec<PathBuf> = (0..2)
-        .map(|i| {
-            let out = dir.path().join(format!("shard{i}"));
-            let shard = format!("{i}/2");
-            let o = run(&[
-                "run",
-                s(&m),
-                "--out",
-                s(&out),
-                "--chunk-size",
-                "4",
-                "--shard",
-                &shard,
-            ]);
-            assert!(o.status.success(), "{}", stderr(&o));
-            out
-        })
-        .collect();
+    let shards = two_shards(dir.path(), &m);
     let twice = run(&[
         "merge",
         "--out",
@@ -1396,24 +1385,7 @@ fn a_rehashed_unreadable_part_is_recomputed_on_the_next_resume() {
 fn merge_refuses_an_out_inside_a_shard() {
     let dir = tempfile::tempdir().unwrap();
     let m = manifest(dir.path(), "m", 4, |_| {});
-    let shards: Vec<PathBuf> = (0..2)
-        .map(|i| {
-            let out = dir.path().join(format!("shard{i}"));
-            let shard = format!("{i}/2");
-            let o = run(&[
-                "run",
-                s(&m),
-                "--out",
-                s(&out),
-                "--chunk-size",
-                "4",
-                "--shard",
-                &shard,
-            ]);
-            assert!(o.status.success(), "{}", stderr(&o));
-            out
-        })
-        .collect();
+    let shards = two_shards(dir.path(), &m);
     let inside = shards[0].join("sub");
     let merge = run(&["merge", "--out", s(&inside), s(&shards[0]), s(&shards[1])]);
     assert_eq!(merge.status.code(), Some(2), "{}", stderr(&merge));
