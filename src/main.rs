@@ -8,6 +8,11 @@ use std::process::ExitCode;
 use clap::Parser;
 
 fn main() -> ExitCode {
+    // A closed stdout (`idmp stability | head -1`) ends the process quietly,
+    // as for any Unix filter, instead of a panic in println!.
+    // SAFETY: restoring the default disposition of SIGPIPE at start-up,
+    // before any thread exists.
+    unsafe { libc::signal(libc::SIGPIPE, libc::SIG_DFL) };
     cli::install_interrupt_handler();
     match cli::args::Cli::parse().validate().and_then(cli::dispatch) {
         Ok(()) => ExitCode::SUCCESS,

@@ -465,14 +465,16 @@ pub fn run_experiment(
         None,
     )?);
     files.extend(plot_run(out_dir, &experiment.name)?);
-    finish_folder(
+    files.push(finish_folder(
         out_dir,
         &files,
         manifest_file,
         manifest_text,
         &experiment.name,
         &provenance,
-    )?;
+    )?);
+    files.sort();
+    files.dedup();
     Ok(RunSummary {
         outcome,
         out_dir: out_dir.to_path_buf(),

@@ -186,11 +186,96 @@ pub fn numerical_jacobian(input: &StabilityInput, state: &[f64]) -> DMatrix<f64>
 /// Eigenvalues of the numerically linearised system at `state`
 /// (nalgebra's real Schur decomposition). Cost: O(12³).
 pub fn numerical_eigenvalues(input: &StabilityInput, state: &[f64]) -> Vec<Complex<f64>> {
-    numerical_jacobian(input, state)
-        .complex_eigenvalues()
+    eigenvalues(numerical_jacobian(input, state))
+}
+
+/// Eigenvalues of `matrix` by a real Schur decomposition with a bounded
+/// number of iterations (nalgebra's unbounded one can loop forever on
+/// some matrices), loosening the tolerance if it does not converge; NaN
+/// if it never does.
+pub fn eigenvalues(matrix: DMatrix<f64>) -> Vec<Complex<f64>> {
+    let n = matrix.nrows();
+    for eps in [f64::EPSILON, 1e-14, 1e-12, 1e-10] {
+        if let Some(schur) = nalgebra::linalg::Schur::try_new(matrix.clone(), eps, 100_000) {
+            return schur.complex_eigenvalues().iter().copied().collect();
+        }
+    }
+    vec![Complex::new(f64::NAN, f64::NAN); n]
+}
+
+/// One sample of the simulation's integration of [`vector_field`]: the
+/// semi-implicit Euler step with dt = 1 sample (velocity first, then
+/// position with the new velocity; Eq. 1 as in the kernel).
+pub fn sampled_step(input: &StabilityInput, state: &[f64]) -> Vec<f64> {
+    let rate = vector_field(input, state);
+    let mut next = state.to_vec();
+    for j in 0..2 {
+        for i in 0..3 {
+            let (y, z) = crate::sim::equations::integrate(
+                state[6 * j + i],
+                state[6 * j + 3 + i],
+                rate[6 * j + 3 + i],
+            );
+            next[6 * j + i] = y;
+            next[6 * j + 3 + i] = z;
+        }
+    }
+    next
+}
+
+/// Eigenvalues of the one-sample update linearised at `state` (central
+/// differences of [`sampled_step`], nalgebra's Schur decomposition): the
+/// sampled system is stable there when all lie inside the unit circle.
+pub fn sampled_eigenvalues(input: &StabilityInput, state: &[f64]) -> Vec<Complex<f64>> {
+    let step = 1e-6;
+    let mut jacobian = DMatrix::zeros(12, 12);
+    for column in 0..12 {
+        let mut plus = state.to_vec();
+        let mut minus = state.to_vec();
+        plus[column] += step;
+        minus[column] -= step;
+        let (fp, fm) = (sampled_step(input, &plus), sampled_step(input, &minus));
+        for row in 0..12 {
+            jacobian[(row, column)] = (fp[row] - fm[row]) / (2.0 * step);
+        }
+    }
+    eigenvalues(jacobian)
+}
+
+/// Largest real part of `eigenvalues` (continuous time: < 0 is stable).
+pub fn largest_real_part(eigenvalues: &[Complex<f64>]) -> f64 {
+    eigenvalues
         .iter()
-        .copied()
-        .collect()
+        .map(|l| l.re)
+        .fold(f64::NEG_INFINITY, f64::max)
+}
+
+/// Largest modulus of `eigenvalues` (sampled: < 1 is stable).
+pub fn spectral_radius(eigenvalues: &[Complex<f64>]) -> f64 {
+    eigenvalues.iter().map(|l| l.norm()).fold(0.0, f64::max)
+}
+
+/// Why `input` is not a system Appendix A describes, if it is not: every
+/// value finite, α, β, k, d, m > 0 and a ≥ 0; the flag named.
+pub fn check_input(input: &StabilityInput) -> Result<(), String> {
+    let fields = [
+        ("--alpha", input.alpha, true),
+        ("--beta", input.beta, true),
+        ("--k", input.spring_constant, true),
+        ("--d", input.rest_length, true),
+        ("--a", input.goal_separation, false),
+        ("--m", input.mass, true),
+    ];
+    for (flag, value, positive) in fields {
+        let ok = value.is_finite() && if positive { value > 0.0 } else { value >= 0.0 };
+        if !ok {
+            return Err(format!(
+                "{flag} must be a finite number {} 0, got {value}",
+                if positive { ">" } else { ">=" }
+            ));
+        }
+    }
+    Ok(())
 }
 
 /// Largest distance between each closed-form eigenvalue and its nearest

@@ -198,3 +198,231 @@ fn chunk_size_threads_and_repeats_of_zero_are_refused() {
         assert!(!out.exists(), "{all:?} made the output folder");
     }
 }
+
+/// Runs `idmp args` and gives up (failing) after 60 s, so a hang is a
+/// failure, not a stuck test.
+fn idmp_within_a_minute(args: &[&str]) -> std::process::Output {
+    let mut child = Command::new(env!("CARGO_BIN_EXE_idmp"))
+        .args(args)
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let deadline = std::time::Instant::now() + std::time::Duration::from_secs(60);
+    while child.try_wait().unwrap().is_none() {
+        if std::time::Instant::now() > deadline {
+            let _ = child.kill();
+            panic!("idmp {args:?} hung");
+        }
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    child.wait_with_output().unwrap()
+}
+
+/// `stability --m 0` used to print inf/NaN and spin forever, `--d=-5` to
+/// call a negative rest length stable, and `--alpha -1` (with a space) was
+/// not read as a value: each is now exit 2 naming the flag.
+#[test]
+fn stability_refuses_inputs_outside_appendix_a() {
+    for (args, flag) in [
+        (&["stability", "--m", "0"][..], "--m"),
+        (&["stability", "--d=-5"][..], "--d"),
+        (&["stability", "--alpha", "-1"][..], "--alpha"),
+        (&["stability", "--alpha=-1"][..], "--alpha"),
+        (&["stability", "--k", "0"][..], "--k"),
+        (&["stability", "--beta", "NaN"][..], "--beta"),
+        (&["stability", "--a", "-1"][..], "--a"),
+    ] {
+        let output = idmp_within_a_minute(args);
+        let stderr = String::from_utf8_lossy(&output.stderr);
+        assert_eq!(output.status.code(), Some(2), "{args:?}: {stderr}");
+        assert!(
+            stderr.contains(&format!("{flag} must be")),
+            "{args:?}: {stderr}"
+        );
+    }
+}
+
+/// FP1's stability comes from the eigenvalues, and the sampled system (the
+/// simulation's own integration) is reported: `--k 1.5` is not stable there.
+#[test]
+fn stability_reports_the_sampled_system() {
+    for (k, stable) in [("0.95", true), ("1.5", false)] {
+        let output = idmp_within_a_minute(&["stability", "--k", k]);
+        assert!(
+            output.status.success(),
+            "{}",
+            String::from_utf8_lossy(&output.stderr)
+        );
+        let text = String::from_utf8(output.stdout).unwrap();
+        let line = text
+            .lines()
+            .find(|l| l.starts_with("sampled system"))
+            .unwrap_or_else(|| panic!("no sampled-system line: {text}"));
+        assert_eq!(line.contains(": stable"), stable, "k = {k}: {line}");
+        assert!(
+            text.contains("FP1 (A.3)")
+                && text.contains("stable (largest real part of the eigenvalues -"),
+            "{text}"
+        );
+    }
+}
+
+/// The sampled-system verdict agrees with the simulation: on a grid of α
+/// and k away from the bound αβ + 2k/m = 2(2 − α), fig1's session converges
+/// where the one-sample update is stable and does not where it is not.
+#[test]
+fn stability_of_the_sampled_system_agrees_with_the_simulation() {
+    use idmp::sim::AgentStatus;
+    use idmp::stability::{
+        StabilityInput, StabilityReport, fixed_point_state, sampled_eigenvalues, spectral_radius,
+    };
+    let text = std::fs::read_to_string(manifest("fig1")).unwrap();
+    let mut checked = [0, 0];
+    for alpha in [0.5f64, 0.75, 1.0] {
+        let beta = alpha / 4.0;
+        let bound = (2.0 * (2.0 - alpha) - alpha * beta) / 2.0; // k at the bound, m = 1
+        for k in [0.6 * bound, 0.85 * bound, 1.15 * bound, 1.4 * bound] {
+            let input = StabilityInput {
+                alpha,
+                beta,
+                spring_constant: k,
+                rest_length: 50.0,
+                goal_separation: 50.0,
+                mass: 1.0,
+            };
+            let report = StabilityReport::new(input);
+            let radius =
+                spectral_radius(&sampled_eigenvalues(&input, &fixed_point_state(report.fp1)));
+            let mut m: serde_json::Value = serde_json::from_str(&text).unwrap();
+            m["parameters"] = serde_json::json!({ "alpha": alpha, "spring_constant": k });
+            m["traces"] = serde_json::json!(false);
+            // fig1 learns in 5 trials when stable; 40 is plenty.
+            m["max_learning_trials"] = serde_json::json!(40);
+            let experiment =
+                idmp::manifest::experiment_from_text(Path::new("fig1.json"), &m.to_string())
+                    .unwrap();
+            let (outcome, _) = simulate(&experiment);
+            let converged = (0..2).all(|j| outcome.status(j) == AgentStatus::Converged);
+            assert_eq!(
+                radius < 1.0,
+                converged,
+                "alpha {alpha}, k {k:.3}: spectral radius {radius:.4}, statuses {:?} {:?}",
+                outcome.status(0),
+                outcome.status(1)
+            );
+            checked[usize::from(radius < 1.0)] += 1;
+        }
+    }
+    assert_eq!(checked, [6, 6], "stable and unstable cells both checked");
+}
+
+/// `idmp stability | head -1` used to panic (exit 101, a backtrace): a
+/// closed stdout now ends the command quietly.
+#[test]
+fn a_closed_stdout_is_a_normal_end() {
+    use std::os::unix::process::ExitStatusExt;
+    let mut child = Command::new(env!("CARGO_BIN_EXE_idmp"))
+        .args(["stability"])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    drop(child.stdout.take()); // the reader goes away at once
+    let output = child.wait_with_output().unwrap();
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(!stderr.contains("panicked"), "{stderr}");
+    assert!(
+        output.status.success() || output.status.signal() == Some(13),
+        "{:?}: {stderr}",
+        output.status
+    );
+}
+
+/// `idmp plan` used to call its optimised build "debug"; it now names the
+/// simulation's opt-level.
+#[test]
+fn plan_names_the_build_it_timed() {
+    let output = idmp_within_a_minute(&["plan", manifest("fig3d").to_str().unwrap()]);
+    let text = String::from_utf8_lossy(&output.stdout);
+    assert!(text.contains("this build: opt-level 3"), "{text}");
+}
+
+/// "wrote 6 files" used to be printed when 8 were written; the count is
+/// the files in the folder (the lock file aside).
+#[test]
+fn wrote_n_files_counts_the_files_in_the_folder() {
+    let dir = tempfile::tempdir().unwrap();
+    for name in ["fig1", "fig3d"] {
+        let out = dir.path().join(name);
+        let output = idmp(&[
+            "run",
+            manifest(name).to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        assert!(
+            output.status.success(),
+            "{}",
+            String::from_utf8_lossy(&output.stderr)
+        );
+        let text = String::from_utf8_lossy(&output.stdout);
+        let said: usize = text
+            .split("wrote ")
+            .nth(1)
+            .and_then(|rest| rest.split_whitespace().next())
+            .and_then(|n| n.parse().ok())
+            .unwrap_or_else(|| panic!("no file count in {text}"));
+        let present = std::fs::read_dir(&out)
+            .unwrap()
+            .filter(|e| e.as_ref().unwrap().file_name() != ".idmp.lock")
+            .count();
+        assert_eq!(said, present, "{name}: {text}");
+    }
+}
+
+/// `idmp bench` used to fail outside the repository (relative default
+/// manifests); its defaults are built in.
+#[test]
+fn bench_defaults_work_from_any_folder() {
+    let dir = tempfile::tempdir().unwrap();
+    let output = Command::new(env!("CARGO_BIN_EXE_idmp"))
+        .args(["bench", "--repeats", "1"])
+        .current_dir(dir.path())
+        .output()
+        .unwrap();
+    assert!(
+        output.status.success(),
+        "{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+}
+
+/// Ctrl-C used to print a sweep's message and leave other commands
+/// running; a command that is not a sweep now stops at once (exit 4).
+#[test]
+fn ctrl_c_stops_a_command_that_is_not_a_sweep_at_once() {
+    let dir = tempfile::tempdir().unwrap();
+    let child = Command::new(env!("CARGO_BIN_EXE_idmp"))
+        .args(["bench", "--repeats", "50"])
+        .current_dir(dir.path())
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(std::time::Duration::from_millis(300));
+    let sent = std::time::Instant::now();
+    let status = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(status.success());
+    let output = child.wait_with_output().unwrap();
+    assert_eq!(
+        output.status.code(),
+        Some(4),
+        "{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    assert!(sent.elapsed() < std::time::Duration::from_secs(5));
+}

@@ -83,12 +83,14 @@ pub enum Command {
     /// Measure ns per coupled sample, FLOP/s against the CPU's peak, the
     /// 1 → all cores speed-up on the fig3d sweep and peak memory.
     Bench {
-        /// Single-experiment manifest for the per-sample figures (3D, two obstacles).
-        #[arg(long, default_value = "experiments/fig3.json")]
-        experiment: PathBuf,
-        /// Sweep manifest for the throughput figures.
-        #[arg(long, default_value = "experiments/fig3d.json")]
-        sweep: PathBuf,
+        /// Single-experiment manifest for the per-sample figures (default:
+        /// the built-in copy of experiments/fig3.json, 3D, two obstacles).
+        #[arg(long)]
+        experiment: Option<PathBuf>,
+        /// Sweep manifest for the throughput figures (default: the
+        /// built-in copy of experiments/fig3d.json).
+        #[arg(long)]
+        sweep: Option<PathBuf>,
         /// Repeats per measurement (the median is reported).
         #[arg(long, default_value_t = 7)]
         repeats: usize,
@@ -120,22 +122,22 @@ pub enum Command {
     /// checked against a numerically linearised 12×12 system.
     Stability {
         /// α of Eq. (1).
-        #[arg(long, default_value_t = 0.75)]
+        #[arg(long, allow_negative_numbers = true, default_value_t = 0.75)]
         alpha: f64,
         /// β of Eq. (1) (default α/4).
-        #[arg(long)]
+        #[arg(long, allow_negative_numbers = true)]
         beta: Option<f64>,
         /// Spring constant k, N/cm.
-        #[arg(long, default_value_t = 0.95)]
+        #[arg(long, allow_negative_numbers = true, default_value_t = 0.95)]
         k: f64,
         /// Spring rest length d, cm.
-        #[arg(long, default_value_t = 50.0)]
+        #[arg(long, allow_negative_numbers = true, default_value_t = 50.0)]
         d: f64,
         /// Goal separation a along y, cm.
-        #[arg(long, default_value_t = 30.0)]
+        #[arg(long, allow_negative_numbers = true, default_value_t = 30.0)]
         a: f64,
         /// Mass m of both agents.
-        #[arg(long, default_value_t = 1.0)]
+        #[arg(long, allow_negative_numbers = true, default_value_t = 1.0)]
         m: f64,
     },
 }
@@ -268,8 +270,21 @@ impl Cli {
                 sweep,
                 repeats,
             } => Task::Bench {
-                experiment: Box::new(idmp::manifest::load_experiment(&experiment)?),
-                plan: load_plan(&sweep)?,
+                // Built in, so `idmp bench` works from any folder.
+                experiment: Box::new(match experiment {
+                    Some(path) => idmp::manifest::load_experiment(&path)?,
+                    None => experiment_from_text(
+                        Path::new("experiments/fig3.json"),
+                        include_str!("../../experiments/fig3.json"),
+                    )?,
+                }),
+                plan: match sweep {
+                    Some(path) => load_plan(&path)?,
+                    None => idmp::sweep::plan_from_text(
+                        Path::new("experiments/fig3d.json"),
+                        include_str!("../../experiments/fig3d.json"),
+                    )?,
+                },
                 repeats: at_least_one("--repeats", repeats, "")?,
             },
             Command::Plot { run_dir } => Task::Plot { run_dir },

@@ -13,14 +13,10 @@ use idmp::sweep::Plan;
 pub fn run(experiment: &Experiment, plan: &Plan, repeats: usize) -> Result<()> {
     let obstacles = experiment.scenario.obstacles.len();
     println!(
-        "CPU: {} ({} cores, {} build)",
+        "CPU: {} ({} cores; this build: {})",
         cpu_model(),
         rayon::current_num_threads(),
-        if cfg!(debug_assertions) {
-            "dev"
-        } else {
-            "release"
-        }
+        super::build_description()
     );
     let reference = ns_per_sample(experiment, LaneWidth::One, repeats);
     let width = LaneWidth::detect();

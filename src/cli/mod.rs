@@ -148,6 +148,16 @@ pub fn dispatch(task: Task) -> Result<()> {
     }
 }
 
+/// What build this is, for timings: the simulation's opt-level and
+/// whether debug assertions are on (the dev profile optimises idmp fully).
+pub fn build_description() -> String {
+    format!(
+        "opt-level {}, debug assertions {}",
+        env!("IDMP_OPT_LEVEL"),
+        if cfg!(debug_assertions) { "on" } else { "off" }
+    )
+}
+
 /// A flag that does not fit (exit code 2).
 #[derive(Debug, thiserror::Error)]
 #[error("{0}")]
@@ -196,7 +206,11 @@ pub fn exit_code(error: &anyhow::Error) -> u8 {
 /// flight are committed; a second Ctrl-C quits at once.
 pub fn install_interrupt_handler() {
     let _ = ctrlc::set_handler(|| {
-        if idmp::sweep::INTERRUPTED.swap(true, std::sync::atomic::Ordering::SeqCst) {
+        // Only a sweep (and its planning) stops gracefully; anything else
+        // (a single run writes atomically) stops at once.
+        let graceful = idmp::sweep::GRACEFUL.load(std::sync::atomic::Ordering::SeqCst);
+        if idmp::sweep::INTERRUPTED.swap(true, std::sync::atomic::Ordering::SeqCst) || !graceful {
+            eprintln!("\n[idmp] interrupted");
             std::process::exit(i32::from(EXIT_INTERRUPTED));
         }
         eprintln!(

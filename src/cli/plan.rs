@@ -66,11 +66,7 @@ pub fn run(plan: &Plan, threads: usize) -> Result<()> {
         probes.len(),
         estimate,
         threads,
-        if cfg!(debug_assertions) {
-            "debug"
-        } else {
-            "release"
-        }
+        super::build_description()
     );
     Ok(())
 }

@@ -4,12 +4,18 @@
 use anyhow::Result;
 
 use idmp::stability::{
-    StabilityInput, StabilityReport, eigenvalue_mismatch, fixed_point_state, numerical_eigenvalues,
+    StabilityInput, StabilityReport, eigenvalue_mismatch, fixed_point_state, largest_real_part,
+    numerical_eigenvalues, sampled_eigenvalues, spectral_radius,
 };
 
 /// Prints Appendix A for `input` and checks it numerically.
 pub fn run(input: &StabilityInput) -> Result<()> {
+    idmp::stability::check_input(input).map_err(super::BadFlag)?;
     let report = StabilityReport::new(*input);
+    let at_fp1 = fixed_point_state(report.fp1);
+    let numerical = numerical_eigenvalues(input, &at_fp1);
+    let growth = largest_real_part(&numerical);
+    let sampled = spectral_radius(&sampled_eigenvalues(input, &at_fp1));
     println!(
         "Appendix A for alpha = {}, beta = {}, k = {}, d = {}, a = {}, m = {}",
         input.alpha,
@@ -20,8 +26,19 @@ pub fn run(input: &StabilityInput) -> Result<()> {
         input.mass
     );
     println!(
-        "FP1 (A.3): r_y* = {:.12} (stable; agents at y = ±{:.6} cm)",
-        report.fp1, report.fp1
+        "FP1 (A.3): r_y* = {:.12} (agents at y = ±{:.6} cm): {} (largest real part of the eigenvalues {growth:+.6})",
+        report.fp1,
+        report.fp1,
+        if growth < 0.0 { "stable" } else { "not stable" }
+    );
+    println!(
+        "sampled system (the simulation: semi-implicit Euler, dt = 1 sample) at FP1: {} (spectral radius of the one-sample update {sampled:.6}{})",
+        if sampled < 1.0 { "stable" } else { "unstable" },
+        if sampled < 1.0 {
+            ""
+        } else {
+            "; sessions oscillate with growing forces or diverge"
+        }
     );
     match report.fp2 {
         Some(fp2) => println!("FP2 (A.4): r_y* = {fp2:.12} (unstable)"),
@@ -47,7 +64,6 @@ pub fn run(input: &StabilityInput) -> Result<()> {
         "                  beta_c^xz = {:.10}",
         report.beta_critical_xz
     );
-    let numerical = numerical_eigenvalues(input, &fixed_point_state(report.fp1));
     let mismatch = eigenvalue_mismatch(&report.eigenvalues(), &numerical);
     println!("numerical 12x12 linearisation at FP1: largest eigenvalue mismatch {mismatch:.3e}");
     if let Some(fp2) = report.fp2 {

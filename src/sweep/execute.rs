@@ -67,6 +67,11 @@ impl Default for SweepOptions {
 /// chunks in flight.
 pub static INTERRUPTED: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
 
+/// True while work that stops gracefully on [`INTERRUPTED`] runs (a sweep,
+/// the validation of a plan's sessions); otherwise Ctrl-C ends the process
+/// at once.
+pub static GRACEFUL: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+
 /// What a finished sweep produced.
 #[derive(Clone, Debug)]
 pub struct SweepResult {
@@ -204,6 +209,7 @@ pub fn run_sweep(
     options: &SweepOptions,
 ) -> Result<SweepResult, RunError> {
     let started = Instant::now();
+    GRACEFUL.store(true, Ordering::SeqCst);
     let out_dir = &crate::folder::resolve_folder(out_dir).map_err(|source| RunError::Io {
         path: out_dir.to_path_buf(),
         source,
@@ -371,6 +377,8 @@ pub fn run_sweep(
         &provenance,
     )?);
     store.drop_parts()?;
+    files.sort();
+    files.dedup();
     Ok(SweepResult {
         out_dir: out_dir.to_path_buf(),
         sessions: plan.sessions(),

@@ -25,7 +25,7 @@ mod store;
 mod summary;
 
 pub use draws::{Draw, RandomAxis, SessionShift};
-pub use execute::{INTERRUPTED, SweepOptions, SweepResult, merge_shards, run_sweep};
+pub use execute::{GRACEFUL, INTERRUPTED, SweepOptions, SweepResult, merge_shards, run_sweep};
 pub use path::Axis;
 pub use plan::{
     GridAxis, MAX_CELLS, MAX_SESSIONS, MAX_TABLE_BYTES, Plan, SessionSpec, load_plan,

@@ -334,6 +334,7 @@ impl Plan {
             return Ok(());
         }
         let check = Checker { file: &self.file };
+        super::execute::GRACEFUL.store(true, std::sync::atomic::Ordering::SeqCst);
         (0..self.sessions()).into_par_iter().try_for_each(|i| {
             if super::execute::INTERRUPTED.load(std::sync::atomic::Ordering::Relaxed) {
                 return Err(check.error("sweep", "planning interrupted"));
