@@ -390,3 +390,42 @@ fn shipped_sweeps_plan() {
         assert_eq!(plan.sessions(), sessions, "{name}");
     }
 }
+
+/// A grid `range {0.3, 1.1, 5}` used to store 0.9000000000000001, so
+/// `pl.col("k") == 0.9` matched nothing: inner values are now the decimals
+/// a user would write.
+#[test]
+fn grid_range_values_are_the_decimals_a_user_writes() {
+    let mut manifest: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(
+            Path::new(env!("CARGO_MANIFEST_DIR")).join("experiments/fig3d.json"),
+        )
+        .unwrap(),
+    )
+    .unwrap();
+    manifest["sweep"]["grid"] = serde_json::json!([{
+        "parameter": "parameters.spring_constant", "name": "k",
+        "range": { "start": 0.3, "stop": 1.1, "steps": 5 }
+    }]);
+    manifest["sweep"]["replicates"] = serde_json::json!(1);
+    let plan = plan_from_text(Path::new("sweep.json"), &manifest.to_string()).unwrap();
+    let values: Vec<f64> = plan.grid[0]
+        .values
+        .iter()
+        .map(|v| v.as_f64().unwrap())
+        .collect();
+    assert_eq!(
+        values,
+        ["0.3", "0.5", "0.7", "0.9", "1.1"].map(|t| t.parse::<f64>().unwrap())
+    );
+    // A log range keeps its ends exact and rounds the inner values too.
+    manifest["sweep"]["grid"][0]["range"] =
+        serde_json::json!({ "start": 0.01, "stop": 1, "steps": 3, "log": true });
+    let plan = plan_from_text(Path::new("sweep.json"), &manifest.to_string()).unwrap();
+    let values: Vec<f64> = plan.grid[0]
+        .values
+        .iter()
+        .map(|v| v.as_f64().unwrap())
+        .collect();
+    assert_eq!(values, [0.01, 0.1, 1.0]);
+}

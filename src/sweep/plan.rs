@@ -92,6 +92,12 @@ pub struct SessionSpec {
     pub session_shift: TrialShift,
 }
 
+/// `v` rounded to 15 significant decimal digits (the shortest decimal a
+/// user would write for a range's inner value).
+fn round_to_15_digits(v: f64) -> f64 {
+    format!("{v:.14e}").parse().unwrap_or(v)
+}
+
 fn range_values(
     check: &Checker<'_>,
     field: &str,
@@ -115,13 +121,15 @@ fn range_values(
             } else {
                 range.start + t * (range.stop - range.start)
             };
-            // Exact ends, whatever the rounding.
+            // Exact ends, whatever the rounding; inner values rounded to 15
+            // significant digits, so 0.3 + 0.2·3 is stored as 0.9 (every
+            // decimal of at most 15 digits is one f64 exactly).
             let v = if i == 0 {
                 range.start
             } else if i == range.steps - 1 {
                 range.stop
             } else {
-                v
+                round_to_15_digits(v)
             };
             Value::from(v)
         })
