@@ -429,3 +429,55 @@ fn grid_range_values_are_the_decimals_a_user_writes() {
         .collect();
     assert_eq!(values, [0.01, 0.1, 1.0]);
 }
+
+/// Sweep folders used to lose the obstacles' positions in cm (only the
+/// fraction of T survived): `obstacles.parquet` now holds every cell's
+/// obstacles, equal to those of the single experiment the cell's grid
+/// values make.
+#[test]
+fn sweep_folders_hold_each_cells_obstacles() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("experiments/obstacle_position.json");
+    let text = std::fs::read_to_string(&path).unwrap();
+    let mut manifest: serde_json::Value = serde_json::from_str(&text).unwrap();
+    manifest["sweep"]["replicates"] = serde_json::json!(1);
+    let plan = plan_from_text(&path, &manifest.to_string()).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("op");
+    let options = SweepOptions {
+        progress: false,
+        ..SweepOptions::default()
+    };
+    run_sweep(&plan, &out, &options).unwrap();
+    let table = idmp::tables::read_parquet(&out.join("obstacles.parquet")).unwrap();
+    let fractions = plan.grid[0].values.clone();
+    let mut expected_rows = 0;
+    for (cell, fraction) in fractions.iter().enumerate() {
+        // The single experiment of this cell, built from the manifest alone.
+        let mut single = manifest.clone();
+        single.as_object_mut().unwrap().remove("sweep");
+        single["obstacles"][0]["on_planned_path"]["fraction"] = fraction.clone();
+        let experiment = idmp::manifest::experiment_from_text(&path, &single.to_string()).unwrap();
+        let expected = idmp::tables::obstacle_frame(&experiment.scenario.obstacles).unwrap();
+        let mask = table
+            .column("cell")
+            .unwrap()
+            .u32()
+            .unwrap()
+            .equal(cell as u32);
+        let rows = table.filter(&mask).unwrap();
+        let fraction_column = rows.column("obstacle_fraction").unwrap().f64().unwrap();
+        assert!((0..fraction_column.len()).all(|r| fraction_column.get(r) == fraction.as_f64()));
+        let names: Vec<String> = expected
+            .get_column_names()
+            .iter()
+            .map(|n| n.to_string())
+            .collect();
+        let rows = rows.select(names).unwrap();
+        assert!(
+            rows.equals_missing(&expected),
+            "cell {cell}: {rows} vs {expected}"
+        );
+        expected_rows += expected.height();
+    }
+    assert_eq!(table.height(), expected_rows);
+}

@@ -431,6 +431,7 @@ fn assemble(
     summary_metadata.push(("idmp.log_x".into(), plan.log_x.to_string()));
     write_parquet(&summary_path, &mut frame, &summary_metadata)?;
     files.push(summary_path);
+    files.push(write_cell_obstacles(plan, out_dir, metadata)?);
     files.extend(crate::tables::write_fit_tables(
         out_dir,
         &plan.base_experiment.scenario.kernels,
@@ -469,6 +470,50 @@ fn real_path(path: &Path) -> PathBuf {
             _ => return path.to_path_buf(),
         }
     }
+}
+
+/// `obstacles.parquet` of a sweep: each grid cell's obstacles (as its
+/// manifest places them, before random axes or shifts), with the cell
+/// index and the grid values, so positions in cm are kept per cell.
+fn write_cell_obstacles(
+    plan: &Plan,
+    out_dir: &Path,
+    metadata: &[(String, String)],
+) -> Result<PathBuf, RunError> {
+    let path = out_dir.join("obstacles.parquet");
+    let polars_error = |source| TableError::Polars {
+        path: path.display().to_string(),
+        source,
+    };
+    let mut table: Option<DataFrame> = None;
+    for cell in 0..plan.cell_count() {
+        let mut frame = crate::tables::obstacle_frame(&plan.cell(cell).scenario.obstacles)
+            .map_err(polars_error)?;
+        let rows = frame.height();
+        let values = plan.cell_values(cell);
+        frame
+            .with_column(Column::new(columns::CELL.into(), vec![cell as u32; rows]))
+            .map_err(polars_error)?;
+        for (axis, value) in plan.grid.iter().zip(values) {
+            frame
+                .with_column(value_column(
+                    &axis.axis.name,
+                    axis.is_numeric(),
+                    &vec![value; rows],
+                ))
+                .map_err(polars_error)?;
+        }
+        table = Some(match table {
+            None => frame,
+            Some(mut all) => {
+                all.vstack_mut(&frame).map_err(polars_error)?;
+                all
+            }
+        });
+    }
+    let mut table = table.unwrap_or_default();
+    write_parquet(&path, &mut table, metadata)?;
+    Ok(path)
 }
 
 /// Merges shard folders of one plan into `out_dir`: checks that every

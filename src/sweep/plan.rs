@@ -401,6 +401,11 @@ fn result_columns(shift: bool) -> Vec<(String, &'static str)> {
         super::summary::SummaryAccumulator::new(0).to_frame(&[], 0),
         "summary.parquet",
     );
+    add(crate::tables::obstacle_frame(&[]), "obstacles.parquet");
+    names.push((
+        crate::tables::columns::CELL.to_string(),
+        "obstacles.parquet",
+    ));
     if shift {
         for prefix in [
             crate::tables::columns::SESSION_START_SHIFT,
@@ -586,6 +591,12 @@ impl Plan {
             random_values,
             session_shift,
         })
+    }
+
+    /// The validated experiment of grid cell `cell` (before any random
+    /// axis is drawn).
+    pub fn cell(&self, cell: usize) -> &Experiment {
+        &self.cells[cell].0
     }
 
     /// Column names of the grid axes.

@@ -206,7 +206,6 @@ fn validate_sessions(plan: &Plan) -> Result<(), crate::manifest::ManifestError> 
 /// Files of idmp's own that a sweep never writes (a single run's); found
 /// in a sweep folder on `--resume`, they are stale and removed.
 const NOT_OF_A_SWEEP: &[&str] = &[
-    "obstacles.parquet",
     "traces.parquet",
     "demonstrations.parquet",
     "learning.png",

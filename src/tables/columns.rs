@@ -14,6 +14,8 @@ pub fn xyz(prefix: &str) -> [String; DIMENSIONS] {
 
 // Keys shared by several tables.
 
+/// Grid cell index of a sweep (`obstacles` of a sweep folder).
+pub const CELL: &str = "cell";
 /// Session index (`sessions`, `trials`).
 pub const SESSION: &str = "session";
 /// What drove the agent: dmp, rigid or replay (`sessions`; docs/model.md §10).
