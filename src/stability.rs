@@ -168,15 +168,21 @@ pub fn fixed_point_state(relative_y: f64) -> Vec<f64> {
 /// Central-difference Jacobian of [`vector_field`] at `state` (step 1e-6).
 /// Cost: 24 field evaluations.
 pub fn numerical_jacobian(input: &StabilityInput, state: &[f64]) -> DMatrix<f64> {
+    central_jacobian(|x| vector_field(input, x), state)
+}
+
+/// Central-difference Jacobian (step 1e-6) of `map` at `state`.
+fn central_jacobian(map: impl Fn(&[f64]) -> Vec<f64>, state: &[f64]) -> DMatrix<f64> {
     let step = 1e-6;
-    let mut jacobian = DMatrix::zeros(12, 12);
-    for column in 0..12 {
+    let n = state.len();
+    let mut jacobian = DMatrix::zeros(n, n);
+    for column in 0..n {
         let mut plus = state.to_vec();
         let mut minus = state.to_vec();
         plus[column] += step;
         minus[column] -= step;
-        let (fp, fm) = (vector_field(input, &plus), vector_field(input, &minus));
-        for row in 0..12 {
+        let (fp, fm) = (map(&plus), map(&minus));
+        for row in 0..n {
             jacobian[(row, column)] = (fp[row] - fm[row]) / (2.0 * step);
         }
     }
@@ -227,19 +233,7 @@ pub fn sampled_step(input: &StabilityInput, state: &[f64]) -> Vec<f64> {
 /// differences of [`sampled_step`], nalgebra's Schur decomposition): the
 /// sampled system is stable there when all lie inside the unit circle.
 pub fn sampled_eigenvalues(input: &StabilityInput, state: &[f64]) -> Vec<Complex<f64>> {
-    let step = 1e-6;
-    let mut jacobian = DMatrix::zeros(12, 12);
-    for column in 0..12 {
-        let mut plus = state.to_vec();
-        let mut minus = state.to_vec();
-        plus[column] += step;
-        minus[column] -= step;
-        let (fp, fm) = (sampled_step(input, &plus), sampled_step(input, &minus));
-        for row in 0..12 {
-            jacobian[(row, column)] = (fp[row] - fm[row]) / (2.0 * step);
-        }
-    }
-    eigenvalues(jacobian)
+    eigenvalues(central_jacobian(|x| sampled_step(input, x), state))
 }
 
 /// Largest real part of `eigenvalues` (continuous time: < 0 is stable).

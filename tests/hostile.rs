@@ -178,6 +178,19 @@ fn two_shards(dir: &Path, manifest: &Path) -> Vec<PathBuf> {
         .collect()
 }
 
+/// `idmp run <manifest> --out <out> --chunk-size 16 --resume`.
+fn resume(manifest: &Path, out: &Path) -> Output {
+    run(&[
+        "run",
+        s(manifest),
+        "--out",
+        s(out),
+        "--chunk-size",
+        "16",
+        "--resume",
+    ])
+}
+
 fn edit_json(path: &Path, edit: impl FnOnce(&mut Value)) {
     let mut value: Value = serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
     edit(&mut value);
@@ -314,15 +327,7 @@ fn row4_an_edited_chunk_size_in_plan_json_is_refused() {
     let m = manifest(dir.path(), "m", 20, |_| {});
     let out = unassembled(dir.path(), &m, "x", "16");
     edit_json(&out.join("plan.json"), |p| p["chunk_size"] = json!(8));
-    let resumed = run(&[
-        "run",
-        s(&m),
-        "--out",
-        s(&out),
-        "--chunk-size",
-        "16",
-        "--resume",
-    ]);
+    let resumed = resume(&m, &out);
     assert_eq!(resumed.status.code(), Some(2), "{}", stderr(&resumed));
     assert!(
         stderr(&resumed).contains("`chunk_size` is 8"),
@@ -351,15 +356,7 @@ fn row5_an_edited_session_count_in_plan_json_is_refused() {
     let out = unassembled(dir.path(), &m, "x", "16");
     for sessions in [30, 3000] {
         edit_json(&out.join("plan.json"), |p| p["sessions"] = json!(sessions));
-        let resumed = run(&[
-            "run",
-            s(&m),
-            "--out",
-            s(&out),
-            "--chunk-size",
-            "16",
-            "--resume",
-        ]);
+        let resumed = resume(&m, &out);
         assert_eq!(resumed.status.code(), Some(2), "{}", stderr(&resumed));
         let message = stderr(&resumed);
         assert!(
@@ -382,15 +379,7 @@ fn row6_a_chunk_copied_over_another_is_recomputed() {
         )
         .unwrap();
     }
-    let resumed = run(&[
-        "run",
-        s(&m),
-        "--out",
-        s(&out),
-        "--chunk-size",
-        "16",
-        "--resume",
-    ]);
+    let resumed = resume(&m, &out);
     assert!(resumed.status.success(), "{}", stderr(&resumed));
     assert!(
         stderr(&resumed).contains("chunk 3 is recomputed"),
@@ -415,15 +404,7 @@ fn row7_garbled_bytes_in_a_chunk_are_found_and_recomputed() {
         *b ^= 0x5a;
     }
     std::fs::write(&part, bytes).unwrap();
-    let resumed = run(&[
-        "run",
-        s(&m),
-        "--out",
-        s(&out),
-        "--chunk-size",
-        "16",
-        "--resume",
-    ]);
+    let resumed = resume(&m, &out);
     assert!(resumed.status.success(), "{}", stderr(&resumed));
     let message = stderr(&resumed);
     assert!(
@@ -774,15 +755,7 @@ fn weak_a_deleted_or_garbled_ledger_recomputes_and_lists_each_chunk_once() {
     );
     std::fs::write(&ledger, garbage).unwrap();
     for (out, recomputed) in [(&deleted, 7), (&garbled, 2)] {
-        let resumed = run(&[
-            "run",
-            s(&m),
-            "--out",
-            s(out),
-            "--chunk-size",
-            "16",
-            "--resume",
-        ]);
+        let resumed = resume(&m, out);
         assert!(resumed.status.success(), "{}", stderr(&resumed));
         let message = stderr(&resumed);
         assert_eq!(
@@ -1049,15 +1022,7 @@ fn a_chunk_holding_another_chunks_sessions_is_recomputed() {
         })
         .collect();
     std::fs::write(&ledger, forged).unwrap();
-    let resumed = run(&[
-        "run",
-        s(&m),
-        "--out",
-        s(&out),
-        "--chunk-size",
-        "16",
-        "--resume",
-    ]);
+    let resumed = resume(&m, &out);
     assert!(resumed.status.success(), "{}", stderr(&resumed));
     assert!(
         stderr(&resumed).contains("chunk 2 is recomputed"),
@@ -1190,15 +1155,7 @@ fn parts_from_another_manifest_are_recomputed() {
         ledger.replace(&line(&y), &foreign),
     )
     .unwrap();
-    let resumed = run(&[
-        "run",
-        s(&m),
-        "--out",
-        s(&y),
-        "--chunk-size",
-        "16",
-        "--resume",
-    ]);
+    let resumed = resume(&m, &y);
     assert!(resumed.status.success(), "{}", stderr(&resumed));
     let message = stderr(&resumed);
     assert!(
@@ -1253,15 +1210,7 @@ fn ledger_numbers_that_overflow_are_bad_lines_not_a_panic() {
         );
     assert_ne!(edited, text);
     std::fs::write(&ledger, edited).unwrap();
-    let resumed = run(&[
-        "run",
-        s(&m),
-        "--out",
-        s(&out),
-        "--chunk-size",
-        "16",
-        "--resume",
-    ]);
+    let resumed = resume(&m, &out);
     assert!(resumed.status.success(), "{}", stderr(&resumed));
     assert_finished(&out, 100u64.div_ceil(16));
     assert_same_tables(&out, &clean_run(dir.path(), &m, "16"));

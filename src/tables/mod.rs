@@ -482,18 +482,16 @@ pub fn write_parquet(
 /// Reads a parquet file of a run folder into a DataFrame (a symbolic link
 /// at `path` is refused, not followed).
 pub fn read_parquet(path: &Path) -> Result<DataFrame, TableError> {
-    let file = crate::folder::open_read(path).map_err(|source| TableError::Io {
-        path: path.display().to_string(),
-        source,
-    })?;
-    ParquetReader::new(file)
-        .finish()
-        .map_err(polars_error(path))
+    parquet_from(path, crate::folder::open_read(path))
 }
 
 /// Reads a parquet file the user points to (links followed).
 pub fn read_user_parquet(path: &Path) -> Result<DataFrame, TableError> {
-    let file = File::open(path).map_err(|source| TableError::Io {
+    parquet_from(path, File::open(path))
+}
+
+fn parquet_from(path: &Path, file: std::io::Result<File>) -> Result<DataFrame, TableError> {
+    let file = file.map_err(|source| TableError::Io {
         path: path.display().to_string(),
         source,
     })?;
