@@ -191,6 +191,19 @@ fn resume(manifest: &Path, out: &Path) -> Output {
     ])
 }
 
+/// `--resume` of `out` succeeds, says it recomputes `chunk` (and names
+/// `mention`), and ends with the tables of a clean run in `dir`.
+fn resume_recomputes(dir: &Path, manifest: &Path, out: &Path, chunk: u64, mention: &str) {
+    let resumed = resume(manifest, out);
+    assert!(resumed.status.success(), "{}", stderr(&resumed));
+    let message = stderr(&resumed);
+    assert!(
+        message.contains(mention) && message.contains(&format!("chunk {chunk} is recomputed")),
+        "{message}"
+    );
+    assert_same_tables(out, &clean_run(dir, manifest, "16"));
+}
+
 fn edit_json(path: &Path, edit: impl FnOnce(&mut Value)) {
     let mut value: Value = serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
     edit(&mut value);
@@ -379,15 +392,8 @@ fn row6_a_chunk_copied_over_another_is_recomputed() {
         )
         .unwrap();
     }
-    let resumed = resume(&m, &out);
-    assert!(resumed.status.success(), "{}", stderr(&resumed));
-    assert!(
-        stderr(&resumed).contains("chunk 3 is recomputed"),
-        "{}",
-        stderr(&resumed)
-    );
+    resume_recomputes(dir.path(), &m, &out, 3, "");
     assert_finished(&out, 100u64.div_ceil(16));
-    assert_same_tables(&out, &clean_run(dir.path(), &m, "16"));
 }
 
 /// Row 7: four garbled bytes in the middle of a committed chunk are found
@@ -404,14 +410,7 @@ fn row7_garbled_bytes_in_a_chunk_are_found_and_recomputed() {
         *b ^= 0x5a;
     }
     std::fs::write(&part, bytes).unwrap();
-    let resumed = resume(&m, &out);
-    assert!(resumed.status.success(), "{}", stderr(&resumed));
-    let message = stderr(&resumed);
-    assert!(
-        message.contains("trials-00000002.parquet") && message.contains("chunk 2 is recomputed"),
-        "{message}"
-    );
-    assert_same_tables(&out, &clean_run(dir.path(), &m, "16"));
+    resume_recomputes(dir.path(), &m, &out, 2, "trials-00000002.parquet");
 }
 
 /// Row 8: an axis whose column name is a result column, or a name the
@@ -1022,14 +1021,7 @@ fn a_chunk_holding_another_chunks_sessions_is_recomputed() {
         })
         .collect();
     std::fs::write(&ledger, forged).unwrap();
-    let resumed = resume(&m, &out);
-    assert!(resumed.status.success(), "{}", stderr(&resumed));
-    assert!(
-        stderr(&resumed).contains("chunk 2 is recomputed"),
-        "{}",
-        stderr(&resumed)
-    );
-    assert_same_tables(&out, &clean_run(dir.path(), &m, "16"));
+    resume_recomputes(dir.path(), &m, &out, 2, "");
 }
 
 /// Review finding: merge's errors name merge's own next step.
@@ -1155,14 +1147,7 @@ fn parts_from_another_manifest_are_recomputed() {
         ledger.replace(&line(&y), &foreign),
     )
     .unwrap();
-    let resumed = resume(&m, &y);
-    assert!(resumed.status.success(), "{}", stderr(&resumed));
-    let message = stderr(&resumed);
-    assert!(
-        message.contains("another manifest") && message.contains("chunk 3 is recomputed"),
-        "{message}"
-    );
-    assert_same_tables(&y, &clean_run(dir.path(), &m, "16"));
+    resume_recomputes(dir.path(), &m, &y, 3, "another manifest");
 }
 
 /// Second review: `plot` of an unfinished folder is refused (it used to

@@ -396,38 +396,26 @@ fn shipped_sweeps_plan() {
 /// a user would write.
 #[test]
 fn grid_range_values_are_the_decimals_a_user_writes() {
-    let mut manifest: serde_json::Value = serde_json::from_str(
-        &std::fs::read_to_string(
-            Path::new(env!("CARGO_MANIFEST_DIR")).join("experiments/fig3d.json"),
-        )
-        .unwrap(),
-    )
-    .unwrap();
-    manifest["sweep"]["grid"] = serde_json::json!([{
+    let grid_values = |manifest: &Value| -> Vec<f64> {
+        plan(manifest).grid[0]
+            .values
+            .iter()
+            .map(|v| v.as_f64().unwrap())
+            .collect()
+    };
+    let mut manifest = small(&[0.2], 1);
+    manifest["sweep"]["grid"] = json!([{
         "parameter": "parameters.spring_constant", "name": "k",
         "range": { "start": 0.3, "stop": 1.1, "steps": 5 }
     }]);
-    manifest["sweep"]["replicates"] = serde_json::json!(1);
-    let plan = plan_from_text(Path::new("sweep.json"), &manifest.to_string()).unwrap();
-    let values: Vec<f64> = plan.grid[0]
-        .values
-        .iter()
-        .map(|v| v.as_f64().unwrap())
-        .collect();
     assert_eq!(
-        values,
+        grid_values(&manifest),
         ["0.3", "0.5", "0.7", "0.9", "1.1"].map(|t| t.parse::<f64>().unwrap())
     );
     // A log range keeps its ends exact and rounds the inner values too.
     manifest["sweep"]["grid"][0]["range"] =
-        serde_json::json!({ "start": 0.01, "stop": 1, "steps": 3, "log": true });
-    let plan = plan_from_text(Path::new("sweep.json"), &manifest.to_string()).unwrap();
-    let values: Vec<f64> = plan.grid[0]
-        .values
-        .iter()
-        .map(|v| v.as_f64().unwrap())
-        .collect();
-    assert_eq!(values, [0.01, 0.1, 1.0]);
+        json!({ "start": 0.01, "stop": 1, "steps": 3, "log": true });
+    assert_eq!(grid_values(&manifest), [0.01, 0.1, 1.0]);
 }
 
 /// Sweep folders used to lose the obstacles' positions in cm (only the
