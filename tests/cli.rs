@@ -426,3 +426,169 @@ fn ctrl_c_stops_a_command_that_is_not_a_sweep_at_once() {
     );
     assert!(sent.elapsed() < std::time::Duration::from_secs(5));
 }
+
+/// The README's units table (section "Units") as (column, unit), with `*`
+/// expanded to x, y, z.
+fn readme_units() -> Vec<(String, String)> {
+    let readme =
+        std::fs::read_to_string(PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("README.md"))
+            .unwrap();
+    let section = readme
+        .split("### Units")
+        .nth(1)
+        .expect("README has a Units section");
+    let mut units = Vec::new();
+    for line in section.lines().skip_while(|l| !l.starts_with("| columns")) {
+        if !line.starts_with('|') {
+            break;
+        }
+        let cells: Vec<&str> = line.trim_matches('|').split('|').map(str::trim).collect();
+        if cells[0] == "columns" || cells[0].starts_with("---") {
+            continue;
+        }
+        let unit = cells[1].trim_matches('`');
+        let unit = if unit == "(empty)" { "" } else { unit };
+        for column in cells[0].split(',').map(|c| c.trim().trim_matches('`')) {
+            match column.strip_suffix('*') {
+                Some(prefix) => {
+                    for c in ["x", "y", "z"] {
+                        units.push((format!("{prefix}{c}"), unit.to_string()));
+                    }
+                }
+                None => units.push((column.to_string(), unit.to_string())),
+            }
+        }
+    }
+    assert!(units.len() > 50, "the README's units table was read");
+    units
+}
+
+/// The `idmp.units` object of a parquet file.
+fn units_of(path: &Path) -> serde_json::Map<String, serde_json::Value> {
+    let metadata = read_parquet_metadata(path).unwrap();
+    let (_, units) = metadata
+        .iter()
+        .find(|(k, _)| k == "idmp.units")
+        .unwrap_or_else(|| panic!("{} has no idmp.units", path.display()));
+    serde_json::from_str(units).unwrap()
+}
+
+#[test]
+fn every_table_carries_each_columns_unit_as_the_readme_says() {
+    let readme: std::collections::BTreeMap<String, String> = readme_units().into_iter().collect();
+    for (column, unit) in &readme {
+        assert_eq!(
+            idmp::tables::columns::unit(column),
+            Some(unit.as_str()),
+            "README's unit of `{column}`"
+        );
+    }
+    let dir = tempfile::tempdir().unwrap();
+    // A single run with traces and a fitted demonstration; a sweep with a
+    // grid axis, a random axis and a session shift (obstacle_position).
+    let mut fig1: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(manifest("fig1")).unwrap()).unwrap();
+    fig1["traces"] = true.into();
+    let fig1_path = dir.path().join("fig1.json");
+    std::fs::write(&fig1_path, fig1.to_string()).unwrap();
+    let mut sweep: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(manifest("obstacle_position")).unwrap())
+            .unwrap();
+    sweep["sweep"]["replicates"] = 2.into();
+    let sweep_path = dir.path().join("sweep.json");
+    std::fs::write(&sweep_path, sweep.to_string()).unwrap();
+    let mut axes = std::collections::BTreeMap::new();
+    for axis in sweep["sweep"]["grid"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .chain(sweep["sweep"]["random"].as_array().unwrap())
+    {
+        axes.insert(
+            axis["name"].as_str().unwrap().to_string(),
+            axis["parameter"].as_str().unwrap().to_string(),
+        );
+    }
+    let mut tables = 0;
+    for (name, path) in [
+        ("fig1", fig1_path),
+        ("demo", manifest("demo_fit")),
+        ("sweep", sweep_path),
+    ] {
+        let out = dir.path().join(name);
+        let output = idmp(&[
+            "run",
+            path.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        assert!(
+            output.status.success(),
+            "{}",
+            String::from_utf8_lossy(&output.stderr)
+        );
+        for entry in std::fs::read_dir(&out).unwrap() {
+            let path = entry.unwrap().path();
+            if path.extension().and_then(|e| e.to_str()) != Some("parquet") {
+                continue;
+            }
+            tables += 1;
+            let frame = read_parquet(&path).unwrap();
+            let units = units_of(&path);
+            let names: Vec<String> = frame
+                .get_column_names()
+                .iter()
+                .map(|n| n.to_string())
+                .collect();
+            assert_eq!(
+                units
+                    .keys()
+                    .cloned()
+                    .collect::<std::collections::BTreeSet<_>>(),
+                names.iter().cloned().collect(),
+                "{}: one unit per column",
+                path.display()
+            );
+            for column in &names {
+                let unit = units[column].as_str().unwrap();
+                let expected = match axes.get(column) {
+                    Some(parameter) => idmp::tables::columns::parameter_unit(parameter),
+                    None => readme.get(column).unwrap_or_else(|| {
+                        panic!("{}: `{column}` is not in the README", path.display())
+                    }),
+                };
+                assert_eq!(unit, expected, "{}: unit of `{column}`", path.display());
+            }
+        }
+    }
+    assert!(tables >= 11, "{tables} tables checked");
+}
+
+#[test]
+fn an_axis_column_has_the_unit_of_its_manifest_field() {
+    use idmp::tables::columns::parameter_unit;
+    assert_eq!(parameter_unit("parameters.spring_constant"), "N/cm");
+    assert_eq!(parameter_unit("agents.*.learning_rate"), "1/(sample²·N²)");
+    assert_eq!(
+        parameter_unit("agents.P.learning_rate[1]"),
+        "1/(sample²·N²)"
+    );
+    assert_eq!(parameter_unit("obstacles[0].at[1]"), "cm");
+    assert_eq!(parameter_unit("obstacles[0].on_planned_path.fraction"), "1");
+    assert_eq!(parameter_unit("obstacles"), "");
+}
+
+#[test]
+fn plan_of_a_single_experiment_manifest_shows_one_session() {
+    let output = idmp(&["plan", manifest("fig2").to_str().unwrap()]);
+    assert!(
+        output.status.success(),
+        "{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    let text = String::from_utf8_lossy(&output.stdout);
+    assert!(
+        text.contains("1 session = 1 grid cell x 1 replicate"),
+        "{text}"
+    );
+}

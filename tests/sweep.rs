@@ -469,3 +469,26 @@ fn sweep_folders_hold_each_cells_obstacles() {
     }
     assert_eq!(table.height(), expected_rows);
 }
+
+#[test]
+fn plan_of_a_single_experiment_manifest_is_its_one_session() {
+    // Was: "sweep.replicates … got 0" (the section's default had 0 replicates).
+    let mut single = fig3d();
+    single.as_object_mut().unwrap().remove("sweep");
+    let plan = plan(&single);
+    assert_eq!(
+        (plan.sessions(), plan.cell_count(), plan.replicates),
+        (1, 1, 1)
+    );
+    let planned = run_specs(&[plan.session(0).unwrap()], plan.seed, &Runner::single())
+        .pop()
+        .unwrap();
+    let experiment =
+        idmp::manifest::experiment_from_text(Path::new("single.json"), &single.to_string())
+            .unwrap();
+    let (outcome, _) = idmp::run::simulate(&experiment);
+    assert_eq!(
+        planned, outcome,
+        "the plan's session is the single run, jitter included"
+    );
+}

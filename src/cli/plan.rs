@@ -8,11 +8,11 @@ use idmp::sweep::{Plan, run_specs};
 /// Prints `plan` and an estimate of its run time on `threads` threads.
 pub fn run(plan: &Plan, threads: usize) -> Result<()> {
     println!(
-        "{}: {} sessions = {} grid cells x {} replicates, master seed {}",
+        "{}: {} = {} x {}, master seed {}",
         plan.name,
-        plan.sessions(),
-        plan.cell_count(),
-        plan.replicates,
+        counted(plan.sessions(), "session"),
+        counted(plan.cell_count() as u64, "grid cell"),
+        counted(plan.replicates as u64, "replicate"),
         plan.seed
     );
     for g in &plan.grid {
@@ -69,6 +69,11 @@ pub fn run(plan: &Plan, threads: usize) -> Result<()> {
         super::build_description()
     );
     Ok(())
+}
+
+/// "1 session", "2 sessions".
+fn counted(n: u64, noun: &str) -> String {
+    format!("{n} {noun}{}", if n == 1 { "" } else { "s" })
 }
 
 /// `text`, cut to 60 characters with an ellipsis (an axis over objects,

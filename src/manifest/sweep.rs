@@ -105,7 +105,7 @@ fn one_replicate() -> usize {
 }
 
 /// The `sweep` section of a manifest.
-#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct RawSweep {
     /// Grid axes; the grid is their Cartesian product (first axis slowest).
@@ -126,4 +126,19 @@ pub struct RawSweep {
     /// Plot options.
     #[serde(default)]
     pub plot: RawPlotOptions,
+}
+
+/// A manifest without a sweep plans as this: one session, as if it had
+/// `"sweep": {}` (the defaults serde gives an empty section).
+impl Default for RawSweep {
+    fn default() -> Self {
+        Self {
+            grid: Vec::new(),
+            random: Vec::new(),
+            replicates: one_replicate(),
+            seed: 0,
+            session_shift: None,
+            plot: RawPlotOptions::default(),
+        }
+    }
 }

@@ -194,6 +194,17 @@ fn sweep_metadata(plan: &Plan) -> Vec<(String, String)> {
     let mut metadata = Provenance::new(&plan.manifest_text).key_values();
     metadata.push(("idmp.master_seed".into(), plan.seed.to_string()));
     metadata.push(("idmp.sessions".into(), plan.sessions().to_string()));
+    let axes: std::collections::BTreeMap<&str, &str> = plan
+        .grid
+        .iter()
+        .map(|g| &g.axis)
+        .chain(plan.random.iter().map(|r| &r.axis))
+        .map(|axis| (axis.name.as_str(), axis.parameter.as_str()))
+        .collect();
+    metadata.push((
+        crate::tables::AXES_KEY.into(),
+        serde_json::to_string(&axes).unwrap_or_default(),
+    ));
     metadata
 }
 

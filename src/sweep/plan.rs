@@ -311,7 +311,11 @@ pub fn plan_unvalidated(file: &Path, text: &str) -> Result<Plan, ManifestError> 
         grid,
         random,
         replicates,
-        seed: sweep.seed,
+        // A single experiment plans as its one session, with its own seed.
+        seed: match (&raw.sweep, &raw.jitter) {
+            (None, Some(jitter)) => jitter.seed,
+            _ => sweep.seed,
+        },
         session_shift,
         log_x: sweep.plot.log_x,
         base_experiment: Arc::new(base_experiment),

@@ -475,7 +475,12 @@ fn parquet_bytes(frame: &mut DataFrame, metadata: &[(String, String)]) -> Polars
     let mut bytes = Vec::new();
     ParquetWriter::new(&mut bytes)
         .with_compression(ParquetCompression::Zstd(None))
-        .with_key_value_metadata(Some(KeyValueMetadata::from_static(metadata.to_vec())))
+        .with_key_value_metadata(Some(KeyValueMetadata::from_static(
+            crate::tables::with_units(
+                metadata,
+                frame.get_column_names().into_iter().map(|n| n.as_str()),
+            ),
+        )))
         .finish(frame)?;
     Ok(bytes)
 }
@@ -957,7 +962,10 @@ impl ChunkStore {
                             ParquetWriter::new(&mut *file)
                                 .with_compression(ParquetCompression::Zstd(None))
                                 .with_key_value_metadata(Some(KeyValueMetadata::from_static(
-                                    metadata.to_vec(),
+                                    crate::tables::with_units(
+                                        metadata,
+                                        frame.get_column_names().into_iter().map(|n| n.as_str()),
+                                    ),
                                 )))
                                 .batched(frame.schema())
                                 .map_err(crate::folder::polars_io_error)?,

@@ -163,3 +163,97 @@ pub const RMS_CM: &str = "rms_cm";
 pub const MAX_CM: &str = "max_cm";
 /// Samples the error is taken over.
 pub const SAMPLES: &str = "samples";
+
+// Units (docs/model.md §1), written into every table's parquet metadata as
+// `idmp.units`: a JSON object from each column to its unit.
+
+/// Unit of an acceleration term (u^A, u^I, Γ, ε): cm per sample².
+pub const UNIT_ACCELERATION: &str = "cm/sample²";
+
+/// The unit of a column idmp writes, or None for a column it does not know
+/// (a sweep's axis columns: see [`parameter_unit`]). Quantities have their
+/// unit (`cm`, `N`, `s`, …); dimensionless numbers `1`; counts what they count
+/// (`trials`, `samples`, `sessions`); labels, indices and flags the empty
+/// string.
+pub fn unit(column: &str) -> Option<&'static str> {
+    let exact = match column {
+        CELL | SESSION | KIND | AGENT | TRIAL | STATUS | SAMPLE | OBSTACLE | SHAPE | COORDINATE
+        | KERNEL | SOURCE | WEIGHTS_CHANGED | TOUCH | ETA => Some(""),
+        TRIALS_TO_LEARN | TRIALS_RUN | DIVERGED_TRIAL => Some("trials"),
+        TOUCH_SAMPLES_CONTROL | TOUCH_SAMPLES_FINAL | TOUCH_SAMPLES | DIVERGED_SAMPLE | SAMPLES => {
+            Some("samples")
+        }
+        PEAK_FORCE_CONTROL
+        | PEAK_FORCE_FINAL
+        | PEAK_FORCE
+        | MEAN_PEAK_FORCE_CONTROL
+        | MEAN_PEAK_FORCE_FINAL => Some("N"),
+        MIN_OBSTACLE_DISTANCE | MAX_ABS_DISPLACEMENT | RADIUS | HALF_HEIGHT | RMS_CM | MAX_CM => {
+            Some("cm")
+        }
+        TIME_S => Some("s"),
+        N | N_CONVERGED | N_NOT_CONVERGED | N_DIVERGED => Some("sessions"),
+        CONVERGED_FRACTION => Some("1"),
+        MEAN | SD | CI_LOW | CI_HIGH | BOOTSTRAP_LOW | BOOTSTRAP_HIGH => Some("trials"),
+        CENTRE | WIDTH => Some("1"),
+        OMEGA => Some(UNIT_ACCELERATION),
+        _ => None,
+    };
+    if exact.is_some() {
+        return exact;
+    }
+    if OBSTACLE_COORDINATES.contains(&column) || HALF_SIZES.contains(&column) {
+        return Some("cm");
+    }
+    let (prefix, coordinate) = column.rsplit_once('_')?;
+    if !crate::sim::COORDINATE_NAMES.contains(&coordinate) {
+        return None;
+    }
+    match prefix {
+        POSITION | PLANNED | DISPLACEMENT | SESSION_START_SHIFT | SESSION_GOAL_SHIFT => Some("cm"),
+        SPRING_FORCE | FORCE => Some("N"),
+        AVOIDANCE | INTERACTION => Some(UNIT_ACCELERATION),
+        RHO => Some(UNIT_RHO),
+        _ => None,
+    }
+}
+
+/// Unit of the interaction weight ρ (u^I per newton of F, Eq. 17).
+pub const UNIT_RHO: &str = "cm/(sample²·N)";
+
+/// The unit of the manifest field at `path` (a sweep axis: `agents.*.mass`,
+/// `obstacles[0].at[1]`), from its last key; the empty string for a field
+/// without one (a list of obstacles, a shape, a kind).
+pub fn parameter_unit(path: &str) -> &'static str {
+    let key = path
+        .rsplit('.')
+        .map(|segment| segment.split('[').next().unwrap_or(""))
+        .find(|key| !key.is_empty() && *key != "*")
+        .unwrap_or("");
+    match key {
+        "alpha" | "beta" | "alpha_xi" => "1/sample",
+        "count" => "kernels",
+        "alpha_w" | "filter" | "width" | "widths" | "centre" | "centres" | "fraction"
+        | "lambda" => "1",
+        "ramp_samples" | "trial_samples" => "samples",
+        "spring_constant" => "N/cm",
+        "rest_length"
+        | "touch_threshold"
+        | "vision_threshold"
+        | "displacement_threshold"
+        | "height"
+        | "start"
+        | "goal"
+        | "path"
+        | "at"
+        | "offset"
+        | "radius"
+        | "half_sizes"
+        | "half_height" => "cm",
+        "inhibition_epsilon" | "gamma_touch" | "gamma_vision" | "values" => UNIT_ACCELERATION,
+        "mass" => "N·sample²/cm",
+        "learning_rate" => "1/(sample²·N²)",
+        "max_learning_trials" | "convergence_window" => "trials",
+        _ => "",
+    }
+}

@@ -458,7 +458,46 @@ pub fn write_fit_tables(
     Ok(vec![weights, fits_path])
 }
 
-/// Writes `frame` to `path` (zstd) with `metadata` as key-value pairs,
+/// Key of the sweep metadata naming each axis column's manifest field
+/// (a JSON object, column → path).
+pub const AXES_KEY: &str = "idmp.axes";
+/// Key of the metadata giving each column's unit (a JSON object).
+pub const UNITS_KEY: &str = "idmp.units";
+
+/// `metadata` plus [`UNITS_KEY`]: the unit of every column of `names`, from
+/// [`columns::unit`], or for an axis column named in `metadata`'s
+/// [`AXES_KEY`] from [`columns::parameter_unit`] of its field.
+pub fn with_units<'a>(
+    metadata: &[(String, String)],
+    names: impl IntoIterator<Item = &'a str>,
+) -> Vec<(String, String)> {
+    let axes: std::collections::BTreeMap<String, String> = metadata
+        .iter()
+        .find(|(key, _)| key == AXES_KEY)
+        .and_then(|(_, value)| serde_json::from_str(value).ok())
+        .unwrap_or_default();
+    let units: serde_json::Map<String, serde_json::Value> = names
+        .into_iter()
+        .map(|name| {
+            let unit = axes
+                .get(name)
+                .map(|path| columns::parameter_unit(path))
+                .or_else(|| columns::unit(name))
+                .unwrap_or("");
+            (name.to_string(), unit.into())
+        })
+        .collect();
+    let mut all = metadata.to_vec();
+    all.retain(|(key, _)| key != UNITS_KEY);
+    all.push((
+        UNITS_KEY.into(),
+        serde_json::Value::Object(units).to_string(),
+    ));
+    all
+}
+
+/// Writes `frame` to `path` (zstd) with `metadata` and the columns' units
+/// ([`with_units`]) as key-value pairs,
 /// atomically ([`crate::folder::write_atomic`]); returns its checksum.
 pub fn write_parquet(
     path: &Path,
@@ -468,7 +507,10 @@ pub fn write_parquet(
     crate::folder::write_atomic(path, |writer| {
         ParquetWriter::new(writer)
             .with_compression(ParquetCompression::Zstd(None))
-            .with_key_value_metadata(Some(KeyValueMetadata::from_static(metadata.to_vec())))
+            .with_key_value_metadata(Some(KeyValueMetadata::from_static(with_units(
+                metadata,
+                frame.get_column_names().into_iter().map(|n| n.as_str()),
+            ))))
             .finish(frame)
             .map(|_| ())
             .map_err(crate::folder::polars_io_error)
