@@ -77,6 +77,42 @@ impl Sample {
     }
 }
 
+/// The most frequent of `values` (the smallest of equally frequent ones)
+/// and how often it occurs; None when empty. Cost: O(n log n).
+pub fn mode(values: &[f64]) -> Option<(f64, u64)> {
+    let mut sorted = values.to_vec();
+    sorted.sort_by(f64::total_cmp);
+    let mut best: Option<(f64, u64)> = None;
+    for run in sorted.chunk_by(|a, b| a == b) {
+        if best.is_none_or(|(_, count)| run.len() as u64 > count) {
+            best = Some((run[0], run.len() as u64));
+        }
+    }
+    best
+}
+
+/// Clopper–Pearson ("exact") two-sided interval at `level` of a binomial
+/// share, `successes` of `trials` (≥ 1): the shares p for which neither
+/// tail of Binomial(trials, p) at `successes` falls below (1 − level)/2.
+/// With every trial a success it is [((1 − level)/2)^(1/trials), 1]: 100
+/// equal values out of 100 bound the share of other values by 3.6 %.
+pub fn clopper_pearson(successes: u64, trials: u64, level: f64) -> (f64, f64) {
+    use statrs::function::beta::inv_beta_reg;
+    let tail = (1.0 - level) / 2.0;
+    let (x, n) = (successes as f64, trials as f64);
+    let low = if successes == 0 {
+        0.0
+    } else {
+        inv_beta_reg(x, n - x + 1.0, tail)
+    };
+    let high = if successes >= trials {
+        1.0
+    } else {
+        inv_beta_reg(x + 1.0, n - x, 1.0 - tail)
+    };
+    (low, high)
+}
+
 /// Mean of `values` (NaN when empty). Cost: O(n).
 pub fn mean(values: &[f64]) -> f64 {
     values.iter().sum::<f64>() / values.len() as f64
@@ -112,6 +148,50 @@ mod tests {
         let half = t * 2f64.sqrt() / 2f64.sqrt();
         let (low, high) = s.t_interval(0.95);
         assert!((low - (2.0 - half)).abs() < 1e-9 && (high - (2.0 + half)).abs() < 1e-9);
+    }
+
+    /// P(X ≥ x) or P(X ≤ x) for X ~ Binomial(n, p), summed term by term.
+    fn binomial_tail(n: u64, p: f64, x: u64, upper: bool) -> f64 {
+        let mut total = 0.0;
+        for k in 0..=n {
+            if (upper && k >= x) || (!upper && k <= x) {
+                let ln_choose: f64 = (1..=k).map(|i| ((n - k + i) as f64 / i as f64).ln()).sum();
+                total += (ln_choose + k as f64 * p.ln() + (n - k) as f64 * (1.0 - p).ln()).exp();
+            }
+        }
+        total
+    }
+
+    #[test]
+    fn clopper_pearson_ends_leave_each_tail_its_share() {
+        for (x, n) in [(1, 10), (7, 10), (37, 50), (99, 100), (3, 4)] {
+            let (low, high) = clopper_pearson(x, n, 0.95);
+            let share = x as f64 / n as f64;
+            assert!(low < share && share < high);
+            assert!(
+                (binomial_tail(n, low, x, true) - 0.025).abs() < 1e-9,
+                "{x}/{n}"
+            );
+            assert!(
+                (binomial_tail(n, high, x, false) - 0.025).abs() < 1e-9,
+                "{x}/{n}"
+            );
+        }
+        // All equal: the closed form (1 − level)/2 to the power 1/n.
+        for n in [2, 20, 100, 2000] {
+            let (low, high) = clopper_pearson(n, n, 0.95);
+            assert!((low - 0.025f64.powf(1.0 / n as f64)).abs() < 1e-12, "{n}");
+            assert_eq!(high, 1.0);
+        }
+        assert_eq!(clopper_pearson(0, 5, 0.95).0, 0.0);
+    }
+
+    #[test]
+    fn mode_is_the_most_frequent_value_and_the_smaller_of_a_tie() {
+        assert_eq!(mode(&[3.0, 1.0, 3.0, 2.0]), Some((3.0, 2)));
+        assert_eq!(mode(&[2.0, 1.0, 1.0, 2.0]), Some((1.0, 2)));
+        assert_eq!(mode(&[5.0; 4]), Some((5.0, 4)));
+        assert_eq!(mode(&[]), None);
     }
 
     #[test]

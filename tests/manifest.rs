@@ -300,3 +300,302 @@ fn rigid_and_replay_agents_refuse_what_they_cannot_have() {
         .unwrap();
     assert_eq!(experiment.scenario.agents[0].start, [0.0, 25.0, 0.0]);
 }
+
+/// A numeric field of the schema: its JSON pointer in a manifest (array
+/// items at index 0, agent P for both), integer or not, and its bounds.
+#[derive(Debug)]
+struct Leaf {
+    pointer: String,
+    integer: bool,
+    bounds: serde_json::Map<String, Value>,
+}
+
+const BOUNDS: [&str; 4] = ["minimum", "maximum", "exclusiveMinimum", "exclusiveMaximum"];
+
+/// Walks `node` (at manifest `pointer`) collecting numeric leaves; `same`
+/// holds the bounds of enclosing schemas of the same instance (a `$ref`'s
+/// siblings, an `anyOf` around it).
+fn walk(
+    schema: &Value,
+    node: &Value,
+    pointer: &str,
+    same: &serde_json::Map<String, Value>,
+    out: &mut Vec<Leaf>,
+) {
+    let mut bounds = same.clone();
+    for key in BOUNDS {
+        if let Some(b) = node.get(key) {
+            bounds.insert(key.into(), b.clone());
+        }
+    }
+    if let Some(reference) = node.get("$ref").and_then(Value::as_str) {
+        let target = schema
+            .pointer(reference.trim_start_matches('#'))
+            .expect("a $ref resolves");
+        walk(schema, target, pointer, &bounds, out);
+    }
+    for alternatives in ["anyOf", "oneOf"] {
+        for alternative in node
+            .get(alternatives)
+            .and_then(Value::as_array)
+            .into_iter()
+            .flatten()
+        {
+            walk(schema, alternative, pointer, &bounds, out);
+        }
+    }
+    let types: Vec<&str> = match node.get("type") {
+        Some(Value::String(t)) => vec![t.as_str()],
+        Some(Value::Array(ts)) => ts.iter().filter_map(Value::as_str).collect(),
+        _ => vec![],
+    };
+    if types.contains(&"number") || types.contains(&"integer") {
+        out.push(Leaf {
+            pointer: pointer.to_string(),
+            integer: types.contains(&"integer"),
+            bounds: bounds.clone(),
+        });
+    }
+    for (key, property) in node
+        .get("properties")
+        .and_then(Value::as_object)
+        .into_iter()
+        .flatten()
+    {
+        walk(
+            schema,
+            property,
+            &format!("{pointer}/{key}"),
+            &Default::default(),
+            out,
+        );
+    }
+    if types.contains(&"array") {
+        // The field's own `items` (an extension beside a $ref) or the type's.
+        if let Some(items) = node.get("items") {
+            walk(
+                schema,
+                items,
+                &format!("{pointer}/0"),
+                &Default::default(),
+                out,
+            );
+        }
+        for (i, item) in node
+            .get("prefixItems")
+            .and_then(Value::as_array)
+            .into_iter()
+            .flatten()
+            .enumerate()
+        {
+            walk(
+                schema,
+                item,
+                &format!("{pointer}/{i}"),
+                &Default::default(),
+                out,
+            );
+        }
+    }
+    if types.is_empty()
+        && node.get("$ref").is_some()
+        && let Some(items) = node.get("items")
+    {
+        walk(
+            schema,
+            items,
+            &format!("{pointer}/0"),
+            &Default::default(),
+            out,
+        );
+    }
+}
+
+/// A valid manifest in which the field at `pointer` exists (or can be set):
+/// fig2, or fig3d for sweep fields, with the parent of the field filled in.
+fn base_for(pointer: &str) -> Value {
+    let read = |name: &str| -> Value {
+        let path = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+            .join("experiments")
+            .join(name);
+        serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
+    };
+    let mut m = if pointer.starts_with("/sweep") || pointer.starts_with("/jitter") {
+        read("fig3d.json")
+    } else if pointer.contains("/demonstration/") {
+        read("demo_fit.json")
+    } else {
+        read("fig2.json")
+    };
+    m["traces"] = false.into();
+    let parts: Vec<&str> = pointer.trim_start_matches('/').split('/').collect();
+    match parts.as_slice() {
+        ["obstacles", "0", "radius"] => {
+            m["obstacles"][0] = json!({ "at": [100, 0, 0], "shape": "sphere", "radius": 1 })
+        }
+        ["obstacles", "0", "half_height"] => {
+            m["obstacles"][0] =
+                json!({ "at": [100, 0, 0], "shape": "cylinder", "radius": 1, "half_height": 1 })
+        }
+        ["obstacles", "0", "half_sizes", ..] => {
+            m["obstacles"][0] =
+                json!({ "at": [100, 0, 0], "shape": "box", "half_sizes": [1, 1, 1] })
+        }
+        ["obstacles", "0", "at", ..] => m["obstacles"][0] = json!({ "at": [100, 0, 0] }),
+        ["obstacles", "0", "offset", ..] => m["obstacles"][0]["offset"] = json!([0, 1, 0]),
+        ["agents", "P", "path", ..] => {
+            m["agents"]["P"] =
+                json!({ "kind": "replay", "path": [[0, 25, 0], [1, 25, 0], [2, 25, 0]] })
+        }
+        ["agents", "P", "start" | "goal", ..] => {}
+        ["agents", "P", field, "0"] => m["agents"]["P"][field] = json!([0.1, 0.1, 0.1]),
+        ["agents", "P", "weights", c, "values", ..] => {
+            m["agents"]["P"]["weights"] = json!({ *c: { "values": vec![0.0; 10] } })
+        }
+        ["agents", "P", "weights", c, "bumps", ..] => {
+            m["agents"]["P"]["weights"] =
+                json!({ *c: { "bumps": [{ "height": 1, "centre": 0.5, "width": 0.1 }] } })
+        }
+        ["kernels", "centres" | "widths", ..] => {
+            m["kernels"] = json!({ "centres": [0, 0.5, 1], "widths": [0.1, 0.1, 0.1] })
+        }
+        ["convergence_window"] => {
+            m["max_learning_trials"] = idmp::manifest::MAX_LEARNING_TRIALS.into()
+        }
+        ["sweep", "grid", "0", "range", ..] => {
+            m["sweep"]["grid"][0] = json!({ "parameter": "agents.*.learning_rate", "name": "mu", "range": { "start": 0.05, "stop": 0.8, "steps": 3 } })
+        }
+        ["sweep", "random", "0", "uniform", ..] => {
+            m["sweep"]["random"] =
+                json!([{ "parameter": "agents.Q.gamma_vision[1]", "uniform": [-6, -4] }])
+        }
+        ["sweep", "random", "0", "normal", ..] => {
+            m["sweep"]["random"] = json!([{ "parameter": "parameters.rest_length", "normal": { "mean": 50, "sd": 1 } }])
+        }
+        ["sweep", "session_shift", ..] => {
+            m["sweep"]["session_shift"] = json!({ "start": 1, "goal": 1 })
+        }
+        _ => {}
+    }
+    if pointer.starts_with("/sweep") {
+        // Few sessions, so that validating every one stays quick.
+        m["sweep"]["replicates"] = 1.into();
+    }
+    m
+}
+
+/// Validates `manifest` as a plan (a single experiment plans as one
+/// session); the error's field on refusal.
+fn verdict(manifest: &Value) -> Result<(), String> {
+    // Named inside experiments/, so that demo_fit's recording is found.
+    let file = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("experiments/bounds.json");
+    idmp::sweep::plan_from_text(&file, &manifest.to_string())
+        .map(|_| ())
+        .map_err(|e| format!("{} ({e})", e.field))
+}
+
+/// The manifest field of a JSON pointer: `/agents/P/mass` is `agents.P.mass`,
+/// `/obstacles/0/radius` is `obstacles[0].radius`.
+fn field_of(pointer: &str) -> String {
+    let mut field = String::new();
+    for part in pointer.trim_start_matches('/').split('/') {
+        if part.parse::<usize>().is_ok() {
+            field.push_str(&format!("[{part}]"));
+        } else {
+            if !field.is_empty() {
+                field.push('.');
+            }
+            field.push_str(part);
+        }
+    }
+    field
+}
+
+#[test]
+fn the_schema_carries_every_limit_the_validator_enforces() {
+    let schema = idmp::manifest::schema();
+    let mut leaves = Vec::new();
+    walk(&schema, &schema, "", &Default::default(), &mut leaves);
+    // Agent Q and item indices other than 0 repeat P's and item 0's schema.
+    leaves.retain(|l| !l.pointer.starts_with("/agents/Q"));
+    leaves.sort_by(|a, b| a.pointer.cmp(&b.pointer));
+    // Schemas of one instance all apply (a field's `items` beside its
+    // type's): merge their bounds.
+    leaves.dedup_by(|later, first| {
+        let same = later.pointer == first.pointer;
+        if same {
+            first.bounds.extend(later.bounds.clone());
+        }
+        same
+    });
+    let bounded = leaves.iter().filter(|l| !l.bounds.is_empty()).count();
+    assert!(
+        leaves.len() > 40 && bounded > 25,
+        "{} leaves, {bounded} bounded",
+        leaves.len()
+    );
+    let mut failures = Vec::new();
+    for leaf in &leaves {
+        let base = base_for(&leaf.pointer);
+        assert!(
+            verdict(&base).is_ok(),
+            "the base for {} is valid: {:?}",
+            leaf.pointer,
+            verdict(&base)
+        );
+        // Values at and beside each bound, and far out where there is none.
+        let mut values: Vec<f64> = Vec::new();
+        for (key, bound) in &leaf.bounds {
+            let b = bound.as_f64().unwrap();
+            let step = if leaf.integer {
+                1.0
+            } else {
+                1e-6 * b.abs().max(1.0)
+            };
+            values.extend([b - step, b, b + step]);
+            let _ = key;
+        }
+        if !leaf.bounds.contains_key("minimum") && !leaf.bounds.contains_key("exclusiveMinimum") {
+            values.push(-1000.0);
+        }
+        if !leaf.bounds.contains_key("maximum") && !leaf.bounds.contains_key("exclusiveMaximum") {
+            values.push(1000.0);
+        }
+        for value in values {
+            let allowed = leaf.bounds.iter().all(|(key, bound)| {
+                let b = bound.as_f64().unwrap();
+                match key.as_str() {
+                    "minimum" => value >= b,
+                    "maximum" => value <= b,
+                    "exclusiveMinimum" => value > b,
+                    "exclusiveMaximum" => value < b,
+                    _ => true,
+                }
+            });
+            let json = if leaf.integer {
+                json!(value as i64)
+            } else {
+                json!(value)
+            };
+            let result = verdict(&with(base.clone(), &leaf.pointer, json.clone()));
+            let field = field_of(&leaf.pointer);
+            let agrees = match &result {
+                Ok(()) => allowed,
+                // A refusal of a value the schema allows counts only when it
+                // is about this field (not a rule between fields).
+                Err(reason) => !allowed || !reason.starts_with(&format!("{field} ")),
+            };
+            if !agrees {
+                failures.push(format!(
+                    "{field} = {json}: schema {}, validator {result:?}",
+                    if allowed { "allows" } else { "refuses" }
+                ));
+            }
+        }
+    }
+    assert!(
+        failures.is_empty(),
+        "schema and validator disagree:\n{}",
+        failures.join("\n")
+    );
+}

@@ -121,7 +121,16 @@ fn ctrl_c_commits_and_says_how_to_resume() {
         .stderr(Stdio::piped())
         .spawn()
         .unwrap();
-    std::thread::sleep(Duration::from_millis(700));
+    // Interrupt once the first chunk is committed (a fixed sleep raced a
+    // fast build: the whole sweep could finish first).
+    let started = std::time::Instant::now();
+    while std::fs::read_to_string(out.join("parts/ledger.jsonl")).map_or(true, |l| l.is_empty()) {
+        assert!(
+            started.elapsed() < Duration::from_secs(60),
+            "no chunk committed"
+        );
+        std::thread::sleep(Duration::from_millis(2));
+    }
     let status = Command::new("kill")
         .args(["-INT", &child.id().to_string()])
         .status()

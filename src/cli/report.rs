@@ -49,7 +49,8 @@ pub fn print_summary(name: &str, outcome: &SessionOutcome) {
     }
 }
 
-/// Prints summary.parquet as a table: grid values, agent, n, converged, mean and CIs.
+/// Prints summary.parquet as a table: grid values, agent, n, converged,
+/// mean and CIs, the modal count, its share and that share's lower bound.
 pub fn print_sweep_summary(plan: &Plan, summary: &polars::prelude::DataFrame) -> Result<()> {
     use idmp::tables::columns;
     use polars::prelude::DataType;
@@ -90,6 +91,9 @@ pub fn print_sweep_summary(plan: &Plan, summary: &polars::prelude::DataFrame) ->
             "ci_high",
             "boot_low",
             "boot_high",
+            "mode",
+            "mode_share",
+            "share_low",
         ]
         .map(String::from),
     );
@@ -106,6 +110,11 @@ pub fn print_sweep_summary(plan: &Plan, summary: &polars::prelude::DataFrame) ->
     ] {
         columns.push(float(name)?);
     }
+    // Where every count is equal the intervals above are 0 wide; the modal
+    // share's lower bound says how many other counts could still hide.
+    columns.push(text(columns::MODE)?);
+    columns.push(float(columns::MODE_SHARE)?);
+    columns.push(float(columns::MODE_SHARE_LOW)?);
     let widths: Vec<usize> = header
         .iter()
         .zip(&columns)

@@ -4,7 +4,7 @@ use anyhow::Result;
 
 /// Prints the schema.
 pub fn run() -> Result<()> {
-    let schema = schemars::schema_for!(idmp::manifest::RawExperiment);
+    let schema = idmp::manifest::schema();
     println!("{}", serde_json::to_string_pretty(&schema)?);
     Ok(())
 }

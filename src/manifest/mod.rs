@@ -45,31 +45,43 @@ pub const MAX_SHIFT_CM: f64 = 1e6;
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct RawParameters {
-    /// α of Eq. (1).
+    /// α of Eq. (1) (> 0).
+    #[schemars(extend("exclusiveMinimum" = 0))]
     pub alpha: Option<f64>,
-    /// β of Eq. (1); default α/4.
+    /// β of Eq. (1) (> 0); default α/4.
+    #[schemars(extend("exclusiveMinimum" = 0))]
     pub beta: Option<f64>,
-    /// α_ξ of Eq. (4).
+    /// α_ξ of Eq. (4) (> 0).
+    #[schemars(extend("exclusiveMinimum" = 0))]
     pub alpha_xi: Option<f64>,
     /// α_w of Eq. (5).
     pub alpha_w: Option<f64>,
     /// T of Eq. (3), samples.
+    #[schemars(range(min = 1, max = MAX_TRIAL_SAMPLES))]
     pub ramp_samples: Option<usize>,
     /// Samples per trial.
+    #[schemars(range(min = 1, max = MAX_TRIAL_SAMPLES))]
     pub trial_samples: Option<usize>,
-    /// k of Eq. (8), N/cm.
+    /// k of Eq. (8), N/cm (≥ 0).
+    #[schemars(range(min = 0))]
     pub spring_constant: Option<f64>,
-    /// d of Eq. (8), cm.
+    /// d of Eq. (8), cm (≥ 0).
+    #[schemars(range(min = 0))]
     pub rest_length: Option<f64>,
-    /// a of Eqs. (14), (17).
+    /// a of Eqs. (14), (17), in [0, 1).
+    #[schemars(range(min = 0), extend("exclusiveMaximum" = 1))]
     pub filter: Option<f64>,
-    /// Θ_T of Eq. (12), cm.
+    /// Θ_T of Eq. (12), cm (≥ 0).
+    #[schemars(range(min = 0))]
     pub touch_threshold: Option<f64>,
-    /// Θ_V of Eq. (13), cm.
+    /// Θ_V of Eq. (13), cm (> 0).
+    #[schemars(extend("exclusiveMinimum" = 0))]
     pub vision_threshold: Option<f64>,
-    /// Θ_D of Eq. (15), cm.
+    /// Θ_D of Eq. (15), cm (≥ 0).
+    #[schemars(range(min = 0))]
     pub displacement_threshold: Option<f64>,
-    /// ε of Eq. (15).
+    /// ε of Eq. (15) (> 0).
+    #[schemars(extend("exclusiveMinimum" = 0))]
     pub inhibition_epsilon: Option<f64>,
 }
 
@@ -79,13 +91,17 @@ pub struct RawParameters {
 #[serde(deny_unknown_fields)]
 pub struct RawKernels {
     /// Number of evenly spaced kernels (default 10).
+    #[schemars(range(min = 1, max = MAX_KERNELS))]
     pub count: Option<usize>,
     /// Width σ of every kernel (default 0.1, or 1/count when an agent fits a
     /// demonstration).
+    #[schemars(extend("exclusiveMinimum" = 0))]
     pub width: Option<f64>,
     /// Explicit centres (with `widths`, instead of count/width).
+    #[schemars(length(min = 1, max = MAX_KERNELS))]
     pub centres: Option<Vec<f64>>,
-    /// Explicit widths, one per centre.
+    /// Explicit widths, one per centre (each > 0).
+    #[schemars(length(min = 1, max = MAX_KERNELS), extend("items" = {"type": "number", "exclusiveMinimum": 0}))]
     pub widths: Option<Vec<f64>>,
 }
 
@@ -147,6 +163,7 @@ pub struct RawBump {
     /// c0, normalised time.
     pub centre: f64,
     /// w, normalised time (> 0).
+    #[schemars(extend("exclusiveMinimum" = 0))]
     pub width: f64,
 }
 
@@ -187,8 +204,9 @@ pub struct RawDemonstration {
     /// CSV or parquet file with columns x, y, z (cm) and optionally time_s,
     /// relative to the manifest's folder.
     pub file: PathBuf,
-    /// Ridge λ of the least-squares fit (default 0).
+    /// Ridge λ of the least-squares fit (default 0, ≥ 0).
     #[serde(default)]
+    #[schemars(range(min = 0))]
     pub lambda: Option<f64>,
 }
 
@@ -214,6 +232,7 @@ pub struct RawAgent {
     #[serde(default)]
     pub goal: Option<Vector3>,
     /// A replay's recorded rows, cm, one per 5 ms sample (at least 2).
+    #[schemars(length(min = 2))]
     pub path: Option<Vec<Vector3>>,
     /// DMP weights (Eq. 5).
     #[serde(default)]
@@ -225,8 +244,9 @@ pub struct RawAgent {
     /// demonstration), relative to the manifest's folder.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub replay: Option<RawReplay>,
-    /// Mass m (default 1).
+    /// Mass m (default 1, > 0).
     #[serde(default = "one")]
+    #[schemars(extend("exclusiveMinimum" = 0))]
     pub mass: f64,
     /// Γ_T of Eq. (14).
     #[serde(default)]
@@ -234,8 +254,9 @@ pub struct RawAgent {
     /// Γ_V of Eq. (14).
     #[serde(default)]
     pub gamma_vision: PerCoordinate,
-    /// μ of Eq. (18).
+    /// μ of Eq. (18) (≥ 0, for all coordinates or each).
     #[serde(default)]
+    #[schemars(extend("minimum" = 0, "items" = {"type": "number", "minimum": 0}))]
     pub learning_rate: PerCoordinate,
     /// Coordinates that learn, e.g. `["y"]`.
     #[serde(default)]
@@ -259,8 +280,10 @@ pub struct RawAgents {
 #[serde(deny_unknown_fields)]
 pub struct OnPlannedPath {
     /// "P" or "Q".
+    #[schemars(extend("enum" = ["P", "Q"]))]
     pub agent: String,
-    /// f, in units of the ramp length T.
+    /// f, in units of the ramp length T (≥ 0).
+    #[schemars(range(min = 0))]
     pub fraction: f64,
 }
 
@@ -295,10 +318,13 @@ pub struct RawObstacle {
     #[serde(default)]
     pub shape: RawShapeKind,
     /// R of a sphere or cylinder, cm (≥ 0).
+    #[schemars(range(min = 0))]
     pub radius: Option<f64>,
     /// Half sizes of a box per coordinate, cm (≥ 0).
+    #[schemars(extend("items" = {"type": "number", "minimum": 0}))]
     pub half_sizes: Option<Vector3>,
     /// Half height H of a cylinder, cm (≥ 0).
+    #[schemars(range(min = 0))]
     pub half_height: Option<f64>,
 }
 
@@ -374,8 +400,10 @@ impl RawObstacle {
 #[serde(deny_unknown_fields)]
 pub struct RawJitter {
     /// Half width of the start shift, cm.
+    #[schemars(range(min = 0, max = MAX_SHIFT_CM))]
     pub start: f64,
     /// Half width of the goal shift, cm.
+    #[schemars(range(min = 0, max = MAX_SHIFT_CM))]
     pub goal: f64,
     /// Independent shifts per agent instead of one shared by both (docs/model.md §5 warns).
     #[serde(default)]
@@ -397,8 +425,9 @@ fn default_window() -> usize {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct RawExperiment {
-    /// Short name, used for the output folder.
+    /// Short name, used for the output folder (a plain folder name).
     #[serde(default)]
+    #[schemars(length(min = 1), pattern(r"^[^./\\][^/\\]*$"))]
     pub name: Option<String>,
     /// Free text.
     #[serde(default)]
@@ -416,9 +445,12 @@ pub struct RawExperiment {
     pub obstacles: Vec<RawObstacle>,
     /// Cap on learning trials (default 100).
     #[serde(default = "default_cap")]
+    #[schemars(range(min = 1, max = MAX_LEARNING_TRIALS))]
     pub max_learning_trials: usize,
-    /// Unchanged trials in a row that mean convergence (default 5).
+    /// Unchanged trials in a row that mean convergence (default 5; at most
+    /// `max_learning_trials`).
     #[serde(default = "default_window")]
+    #[schemars(range(min = 1, max = MAX_LEARNING_TRIALS))]
     pub convergence_window: usize,
     /// Record per-sample traces (traces.parquet).
     #[serde(default)]
@@ -593,6 +625,12 @@ pub fn from_value<T: serde::de::DeserializeOwned>(
             reason: e.into_inner().to_string(),
         }
     })
+}
+
+/// The JSON Schema (2020-12) of manifests, with every limit the validator
+/// enforces on a single field (`idmp schema` prints it).
+pub fn schema() -> serde_json::Value {
+    serde_json::to_value(schemars::schema_for!(RawExperiment)).unwrap_or_default()
 }
 
 /// Reads a file's text, turning I/O errors into a [`ManifestError`].

@@ -16,6 +16,7 @@ pub struct RawRange {
     /// Last value.
     pub stop: f64,
     /// Number of values (≥ 1; 1 gives `start`).
+    #[schemars(range(min = 1, max = MAX_RANGE_STEPS))]
     pub steps: usize,
     /// Geometric spacing (start and stop > 0).
     #[serde(default)]
@@ -34,6 +35,7 @@ pub struct RawGridAxis {
     pub name: Option<String>,
     /// The values (any JSON: numbers, lists of obstacles, …).
     #[serde(default)]
+    #[schemars(length(min = 1))]
     pub values: Option<Vec<Value>>,
     /// Or a numeric range.
     #[serde(default)]
@@ -50,6 +52,7 @@ pub struct RawNormal {
     /// Mean.
     pub mean: f64,
     /// Standard deviation (≥ 0).
+    #[schemars(range(min = 0))]
     pub sd: f64,
 }
 
@@ -71,6 +74,7 @@ pub struct RawRandomAxis {
     pub normal: Option<RawNormal>,
     /// One of these values, each equally likely.
     #[serde(default)]
+    #[schemars(length(min = 1))]
     pub choice: Option<Vec<Value>>,
     /// Add the draw to the base value instead of replacing it.
     #[serde(default)]
@@ -83,8 +87,10 @@ pub struct RawRandomAxis {
 #[serde(deny_unknown_fields)]
 pub struct RawSessionShift {
     /// Half width of the start shift, cm.
+    #[schemars(range(min = 0, max = crate::manifest::MAX_SHIFT_CM))]
     pub start: f64,
     /// Half width of the goal shift, cm.
+    #[schemars(range(min = 0, max = crate::manifest::MAX_SHIFT_CM))]
     pub goal: f64,
     /// Independent shifts per agent instead of one shared by the pair.
     #[serde(default)]
@@ -99,6 +105,11 @@ pub struct RawPlotOptions {
     #[serde(default)]
     pub log_x: bool,
 }
+
+/// Most values of a range.
+pub const MAX_RANGE_STEPS: usize = 1_000_000;
+/// Most sessions per cell (and in a whole sweep).
+pub const MAX_REPLICATES: usize = 10_000_000;
 
 fn one_replicate() -> usize {
     1
@@ -116,6 +127,7 @@ pub struct RawSweep {
     pub random: Vec<RawRandomAxis>,
     /// Sessions per grid cell (default 1).
     #[serde(default = "one_replicate")]
+    #[schemars(range(min = 1, max = MAX_REPLICATES))]
     pub replicates: usize,
     /// Master seed of every random stream of the sweep.
     #[serde(default)]

@@ -440,6 +440,15 @@ fn assemble(
         serde_json::to_string(&plan.grid_names()).unwrap_or_default(),
     ));
     summary_metadata.push(("idmp.log_x".into(), plan.log_x.to_string()));
+    let populations: std::collections::BTreeMap<&str, &str> = frame
+        .get_column_names()
+        .iter()
+        .filter_map(|name| columns::population(name).map(|p| (name.as_str(), p)))
+        .collect();
+    summary_metadata.push((
+        "idmp.populations".into(),
+        serde_json::to_string(&populations).unwrap_or_default(),
+    ));
     write_parquet(&summary_path, &mut frame, &summary_metadata)?;
     files.push(summary_path);
     files.push(write_cell_obstacles(plan, out_dir, metadata)?);

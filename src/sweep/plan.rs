@@ -16,7 +16,7 @@ use crate::manifest::{Checker, Experiment, ManifestError, RawExperiment, parse_j
 use crate::sim::{ForcingTable, TrialShift};
 
 /// Largest number of sessions a plan accepts.
-pub const MAX_SESSIONS: u64 = 10_000_000;
+pub const MAX_SESSIONS: u64 = crate::manifest::sweep::MAX_REPLICATES as u64;
 /// Largest number of grid cells (each keeps a validated experiment and its
 /// forcing table in memory); sample densely with random axes instead.
 pub const MAX_CELLS: u64 = 10_000;
@@ -105,7 +105,12 @@ fn range_values(
 ) -> Result<Vec<Value>, ManifestError> {
     check.finite(&format!("{field}.start"), range.start)?;
     check.finite(&format!("{field}.stop"), range.stop)?;
-    check.count(&format!("{field}.steps"), range.steps, 1, 1_000_000)?;
+    check.count(
+        &format!("{field}.steps"),
+        range.steps,
+        1,
+        crate::manifest::sweep::MAX_RANGE_STEPS,
+    )?;
     if range.log && (range.start <= 0.0 || range.stop <= 0.0) {
         return Err(check.error(
             format!("{field}.log"),
@@ -243,7 +248,7 @@ pub fn plan_unvalidated(file: &Path, text: &str) -> Result<Plan, ManifestError> 
         "sweep.replicates",
         sweep.replicates,
         1,
-        MAX_SESSIONS as usize,
+        crate::manifest::sweep::MAX_REPLICATES,
     )?;
     let session_shift = match sweep.session_shift {
         Some(s) => Some(SessionShift {

@@ -25,9 +25,10 @@ pub struct GroupSummary {
     pub not_converged: u32,
     /// Sessions that diverged.
     pub diverged: u32,
-    /// Peak force of the control trial, per session that completed it.
+    /// Peak force of the control trial, per session that finished both its
+    /// control and its final trial (did not diverge), paired with …
     pub peak_force_control: Vec<f64>,
-    /// Peak force of the final trial, per session that did not diverge.
+    /// … the peak force of the final trial of the same sessions.
     pub peak_force_final: Vec<f64>,
 }
 
@@ -64,8 +65,11 @@ impl SummaryAccumulator {
             "diverged" => group.diverged += 1,
             _ => group.not_converged += 1,
         }
-        group.peak_force_control.extend(peak_force_control);
-        group.peak_force_final.extend(peak_force_final);
+        // Before and after of the same sessions (a diverged one has no final trial).
+        if let (Some(control), Some(last)) = (peak_force_control, peak_force_final) {
+            group.peak_force_control.push(control);
+            group.peak_force_final.push(last);
+        }
     }
 
     /// The groups, per cell and agent.
@@ -78,8 +82,12 @@ impl SummaryAccumulator {
     /// converged_fraction, mean, sd, ci_low, ci_high` (Student-t 95 % of the
     /// mean over converged sessions), `bootstrap_low, bootstrap_high`
     /// (percentile bootstrap, 2000 resamples, seeded from the master seed and
-    /// the cell), `mean_peak_force_control, mean_peak_force_final`. Statistics
-    /// that need two converged sessions are null with fewer.
+    /// the cell), `all_equal, mode, mode_share, mode_share_low,
+    /// mode_share_high` (Clopper–Pearson 95 % of the modal count's share),
+    /// `mean_peak_force_control, mean_peak_force_final` (paired: the sessions
+    /// that did not diverge). Each column's population is
+    /// [`columns::population`]. Statistics that need two converged sessions
+    /// are null with fewer.
     /// Cost: O(sessions · 2000) for the bootstrap.
     pub fn to_frame(
         &self,
@@ -98,6 +106,8 @@ impl SummaryAccumulator {
         let (mut ci_low, mut ci_high, mut boot_low, mut boot_high) =
             (vec![], vec![], vec![], vec![]);
         let (mut force_control, mut force_final) = (vec![], vec![]);
+        let (mut all_equal, mut modes, mut mode_share, mut share_low, mut share_high) =
+            (vec![], vec![], vec![], vec![], vec![]);
         for (cell, pair) in self.groups.iter().enumerate() {
             for (j, group) in pair.iter().enumerate() {
                 agent.push(AGENT_NAMES[j]);
@@ -120,6 +130,19 @@ impl SummaryAccumulator {
                     .map(|s| s.bootstrap_interval(LEVEL, BOOTSTRAP_RESAMPLES, seed));
                 boot_low.push(b.map(|b| b.0));
                 boot_high.push(b.map(|b| b.1));
+                all_equal.push(
+                    sample
+                        .as_ref()
+                        .map(|s| s.values().iter().all(|v| *v == s.values()[0])),
+                );
+                let modal = crate::stats::mode(&group.trials_to_learn);
+                modes.push(modal.map(|(value, _)| value as u32));
+                let converged_n = group.trials_to_learn.len() as u64;
+                mode_share.push(modal.map(|(_, count)| count as f64 / converged_n as f64));
+                let interval = modal
+                    .map(|(_, count)| crate::stats::clopper_pearson(count, converged_n, LEVEL));
+                share_low.push(interval.map(|i| i.0));
+                share_high.push(interval.map(|i| i.1));
                 force_control.push(
                     (!group.peak_force_control.is_empty()).then(|| mean(&group.peak_force_control)),
                 );
@@ -148,6 +171,11 @@ impl SummaryAccumulator {
             Column::new(columns::CI_HIGH.into(), ci_high),
             Column::new(columns::BOOTSTRAP_LOW.into(), boot_low),
             Column::new(columns::BOOTSTRAP_HIGH.into(), boot_high),
+            Column::new(columns::ALL_EQUAL.into(), all_equal),
+            Column::new(columns::MODE.into(), modes),
+            Column::new(columns::MODE_SHARE.into(), mode_share),
+            Column::new(columns::MODE_SHARE_LOW.into(), share_low),
+            Column::new(columns::MODE_SHARE_HIGH.into(), share_high),
             Column::new(columns::MEAN_PEAK_FORCE_CONTROL.into(), force_control),
             Column::new(columns::MEAN_PEAK_FORCE_FINAL.into(), force_final),
         ]);

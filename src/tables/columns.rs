@@ -130,10 +130,38 @@ pub const CI_HIGH: &str = "ci_high";
 pub const BOOTSTRAP_LOW: &str = "bootstrap_low";
 /// Upper end of the percentile bootstrap interval.
 pub const BOOTSTRAP_HIGH: &str = "bootstrap_high";
-/// Mean peak force of the control trial.
+/// Whether every converged session has the same trials-to-learn (then the
+/// intervals of the mean are 0 wide: see [`MODE_SHARE_LOW`]).
+pub const ALL_EQUAL: &str = "all_equal";
+/// The most frequent trials-to-learn (the smaller of a tie).
+pub const MODE: &str = "mode";
+/// Share of the converged sessions whose trials-to-learn is the mode.
+pub const MODE_SHARE: &str = "mode_share";
+/// Lower end of the Clopper–Pearson 95 % interval of that share: an honest
+/// bound even when every value is equal.
+pub const MODE_SHARE_LOW: &str = "mode_share_low";
+/// Upper end of the same interval.
+pub const MODE_SHARE_HIGH: &str = "mode_share_high";
+/// Mean peak force of the control trial (paired with the final trial's).
 pub const MEAN_PEAK_FORCE_CONTROL: &str = "mean_peak_force_control";
-/// Mean peak force of the final trial.
+/// Mean peak force of the final trial (paired with the control trial's).
 pub const MEAN_PEAK_FORCE_FINAL: &str = "mean_peak_force_final";
+
+/// The sessions a summary column is computed over, as the README's summary
+/// table and the parquet metadata `idmp.populations` say; None for a column
+/// that is not a statistic.
+pub fn population(column: &str) -> Option<&'static str> {
+    const ALL: &str = "all sessions of the cell";
+    const CONVERGED: &str = "converged sessions";
+    const NOT_DIVERGED: &str = "sessions that did not diverge (control and final trial both finished), the same for both columns";
+    match column {
+        N | N_CONVERGED | N_NOT_CONVERGED | N_DIVERGED | CONVERGED_FRACTION => Some(ALL),
+        MEAN | SD | CI_LOW | CI_HIGH | BOOTSTRAP_LOW | BOOTSTRAP_HIGH | ALL_EQUAL | MODE
+        | MODE_SHARE | MODE_SHARE_LOW | MODE_SHARE_HIGH => Some(CONVERGED),
+        MEAN_PEAK_FORCE_CONTROL | MEAN_PEAK_FORCE_FINAL => Some(NOT_DIVERGED),
+        _ => None,
+    }
+}
 
 // `demonstrations.parquet` (runs whose manifest fits a demonstration):
 // agent, sample and the recorded position x, y, z (`OBSTACLE_COORDINATES`).
@@ -178,7 +206,7 @@ pub const UNIT_ACCELERATION: &str = "cm/sample²";
 pub fn unit(column: &str) -> Option<&'static str> {
     let exact = match column {
         CELL | SESSION | KIND | AGENT | TRIAL | STATUS | SAMPLE | OBSTACLE | SHAPE | COORDINATE
-        | KERNEL | SOURCE | WEIGHTS_CHANGED | TOUCH | ETA => Some(""),
+        | KERNEL | SOURCE | WEIGHTS_CHANGED | TOUCH | ETA | ALL_EQUAL => Some(""),
         TRIALS_TO_LEARN | TRIALS_RUN | DIVERGED_TRIAL => Some("trials"),
         TOUCH_SAMPLES_CONTROL | TOUCH_SAMPLES_FINAL | TOUCH_SAMPLES | DIVERGED_SAMPLE | SAMPLES => {
             Some("samples")
@@ -194,7 +222,8 @@ pub fn unit(column: &str) -> Option<&'static str> {
         TIME_S => Some("s"),
         N | N_CONVERGED | N_NOT_CONVERGED | N_DIVERGED => Some("sessions"),
         CONVERGED_FRACTION => Some("1"),
-        MEAN | SD | CI_LOW | CI_HIGH | BOOTSTRAP_LOW | BOOTSTRAP_HIGH => Some("trials"),
+        MEAN | SD | CI_LOW | CI_HIGH | BOOTSTRAP_LOW | BOOTSTRAP_HIGH | MODE => Some("trials"),
+        MODE_SHARE | MODE_SHARE_LOW | MODE_SHARE_HIGH => Some("1"),
         CENTRE | WIDTH => Some("1"),
         OMEGA => Some(UNIT_ACCELERATION),
         _ => None,
