@@ -644,3 +644,54 @@ fn plan_of_a_single_experiment_manifest_is_its_one_session() {
         "the plan's session is the single run, jitter included"
     );
 }
+
+#[test]
+fn session_draws_follow_the_readmes_seeding_recipe() {
+    use rand::SeedableRng;
+    use rand_distr::{Distribution, Uniform};
+    // The README's recipe, written out here.
+    const TAG: u64 = 0x0064_7261_7773; // "draws"
+    fn splitmix(x: u64) -> u64 {
+        let mut z = x.wrapping_add(0x9e37_79b9_7f4a_7c15);
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        z ^ (z >> 31)
+    }
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("experiments/obstacle_position.json");
+    let mut m: Value = serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
+    m["sweep"]["replicates"] = json!(3);
+    let (master, [low, high], w) = (
+        m["sweep"]["seed"].as_u64().unwrap(),
+        [-6.0, -4.0],
+        m["sweep"]["session_shift"]["start"].as_f64().unwrap(),
+    );
+    assert_eq!(m["sweep"]["random"][0]["uniform"], json!([-6, -4]));
+    assert_eq!(m["sweep"]["session_shift"]["goal"].as_f64(), Some(w));
+    let plan = plan(&m);
+    let dir = tempfile::tempdir().unwrap();
+    let out = run(&plan, dir.path(), 2, 1024);
+    let sessions = read_parquet(&out.join("sessions.parquet")).unwrap();
+    let index = floats(&sessions, "session");
+    let axis = floats(&sessions, "gamma_vision_q");
+    let shifts: Vec<Vec<Option<f64>>> = ["start", "goal"]
+        .iter()
+        .flat_map(|which| {
+            ["x", "y", "z"].map(|c| floats(&sessions, &format!("session_{which}_shift_{c}")))
+        })
+        .collect();
+    for r in 0..sessions.height() {
+        let i = index[r].unwrap() as u64;
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(splitmix(master ^ TAG));
+        rng.set_stream(i);
+        let drawn = Uniform::new_inclusive(low, high).unwrap().sample(&mut rng);
+        assert_eq!(axis[r], Some(drawn), "session {i}: random axis");
+        let shift = Uniform::new_inclusive(-w, w).unwrap();
+        for (k, column) in shifts.iter().enumerate() {
+            assert_eq!(
+                column[r],
+                Some(shift.sample(&mut rng)),
+                "session {i}: shift {k}"
+            );
+        }
+    }
+}
