@@ -464,7 +464,7 @@ pub fn run_experiment(
         &provenance,
         None,
     )?);
-    files.extend(plot_run(out_dir, &experiment.name)?);
+    files.extend(plot_run(out_dir, &experiment.name, None)?);
     files.push(finish_folder(
         out_dir,
         &files,

@@ -99,6 +99,11 @@ pub enum Command {
     Plot {
         /// The run folder.
         run_dir: PathBuf,
+        /// Trials signals.png shows, e.g. `0-4,last` or `0,10-12,last-1-last`
+        /// (default: all up to 8, else the control trial, trials 1-4 and the
+        /// last two).
+        #[arg(long, value_name = "LIST")]
+        trials: Option<String>,
     },
     /// Fit DMP weights to a recorded path (CSV or parquet with columns x, y,
     /// z in cm and optionally time_s) and report the fit error.
@@ -287,7 +292,15 @@ impl Cli {
                 },
                 repeats: at_least_one("--repeats", repeats, "")?,
             },
-            Command::Plot { run_dir } => Task::Plot { run_dir },
+            Command::Plot { run_dir, trials } => Task::Plot {
+                run_dir,
+                trials: trials
+                    .map(|t| {
+                        idmp::plots::TrialSelection::parse(&t)
+                            .map_err(|reason| BadFlag(format!("--trials {t}: {reason}")))
+                    })
+                    .transpose()?,
+            },
             Command::Fit {
                 file,
                 kernels,

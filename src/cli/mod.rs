@@ -94,6 +94,8 @@ pub enum Task {
     Plot {
         /// The run folder.
         run_dir: PathBuf,
+        /// Trials for signals.png (None: the default selection).
+        trials: Option<idmp::plots::TrialSelection>,
     },
     /// `fit`: weights from a demonstration.
     Fit {
@@ -137,7 +139,7 @@ pub fn dispatch(task: Task) -> Result<()> {
             plan,
             repeats,
         } => bench::run(&experiment, &plan, repeats),
-        Task::Plot { run_dir } => plot::run(&run_dir),
+        Task::Plot { run_dir, trials } => plot::run(&run_dir, trials.as_ref()),
         Task::Stability { input } => stability::run(&input),
         Task::Fit {
             demonstration,

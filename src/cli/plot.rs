@@ -8,7 +8,7 @@ use super::BadFlag;
 
 /// Redraws every plot of `run_dir` (locked while it does), and updates the
 /// checksums `run.json` records for them if it records outputs.
-pub fn run(run_dir: &Path) -> Result<()> {
+pub fn run(run_dir: &Path, trials: Option<&idmp::plots::TrialSelection>) -> Result<()> {
     if !run_dir.is_dir() {
         return Err(BadFlag(format!(
             "{} is not a folder; give a run folder (the --out of `idmp run`)",
@@ -39,7 +39,7 @@ pub fn run(run_dir: &Path) -> Result<()> {
         .file_name()
         .map(|n| n.to_string_lossy().into_owned())
         .unwrap_or_default();
-    let files = idmp::plots::plot_run(run_dir, &title)?;
+    let files = idmp::plots::plot_run(run_dir, &title, trials)?;
     idmp::run::refresh_outputs(run_dir, &files)?;
     for file in &files {
         println!("wrote {}", file.display());

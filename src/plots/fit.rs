@@ -4,9 +4,8 @@
 
 use std::path::{Path, PathBuf};
 
-use plotters::prelude::*;
-
-use super::{COORDINATE_COLOURS, Line, PlotError, blank, canvas, draw_error, line_panel, save_png};
+use super::PlotError;
+use super::chart::{Axis, Dash, Figure, PALETTE, Panel, Series, render};
 use crate::sim::{COORDINATE_NAMES, Vector3};
 use crate::tables::SAMPLE_SECONDS;
 
@@ -18,50 +17,55 @@ pub fn plot_fit(
     demo: &[Vector3],
     lone: &[Vector3],
 ) -> Result<PathBuf, PlotError> {
-    let size = (1200, 1100);
-    let mut pixels = blank(size);
-    let root = canvas(&mut pixels, path, size, title)?;
-    let panels = root.split_evenly((COORDINATE_NAMES.len(), 1));
     let series = |rows: &[Vector3], i: usize| -> Vec<(f64, f64)> {
         rows.iter()
             .enumerate()
             .map(|(n, r)| (n as f64 * SAMPLE_SECONDS, r[i]))
             .collect()
     };
-    for (i, name) in COORDINATE_NAMES.iter().enumerate() {
-        let lines = [
-            Line {
-                label: "demonstration".into(),
-                colour: COORDINATE_COLOURS[i],
-                points: series(demo, i),
-                dashed: false,
-                width: 2,
-            },
-            Line {
-                label: "lone DMP, fitted weights".into(),
-                colour: BLACK,
-                points: series(lone, i),
-                dashed: true,
-                width: 1,
-            },
-        ];
-        line_panel(
-            &panels[i],
-            path,
-            (
-                &format!("{name}: demonstration and lone DMP"),
-                "time [s]",
-                &format!("{name} [cm]"),
-            ),
-            &lines,
-            &[],
-            SeriesLabelPosition::UpperLeft,
-        )?;
-    }
-    root.present()
-        .map_err(|e| draw_error(path)(e.to_string()))?;
-    drop(panels);
-    drop(root);
-    save_png(path, &pixels, size)?;
-    Ok(path.to_path_buf())
+    let panels = COORDINATE_NAMES
+        .iter()
+        .enumerate()
+        .map(|(i, name)| {
+            let lines = vec![
+                Series::line(
+                    "demonstration",
+                    PALETTE[2 + i],
+                    Dash::Solid,
+                    series(demo, i),
+                ),
+                Series::line(
+                    "lone DMP, fitted weights",
+                    (0, 0, 0),
+                    Dash::Dashed,
+                    series(lone, i),
+                ),
+            ];
+            Panel {
+                title: format!("{name}: demonstration and lone DMP"),
+                x: Axis::fit(
+                    "time [s]",
+                    lines.iter().flat_map(|l| l.points.iter().map(|p| p.0)),
+                    1.0,
+                ),
+                y: Axis::fit(
+                    format!("{name} [cm]"),
+                    lines.iter().flat_map(|l| l.points.iter().map(|p| p.1)),
+                    1.0,
+                ),
+                series: lines,
+                markings: Vec::new(),
+                note: String::new(),
+            }
+        })
+        .collect();
+    render(
+        &Figure {
+            title: title.to_string(),
+            size: (1300, 1100),
+            grid: (COORDINATE_NAMES.len(), 1),
+            panels,
+        },
+        path,
+    )
 }

@@ -2,21 +2,51 @@
 
 use std::path::{Path, PathBuf};
 
-use plotters::prelude::*;
-
-use super::{
-    AGENT_COLOURS, COORDINATE_COLOURS, Line, PlotError, Table, blank, canvas, draw_error,
-    line_panel, save_png,
-};
-use crate::sim::COORDINATE_NAMES;
+use super::chart::{Axis, Dash, Figure, Marker, PALETTE, Panel, Series, render};
+use super::{PlotError, Table};
+use crate::sim::{AGENT_NAMES, COORDINATE_NAMES};
 use crate::tables::columns;
 
-fn rows_where<'a>(mask: &'a [bool]) -> impl Iterator<Item = usize> + 'a {
-    mask.iter().enumerate().filter(|(_, m)| **m).map(|(i, _)| i)
+/// Line style of agent P and of agent Q.
+pub(super) const AGENT_DASH: [Dash; 2] = [Dash::Solid, Dash::Dashed];
+
+/// Series of P and Q for one quantity, said once as "P = Q" when the two
+/// are equal (the pair's spring force is).
+pub(super) fn pair_series(
+    name: &str,
+    colour: [(u8, u8, u8); 2],
+    points: [Vec<(f64, f64)>; 2],
+) -> Vec<Series> {
+    if points[0] == points[1] {
+        let mut series = Series::line(
+            format!("P = Q{name}"),
+            colour[0],
+            Dash::Solid,
+            points[0].clone(),
+        );
+        series.marker = Marker::Dot;
+        return vec![series];
+    }
+    points
+        .into_iter()
+        .enumerate()
+        .map(|(j, p)| {
+            let mut series = Series::line(
+                format!("{}{name}", AGENT_NAMES[j]),
+                colour[j],
+                AGENT_DASH[j],
+                p,
+            );
+            series.marker = Marker::Dot;
+            series
+        })
+        .collect()
 }
-/// `learning.png` from `trials.parquet`: peak force, ρ and touch samples
-/// per trial and agent (session 0).
-pub fn plot_learning(run_dir: &Path, title: &str) -> Result<PathBuf, PlotError> {
+
+/// The figure `learning.png` shows, from `trials.parquet` (session 0):
+/// peak spring force per trial, ρ after each trial per agent and learning
+/// coordinate, and touch samples per trial.
+pub fn learning_figure(run_dir: &Path, title: &str) -> Result<Figure, PlotError> {
     let table = Table::read(&run_dir.join("trials.parquet"))?;
     let session = table.floats(columns::SESSION)?;
     let trial = table.floats(columns::TRIAL)?;
@@ -24,88 +54,115 @@ pub fn plot_learning(run_dir: &Path, title: &str) -> Result<PathBuf, PlotError> 
     let peak = table.floats(columns::PEAK_FORCE)?;
     let touch = table.floats(columns::TOUCH_SAMPLES)?;
     let rho = table.float_columns(columns::xyz(columns::RHO))?;
-    let path = run_dir.join("learning.png");
-    let size = (1500, 500);
-    let mut pixels = blank(size);
-    let root = canvas(&mut pixels, &path, size, title)?;
-    let panels = root.split_evenly((1, 3));
-    let mut force_lines = Vec::new();
-    let mut rho_lines = Vec::new();
-    let mut touch_lines = Vec::new();
-    for (j, name) in ["P", "Q"].iter().enumerate() {
-        let mask: Vec<bool> = (0..table.height())
-            .map(|r| session[r] == session[0] && agent[r] == *name)
-            .collect();
-        let series = |values: &[f64]| -> Vec<(f64, f64)> {
-            rows_where(&mask).map(|r| (trial[r], values[r])).collect()
-        };
-        force_lines.push(Line {
-            label: format!("agent {name}"),
-            colour: AGENT_COLOURS[j],
-            points: series(&peak),
-            dashed: false,
-            width: 2,
-        });
-        touch_lines.push(Line {
-            label: format!("agent {name}"),
-            colour: AGENT_COLOURS[j],
-            points: series(&touch),
-            dashed: j == 1,
-            width: 2,
-        });
-        for (i, coordinate) in COORDINATE_NAMES.iter().enumerate() {
-            let points = series(&rho[i]);
-            if points.iter().any(|p| p.1 != 0.0) {
-                rho_lines.push(Line {
-                    label: format!("{name}: ρ_{coordinate}"),
-                    colour: COORDINATE_COLOURS[i],
-                    points,
-                    dashed: j == 1,
-                    width: 2,
-                });
+    let of = |j: usize, values: &[f64]| -> Vec<(f64, f64)> {
+        (0..table.height())
+            .filter(|&r| session[r] == session[0] && agent[r] == AGENT_NAMES[j])
+            .map(|r| (trial[r], values[r]))
+            .collect()
+    };
+    let trials = trial.iter().copied().fold(0.0, f64::max);
+    let x_axis = || {
+        Axis::fit(
+            "trial (0 = control)",
+            [0.0, trials.max(1.0)].into_iter(),
+            1.0,
+        )
+    };
+    let agent_colours = [PALETTE[0], PALETTE[1]];
+    let force = pair_series("", agent_colours, [of(0, &peak), of(1, &peak)]);
+    let force_values = force
+        .iter()
+        .flat_map(|s| s.points.iter().map(|p| p.1))
+        .chain([0.0]);
+    let mut rho_series = Vec::new();
+    let mut unchanged = Vec::new();
+    for (i, c) in COORDINATE_NAMES.iter().enumerate() {
+        let points = [of(0, &rho[i]), of(1, &rho[i])];
+        let zero = |p: &[(f64, f64)]| p.iter().all(|q| q.1 == 0.0);
+        match (zero(&points[0]), zero(&points[1])) {
+            (true, true) => unchanged.push(format!("ρ_{c}")),
+            _ => {
+                // Colour by agent, dash by coordinate (x solid, y dashed, z dotted).
+                let dash = [Dash::Solid, Dash::Dashed, Dash::Dotted][i];
+                for (j, p) in points.into_iter().enumerate() {
+                    let mut s = Series::line(
+                        format!("{}: ρ_{c}", AGENT_NAMES[j]),
+                        agent_colours[j],
+                        dash,
+                        p,
+                    );
+                    s.marker = Marker::Dot;
+                    rho_series.push(s);
+                }
             }
         }
     }
-    line_panel(
-        &panels[0],
-        &path,
-        (
-            "Peak spring force |F^S| per trial",
-            "trial (0 = control)",
-            "peak force [N]",
-        ),
-        &force_lines,
-        &[],
-        SeriesLabelPosition::UpperRight,
-    )?;
-    line_panel(
-        &panels[1],
-        &path,
-        (
-            "Interaction weight ρ after each trial",
-            "trial (0 = control)",
-            "ρ",
-        ),
-        &rho_lines,
-        &[],
-        SeriesLabelPosition::LowerRight,
-    )?;
-    line_panel(
-        &panels[2],
-        &path,
-        (
-            "Samples touching an obstacle (A_T = 1)",
-            "trial (0 = control)",
-            "touch samples",
-        ),
-        &touch_lines,
-        &[],
-        SeriesLabelPosition::UpperRight,
-    )?;
-    root.present()
-        .map_err(|e| draw_error(&path)(e.to_string()))?;
-    drop(panels);
-    drop(root);
-    save_png(&path, &pixels, size)?;
-    Ok(path)
+    let touch_series = pair_series("", agent_colours, [of(0, &touch), of(1, &touch)]);
+    let touch_max = touch_series
+        .iter()
+        .flat_map(|s| s.points.iter().map(|p| p.1))
+        .fold(0.0, f64::max);
+    let panels = vec![
+        Panel {
+            title: "Peak spring force per trial".into(),
+            x: x_axis(),
+            y: Axis::fit("max ‖F^S‖ [N]", force_values, 0.05),
+            series: force.clone(),
+            markings: Vec::new(),
+            note: if force.len() == 1 {
+                "the spring acts on both\nagents alike: P = Q".into()
+            } else {
+                String::new()
+            },
+        },
+        Panel {
+            title: "Interaction weight ρ after each trial".into(),
+            x: x_axis(),
+            y: Axis::fit(
+                "ρ [cm/(sample²·N)]",
+                rho_series
+                    .iter()
+                    .flat_map(|s| s.points.iter().map(|p| p.1))
+                    .chain([0.0]),
+                1e-3,
+            ),
+            series: rho_series,
+            markings: Vec::new(),
+            note: if unchanged.is_empty() {
+                String::new()
+            } else {
+                format!(
+                    "{} stay 0 (no learning\non that coordinate)",
+                    unchanged.join(", ")
+                )
+            },
+        },
+        Panel {
+            title: "Samples touching an obstacle (A_T = 1)".into(),
+            x: x_axis(),
+            y: Axis::counts("touch samples", touch_max),
+            series: touch_series,
+            markings: Vec::new(),
+            note: if touch_max == 0.0 {
+                "no trial touches\nan obstacle".into()
+            } else {
+                String::new()
+            },
+        },
+    ];
+    Ok(Figure {
+        title: title.to_string(),
+        size: (1700, 480),
+        grid: (1, 3),
+        panels,
+    }
+    .tidy())
+}
+
+/// `learning.png` from `trials.parquet` ([`learning_figure`]).
+pub fn plot_learning(run_dir: &Path, title: &str) -> Result<PathBuf, PlotError> {
+    render(
+        &learning_figure(run_dir, title)?,
+        &run_dir.join("learning.png"),
+    )
 }

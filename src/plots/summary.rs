@@ -3,45 +3,33 @@
 
 use std::path::{Path, PathBuf};
 
-use plotters::coord::Shift;
-use plotters::prelude::*;
-
-use super::{
-    AGENT_COLOURS, FAMILY, Line, PlotError, Table, blank, canvas, draw_error, lighter, line_panel,
-    padded_range, save_png, tick,
-};
+use super::chart::{Axis, Dash, Figure, Marker, PALETTE, Panel, Series, render};
+use super::learning::AGENT_DASH;
+use super::{PlotError, Table};
+use crate::sim::AGENT_NAMES;
 use crate::tables::columns;
 
-/// Colours of a line family (tab10).
-const FAMILY_COLOURS: [RGBColor; 10] = [
-    RGBColor(31, 119, 180),
-    RGBColor(255, 127, 14),
-    RGBColor(44, 160, 44),
-    RGBColor(214, 39, 40),
-    RGBColor(148, 103, 189),
-    RGBColor(140, 86, 75),
-    RGBColor(227, 119, 194),
-    RGBColor(127, 127, 127),
-    RGBColor(188, 189, 34),
-    RGBColor(23, 190, 207),
-];
-
-/// One series of the sweep plot: an agent and, for 2-D grids, a value of
-/// the second axis.
-struct SweepSeries {
-    label: String,
-    colour: RGBColor,
-    dashed: bool,
-    /// (x, mean, ci_low, ci_high, converged fraction, force control, force final)
-    points: Vec<[f64; 7]>,
+/// The rows of one (agent, value of the second grid axis) line.
+struct Line {
+    agent: usize,
+    family: usize,
+    rows: Vec<usize>,
 }
 
-/// `summary.png` from `summary.parquet` alone: mean trials-to-learn against
-/// the first grid axis with 95 % Student-t error bars (Fig. 3D), the
-/// converged fraction, and mean peak force before and after learning; one
-/// line per agent and, for a second grid axis, per value of it. The axis
-/// names and the log-x option come from the file's metadata.
-pub fn plot_sweep(run_dir: &Path, title: &str) -> Result<Vec<PathBuf>, PlotError> {
+/// The figure `summary.png` shows, from `summary.parquet` alone (its
+/// metadata names the grid axes and the log-x option):
+/// - mean trials-to-learn against the first grid axis with 95 % Student-t
+///   error bars (Fig. 3D), one line per agent (P solid, Q dashed) and per
+///   value of a second grid axis (one colour each); a filled dot is a mean
+///   over all sessions, an open ring one over fewer (the others did not
+///   converge: survivor bias), a cross marks a cell where none converged;
+/// - the converged fraction on the same x axis;
+/// - the mean peak force before (dotted) and after (solid) learning, over
+///   the same sessions; the pair's force, so P = Q is drawn once.
+///
+/// The x axis ticks at the grid values, logarithmic on every panel when the
+/// manifest asks (`sweep.plot.log_x`).
+pub fn summary_figure(run_dir: &Path, title: &str) -> Result<Figure, PlotError> {
     let summary_path = run_dir.join("summary.parquet");
     let table = Table::read(&summary_path)?;
     let metadata = crate::tables::read_parquet_metadata(&summary_path)
@@ -57,237 +45,346 @@ pub fn plot_sweep(run_dir: &Path, title: &str) -> Result<Vec<PathBuf>, PlotError
         .unwrap_or_default();
     let log_x = meta("idmp.log_x").is_some_and(|v| v == "true");
     let rows = table.height();
-    let agent = table.strings(columns::AGENT)?;
-    let x: Vec<f64> = match axes.first() {
-        Some(name) => table
-            .floats(name)
-            .unwrap_or_else(|_| (0..rows).map(|r| (r / 2) as f64).collect()),
-        None => vec![0.0; rows],
+    let agent: Vec<usize> = table
+        .strings(columns::AGENT)?
+        .iter()
+        .map(|a| usize::from(a == "Q"))
+        .collect();
+    // x: the first axis's numbers, or the cell's position for other values.
+    let (x, x_labels): (Vec<f64>, Option<Vec<String>>) = match axes.first() {
+        Some(name) => match table.floats(name) {
+            Ok(v) => (v, None),
+            Err(_) => {
+                let text = table.strings(name)?;
+                let mut distinct: Vec<String> = Vec::new();
+                let x = text
+                    .iter()
+                    .map(|t| match distinct.iter().position(|d| d == t) {
+                        Some(k) => k as f64,
+                        None => {
+                            distinct.push(t.clone());
+                            (distinct.len() - 1) as f64
+                        }
+                    })
+                    .collect();
+                (x, Some(distinct))
+            }
+        },
+        None => (vec![0.0; rows], None),
     };
-    let family: Vec<String> = match axes.get(1) {
-        Some(name) => table
-            .floats(name)
-            .map(|v| v.iter().map(|f| format!("{name} = {f}")).collect())
-            .or_else(|_| {
-                table
-                    .strings(name)
-                    .map(|v| v.iter().map(|s| format!("{name} = {s}")).collect())
-            })?,
+    let family_text: Vec<String> = match axes.get(1) {
+        Some(name) => match table.floats(name) {
+            Ok(v) => v
+                .iter()
+                .map(|f| format!("{name} = {}", super::chart::short_number(*f)))
+                .collect(),
+            Err(_) => table
+                .strings(name)?
+                .iter()
+                .map(|s| format!("{name} = {s}"))
+                .collect(),
+        },
         None => vec![String::new(); rows],
     };
-    let stats = [
-        columns::MEAN,
-        columns::CI_LOW,
-        columns::CI_HIGH,
-        columns::CONVERGED_FRACTION,
-        columns::MEAN_PEAK_FORCE_CONTROL,
-        columns::MEAN_PEAK_FORCE_FINAL,
-    ]
-    .iter()
-    .map(|c| table.floats(c))
-    .collect::<Result<Vec<_>, _>>()?;
-    let mut series: Vec<SweepSeries> = Vec::new();
+    let mut families: Vec<String> = Vec::new();
+    let mut lines: Vec<Line> = Vec::new();
     for r in 0..rows {
-        let label = if family[r].is_empty() {
-            format!("agent {}", agent[r])
-        } else {
-            format!("agent {}, {}", agent[r], family[r])
-        };
-        let index = match series.iter().position(|s| s.label == label) {
-            Some(i) => i,
+        let family = match families.iter().position(|f| *f == family_text[r]) {
+            Some(k) => k,
             None => {
-                let j = usize::from(agent[r] == "Q");
-                let k = series.len() / 2;
-                series.push(SweepSeries {
-                    label,
-                    colour: if axes.len() > 1 {
-                        FAMILY_COLOURS[(k * 2 + j) % FAMILY_COLOURS.len()]
-                    } else {
-                        AGENT_COLOURS[j]
-                    },
-                    dashed: j == 1,
-                    points: Vec::new(),
-                });
-                series.len() - 1
+                families.push(family_text[r].clone());
+                families.len() - 1
             }
         };
-        series[index].points.push([
-            x[r],
-            stats[0][r],
-            stats[1][r],
-            stats[2][r],
-            stats[3][r],
-            stats[4][r],
-            stats[5][r],
-        ]);
+        match lines
+            .iter_mut()
+            .find(|l| l.agent == agent[r] && l.family == family)
+        {
+            Some(line) => line.rows.push(r),
+            None => lines.push(Line {
+                agent: agent[r],
+                family,
+                rows: vec![r],
+            }),
+        }
     }
-    let x_name = axes
-        .first()
-        .cloned()
-        .unwrap_or_else(|| "(no grid axis)".into());
-    let path = run_dir.join("summary.png");
-    let written = path.clone();
-    let size = (1500, 1000);
-    let mut pixels = blank(size);
-    let root = canvas(&mut pixels, &path, size, title)?;
-    let (top, bottom) = root.split_vertically(560);
-    let lower = bottom.split_evenly((1, 2));
-    draw_trials_panel(&top, &path, &series, &x_name, log_x)?;
-    let fraction_lines: Vec<Line> = series
+    let get = |name: &str| table.floats(name);
+    let (mean, low, high) = (
+        get(columns::MEAN)?,
+        get(columns::CI_LOW)?,
+        get(columns::CI_HIGH)?,
+    );
+    let (n, converged) = (get(columns::N)?, get(columns::N_CONVERGED)?);
+    let fraction = get(columns::CONVERGED_FRACTION)?;
+    let (control, last) = (
+        get(columns::MEAN_PEAK_FORCE_CONTROL)?,
+        get(columns::MEAN_PEAK_FORCE_FINAL)?,
+    );
+    let colour = |line: &Line| {
+        if families.len() > 1 {
+            PALETTE[line.family % PALETTE.len()]
+        } else {
+            PALETTE[line.agent]
+        }
+    };
+    let label = |line: &Line| {
+        if families[line.family].is_empty() {
+            AGENT_NAMES[line.agent].to_string()
+        } else {
+            format!("{}, {}", AGENT_NAMES[line.agent], families[line.family])
+        }
+    };
+    let units: std::collections::BTreeMap<String, String> = meta(crate::tables::UNITS_KEY)
+        .and_then(|v| serde_json::from_str(&v).ok())
+        .unwrap_or_default();
+    let x_name = match axes.first() {
+        Some(name) => axis_label(name, units.get(name).map(String::as_str).unwrap_or("")),
+        None => "(no grid axis)".into(),
+    };
+    let x_axis = || {
+        let mut axis = Axis::at_values(x_name.clone(), &x, log_x);
+        if let Some(text) = &x_labels {
+            for (k, t) in axis.ticks.iter_mut().enumerate() {
+                t.1 = text.get(k).map(|s| abbreviate(s)).unwrap_or_default();
+            }
+        }
+        axis
+    };
+    let mut trials = Vec::new();
+    let mut partial = Vec::new();
+    let mut none = Vec::new();
+    for line in &lines {
+        let all_converged = |r: usize| converged[r] == n[r];
+        let mut complete = Series::line(
+            label(line),
+            colour(line),
+            AGENT_DASH[line.agent],
+            Vec::new(),
+        );
+        complete.marker = Marker::Dot;
+        for &r in &line.rows {
+            complete.points.push((x[r], mean[r]));
+            if all_converged(r) {
+                complete.error_bars.push((x[r], low[r], high[r]));
+            }
+        }
+        trials.push(complete);
+        let mut fewer = Series::line("", colour(line), Dash::None, Vec::new());
+        fewer.marker = Marker::Ring;
+        let x_text = |r: usize| match &x_labels {
+            Some(text) => abbreviate(&text[x[r] as usize]),
+            None => super::chart::short_number(x[r]),
+        };
+        for &r in line
+            .rows
+            .iter()
+            .filter(|&&r| !all_converged(r) && converged[r] > 0.0)
+        {
+            fewer.points.push((x[r], mean[r]));
+            fewer.error_bars.push((x[r], low[r], high[r]));
+            partial.push(format!(
+                "{} at {}: {}/{}",
+                label(line),
+                x_text(r),
+                converged[r],
+                n[r]
+            ));
+        }
+        if !fewer.points.is_empty() {
+            trials.push(fewer);
+        }
+        let failed: Vec<usize> = line
+            .rows
+            .iter()
+            .copied()
+            .filter(|&r| converged[r] == 0.0)
+            .collect();
+        if failed.len() == line.rows.len() {
+            partial.push(format!("{}: none converged", label(line)));
+        } else {
+            for &r in &failed {
+                partial.push(format!("{} at {}: 0/{}", label(line), x_text(r), n[r]));
+            }
+        }
+        none.extend(failed.iter().map(|&r| (x[r], colour(line))));
+    }
+    if trials.iter().any(|s| s.marker == Marker::Ring) {
+        let mut ring = Series::line("over fewer sessions", (80, 80, 80), Dash::None, Vec::new());
+        ring.marker = Marker::Ring;
+        trials.push(ring);
+    }
+    if !none.is_empty() {
+        let mut cross = Series::line(
+            "none converged",
+            (80, 80, 80),
+            Dash::None,
+            none.iter().map(|(x, _)| (*x, 0.0)).collect(),
+        );
+        cross.marker = Marker::Cross;
+        trials.push(cross);
+    }
+    let trial_values = trials.iter().flat_map(|s| {
+        s.points
+            .iter()
+            .map(|p| p.1)
+            .chain(s.error_bars.iter().flat_map(|e| [e.1, e.2]))
+    });
+    let fraction_series: Vec<Series> = lines
         .iter()
-        .map(|s| Line {
-            label: s.label.clone(),
-            colour: s.colour,
-            points: s.points.iter().map(|p| (p[0], p[4])).collect(),
-            dashed: s.dashed,
-            width: 2,
+        .map(|line| {
+            let mut s = Series::line(
+                label(line),
+                colour(line),
+                AGENT_DASH[line.agent],
+                line.rows.iter().map(|&r| (x[r], fraction[r])).collect(),
+            );
+            s.marker = Marker::Dot;
+            s
         })
         .collect();
-    line_panel(
-        &lower[0],
-        &path,
-        ("Converged fraction", &x_name, "converged / sessions"),
-        &fraction_lines,
-        &[],
-        SeriesLabelPosition::LowerRight,
-    )?;
-    let mut force_lines = Vec::new();
-    for s in &series {
-        force_lines.push(Line {
-            label: format!("{} control", s.label),
-            colour: lighter(s.colour),
-            points: s.points.iter().map(|p| (p[0], p[5])).collect(),
-            dashed: true,
-            width: 2,
-        });
-        force_lines.push(Line {
-            label: format!("{} final", s.label),
-            colour: s.colour,
-            points: s.points.iter().map(|p| (p[0], p[6])).collect(),
-            dashed: false,
-            width: 2,
-        });
+    // Peak force: the pair's, so one line per family when P's equals Q's.
+    let mut force_series = Vec::new();
+    for (family, name) in families.iter().enumerate() {
+        let of = |j: usize, values: &[f64]| -> Vec<(f64, f64)> {
+            lines
+                .iter()
+                .filter(|l| l.family == family && l.agent == j)
+                .flat_map(|l| l.rows.iter().map(|&r| (x[r], values[r])))
+                .collect()
+        };
+        // Equal, counting two missing means (no session left) as equal.
+        let equal = |a: Vec<(f64, f64)>, b: Vec<(f64, f64)>| {
+            a.len() == b.len()
+                && a.iter()
+                    .zip(&b)
+                    .all(|(p, q)| p.0 == q.0 && (p.1 == q.1 || p.1.is_nan() && q.1.is_nan()))
+        };
+        let same = equal(of(0, &control), of(1, &control)) && equal(of(0, &last), of(1, &last));
+        let agents: Vec<usize> = if same { vec![0] } else { vec![0, 1] };
+        for j in agents {
+            let who = if same {
+                "P = Q".to_string()
+            } else {
+                AGENT_NAMES[j].to_string()
+            };
+            let suffix = if name.is_empty() {
+                String::new()
+            } else {
+                format!(", {name}")
+            };
+            let c = if families.len() > 1 {
+                PALETTE[family % PALETTE.len()]
+            } else {
+                PALETTE[j]
+            };
+            let mut before = Series::line(
+                format!("{who} control{suffix}"),
+                c,
+                Dash::Dotted,
+                of(j, &control),
+            );
+            before.marker = Marker::Ring;
+            let mut after = Series::line(
+                format!("{who} after learning{suffix}"),
+                c,
+                Dash::Solid,
+                of(j, &last),
+            );
+            after.marker = Marker::Dot;
+            force_series.extend([before, after]);
+        }
     }
-    line_panel(
-        &lower[1],
-        &path,
-        (
-            "Mean peak force before and after learning",
-            &x_name,
-            "peak force [N]",
-        ),
-        &force_lines,
-        &[],
-        SeriesLabelPosition::UpperRight,
-    )?;
-    root.present()
-        .map_err(|e| draw_error(&path)(e.to_string()))?;
-    drop((top, bottom, lower, root));
-    save_png(&path, &pixels, size)?;
-    Ok(vec![written])
+    let force_values: Vec<f64> = force_series
+        .iter()
+        .flat_map(|s| s.points.iter().map(|p| p.1))
+        .chain([0.0])
+        .collect();
+    let mut note = String::new();
+    if !partial.is_empty() {
+        note = format!(
+            "converged of all sessions:\n{}",
+            partial
+                .iter()
+                .take(6)
+                .cloned()
+                .collect::<Vec<_>>()
+                .join("\n")
+        );
+        if partial.len() > 6 {
+            note.push_str(&format!("\n… and {} more cells", partial.len() - 6));
+        }
+    }
+    let panels = vec![
+        Panel {
+            title: "Mean trials to learn with 95 % confidence interval".into(),
+            x: x_axis(),
+            y: Axis::fit("learning trials", trial_values.chain([0.0]), 1.0),
+            series: trials,
+            markings: Vec::new(),
+            note,
+        },
+        Panel {
+            title: "Converged fraction".into(),
+            x: x_axis(),
+            y: Axis {
+                ticks: [0.0, 0.25, 0.5, 0.75, 1.0]
+                    .iter()
+                    .map(|v| (*v, super::chart::short_number(*v)))
+                    .collect(),
+                ..Axis::linear("converged / sessions", -0.04..1.06)
+            },
+            series: fraction_series,
+            markings: Vec::new(),
+            note: String::new(),
+        },
+        Panel {
+            title: "Mean peak spring force, same sessions before and after".into(),
+            x: x_axis(),
+            y: Axis::fit("max ‖F^S‖ [N]", force_values.into_iter(), 0.05),
+            series: force_series,
+            markings: Vec::new(),
+            note: "sessions that did not diverge;\nthe spring acts on P and Q alike".into(),
+        },
+    ];
+    Ok(Figure {
+        title: title.to_string(),
+        size: (1500, 1350),
+        grid: (3, 1),
+        panels,
+    }
+    .tidy())
 }
 
-fn draw_trials_panel(
-    area: &DrawingArea<BitMapBackend<'_>, Shift>,
-    path: &Path,
-    series: &[SweepSeries],
-    x_name: &str,
-    log_x: bool,
-) -> Result<(), PlotError> {
-    let err = draw_error(path);
-    let xs = || series.iter().flat_map(|s| s.points.iter().map(|p| p[0]));
-    let ys = || {
-        series
-            .iter()
-            .flat_map(|s| s.points.iter().flat_map(|p| [p[1], p[2], p[3]]))
+/// An axis column as a label: its symbol where the column is named after
+/// one (`mu` → μ), and its unit unless dimensionless.
+fn axis_label(name: &str, unit: &str) -> String {
+    let symbol = match name {
+        "mu" => "μ",
+        "k" => "k",
+        "alpha" => "α",
+        "beta" => "β",
+        "rho" => "ρ",
+        other => other,
     };
-    let y_range = padded_range(ys().chain([0.0]));
-    let caption = "Mean trials to learn, 95 % confidence interval of the mean (Fig. 3D)";
-    let y_label = "learning trials";
-    macro_rules! draw_with {
-        ($chart:expr) => {{
-            let mut chart = $chart.map_err(|e| err(e.to_string()))?;
-            chart
-                .configure_mesh()
-                .x_desc(x_name)
-                .y_desc(y_label)
-                .x_label_formatter(&tick)
-                .y_label_formatter(&tick)
-                .label_style((FAMILY, 13))
-                .draw()
-                .map_err(|e| err(e.to_string()))?;
-            for s in series {
-                let style = s.colour.stroke_width(2);
-                let points: Vec<(f64, f64)> = s
-                    .points
-                    .iter()
-                    .filter(|p| p[1].is_finite())
-                    .map(|p| (p[0], p[1]))
-                    .collect();
-                let colour = s.colour;
-                if s.dashed {
-                    chart.draw_series(DashedLineSeries::new(points.clone(), 8, 5, style))
-                } else {
-                    chart.draw_series(LineSeries::new(points.clone(), style))
-                }
-                .map_err(|e| err(e.to_string()))?
-                .label(s.label.clone())
-                .legend(move |(x, y)| {
-                    PathElement::new(vec![(x, y), (x + 18, y)], colour.stroke_width(2))
-                });
-                chart
-                    .draw_series(
-                        s.points
-                            .iter()
-                            .filter(|p| p[1].is_finite() && p[2].is_finite() && p[3].is_finite())
-                            .map(|p| {
-                                ErrorBar::new_vertical(
-                                    p[0],
-                                    p[2],
-                                    p[1],
-                                    p[3],
-                                    colour.stroke_width(2),
-                                    10,
-                                )
-                            }),
-                    )
-                    .map_err(|e| err(e.to_string()))?;
-                chart
-                    .draw_series(points.iter().map(|&p| Circle::new(p, 4, colour.filled())))
-                    .map_err(|e| err(e.to_string()))?;
-            }
-            chart
-                .configure_series_labels()
-                .position(SeriesLabelPosition::UpperRight)
-                .label_font((FAMILY, 13))
-                .background_style(WHITE.mix(0.85))
-                .border_style(BLACK)
-                .draw()
-                .map_err(|e| err(e.to_string()))?;
-        }};
+    match unit {
+        "" | "1" => symbol.to_string(),
+        unit => format!("{symbol} [{unit}]"),
     }
-    let builder = |area| {
-        let mut b = ChartBuilder::on(area);
-        b.caption(caption, (FAMILY, 18))
-            .margin(10)
-            .x_label_area_size(44)
-            .y_label_area_size(64);
-        b
-    };
-    if log_x {
-        let positive: Vec<f64> = xs().filter(|v| *v > 0.0).collect();
-        let low = positive.iter().copied().fold(f64::INFINITY, f64::min);
-        let high = positive.iter().copied().fold(0.0, f64::max);
-        let (low, high) = if low.is_finite() {
-            (low / 1.3, high * 1.3)
-        } else {
-            (0.1, 10.0)
-        };
-        draw_with!(builder(area).build_cartesian_2d((low..high).log_scale(), y_range));
-    } else {
-        let x_range = padded_range(xs());
-        let x_range = (x_range.start - 0.03 * (x_range.end - x_range.start))..x_range.end;
-        draw_with!(builder(area).build_cartesian_2d(x_range, y_range));
+}
+
+/// A grid value's label, cut to 16 characters.
+fn abbreviate(text: &str) -> String {
+    match text.char_indices().nth(16) {
+        Some((cut, _)) => format!("{}…", &text[..cut]),
+        None => text.to_string(),
     }
-    Ok(())
+}
+
+/// `summary.png` from `summary.parquet` ([`summary_figure`]).
+pub fn plot_sweep(run_dir: &Path, title: &str) -> Result<Vec<PathBuf>, PlotError> {
+    let title = super::manifest_title(run_dir).unwrap_or_else(|| title.to_string());
+    Ok(vec![render(
+        &summary_figure(run_dir, &title)?,
+        &run_dir.join("summary.png"),
+    )?])
 }

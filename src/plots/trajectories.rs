@@ -2,17 +2,17 @@
 
 use std::path::{Path, PathBuf};
 
-use plotters::prelude::*;
-
-use super::{
-    AGENT_COLOURS, Line, PlotError, Table, blank, canvas, draw_error, lighter, line_panel, save_png,
-};
-use crate::sim::COORDINATE_NAMES;
+use super::chart::{Axis, Dash, Figure, Marker, PALETTE, Panel, Series, render};
+use super::{PlotError, Table};
+use crate::sim::{AGENT_NAMES, COORDINATE_NAMES};
 use crate::tables::columns;
 
 fn any_nonzero(values: &[f64]) -> bool {
     values.iter().any(|v| v.is_finite() && *v != 0.0)
 }
+/// An obstacle's row in `obstacles.parquet` and its outline's points.
+type Outline = (usize, Vec<(f64, f64)>);
+
 /// The outline of each shaped obstacle projected onto the x–`axis` plane
 /// (docs/model.md §9): a sphere's circle; a box's rectangle; a cylinder's
 /// circle seen from above (x–y), its rectangle from the side (x–z). Points
@@ -22,7 +22,7 @@ fn outlines(
     obstacles: &Table,
     centre: &[Vec<f64>; 3],
     axis: usize,
-) -> Result<Vec<Vec<(f64, f64)>>, PlotError> {
+) -> Result<Vec<Outline>, PlotError> {
     let Ok(shape) = obstacles.strings(columns::SHAPE) else {
         return Ok(Vec::new());
     };
@@ -56,20 +56,19 @@ fn outlines(
                 "cylinder" => Some(rectangle(cx, cy, radius[r], half_height[r])),
                 _ => None,
             }
+            .map(|points| (r, points))
         })
         .collect())
 }
 
-/// Trace columns of one agent and trial.
-struct TraceSlice {
-    rows: Vec<usize>,
-}
-
-/// `trajectories.png` from `traces.parquet` and `obstacles.parquet`: the
-/// planned path (y_p of the control trial, dashed), the control trial
-/// (equilibrated) and the last trial (post-learning), seen from above (x–y)
-/// and, when z varies, from the side (x–z), as in Figs. 1B, 2B, 3C.
-pub fn plot_trajectories(run_dir: &Path, title: &str) -> Result<PathBuf, PlotError> {
+/// The figure `trajectories.png` shows, from `traces.parquet` and
+/// `obstacles.parquet`: per agent (columns) and view (rows: x–y, and x–z
+/// when z varies), the planned path (y_p of the control trial, dashed), the
+/// control trial and the last trial (after learning), any demonstration,
+/// and the obstacles near that agent's path (centres and outlines). Each
+/// panel's y axis fits its own agent, so centimetre effects stay visible
+/// beside a 50 cm separation.
+pub fn trajectories_figure(run_dir: &Path, title: &str) -> Result<Figure, PlotError> {
     let table = Table::read(&run_dir.join("traces.parquet"))?;
     let obstacles = Table::read(&run_dir.join("obstacles.parquet"))?;
     let trial = table.floats(columns::TRIAL)?;
@@ -77,7 +76,6 @@ pub fn plot_trajectories(run_dir: &Path, title: &str) -> Result<PathBuf, PlotErr
     let position = table.float_columns(columns::xyz(columns::POSITION))?;
     let planned = table.float_columns(columns::xyz(columns::PLANNED))?;
     let obstacle_xyz = obstacles.float_columns(columns::OBSTACLE_COORDINATES)?;
-    // The recordings fitted agents' weights come from, if any.
     let demonstrations = run_dir.join("demonstrations.parquet");
     let demonstrations = if demonstrations.exists() {
         let table = Table::read(&demonstrations)?;
@@ -88,109 +86,139 @@ pub fn plot_trajectories(run_dir: &Path, title: &str) -> Result<PathBuf, PlotErr
         None
     };
     let last_trial = trial.iter().copied().fold(0.0, f64::max);
-    let slice = |name: &str, t: f64| TraceSlice {
-        rows: (0..table.height())
-            .filter(|&r| agent[r] == name && trial[r] == t)
-            .collect(),
-    };
     let uses_z =
         any_nonzero(&position[2]) || any_nonzero(&planned[2]) || any_nonzero(&obstacle_xyz[2]);
-    let views: Vec<(usize, &str)> = if uses_z {
-        vec![(1, COORDINATE_NAMES[1]), (2, COORDINATE_NAMES[2])]
-    } else {
-        vec![(1, COORDINATE_NAMES[1])]
-    };
-    let path = run_dir.join("trajectories.png");
-    let size = (1400, 520 * views.len() as u32);
-    let mut pixels = blank(size);
-    let root = canvas(&mut pixels, &path, size, title)?;
-    let panels = root.split_evenly((views.len(), 1));
-    for (panel, (axis, axis_name)) in panels.iter().zip(&views) {
-        let mut lines = Vec::new();
-        for (j, name) in ["P", "Q"].iter().enumerate() {
-            let control = slice(name, 0.0);
-            let last = slice(name, last_trial);
-            let points = |s: &TraceSlice, source: &[Vec<f64>; 3]| -> Vec<(f64, f64)> {
-                s.rows
-                    .iter()
-                    .map(|&r| (source[0][r], source[*axis][r]))
+    let views: Vec<usize> = if uses_z { vec![1, 2] } else { vec![1] };
+    let mut panels = Vec::new();
+    for &axis in &views {
+        let outline = outlines(&obstacles, &obstacle_xyz, axis)?;
+        for (j, name) in AGENT_NAMES.iter().enumerate() {
+            let points = |t: f64, source: &[Vec<f64>; 3]| -> Vec<(f64, f64)> {
+                (0..table.height())
+                    .filter(|&r| agent[r] == *name && trial[r] == t)
+                    .map(|r| (source[0][r], source[axis][r]))
                     .collect()
             };
-            lines.push(Line {
-                label: format!("{name} planned"),
-                colour: lighter(AGENT_COLOURS[j]),
-                points: points(&control, &planned),
-                dashed: true,
-                width: 2,
-            });
-            lines.push(Line {
-                label: format!("{name} control (trial 0)"),
-                colour: RGBColor(150, 150, 150),
-                points: points(&control, &position),
-                dashed: false,
-                width: 2,
-            });
-            lines.push(Line {
-                label: format!("{name} after learning (trial {last_trial})"),
-                colour: AGENT_COLOURS[j],
-                points: points(&last, &position),
-                dashed: false,
-                width: 3,
-            });
-        }
-        if let Some((agent, xyz)) = &demonstrations {
-            for (j, name) in ["P", "Q"].iter().enumerate() {
-                let points: Vec<(f64, f64)> = (0..agent.len())
-                    .filter(|&r| agent[r] == *name)
-                    .map(|r| (xyz[0][r], xyz[*axis][r]))
+            let mut series = vec![
+                Series::line(
+                    "planned y_p (control trial)",
+                    (90, 90, 90),
+                    Dash::Dashed,
+                    points(0.0, &planned),
+                ),
+                Series::line(
+                    "control (trial 0)",
+                    PALETTE[3],
+                    Dash::Solid,
+                    points(0.0, &position),
+                ),
+                {
+                    let mut s = Series::line(
+                        format!("after learning (trial {last_trial})"),
+                        PALETTE[j],
+                        Dash::Solid,
+                        points(last_trial, &position),
+                    );
+                    s.width = 3;
+                    s
+                },
+            ];
+            if let Some((demo_agent, xyz)) = &demonstrations {
+                let points: Vec<(f64, f64)> = (0..demo_agent.len())
+                    .filter(|&r| demo_agent[r] == *name)
+                    .map(|r| (xyz[0][r], xyz[axis][r]))
                     .collect();
                 if !points.is_empty() {
-                    lines.push(Line {
-                        label: format!("{name} demonstration"),
-                        colour: [RGBColor(44, 160, 44), RGBColor(148, 103, 189)][j],
+                    series.push(Series::line(
+                        "demonstration",
+                        PALETTE[2],
+                        Dash::Dotted,
                         points,
-                        dashed: true,
-                        width: 1,
-                    });
+                    ));
                 }
             }
-        }
-        let markers: Vec<(f64, f64)> = (0..obstacles.height())
-            .map(|r| (obstacle_xyz[0][r], obstacle_xyz[*axis][r]))
-            .collect();
-        for (r, outline) in outlines(&obstacles, &obstacle_xyz, *axis)?
-            .into_iter()
-            .enumerate()
-        {
-            lines.push(Line {
-                label: if r == 0 {
-                    "obstacle surface".into()
-                } else {
-                    String::new()
+            // Obstacles within reach of this agent's path (25 cm beyond
+            // what it covers on this axis).
+            let (low, high) = series
+                .iter()
+                .flat_map(|s| s.points.iter().map(|p| p.1))
+                .filter(|v| v.is_finite())
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), v| {
+                    (l.min(v), h.max(v))
+                });
+            let near = |r: usize| {
+                obstacle_xyz[axis][r] >= low - 25.0 && obstacle_xyz[axis][r] <= high + 25.0
+            };
+            let shown: Vec<usize> = (0..obstacles.height()).filter(|&r| near(r)).collect();
+            if !shown.is_empty() {
+                let mut centres = Series::line(
+                    "obstacle centre",
+                    (0, 0, 0),
+                    Dash::None,
+                    shown
+                        .iter()
+                        .map(|&r| (obstacle_xyz[0][r], obstacle_xyz[axis][r]))
+                        .collect(),
+                );
+                centres.marker = Marker::Cross;
+                series.push(centres);
+            }
+            let mut first = true;
+            for (r, points) in &outline {
+                if near(*r) {
+                    series.push(Series::line(
+                        if first { "obstacle surface" } else { "" },
+                        (0, 0, 0),
+                        Dash::Solid,
+                        points.clone(),
+                    ));
+                    first = false;
+                }
+            }
+            let values = |k: usize| -> Vec<f64> {
+                series
+                    .iter()
+                    .flat_map(|s| s.points.iter().map(move |p| if k == 0 { p.0 } else { p.1 }))
+                    .collect()
+            };
+            let hidden = obstacles.height() - shown.len();
+            panels.push(Panel {
+                title: format!("{name}: path in the x–{} plane", COORDINATE_NAMES[axis]),
+                x: Axis::fit("x [cm]", values(0).into_iter(), 1.0),
+                y: Axis::fit(
+                    format!("{} [cm]", COORDINATE_NAMES[axis]),
+                    values(1).into_iter(),
+                    2.0,
+                ),
+                series,
+                markings: Vec::new(),
+                note: {
+                    let mut note = String::from(
+                        "a vertical end is the agent\nsettling at its goal after\nthe ramp (n > T)",
+                    );
+                    if hidden > 0 {
+                        note.push_str(&format!(
+                            "\n{hidden} obstacle(s) near the\nother agent not shown"
+                        ));
+                    }
+                    note
                 },
-                colour: BLACK,
-                points: outline,
-                dashed: false,
-                width: 2,
             });
         }
-        line_panel(
-            panel,
-            &path,
-            (
-                &format!("Paths in the x–{axis_name} plane"),
-                "x [cm]",
-                &format!("{axis_name} [cm]"),
-            ),
-            &lines,
-            &markers,
-            SeriesLabelPosition::MiddleMiddle,
-        )?;
     }
-    root.present()
-        .map_err(|e| draw_error(&path)(e.to_string()))?;
-    drop(panels);
-    drop(root);
-    save_png(&path, &pixels, size)?;
-    Ok(path)
+    Ok(Figure {
+        title: title.to_string(),
+        size: (1800, 460 * views.len() as u32),
+        grid: (views.len(), 2),
+        panels,
+    }
+    .tidy())
+}
+
+/// `trajectories.png` ([`trajectories_figure`]).
+pub fn plot_trajectories(run_dir: &Path, title: &str) -> Result<PathBuf, PlotError> {
+    render(
+        &trajectories_figure(run_dir, title)?,
+        &run_dir.join("trajectories.png"),
+    )
 }

@@ -1,0 +1,287 @@
+//! The figures' data: each figure is built from a run folder's tables by a
+//! function that returns its panels and series (`idmp::plots::*_figure`),
+//! and these tests check that data against the tables, not the pixels.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use idmp::plots::chart::{Dash, Figure, Marker, Panel};
+use idmp::tables::read_parquet;
+use polars::prelude::*;
+
+fn run(name: &str, dir: &Path, edit: impl FnOnce(&mut serde_json::Value)) -> PathBuf {
+    let source = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join(format!("experiments/{name}.json"));
+    let mut manifest: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(source).unwrap()).unwrap();
+    edit(&mut manifest);
+    let path = dir.join(format!("{name}.json"));
+    std::fs::write(&path, manifest.to_string()).unwrap();
+    let out = dir.join(name);
+    let output = Command::new(env!("CARGO_BIN_EXE_idmp"))
+        .args([
+            "run",
+            path.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    assert!(
+        output.status.success(),
+        "{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    out
+}
+
+fn floats(frame: &DataFrame, name: &str) -> Vec<f64> {
+    frame
+        .column(name)
+        .unwrap()
+        .cast(&DataType::Float64)
+        .unwrap()
+        .f64()
+        .unwrap()
+        .iter()
+        .map(|v| v.unwrap_or(f64::NAN))
+        .collect()
+}
+
+/// Every point of every series lies inside its panel's axes, and labels
+/// within a panel are distinct, so no two legend entries look alike.
+fn assert_well_formed(figure: &Figure) {
+    assert_eq!(figure.panels.len(), figure.grid.0 * figure.grid.1);
+    for panel in &figure.panels {
+        for series in &panel.series {
+            for &(x, y) in series
+                .points
+                .iter()
+                .filter(|p| p.0.is_finite() && p.1.is_finite())
+            {
+                assert!(
+                    panel.x.contains(x) && panel.y.contains(y),
+                    "{}: {} ({x}, {y}) outside",
+                    panel.title,
+                    series.label
+                );
+            }
+            for &(x, low, high) in &series.error_bars {
+                assert!(
+                    panel.x.contains(x) && panel.y.contains(low) && panel.y.contains(high),
+                    "{}: error bar",
+                    panel.title
+                );
+            }
+        }
+        let labels = panel.labels();
+        let mut distinct = labels.clone();
+        distinct.sort();
+        distinct.dedup();
+        assert_eq!(distinct.len(), labels.len(), "{}: {labels:?}", panel.title);
+        let mut ticks: Vec<&String> = panel
+            .x
+            .ticks
+            .iter()
+            .chain(&panel.y.ticks)
+            .map(|t| &t.1)
+            .collect();
+        let n = ticks.len();
+        ticks.dedup();
+        assert_eq!(ticks.len(), n, "{}: repeated tick labels", panel.title);
+    }
+}
+
+fn panel<'a>(figure: &'a Figure, title: &str) -> &'a Panel {
+    figure
+        .panels
+        .iter()
+        .find(|p| p.title.contains(title))
+        .unwrap_or_else(|| panic!("no panel {title}"))
+}
+
+#[test]
+fn learning_figure_says_p_equals_q_once_and_fits_a_constant_force() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = run("fig2_master_slave", dir.path(), |_| {});
+    let figure = idmp::plots::learning_figure(&out, "t").unwrap();
+    assert_well_formed(&figure);
+    let trials = read_parquet(&out.join("trials.parquet")).unwrap();
+    let force = panel(&figure, "Peak spring force");
+    // The pair's force is one series, its points the table's.
+    assert_eq!(force.labels(), ["P = Q"]);
+    let peak = floats(&trials, "peak_force");
+    let p_rows: Vec<f64> = peak.iter().step_by(2).copied().collect();
+    let drawn: Vec<f64> = force.series[0].points.iter().map(|p| p.1).collect();
+    assert_eq!(drawn, p_rows);
+    // A force constant to 1e-5 N is not drawn as a fall: the axis spans ≥ 0.05 N.
+    assert!(force.y.range.end - force.y.range.start >= 0.05);
+    // ρ: P and Q told apart by colour.
+    let rho = panel(&figure, "Interaction weight");
+    let (p, q) = (rho.series("P: ρ_y").unwrap(), rho.series("Q: ρ_y").unwrap());
+    assert_ne!(p.colour, q.colour);
+    assert!(rho.note.contains("ρ_x, ρ_z stay 0"), "{}", rho.note);
+    // Touch: counts from 0 with integer ticks.
+    let touch = panel(&figure, "touching");
+    assert!(touch.y.ticks.iter().all(|t| t.0.fract() == 0.0));
+}
+
+#[test]
+fn signals_figure_shows_the_chosen_trials_with_numbered_boundaries() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = run("fig3", dir.path(), |_| {});
+    let traces = read_parquet(&out.join("traces.parquet")).unwrap();
+    let trials = floats(&traces, "trial").into_iter().fold(0.0, f64::max) as usize + 1;
+    let selection = idmp::plots::TrialSelection::parse("0-1,last").unwrap();
+    let figure = idmp::plots::signals_figure(&out, "t", Some(&selection)).unwrap();
+    assert_well_formed(&figure);
+    let expected = [0, 1, trials - 1];
+    let texts: Vec<String> = figure.panels[0]
+        .markings
+        .iter()
+        .map(|m| m.text.clone())
+        .collect();
+    assert_eq!(
+        texts,
+        [
+            "control".to_string(),
+            "trial 1".into(),
+            format!("trial {}", trials - 1)
+        ]
+    );
+    // Each panel holds the samples of exactly those trials, per coordinate
+    // not identically 0; the others are named in the note.
+    let samples = floats(&traces, "trial")
+        .iter()
+        .filter(|t| expected.contains(&(**t as usize)))
+        .count()
+        / 2;
+    for p in &figure.panels {
+        for s in &p.series {
+            assert_eq!(
+                s.points.iter().filter(|q| q.0.is_finite()).count(),
+                samples,
+                "{} {}",
+                p.title,
+                s.label
+            );
+        }
+        let named = p.note.split(" stay").next().unwrap_or("");
+        let zero = named
+            .split([',', ' '])
+            .filter(|w| ["x", "y", "z"].contains(w))
+            .count();
+        assert_eq!(p.series.len() + zero, 3, "{}: {}", p.title, p.note);
+        let dashes: Vec<Dash> = p.series.iter().map(|s| s.dash).collect();
+        let mut distinct = dashes.clone();
+        distinct.dedup();
+        assert_eq!(
+            distinct.len(),
+            dashes.len(),
+            "coordinates differ in dash too"
+        );
+    }
+    // By default a long run shows the control, four learning and the last two trials.
+    assert_eq!(
+        idmp::plots::TrialSelection::default_for(100),
+        [0, 1, 2, 3, 4, 98, 99]
+    );
+}
+
+#[test]
+fn trajectories_figure_fits_each_agent_and_names_every_path() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = run("fig1", dir.path(), |_| {});
+    let figure = idmp::plots::trajectories_figure(&out, "t").unwrap();
+    assert_well_formed(&figure);
+    let traces = read_parquet(&out.join("traces.parquet")).unwrap();
+    let last = floats(&traces, "trial").into_iter().fold(0.0, f64::max);
+    for (j, name) in ["P", "Q"].iter().enumerate() {
+        let p = &figure.panels[j];
+        assert!(p.title.starts_with(name));
+        assert_eq!(
+            p.labels()[..3],
+            [
+                "planned y_p (control trial)",
+                "control (trial 0)",
+                &format!("after learning (trial {last})")
+            ]
+        );
+        let colours: Vec<_> = p.series[..3].iter().map(|s| s.colour).collect();
+        assert!(
+            colours[0] != colours[1] && colours[1] != colours[2],
+            "each path its own colour"
+        );
+        assert_eq!(p.series[0].dash, Dash::Dashed);
+        // The y axis spans this agent's paths, not the 50 cm between the agents.
+        assert!(p.y.range.end - p.y.range.start < 20.0, "{:?}", p.y.range);
+    }
+}
+
+#[test]
+fn summary_figure_marks_partial_cells_and_ticks_at_the_grid() {
+    let dir = tempfile::tempdir().unwrap();
+    // fig3d × a stiff spring where some sessions diverge.
+    let out = run("fig3d", dir.path(), |m| {
+        m["sweep"]["replicates"] = 6.into();
+        m["sweep"]["grid"][0]["values"] = serde_json::json!([0.05, 0.2]);
+        m["sweep"]["grid"]
+            .as_array_mut()
+            .unwrap()
+            .push(serde_json::json!({ "parameter": "parameters.spring_constant", "name": "k", "values": [0.95, 1.3] }));
+    });
+    let figure = idmp::plots::summary_figure(&out, "t").unwrap();
+    assert_well_formed(&figure);
+    let summary = read_parquet(&out.join("summary.parquet")).unwrap();
+    let trials = &figure.panels[0];
+    // Ticks at the grid values, log as the manifest asks, μ as a symbol.
+    let ticks: Vec<f64> = trials.x.ticks.iter().map(|t| t.0).collect();
+    assert_eq!(ticks, [0.05, 0.2]);
+    assert!(trials.x.log && figure.panels.iter().all(|p| p.x.log));
+    assert_eq!(trials.x.label, "μ [1/(sample²·N²)]");
+    // One line per agent and k, labelled; one without a converged cell is
+    // named in the note instead of silently vanishing.
+    for label in ["P, k = 0.95", "Q, k = 0.95", "P, k = 1.3", "Q, k = 1.3"] {
+        assert!(
+            trials.series(label).is_some() || trials.note.contains(label),
+            "{label}: {:?} / {}",
+            trials.labels(),
+            trials.note
+        );
+    }
+    // A cell with fewer than all sessions converged is drawn as a ring and
+    // named in the note; one where none did, as a cross.
+    let (n, converged) = (floats(&summary, "n"), floats(&summary, "n_converged"));
+    let partial = (0..summary.height())
+        .filter(|&r| converged[r] > 0.0 && converged[r] < n[r])
+        .count();
+    let none = (0..summary.height())
+        .filter(|&r| converged[r] == 0.0)
+        .count();
+    assert!(
+        partial + none > 0,
+        "the stiff spring makes some cells incomplete"
+    );
+    let rings: usize = trials
+        .series
+        .iter()
+        .filter(|s| s.marker == Marker::Ring && s.label.is_empty())
+        .map(|s| s.points.len())
+        .sum();
+    assert_eq!(rings, partial);
+    assert_eq!(
+        trials
+            .series("none converged")
+            .map_or(0, |s| s.points.len()),
+        none
+    );
+    // The converged fraction on [0, 1], never above.
+    let fraction = panel(&figure, "Converged fraction");
+    assert!(fraction.y.ticks.iter().all(|t| (0.0..=1.0).contains(&t.0)));
+    // Force: P = Q said once per k.
+    let force = panel(&figure, "peak spring force");
+    assert!(
+        force.labels().iter().all(|l| l.starts_with("P = Q")),
+        "{:?}",
+        force.labels()
+    );
+}
