@@ -1,7 +1,11 @@
 //! Runs a validated single experiment and writes its run folder: tables,
-//! manifest, `run.json` and plots.
+//! manifest, `run.json` and plots ([`write_run_folder`], which also writes
+//! the folder of one sweep session re-run on its own,
+//! [`crate::sweep::rerun_session`]).
 
 use std::path::{Path, PathBuf};
+
+use polars::prelude::{DataFrame, PolarsResult};
 
 use crate::folder::{Checksum, FolderLock, Inventory, remove_own_files, write_bytes_atomic};
 use crate::jitter::ShiftGenerator;
@@ -63,6 +67,14 @@ pub enum RunError {
         /// Sessions in the plan.
         total: u64,
     },
+    /// A session index outside the plan.
+    #[error("session {index} is not in the plan: it has sessions 0..{}", .sessions.saturating_sub(1))]
+    NoSession {
+        /// The index asked for.
+        index: u64,
+        /// Sessions in the plan.
+        sessions: u64,
+    },
     /// A run folder does not fit the request.
     #[error("{0}")]
     Folder(String),
@@ -93,6 +105,9 @@ pub struct Provenance {
     pub manifest_hash: String,
     /// Time of the run, UTC, RFC 3339.
     pub created_utc: String,
+    /// The sweep session this folder re-runs on its own (`idmp run
+    /// --session N`), if it is one.
+    pub session: Option<u64>,
 }
 
 impl Provenance {
@@ -105,12 +120,22 @@ impl Provenance {
                 .map(str::to_string),
             manifest_hash: manifest_hash(manifest_text),
             created_utc: utc_now(),
+            session: None,
         }
     }
 
-    /// As parquet key-value pairs (`idmp.*`).
+    /// Provenance of a re-run of session `session` of the sweep `manifest_text`, now.
+    pub fn of_session(manifest_text: &str, session: u64) -> Self {
+        Self {
+            session: Some(session),
+            ..Self::new(manifest_text)
+        }
+    }
+
+    /// As parquet key-value pairs (`idmp.*`; `idmp.session` only for a
+    /// re-run session).
     pub fn key_values(&self) -> Vec<(String, String)> {
-        vec![
+        let mut pairs = vec![
             ("idmp.crate_version".into(), self.crate_version.clone()),
             (
                 "idmp.git_commit".into(),
@@ -118,7 +143,11 @@ impl Provenance {
             ),
             ("idmp.manifest_hash".into(), self.manifest_hash.clone()),
             ("idmp.created_utc".into(), self.created_utc.clone()),
-        ]
+        ];
+        if let Some(session) = self.session {
+            pairs.push(("idmp.session".into(), session.to_string()));
+        }
+        pairs
     }
 }
 
@@ -403,7 +432,8 @@ pub fn simulate(experiment: &Experiment) -> (SessionOutcome, Option<TraceRecorde
 /// Runs `experiment` and writes `out_dir`: `sessions.parquet`,
 /// `trials.parquet`, `obstacles.parquet`, `traces.parquet` (if traces are
 /// on), `weights.parquet` and `fits.parquet` (if the manifest fits a
-/// demonstration), `manifest.json`, `run.json` and the plots.
+/// demonstration), `manifest.json`, `run.json` and the plots
+/// ([`write_run_folder`]).
 pub fn run_experiment(
     experiment: &Experiment,
     manifest_file: &Path,
@@ -416,30 +446,87 @@ pub fn run_experiment(
     let provenance = Provenance::new(manifest_text);
     let metadata = provenance.key_values();
     let (outcome, traces) = simulate(experiment);
+    let mut sessions = SessionRows::default();
+    sessions.push(0, &experiment.scenario, &outcome);
+    let mut trials = TrialRows::default();
+    trials.push(0, &outcome);
+    let frame_error = |name: &str| {
+        let path = out_dir.join(name).display().to_string();
+        move |source| TableError::Polars { path, source }
+    };
+    let files = write_run_folder(
+        out_dir,
+        RunFolder {
+            experiment,
+            name: &experiment.name,
+            sessions: sessions
+                .to_frame()
+                .map_err(frame_error("sessions.parquet"))?,
+            trials: trials.to_frame().map_err(frame_error("trials.parquet"))?,
+            traces: traces.as_ref(),
+            manifest_file,
+            manifest_text,
+            provenance: &provenance,
+            metadata: &metadata,
+        },
+    )?;
+    Ok(RunSummary {
+        outcome,
+        out_dir: out_dir.to_path_buf(),
+        files,
+    })
+}
+
+/// What a single-run folder holds: the rows of its session and trials
+/// tables, the experiment they ran (its obstacles and fits), its traces,
+/// and where it came from.
+pub struct RunFolder<'a> {
+    /// The experiment that ran.
+    pub experiment: &'a Experiment,
+    /// The name in `run.json` and the plots' titles.
+    pub name: &'a str,
+    /// `sessions.parquet`.
+    pub sessions: DataFrame,
+    /// `trials.parquet`.
+    pub trials: DataFrame,
+    /// `traces.parquet`, if recorded.
+    pub traces: Option<&'a TraceRecorder>,
+    /// The manifest file.
+    pub manifest_file: &'a Path,
+    /// Its text, copied to `manifest.json`.
+    pub manifest_text: &'a str,
+    /// Provenance for `run.json`.
+    pub provenance: &'a Provenance,
+    /// Key-value metadata of every table.
+    pub metadata: &'a [(String, String)],
+}
+
+/// Writes a single-run folder into `out_dir` (prepared and locked by the
+/// caller, [`prepare_out_dir`]): its tables, `obstacles.parquet`,
+/// `traces.parquet`, the demonstration and fit tables, `manifest.json`,
+/// the plots, and last `run.json` with every output's checksum. Returns
+/// the files written, sorted.
+pub fn write_run_folder(out_dir: &Path, run: RunFolder<'_>) -> Result<Vec<PathBuf>, RunError> {
+    let experiment = run.experiment;
+    let metadata = run.metadata;
     let mut files = Vec::new();
-    let mut write = |name: &str,
-                     frame: polars::prelude::PolarsResult<polars::prelude::DataFrame>|
-     -> Result<(), RunError> {
+    let mut write = |name: &str, frame: PolarsResult<DataFrame>| -> Result<(), RunError> {
         let path = out_dir.join(name);
         let mut frame = frame.map_err(|source| TableError::Polars {
             path: path.display().to_string(),
             source,
         })?;
-        write_parquet(&path, &mut frame, &metadata)?;
+        write_parquet(&path, &mut frame, metadata)?;
         files.push(path);
         Ok(())
     };
-    let mut sessions = SessionRows::default();
-    sessions.push(0, &experiment.scenario, &outcome);
-    let mut trials = TrialRows::default();
-    trials.push(0, &outcome);
-    write("sessions.parquet", sessions.to_frame())?;
-    write("trials.parquet", trials.to_frame())?;
+    write("sessions.parquet", Ok(run.sessions))?;
+    write("trials.parquet", Ok(run.trials))?;
     write(
         "obstacles.parquet",
         obstacle_frame(&experiment.scenario.obstacles),
     )?;
-    if let Some(traces) = &traces {
+    if let Some(traces) = run.traces {
         write("traces.parquet", traces.to_frame())?;
     }
     if !experiment.fits.is_empty() {
@@ -454,32 +541,28 @@ pub fn run_experiment(
         out_dir,
         &experiment.scenario.kernels,
         &fit_rows(experiment),
-        &metadata,
+        metadata,
     )?);
     files.extend(write_run_files(
         out_dir,
-        manifest_file,
-        manifest_text,
-        &experiment.name,
-        &provenance,
+        run.manifest_file,
+        run.manifest_text,
+        run.name,
+        run.provenance,
         None,
     )?);
-    files.extend(plot_run(out_dir, &experiment.name)?);
+    files.extend(plot_run(out_dir, run.name)?);
     files.push(finish_folder(
         out_dir,
         &files,
-        manifest_file,
-        manifest_text,
-        &experiment.name,
-        &provenance,
+        run.manifest_file,
+        run.manifest_text,
+        run.name,
+        run.provenance,
     )?);
     files.sort();
     files.dedup();
-    Ok(RunSummary {
-        outcome,
-        out_dir: out_dir.to_path_buf(),
-        files,
-    })
+    Ok(files)
 }
 
 /// The fits of `experiment` as (agent, fit) rows for the fit tables.
@@ -511,8 +594,9 @@ pub fn refresh_outputs(dir: &Path, files: &[PathBuf]) -> Result<(), RunError> {
 }
 
 /// Writes `manifest.json` (the manifest as given) and `run.json` (crate
-/// version, git commit, time, manifest file and hash, name, and — once the
-/// folder is complete — `outputs`: each file's length and BLAKE3 hash),
+/// version, git commit, time, manifest file and hash, name, the sweep
+/// session for a re-run of one, and — once the folder is complete —
+/// `outputs`: each file's length and BLAKE3 hash),
 /// each atomically. Returns the two files.
 pub fn write_run_files(
     out_dir: &Path,
@@ -534,6 +618,9 @@ pub fn write_run_files(
         "manifest_hash": provenance.manifest_hash,
         "name": name,
     });
+    if let Some(session) = provenance.session {
+        info["session"] = session.into();
+    }
     if let Some(outputs) = outputs {
         info["outputs"] = serde_json::to_value(outputs).unwrap_or_default();
     }

@@ -26,10 +26,17 @@ pub struct Cli {
 #[derive(Subcommand, Debug)]
 pub enum Command {
     /// Run a manifest (a single experiment or a sweep) and write its tables and plots.
+    ///
+    /// With --session N, re-run only session N of a sweep, as a single
+    /// experiment with traces and every single-run plot: the same grid
+    /// cell, random draws, session shift and per-trial jitter, so its
+    /// sessions.parquet and trials.parquet rows equal the sweep's rows of
+    /// session N.
     Run {
         /// The JSON manifest.
         manifest: PathBuf,
-        /// Run folder (default: results/<name>).
+        /// Run folder (default: results/<name>, or with --session N
+        /// results/<name>-session-<N>).
         #[arg(long)]
         out: Option<PathBuf>,
         /// Overwrite a run folder that already holds results.
@@ -50,6 +57,11 @@ pub enum Command {
         /// default 1024, or on --resume the folder's own).
         #[arg(long)]
         chunk_size: Option<usize>,
+        /// Re-run only session N of a sweep (0-based, the `session` column
+        /// of its sessions.parquet) with traces and the single-run plots;
+        /// its tables equal the sweep's rows of session N.
+        #[arg(long, value_name = "N")]
+        session: Option<u64>,
     },
     /// Merge shard folders of one sweep into the tables and plots of an unsharded run.
     Merge {
@@ -195,10 +207,21 @@ impl Cli {
                 resume,
                 shard,
                 chunk_size,
+                session,
             } => {
                 let (file, content) = read_manifest(&manifest)?;
-                match content {
-                    Manifest::Sweep(plan) => {
+                match (content, session) {
+                    (Manifest::Sweep(plan), Some(index)) => {
+                        session_task(&file, plan, index, out, force, resume, shard.is_some())?
+                    }
+                    (Manifest::Experiment(_), Some(index)) => {
+                        return Err(BadFlag(format!(
+                            "--session {index}: applies to sweep manifests (with a `sweep` section), and {} is a single experiment; run it without --session (it is its one session, with traces when it sets \"traces\": true)",
+                            manifest.display()
+                        ))
+                        .into());
+                    }
+                    (Manifest::Sweep(plan), None) => {
                         let threads = threads
                             .map(|t| {
                                 at_least_one("--threads", t, "; leave it out for one per core")
@@ -233,7 +256,7 @@ impl Cli {
                             options,
                         }
                     }
-                    Manifest::Experiment(experiment) => {
+                    (Manifest::Experiment(experiment), None) => {
                         if resume || shard.is_some() {
                             return Err(BadFlag(format!(
                                 "{}: --resume and --shard apply to sweep manifests (with a `sweep` section); a single experiment runs in well under a second",
@@ -348,6 +371,55 @@ impl Cli {
             },
         })
     }
+}
+
+/// The task of `run SWEEP --session INDEX`: session `index` of `plan` re-run
+/// on its own. Refuses an index outside the plan and the flags of whole
+/// sweeps that would change what it writes (--resume, --shard); --threads
+/// and --chunk-size are ignored, as for a single experiment, and so are the
+/// shard variables of Slurm and Kubernetes.
+fn session_task(
+    file: &ManifestFile,
+    plan: Box<Plan>,
+    index: u64,
+    out: Option<PathBuf>,
+    force: bool,
+    resume: bool,
+    shard: bool,
+) -> Result<Task> {
+    if resume {
+        return Err(BadFlag(format!(
+            "--session {index} with --resume: --resume continues an interrupted sweep, and one session is written in one go; leave --resume out (pass --force to overwrite an earlier re-run)"
+        ))
+        .into());
+    }
+    if shard {
+        return Err(BadFlag(format!(
+            "--session {index} with --shard: one session is not split into shards; leave --shard out"
+        ))
+        .into());
+    }
+    let sessions = plan.sessions();
+    if index >= sessions {
+        return Err(BadFlag(format!(
+            "--session {index}: the sweep {} has sessions 0..{} ({} grid cells x {} replicates); give one of those (session i is grid cell ⌊i / {}⌋; `idmp plan {}` shows the grid)",
+            plan.name,
+            sessions - 1,
+            plan.cell_count(),
+            plan.replicates,
+            plan.replicates,
+            file.path.display()
+        ))
+        .into());
+    }
+    let out = out
+        .unwrap_or_else(|| PathBuf::from("results").join(format!("{}-session-{index}", plan.name)));
+    Ok(Task::Session {
+        plan,
+        index,
+        out,
+        force,
+    })
 }
 
 /// The shard from --shard, else from Slurm job arrays or Kubernetes Indexed Jobs.

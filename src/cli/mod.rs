@@ -56,6 +56,17 @@ pub enum Task {
         /// Threads, chunks, resume, shard.
         options: SweepOptions,
     },
+    /// `run SWEEP --session N`: one session of a sweep on its own, with traces.
+    Session {
+        /// The sweep's plan.
+        plan: Box<Plan>,
+        /// The session.
+        index: u64,
+        /// Run folder.
+        out: PathBuf,
+        /// Overwrite a run folder that holds results.
+        force: bool,
+    },
     /// `merge` shard folders into `out`.
     Merge {
         /// Shard folders.
@@ -128,6 +139,12 @@ pub fn dispatch(task: Task) -> Result<()> {
             out,
             options,
         } => run::sweep(&file, &plan, &out, &options),
+        Task::Session {
+            plan,
+            index,
+            out,
+            force,
+        } => run::session(&plan, index, &out, force),
         Task::Merge { shards, out, force } => merge::run(&shards, &out, force),
         Task::Compare { a, b } => compare::run(&a, &b),
         Task::Plan { plan, threads } => plan::run(&plan, threads),
@@ -192,6 +209,7 @@ pub fn exit_code(error: &anyhow::Error) -> u8 {
         Some(RunError::Interrupted { .. }) => EXIT_INTERRUPTED,
         Some(
             RunError::Manifest(_)
+            | RunError::NoSession { .. }
             | RunError::Exists(_)
             | RunError::Folder(_)
             | RunError::Foreign { .. }

@@ -1,4 +1,5 @@
-//! `idmp run`: a single experiment or a sweep into its run folder.
+//! `idmp run`: a single experiment, a sweep, or one session of a sweep
+//! into its run folder.
 
 use std::path::Path;
 
@@ -6,7 +7,7 @@ use anyhow::Result;
 
 use idmp::manifest::Experiment;
 use idmp::run::{RunError, run_experiment};
-use idmp::sweep::{Plan, SweepOptions, run_sweep};
+use idmp::sweep::{Plan, SweepOptions, rerun_session, run_sweep};
 
 use super::args::ManifestFile;
 use super::report::{print_summary, print_sweep_summary};
@@ -20,6 +21,33 @@ pub fn experiment(
 ) -> Result<()> {
     let summary = run_experiment(experiment, &file.path, &file.text, out, force)?;
     print_summary(&experiment.name, &summary.outcome);
+    println!(
+        "wrote {} files to {}",
+        summary.files.len(),
+        summary.out_dir.display()
+    );
+    Ok(())
+}
+
+/// Re-runs session `index` of `plan` on its own, with traces, into `out`.
+pub fn session(plan: &Plan, index: u64, out: &Path, force: bool) -> Result<()> {
+    let cell = (index / plan.replicates as u64) as usize;
+    let values: Vec<String> = plan
+        .grid
+        .iter()
+        .zip(plan.cell_values(cell))
+        .map(|(g, v)| format!("{} = {v}", g.axis.name))
+        .collect();
+    eprintln!(
+        "[idmp] {}: session {index} of {} (grid cell {cell}{}{}) with traces into {}",
+        plan.name,
+        plan.sessions(),
+        if values.is_empty() { "" } else { ": " },
+        values.join(", "),
+        out.display()
+    );
+    let summary = rerun_session(plan, index, out, force)?;
+    print_summary(&format!("{} session {index}", plan.name), &summary.outcome);
     println!(
         "wrote {} files to {}",
         summary.files.len(),

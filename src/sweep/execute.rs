@@ -152,7 +152,9 @@ fn swept_columns(
     columns
 }
 
-fn block_frames(
+/// The rows of `sessions.parquet` and `trials.parquet` of `results` (in
+/// that order), with the swept columns: grid and random axes, session shift.
+pub(super) fn block_frames(
     plan: &Plan,
     results: &[(SessionSpec, SessionOutcome)],
 ) -> PolarsResult<(DataFrame, DataFrame)> {
@@ -188,10 +190,10 @@ fn commit_chunks(
     Ok(())
 }
 
-/// Parquet key-value metadata of a sweep's tables: provenance, master seed
-/// and number of sessions.
-fn sweep_metadata(plan: &Plan) -> Vec<(String, String)> {
-    let mut metadata = Provenance::new(&plan.manifest_text).key_values();
+/// Parquet key-value metadata of a sweep's tables: `provenance`, master
+/// seed, number of sessions and each axis column's field.
+pub(super) fn sweep_metadata(plan: &Plan, provenance: &Provenance) -> Vec<(String, String)> {
+    let mut metadata = provenance.key_values();
     metadata.push(("idmp.master_seed".into(), plan.seed.to_string()));
     metadata.push(("idmp.sessions".into(), plan.sessions().to_string()));
     let axes: std::collections::BTreeMap<&str, &str> = plan
@@ -245,7 +247,7 @@ pub fn run_sweep(
     for (k, reason) in &opened.recomputing {
         eprintln!("[idmp] {reason}: chunk {k} is recomputed");
     }
-    let metadata = sweep_metadata(plan);
+    let metadata = sweep_metadata(plan, &Provenance::new(&plan.manifest_text));
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(options.threads.unwrap_or(0))
         .build()
@@ -598,7 +600,7 @@ pub fn merge_shards(
         )),
         other => other,
     })?;
-    let metadata = sweep_metadata(&plan);
+    let metadata = sweep_metadata(&plan, &Provenance::new(&plan.manifest_text));
     let (mut files, summary) = assemble(&plan, &sources, chunks, out_dir, &metadata)?;
     files.push(crate::run::finish_folder(
         out_dir,

@@ -8,6 +8,8 @@
 //! - `draws`: random axes and session shifts, drawn per session from the
 //!   master seed;
 //! - `run_specs`: a plan's sessions for the one entry point, [`crate::runner::Runner`];
+//! - `rerun`: one session of a plan re-run on its own, with traces, into a
+//!   single-run folder (`idmp run --session`);
 //! - `execute`: the chunked parallel executor, `run_sweep` and `merge_shards`;
 //! - `store`: the run folder's committed chunks, ledger, resume and merge;
 //! - `progress`: the progress display;
@@ -20,6 +22,7 @@ mod execute;
 mod path;
 mod plan;
 mod progress;
+mod rerun;
 mod run_specs;
 mod store;
 mod summary;
@@ -31,6 +34,7 @@ pub use plan::{
     GridAxis, MAX_CELLS, MAX_SESSIONS, MAX_TABLE_BYTES, Plan, SessionSpec, load_plan,
     plan_from_text, plan_unvalidated,
 };
+pub use rerun::{rerun_session, simulate_session};
 pub use run_specs::{PlannedSessions, ShiftSource, run_specs};
 pub use store::{FolderPlan, Shard, committed_chunks, read_folder_plan};
 pub use summary::{GroupSummary, SummaryAccumulator};

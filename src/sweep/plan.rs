@@ -176,7 +176,7 @@ pub fn plan_unvalidated(file: &Path, text: &str) -> Result<Plan, ManifestError> 
     if raw.traces && raw.sweep.is_some() {
         return Err(check.error(
             "traces",
-            "traces are recorded for single experiments only; run one cell of the sweep as a single experiment",
+            "traces are recorded for single experiments only; leave `traces` out and re-run one session with its traces: idmp run MANIFEST --session N",
         ));
     }
     let mut grid = Vec::new();
