@@ -177,7 +177,15 @@ pub fn plot_run(
 pub(crate) fn manifest_title(run_dir: &Path) -> Option<String> {
     let file = crate::folder::open_read(&run_dir.join("manifest.json")).ok()?;
     let manifest: serde_json::Value = serde_json::from_reader(file).ok()?;
-    let name = manifest.get("name")?.as_str()?.to_string();
+    let mut name = manifest.get("name")?.as_str()?.to_string();
+    // A sweep session re-run (`idmp run --session N`) says which session.
+    let session = crate::folder::open_read(&run_dir.join("run.json"))
+        .ok()
+        .and_then(|f| serde_json::from_reader::<_, serde_json::Value>(f).ok())
+        .and_then(|run| run.get("session").and_then(|s| s.as_u64()));
+    if let Some(n) = session {
+        name = format!("{name}, session {n}");
+    }
     Some(match manifest.get("description").and_then(|d| d.as_str()) {
         Some(d) if !d.is_empty() => {
             let cut: String = d.chars().take(90).collect();
