@@ -32,7 +32,7 @@ impl LaneWidth {
         static DETECTED: std::sync::OnceLock<LaneWidth> = std::sync::OnceLock::new();
         *DETECTED.get_or_init(|| {
             #[cfg(target_arch = "x86_64")]
-            {
+            if hardware_fma() {
                 if std::arch::is_x86_feature_detected!("avx512f") {
                     return LaneWidth::Sixteen;
                 }
@@ -170,7 +170,39 @@ impl Runner {
     }
 }
 
-/// Runs `queue` at `width` lanes, with the CPU features that width needs.
+/// Name of the environment variable that turns the hardware FMA paths off
+/// (`IDMP_SOFTWARE_FMA=1`): every lane width then runs without the `fma`
+/// target feature, so `f64::mul_add` is the exactly rounded library fma.
+/// For the test that results do not depend on the CPU's FMA unit.
+pub const SOFTWARE_FMA_VARIABLE: &str = "IDMP_SOFTWARE_FMA";
+
+/// Whether the kernel may use this CPU's FMA instructions (detected once;
+/// off with [`SOFTWARE_FMA_VARIABLE`]).
+pub fn hardware_fma() -> bool {
+    static FMA: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
+    *FMA.get_or_init(|| {
+        if std::env::var_os(SOFTWARE_FMA_VARIABLE).is_some_and(|v| v != "0") {
+            return false;
+        }
+        #[cfg(target_arch = "x86_64")]
+        {
+            std::arch::is_x86_feature_detected!("fma")
+        }
+        #[cfg(target_arch = "aarch64")]
+        {
+            true
+        }
+        #[cfg(not(any(target_arch = "x86_64", target_arch = "aarch64")))]
+        {
+            false
+        }
+    })
+}
+
+/// Runs `queue` at `width` lanes, with the CPU features that width needs:
+/// AVX-512F or AVX2 with FMA, or at 4 and 1 lanes FMA alone where the CPU
+/// has it; without it `f64::mul_add` is the library's exact fma (the same
+/// numbers, slower).
 fn dispatch<Src: SessionSource, O: SampleObserver>(
     width: LaneWidth,
     queue: SessionQueue<'_, Src>,
@@ -178,25 +210,37 @@ fn dispatch<Src: SessionSource, O: SampleObserver>(
 ) -> Vec<(usize, SessionOutcome)> {
     #[cfg(target_arch = "x86_64")]
     {
-        #[target_feature(enable = "avx512f")]
+        #[target_feature(enable = "avx512f,fma")]
         fn drive_avx512<Src: SessionSource, O: SampleObserver>(
             q: SessionQueue<'_, Src>,
             o: &mut O,
         ) -> Vec<(usize, SessionOutcome)> {
             drive::<16, Src, O>(q, o)
         }
-        #[target_feature(enable = "avx2")]
+        #[target_feature(enable = "avx2,fma")]
         fn drive_avx2<Src: SessionSource, O: SampleObserver>(
             q: SessionQueue<'_, Src>,
             o: &mut O,
         ) -> Vec<(usize, SessionOutcome)> {
             drive::<8, Src, O>(q, o)
         }
+        #[target_feature(enable = "fma")]
+        fn drive_fma<const L: usize, Src: SessionSource, O: SampleObserver>(
+            q: SessionQueue<'_, Src>,
+            o: &mut O,
+        ) -> Vec<(usize, SessionOutcome)> {
+            drive::<L, Src, O>(q, o)
+        }
+        let fma = hardware_fma();
         match width.min(LaneWidth::detect()) {
-            // SAFETY: `detect` found AVX-512F on this CPU.
+            // SAFETY: `detect` found AVX-512F and FMA on this CPU.
             LaneWidth::Sixteen => unsafe { drive_avx512(queue, observer) },
-            // SAFETY: `detect` found AVX2 on this CPU.
+            // SAFETY: `detect` found AVX2 and FMA on this CPU.
             LaneWidth::Eight => unsafe { drive_avx2(queue, observer) },
+            // SAFETY: `hardware_fma` found FMA on this CPU.
+            LaneWidth::Four if fma => unsafe { drive_fma::<4, Src, O>(queue, observer) },
+            // SAFETY: as above.
+            LaneWidth::One if fma => unsafe { drive_fma::<1, Src, O>(queue, observer) },
             LaneWidth::Four => drive::<4, Src, O>(queue, observer),
             LaneWidth::One => drive::<1, Src, O>(queue, observer),
         }

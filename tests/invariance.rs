@@ -406,3 +406,81 @@ fn agent_kinds_give_identical_outcomes_at_every_width_and_lane() {
         assert_rotations_identical(&specs, plan.seed, width, 2, &[0, 1, 7], &expected);
     }
 }
+
+/// Results are exact across CPUs: the hardware-FMA kernels (AVX2/AVX-512
+/// with FMA, or FMA alone at 4 and 1 lanes) and the kernels without the
+/// `fma` target feature, where `f64::mul_add` is the C library's correctly
+/// rounded fma (`IDMP_SOFTWARE_FMA=1`), write equal tables (`==`), for a
+/// single experiment with traces and for sweeps with jitter, random axes,
+/// session shifts and every agent kind.
+#[test]
+fn hardware_and_software_fma_write_equal_tables() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut fig3d: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(repository("experiments/fig3d.json")).unwrap(),
+    )
+    .unwrap();
+    fig3d["sweep"]["replicates"] = 12.into();
+    let fig3d_path = dir.path().join("fig3d.json");
+    std::fs::write(&fig3d_path, fig3d.to_string()).unwrap();
+    let mut obstacles: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(repository("experiments/obstacle_position.json")).unwrap(),
+    )
+    .unwrap();
+    obstacles["sweep"]["replicates"] = 3.into();
+    let obstacles_path = dir.path().join("obstacle_position.json");
+    std::fs::write(&obstacles_path, obstacles.to_string()).unwrap();
+    let cases = [
+        (
+            repository("experiments/fig3.json"),
+            &["sessions", "trials", "traces"][..],
+        ),
+        (fig3d_path, &["sessions", "trials", "summary"][..]),
+        (obstacles_path, &["sessions", "trials", "summary"][..]),
+        (
+            repository("tests/data/mixed.json"),
+            &["sessions", "trials"][..],
+        ),
+        (
+            repository("tests/data/shapes.json"),
+            &["sessions", "trials"][..],
+        ),
+    ];
+    for (k, (manifest, tables)) in cases.iter().enumerate() {
+        let mut outs = Vec::new();
+        for software in [false, true] {
+            let out = dir.path().join(format!("{k}-{software}"));
+            let mut command = std::process::Command::new(env!("CARGO_BIN_EXE_idmp"));
+            command.args([
+                "run",
+                manifest.to_str().unwrap(),
+                "--out",
+                out.to_str().unwrap(),
+            ]);
+            if software {
+                command.env(idmp::runner::SOFTWARE_FMA_VARIABLE, "1");
+            } else {
+                command.env_remove(idmp::runner::SOFTWARE_FMA_VARIABLE);
+            }
+            let output = command.output().unwrap();
+            assert!(
+                output.status.success(),
+                "{}",
+                String::from_utf8_lossy(&output.stderr)
+            );
+            outs.push(out);
+        }
+        for table in *tables {
+            let file = format!("{table}.parquet");
+            let (a, b) = (
+                read_parquet(&outs[0].join(&file)).unwrap(),
+                read_parquet(&outs[1].join(&file)).unwrap(),
+            );
+            assert!(
+                a.equals_missing(&b),
+                "{}: {file} differs",
+                manifest.display()
+            );
+        }
+    }
+}

@@ -39,8 +39,8 @@
 use super::dmp::ForcingTable;
 use super::equations::{
     avoidance_drive, dead_zone_displacement, dmp_acceleration, goal_ramp, hebbian_change,
-    inhibition, integrate, interaction_filter, low_pass, ramp_progress, spring_scale, squared_norm,
-    touch, vision,
+    hebbian_update, inhibition, integrate, interaction_filter, low_pass, ramp_progress,
+    spring_scale, squared_norm, touch, vision,
 };
 use super::equations::{box_distance, cylinder_distance, sphere_distance};
 use super::params::{AgentKind, DIMENSIONS, Obstacle, Parameters, Scenario, Shape, Vector3};
@@ -598,15 +598,16 @@ fn step<const L: usize, const UNIT_MASS: bool, const POINTS: bool, O: LaneObserv
                         drive,
                     );
                     s.avoidance[j][i][l] = u;
-                    squares[l] += u * u;
+                    squares[l] = u.mul_add(u, squares[l]);
                 }
             }
         } else {
             for i in 0..DIMENSIONS {
                 for l in 0..L {
-                    let u = c.filter[l] * s.avoidance[j][i][l] + c.quiet_drive[j][i][l];
+                    // low_pass with the drive of no obstacle in sight.
+                    let u = c.filter[l].mul_add(s.avoidance[j][i][l], c.quiet_drive[j][i][l]);
                     s.avoidance[j][i][l] = u;
-                    squares[l] += u * u;
+                    squares[l] = u.mul_add(u, squares[l]);
                 }
             }
         }
@@ -647,10 +648,14 @@ fn step<const L: usize, const UNIT_MASS: bool, const POINTS: bool, O: LaneObserv
                     eta[l],
                 );
                 let change = hebbian_change(c.learning_rate[j][i][l], displacement, sensed);
-                s.interaction_weight[j][i][l] = weight + change;
-                if change != 0.0 {
-                    sum.weights_changed[j][l] = 1.0;
-                }
+                s.interaction_weight[j][i][l] =
+                    hebbian_update(weight, c.learning_rate[j][i][l], displacement, sensed);
+                // A select, not a conditional store, so the loop vectorises.
+                sum.weights_changed[j][l] = if change != 0.0 {
+                    1.0
+                } else {
+                    sum.weights_changed[j][l]
+                };
                 sum.max_abs_displacement[j][l] = sum.max_abs_displacement[j][l].max(raw.abs());
                 if O::ACTIVE {
                     signals.raw_displacement[j][i][l] = raw;
