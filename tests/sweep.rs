@@ -695,3 +695,104 @@ fn session_draws_follow_the_readmes_seeding_recipe() {
         }
     }
 }
+
+/// fig3d's scenario with grid `axes` (JSON) and `replicates`.
+fn with_grid(axes: Value, replicates: usize) -> Value {
+    let mut m = fig3d();
+    m["sweep"]["grid"] = axes;
+    m["sweep"]["replicates"] = json!(replicates);
+    m
+}
+
+#[test]
+fn the_stability_precheck_agrees_with_the_integrators_closed_form_bound() {
+    // Semi-implicit Euler with dt = 1 keeps the spring mode stable while
+    // αβ + 2k/m < 2(2 − α) (docs/model.md §1); fig3d has α = 0.75, β = α/4.
+    let (alpha, beta) = (0.75_f64, 0.75_f64 / 4.0);
+    let cells = [
+        (1.0, 1.10),
+        (1.0, 1.17),
+        (1.0, 1.19),
+        (1.0, 1.3),
+        (2.0, 2.2),
+        (2.0, 2.4),
+        (0.5, 0.55),
+        (0.5, 0.6),
+    ];
+    let masses: Vec<f64> = cells.iter().map(|c| c.0).collect();
+    let springs: Vec<f64> = cells.iter().map(|c| c.1).collect();
+    let m = with_grid(
+        json!([
+            { "parameter": "agents.*.mass", "name": "m", "values": masses },
+            { "parameter": "parameters.spring_constant", "name": "k", "values": springs },
+        ]),
+        1,
+    );
+    let plan = plan(&m);
+    let checks = plan.stability().unwrap();
+    assert_eq!(checks.len(), cells.len() * cells.len());
+    for c in &checks {
+        let (mass, k) = (c.input.mass, c.input.spring_constant);
+        let bound = alpha * beta + 2.0 * k / mass < 2.0 * (2.0 - alpha);
+        assert_eq!(
+            !c.unstable(),
+            bound,
+            "m = {mass}, k = {k}: radius {}",
+            c.spectral_radius
+        );
+    }
+}
+
+#[test]
+fn cells_the_stability_precheck_flags_do_not_converge_and_refuse_makes_them_an_error() {
+    let axes = json!([
+        { "parameter": "agents.*.learning_rate", "name": "mu", "values": [0.2] },
+        { "parameter": "parameters.spring_constant", "name": "k", "values": [0.95, 1.3] },
+    ]);
+    let m = with_grid(axes, 4);
+    let two_springs = plan(&m);
+    let flagged: Vec<bool> = two_springs
+        .stability()
+        .unwrap()
+        .iter()
+        .map(|c| c.unstable())
+        .collect();
+    assert_eq!(flagged, [false, true]);
+    let dir = tempfile::tempdir().unwrap();
+    let out = run(&two_springs, dir.path(), 2, 1024);
+    let summary = read_parquet(&out.join("summary.parquet")).unwrap();
+    let (k, converged, n) = (
+        floats(&summary, "k"),
+        floats(&summary, "n_converged"),
+        floats(&summary, "n"),
+    );
+    for r in 0..summary.height() {
+        if k[r] == Some(1.3) {
+            assert_eq!(converged[r], Some(0.0), "the flagged cell never converges");
+        } else {
+            assert_eq!(converged[r], n[r], "the stable cell converges");
+        }
+    }
+    // "refuse": the plan is an error naming the field and the cell.
+    let mut refusing = m.clone();
+    refusing["sweep"]["stability"] = json!("refuse");
+    let (field, message) = rejection(&refusing);
+    assert_eq!(field, "sweep.stability");
+    assert!(
+        message.contains("1 of 2") && message.contains("1.3"),
+        "{message}"
+    );
+    // … and a plan of stable cells only is accepted.
+    refusing["sweep"]["grid"][1]["values"] = json!([0.95]);
+    plan_from_text(Path::new("sweep.json"), &refusing.to_string()).unwrap();
+    // A random axis is checked at its extremes.
+    let mut random = with_grid(json!([]), 2);
+    random["sweep"]["random"] =
+        json!([{ "parameter": "parameters.spring_constant", "name": "k", "uniform": [0.9, 1.3] }]);
+    let checks = plan(&random).stability().unwrap();
+    let ks: Vec<(f64, bool)> = checks
+        .iter()
+        .map(|c| (c.input.spring_constant, c.unstable()))
+        .collect();
+    assert_eq!(ks, [(0.9, false), (1.3, true)]);
+}

@@ -41,6 +41,37 @@ pub fn run(plan: &Plan, threads: usize) -> Result<()> {
             s.start, s.goal, s.per_agent
         );
     }
+    // The stability pre-check: the sampled system and FP1 of every cell.
+    let checks = plan.stability()?;
+    let unstable: Vec<_> = checks.iter().filter(|c| c.unstable()).collect();
+    if unstable.is_empty() {
+        println!(
+            "stability: all {} checked cells stable (sampled one-sample update and Appendix A's FP1)",
+            checks.len()
+        );
+    } else {
+        println!(
+            "stability: {} of {} checked cells will oscillate with growing forces or diverge (spectral radius of the sampled one-sample update >= 1, or FP1 not stable):",
+            unstable.len(),
+            checks.len()
+        );
+        for c in unstable.iter().take(20) {
+            println!(
+                "  cell {}: {} (spectral radius {:.4}, FP1 largest real part {:+.4})",
+                c.cell,
+                if c.description.is_empty() {
+                    "(the base)"
+                } else {
+                    &c.description
+                },
+                c.spectral_radius,
+                c.fp1_growth
+            );
+        }
+        if unstable.len() > 20 {
+            println!("  … and {} more", unstable.len() - 20);
+        }
+    }
     // Estimate from one lane-full of sessions spread over the plan, run here
     // at this CPU's widest lanes on one thread (as a sweep runs them).
     let runner = Runner::widest(1);

@@ -72,6 +72,16 @@ pub fn sweep(
         plan.replicates,
         out_dir.display()
     );
+    // The stability pre-check ("refuse" already failed the plan).
+    let checks = plan.stability()?;
+    let unstable = checks.iter().filter(|c| c.unstable()).count();
+    if unstable > 0 {
+        eprintln!(
+            "[idmp] warning: {unstable} of {} checked cells are unstable in the sampled system (their sessions oscillate with growing forces or diverge); `idmp plan {}` lists them; running anyway (\"stability\": \"refuse\" in the sweep section makes this an error)",
+            checks.len(),
+            manifest.display()
+        );
+    }
     let result = run_sweep(plan, out_dir, options).inspect_err(|e| {
         if matches!(e, RunError::Interrupted { .. } | RunError::Commit { .. }) {
             let shard = options

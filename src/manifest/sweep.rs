@@ -138,6 +138,22 @@ pub struct RawSweep {
     /// Plot options.
     #[serde(default)]
     pub plot: RawPlotOptions,
+    /// What a cell that the stability pre-check finds unstable does:
+    /// "warn" (default; `idmp plan` lists such cells, `idmp run` counts
+    /// them and goes on) or "refuse" (the plan is an error).
+    #[serde(default)]
+    pub stability: StabilityPolicy,
+}
+
+/// The `sweep.stability` option.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
+#[serde(rename_all = "lowercase")]
+pub enum StabilityPolicy {
+    /// List and count unstable cells, and run them.
+    #[default]
+    Warn,
+    /// Refuse a plan with an unstable cell.
+    Refuse,
 }
 
 /// A manifest without a sweep plans as this: one session, as if it had
@@ -151,6 +167,7 @@ impl Default for RawSweep {
             seed: 0,
             session_shift: None,
             plot: RawPlotOptions::default(),
+            stability: StabilityPolicy::Warn,
         }
     }
 }

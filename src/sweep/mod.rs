@@ -24,6 +24,7 @@ mod plan;
 mod progress;
 mod rerun;
 mod run_specs;
+mod stability_check;
 mod store;
 mod summary;
 
@@ -36,6 +37,7 @@ pub use plan::{
 };
 pub use rerun::{rerun_session, simulate_session};
 pub use run_specs::{PlannedSessions, ShiftSource, run_specs};
+pub use stability_check::{CellStability, check_experiment, stability_input};
 pub use store::{FolderPlan, Shard, committed_chunks, read_folder_plan};
 pub use summary::{GroupSummary, SummaryAccumulator};
 

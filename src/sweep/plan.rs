@@ -67,6 +67,8 @@ pub struct Plan {
     pub session_shift: Option<SessionShift>,
     /// Log-scale x in the summary plot.
     pub log_x: bool,
+    /// `sweep.stability`: what an unstable cell does.
+    pub stability_policy: crate::manifest::sweep::StabilityPolicy,
     /// The base manifest validated on its own (its demonstration fits go
     /// to the run folder's weights.parquet and fits.parquet).
     pub base_experiment: Arc<Experiment>,
@@ -323,6 +325,7 @@ pub fn plan_unvalidated(file: &Path, text: &str) -> Result<Plan, ManifestError> 
         },
         session_shift,
         log_x: sweep.plot.log_x,
+        stability_policy: sweep.stability,
         base_experiment: Arc::new(base_experiment),
         base: value,
         cells: Vec::new(),
@@ -339,6 +342,23 @@ pub fn plan_unvalidated(file: &Path, text: &str) -> Result<Plan, ManifestError> 
             })
         })
         .collect::<Result<_, _>>()?;
+    if plan.stability_policy == crate::manifest::sweep::StabilityPolicy::Refuse {
+        let checks = plan.stability()?;
+        let unstable: Vec<_> = checks.iter().filter(|c| c.unstable()).collect();
+        if let Some(first) = unstable.first() {
+            return Err(check.error(
+                "sweep.stability",
+                format!(
+                    "is \"refuse\", and {} of {} checked cells are unstable, first {} (spectral radius of the sampled one-sample update {:.4}, ≥ 1; FP1's largest real part {:+.4}): keep α·β + 2k/m below 2(2 − α) (lower k, raise m; docs/model.md §1), or set \"stability\": \"warn\" to run them anyway",
+                    unstable.len(),
+                    checks.len(),
+                    first.description,
+                    first.spectral_radius,
+                    first.fp1_growth
+                ),
+            ));
+        }
+    }
     Ok(plan)
 }
 
@@ -483,7 +503,7 @@ impl Plan {
         values
     }
 
-    fn apply(
+    pub(super) fn apply(
         &self,
         target: &mut Value,
         axis: &Axis,
@@ -499,7 +519,7 @@ impl Plan {
             })
     }
 
-    fn validate_with(
+    pub(super) fn validate_with(
         &self,
         value: &Value,
         what: impl Fn() -> String,
@@ -510,7 +530,7 @@ impl Plan {
         })
     }
 
-    fn cell_value(&self, cell: usize) -> Result<Value, ManifestError> {
+    pub(super) fn cell_value(&self, cell: usize) -> Result<Value, ManifestError> {
         let mut value = self.base.clone();
         for (axis, v) in self.grid.iter().zip(self.cell_values(cell)) {
             self.apply(&mut value, &axis.axis, v, "value")?;
@@ -518,7 +538,7 @@ impl Plan {
         Ok(value)
     }
 
-    fn describe_cell(&self, cell: usize) -> String {
+    pub(super) fn describe_cell(&self, cell: usize) -> String {
         self.grid
             .iter()
             .zip(self.cell_values(cell))

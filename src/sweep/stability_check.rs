@@ -1,0 +1,153 @@
+//! The stability pre-check of a plan: every grid cell (and the extremes of
+//! every random axis) through the same analysis `idmp stability` reports,
+//! before anything runs: the sampled system (the simulation's one-sample
+//! update, semi-implicit Euler with dt = 1, linearised at Appendix A's FP1,
+//! eigenvalues by nalgebra) and FP1's own stability (Appendix A).
+
+use serde_json::Value;
+
+use super::Plan;
+use super::draws::Draw;
+use crate::manifest::{Experiment, ManifestError};
+use crate::sim::AgentKind;
+use crate::stability::{
+    StabilityInput, StabilityReport, fixed_point_state, largest_real_part, numerical_eigenvalues,
+    sampled_eigenvalues, spectral_radius,
+};
+
+/// What the pre-check found for one cell (at one combination of random-axis
+/// extremes).
+#[derive(Clone, Debug, PartialEq)]
+pub struct CellStability {
+    /// The grid cell.
+    pub cell: usize,
+    /// Its grid values and any random-axis extremes, as `field = value`.
+    pub description: String,
+    /// The analysis' input (m is the pair's effective mass, see [`stability_input`]).
+    pub input: StabilityInput,
+    /// Spectral radius of the sampled one-sample update at FP1 (≥ 1: the
+    /// simulation oscillates with growing forces or diverges).
+    pub spectral_radius: f64,
+    /// Largest real part of the continuous system's eigenvalues at FP1
+    /// (≥ 0: Appendix A's fixed point itself is not stable).
+    pub fp1_growth: f64,
+}
+
+impl CellStability {
+    /// True when the sampled system or FP1 is not stable.
+    pub fn unstable(&self) -> bool {
+        !(self.spectral_radius < 1.0 && self.fp1_growth < 0.0)
+    }
+}
+
+/// The input of Appendix A's analysis for `experiment`: its α, β, k and d,
+/// the goals' separation a = |g_P − g_Q|, and the pair's effective mass
+/// m = 2/(1/m_P + 1/m_Q), which gives the relative mode of two unequal
+/// masses the stiffness of equal ones (k/m_P + k/m_Q = 2k/m); a rigid or
+/// replayed agent does not yield (1/m = 0).
+pub fn stability_input(experiment: &Experiment) -> StabilityInput {
+    let s = &experiment.scenario;
+    let inverse = |j: usize| match s.agents[j].kind {
+        AgentKind::Dmp => 1.0 / s.agents[j].mass,
+        _ => 0.0,
+    };
+    let separation = (0..3)
+        .map(|i| s.agents[0].goal[i] - s.agents[1].goal[i])
+        .map(|d| d * d)
+        .sum::<f64>()
+        .sqrt();
+    StabilityInput {
+        alpha: s.parameters.alpha,
+        beta: s.parameters.beta,
+        spring_constant: s.parameters.spring_constant,
+        rest_length: s.parameters.rest_length,
+        goal_separation: separation,
+        mass: 2.0 / (inverse(0) + inverse(1)).max(f64::MIN_POSITIVE),
+    }
+}
+
+/// The pre-check of one experiment.
+pub fn check_experiment(
+    cell: usize,
+    description: String,
+    experiment: &Experiment,
+) -> CellStability {
+    let input = stability_input(experiment);
+    let report = StabilityReport::new(input);
+    let at_fp1 = fixed_point_state(report.fp1);
+    CellStability {
+        cell,
+        description,
+        input,
+        spectral_radius: spectral_radius(&sampled_eigenvalues(&input, &at_fp1)),
+        fp1_growth: largest_real_part(&numerical_eigenvalues(&input, &at_fp1)),
+    }
+}
+
+/// Most combinations of random-axis extremes checked per cell.
+const MAX_COMBINATIONS: usize = 64;
+
+impl Plan {
+    /// The pre-check of every grid cell, and, with random axes, of every
+    /// combination of their extremes (a uniform's ends, a normal's mean ±
+    /// 3 sd, each of a choice's values; at most 64 per cell). Cost: one
+    /// 12×12 and one 12×12 sampled eigenvalue problem per check.
+    pub fn stability(&self) -> Result<Vec<CellStability>, ManifestError> {
+        let extremes: Vec<Vec<Value>> = self
+            .random
+            .iter()
+            .map(|r| match &r.draw {
+                Draw::Uniform(_, [low, high]) => vec![Value::from(*low), Value::from(*high)],
+                Draw::Normal(n) => vec![
+                    Value::from(n.mean() - 3.0 * n.std_dev()),
+                    Value::from(n.mean() + 3.0 * n.std_dev()),
+                ],
+                Draw::Choice(values) => values.clone(),
+            })
+            .collect();
+        let mut combinations: Vec<Vec<&Value>> = vec![Vec::new()];
+        for values in &extremes {
+            combinations = combinations
+                .iter()
+                .flat_map(|c| {
+                    values.iter().map(move |v| {
+                        let mut next = c.clone();
+                        next.push(v);
+                        next
+                    })
+                })
+                .take(MAX_COMBINATIONS)
+                .collect();
+        }
+        let mut checks = Vec::new();
+        for cell in 0..self.cell_count() {
+            if self.random.is_empty() {
+                checks.push(check_experiment(
+                    cell,
+                    self.describe_cell(cell),
+                    self.cell(cell),
+                ));
+                continue;
+            }
+            for combination in &combinations {
+                let mut value = self.cell_value(cell)?;
+                for (axis, v) in self.random.iter().zip(combination) {
+                    self.apply(&mut value, &axis.axis, v, "draw")?;
+                }
+                let mut description = self.describe_cell(cell);
+                for (axis, v) in self.random.iter().zip(combination) {
+                    if !description.is_empty() {
+                        description.push_str(", ");
+                    }
+                    description.push_str(&format!("{} = {v}", axis.axis.field));
+                }
+                // A combination the validator refuses is not a session the
+                // sweep can draw into a valid experiment; it is skipped.
+                if let Ok(experiment) = self.validate_with(&value, || description.clone()) {
+                    checks.push(check_experiment(cell, description, &experiment));
+                }
+            }
+        }
+        Ok(checks)
+    }
+}
