@@ -47,6 +47,7 @@ pub const OWN_FILES: &[&str] = &[
     "plan.json",
     "ledger.jsonl",
     "summary.png",
+    "distributions.png",
     "learning.png",
     "trajectories.png",
     "signals.png",

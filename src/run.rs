@@ -319,6 +319,7 @@ pub fn verify_outputs_but(
             [
                 "summary.parquet",
                 "summary.png",
+                "distributions.png",
                 "plan.json",
                 "ledger.jsonl",
             ]

@@ -18,7 +18,7 @@ mod trajectories;
 pub use fit::plot_fit;
 pub use learning::{learning_figure, plot_learning};
 pub use signals::{TrialSelection, plot_signals, signals_figure};
-pub use summary::{plot_sweep, summary_figure};
+pub use summary::{distributions_figure, plot_sweep, summary_figure};
 pub use trajectories::{plot_trajectories, trajectories_figure};
 
 use std::path::{Path, PathBuf};

@@ -383,8 +383,132 @@ fn abbreviate(text: &str) -> String {
 /// `summary.png` from `summary.parquet` ([`summary_figure`]).
 pub fn plot_sweep(run_dir: &Path, title: &str) -> Result<Vec<PathBuf>, PlotError> {
     let title = super::manifest_title(run_dir).unwrap_or_else(|| title.to_string());
-    Ok(vec![render(
-        &summary_figure(run_dir, &title)?,
-        &run_dir.join("summary.png"),
-    )?])
+    Ok(vec![
+        render(&summary_figure(run_dir, &title)?, &run_dir.join("summary.png"))?,
+        render(&distributions_figure(run_dir, &title)?, &run_dir.join("distributions.png"))?,
+    ])
+}
+
+/// The figure `distributions.png` shows, from `summary.parquet`: per grid
+/// cell (x, labelled with its values) and agent (P left, Q right) a box of
+/// the converged sessions' trials-to-learn (q1 to q3, the median across it,
+/// whiskers to min and max), and below, on the same x, the share of the
+/// cell's sessions that did not converge (capped or diverged), so a box over
+/// few survivors is seen as such.
+pub fn distributions_figure(run_dir: &Path, title: &str) -> Result<Figure, PlotError> {
+    let summary_path = run_dir.join("summary.parquet");
+    let table = Table::read(&summary_path)?;
+    let metadata = crate::tables::read_parquet_metadata(&summary_path)
+        .map_err(|e| PlotError::Table(e.to_string()))?;
+    let axes: Vec<String> = metadata
+        .iter()
+        .find(|(k, _)| k == "idmp.grid_axes")
+        .and_then(|(_, v)| serde_json::from_str(v).ok())
+        .unwrap_or_default();
+    let rows = table.height();
+    let agent: Vec<usize> = table
+        .strings(columns::AGENT)?
+        .iter()
+        .map(|a| usize::from(a == "Q"))
+        .collect();
+    let get = |name: &str| table.floats(name);
+    let (min, q1, median, q3, max) = (
+        get(columns::MIN)?,
+        get(columns::Q1)?,
+        get(columns::MEDIAN)?,
+        get(columns::Q3)?,
+        get(columns::MAX)?,
+    );
+    let (n, converged) = (get(columns::N)?, get(columns::N_CONVERGED)?);
+    // The cell's label: its grid values.
+    let values: Vec<Vec<String>> = axes
+        .iter()
+        .map(|name| {
+            table
+                .floats(name)
+                .map(|v| v.iter().map(|f| super::chart::short_number(*f)).collect())
+                .or_else(|_| table.strings(name).map(|s| s.iter().map(|t| abbreviate(t)).collect()))
+        })
+        .collect::<Result<_, _>>()?;
+    let cells = rows / 2;
+    let every = cells.div_ceil(16).max(1);
+    let ticks: Vec<(f64, String)> = (0..cells)
+        .step_by(every)
+        .map(|k| (k as f64, values.iter().map(|v| v[2 * k].clone()).collect::<Vec<_>>().join(", ")))
+        .collect();
+    let x_label = if axes.is_empty() { "(no grid axis)".to_string() } else { format!("grid cell: {}", axes.join(", ")) };
+    let x_axis = || Axis {
+        ticks: ticks.clone(),
+        ..Axis::linear(x_label.clone(), -0.6..(cells as f64 - 0.4))
+    };
+    let half = 0.13;
+    let mut boxes = Vec::new();
+    let mut lost = Vec::new();
+    for j in 0..2 {
+        let mut outline = Series::line(AGENT_NAMES[j], PALETTE[j], Dash::Solid, Vec::new());
+        let mut middle = Series::line("", PALETTE[j], Dash::Solid, Vec::new());
+        middle.width = 3;
+        let mut share = Series::line(AGENT_NAMES[j], PALETTE[j], Dash::None, Vec::new());
+        share.marker = if j == 0 { Marker::Dot } else { Marker::Ring };
+        for r in (0..rows).filter(|&r| agent[r] == j) {
+            let x = (r / 2) as f64 + if j == 0 { -0.2 } else { 0.2 };
+            share.points.push((x, 1.0 - converged[r] / n[r]));
+            if !median[r].is_finite() {
+                continue;
+            }
+            let gap = (f64::NAN, f64::NAN);
+            outline.points.extend([
+                (x - half, q1[r]),
+                (x + half, q1[r]),
+                (x + half, q3[r]),
+                (x - half, q3[r]),
+                (x - half, q1[r]),
+                gap,
+                (x, min[r]),
+                (x, q1[r]),
+                gap,
+                (x, q3[r]),
+                (x, max[r]),
+                gap,
+                (x - half * 0.5, min[r]),
+                (x + half * 0.5, min[r]),
+                gap,
+                (x - half * 0.5, max[r]),
+                (x + half * 0.5, max[r]),
+                gap,
+            ]);
+            middle.points.extend([(x - half, median[r]), (x + half, median[r]), gap]);
+        }
+        boxes.extend([outline, middle]);
+        lost.push(share);
+    }
+    let y_values: Vec<f64> = boxes.iter().flat_map(|s| s.points.iter().map(|p| p.1)).chain([0.0]).collect();
+    let panels = vec![
+        Panel {
+            title: "Trials to learn of the converged sessions: quartiles, median, min and max".into(),
+            x: x_axis(),
+            y: Axis::fit("learning trials", y_values.into_iter(), 1.0),
+            series: boxes,
+            markings: Vec::new(),
+            note: "box: q1 to q3, bar: median,\nwhiskers: min and max".into(),
+        },
+        Panel {
+            title: "Share of the cell's sessions that did not converge (capped or diverged)".into(),
+            x: x_axis(),
+            y: Axis {
+                ticks: [0.0, 0.25, 0.5, 0.75, 1.0].iter().map(|v| (*v, super::chart::short_number(*v))).collect(),
+                ..Axis::linear("not converged / sessions", -0.04..1.06)
+            },
+            series: lost,
+            markings: Vec::new(),
+            note: String::new(),
+        },
+    ];
+    Ok(Figure {
+        title: title.to_string(),
+        size: (1500, 1050),
+        grid: (2, 1),
+        panels,
+    }
+    .tidy())
 }

@@ -108,6 +108,8 @@ impl SummaryAccumulator {
         let (mut force_control, mut force_final) = (vec![], vec![]);
         let (mut all_equal, mut modes, mut mode_share, mut share_low, mut share_high) =
             (vec![], vec![], vec![], vec![], vec![]);
+        // min, q1, median, q3, max of the converged sessions' counts.
+        let mut spread: [Vec<Option<f64>>; 5] = Default::default();
         for (cell, pair) in self.groups.iter().enumerate() {
             for (j, group) in pair.iter().enumerate() {
                 agent.push(AGENT_NAMES[j]);
@@ -135,6 +137,11 @@ impl SummaryAccumulator {
                         .as_ref()
                         .map(|s| s.values().iter().all(|v| *v == s.values()[0])),
                 );
+                let mut sorted = group.trials_to_learn.clone();
+                sorted.sort_by(f64::total_cmp);
+                for (column, p) in spread.iter_mut().zip([0.0, 0.25, 0.5, 0.75, 1.0]) {
+                    column.push((!sorted.is_empty()).then(|| crate::stats::quantile(&sorted, p)));
+                }
                 let modal = crate::stats::mode(&group.trials_to_learn);
                 modes.push(modal.map(|(value, _)| value as u32));
                 let converged_n = group.trials_to_learn.len() as u64;
@@ -171,6 +178,11 @@ impl SummaryAccumulator {
             Column::new(columns::CI_HIGH.into(), ci_high),
             Column::new(columns::BOOTSTRAP_LOW.into(), boot_low),
             Column::new(columns::BOOTSTRAP_HIGH.into(), boot_high),
+            Column::new(columns::MIN.into(), spread[0].clone()),
+            Column::new(columns::Q1.into(), spread[1].clone()),
+            Column::new(columns::MEDIAN.into(), spread[2].clone()),
+            Column::new(columns::Q3.into(), spread[3].clone()),
+            Column::new(columns::MAX.into(), spread[4].clone()),
             Column::new(columns::ALL_EQUAL.into(), all_equal),
             Column::new(columns::MODE.into(), modes),
             Column::new(columns::MODE_SHARE.into(), mode_share),

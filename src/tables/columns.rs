@@ -130,6 +130,16 @@ pub const CI_HIGH: &str = "ci_high";
 pub const BOOTSTRAP_LOW: &str = "bootstrap_low";
 /// Upper end of the percentile bootstrap interval.
 pub const BOOTSTRAP_HIGH: &str = "bootstrap_high";
+/// Smallest trials-to-learn.
+pub const MIN: &str = "min";
+/// First quartile of trials-to-learn (type-7 quantile).
+pub const Q1: &str = "q1";
+/// Median of trials-to-learn (type-7 quantile).
+pub const MEDIAN: &str = "median";
+/// Third quartile of trials-to-learn (type-7 quantile).
+pub const Q3: &str = "q3";
+/// Largest trials-to-learn.
+pub const MAX: &str = "max";
 /// Whether every converged session has the same trials-to-learn (then the
 /// intervals of the mean are 0 wide: see [`MODE_SHARE_LOW`]).
 pub const ALL_EQUAL: &str = "all_equal";
@@ -157,7 +167,9 @@ pub fn population(column: &str) -> Option<&'static str> {
     match column {
         N | N_CONVERGED | N_NOT_CONVERGED | N_DIVERGED | CONVERGED_FRACTION => Some(ALL),
         MEAN | SD | CI_LOW | CI_HIGH | BOOTSTRAP_LOW | BOOTSTRAP_HIGH | ALL_EQUAL | MODE
-        | MODE_SHARE | MODE_SHARE_LOW | MODE_SHARE_HIGH => Some(CONVERGED),
+        | MODE_SHARE | MODE_SHARE_LOW | MODE_SHARE_HIGH | MIN | Q1 | MEDIAN | Q3 | MAX => {
+            Some(CONVERGED)
+        }
         MEAN_PEAK_FORCE_CONTROL | MEAN_PEAK_FORCE_FINAL => Some(NOT_DIVERGED),
         _ => None,
     }
@@ -222,7 +234,8 @@ pub fn unit(column: &str) -> Option<&'static str> {
         TIME_S => Some("s"),
         N | N_CONVERGED | N_NOT_CONVERGED | N_DIVERGED => Some("sessions"),
         CONVERGED_FRACTION => Some("1"),
-        MEAN | SD | CI_LOW | CI_HIGH | BOOTSTRAP_LOW | BOOTSTRAP_HIGH | MODE => Some("trials"),
+        MEAN | SD | CI_LOW | CI_HIGH | BOOTSTRAP_LOW | BOOTSTRAP_HIGH | MODE | MIN | Q1 | MEDIAN
+        | Q3 | MAX => Some("trials"),
         MODE_SHARE | MODE_SHARE_LOW | MODE_SHARE_HIGH => Some("1"),
         CENTRE | WIDTH => Some("1"),
         OMEGA => Some(UNIT_ACCELERATION),
