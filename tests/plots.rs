@@ -295,24 +295,38 @@ fn distributions_figure_draws_each_cells_quartiles_and_its_lost_share() {
     let figure = idmp::plots::distributions_figure(&out, "t").unwrap();
     assert_well_formed(&figure);
     let summary = read_parquet(&out.join("summary.parquet")).unwrap();
-    let (q1, q3, median) = (floats(&summary, "q1"), floats(&summary, "q3"), floats(&summary, "median"));
+    let (q1, q3, median) = (
+        floats(&summary, "q1"),
+        floats(&summary, "q3"),
+        floats(&summary, "median"),
+    );
     let (n, converged) = (floats(&summary, "n"), floats(&summary, "n_converged"));
     let boxes = &figure.panels[0];
     let lost = &figure.panels[1];
-    assert_eq!(boxes.x.ticks.len(), summary.height() / 2, "one tick per cell");
+    assert_eq!(
+        boxes.x.ticks.len(),
+        summary.height() / 2,
+        "one tick per cell"
+    );
     for (j, name) in ["P", "Q"].iter().enumerate() {
         let rows: Vec<usize> = (0..summary.height()).filter(|r| r % 2 == j).collect();
         // The share that did not converge, for every cell.
         let share = lost.series(name).unwrap();
         let expected: Vec<f64> = rows.iter().map(|&r| 1.0 - converged[r] / n[r]).collect();
-        assert_eq!(share.points.iter().map(|p| p.1).collect::<Vec<_>>(), expected);
+        assert_eq!(
+            share.points.iter().map(|p| p.1).collect::<Vec<_>>(),
+            expected
+        );
         // A box's corners at q1 and q3 for every cell with a converged session.
         let outline = boxes.series(name).unwrap();
         for &r in rows.iter().filter(|&&r| median[r].is_finite()) {
             let x = (r / 2) as f64 + if j == 0 { -0.2 } else { 0.2 };
             for y in [q1[r], q3[r]] {
                 assert!(
-                    outline.points.iter().any(|p| (p.0 - x).abs() < 0.2 && p.1 == y),
+                    outline
+                        .points
+                        .iter()
+                        .any(|p| (p.0 - x).abs() < 0.2 && p.1 == y),
                     "{name} cell {}: no box edge at {y}",
                     r / 2
                 );

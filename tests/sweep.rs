@@ -304,11 +304,20 @@ fn summary_equals_an_independent_computation_from_sessions() {
             // The spread: type-7 quantiles, h = (n − 1)p between order statistics.
             let mut sorted = values.clone();
             sorted.sort_by(f64::total_cmp);
-            for (column, p) in [("min", 0.0), ("q1", 0.25), ("median", 0.5), ("q3", 0.75), ("max", 1.0)] {
+            for (column, p) in [
+                ("min", 0.0),
+                ("q1", 0.25),
+                ("median", 0.5),
+                ("q3", 0.75),
+                ("max", 1.0),
+            ] {
                 let h = (sorted.len() - 1) as f64 * p;
                 let (low, high) = (h.floor() as usize, h.ceil() as usize);
                 let expected = sorted[low] + (h - low as f64) * (sorted[high] - sorted[low]);
-                assert!(close(floats(&summary, column)[row], expected), "{column} row {row}");
+                assert!(
+                    close(floats(&summary, column)[row], expected),
+                    "{column} row {row}"
+                );
             }
             // The mode, counted here by brute force over the candidates.
             let frequency = |v: f64| values.iter().filter(|w| **w == v).count();

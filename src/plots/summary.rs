@@ -384,8 +384,14 @@ fn abbreviate(text: &str) -> String {
 pub fn plot_sweep(run_dir: &Path, title: &str) -> Result<Vec<PathBuf>, PlotError> {
     let title = super::manifest_title(run_dir).unwrap_or_else(|| title.to_string());
     Ok(vec![
-        render(&summary_figure(run_dir, &title)?, &run_dir.join("summary.png"))?,
-        render(&distributions_figure(run_dir, &title)?, &run_dir.join("distributions.png"))?,
+        render(
+            &summary_figure(run_dir, &title)?,
+            &run_dir.join("summary.png"),
+        )?,
+        render(
+            &distributions_figure(run_dir, &title)?,
+            &run_dir.join("distributions.png"),
+        )?,
     ])
 }
 
@@ -427,16 +433,33 @@ pub fn distributions_figure(run_dir: &Path, title: &str) -> Result<Figure, PlotE
             table
                 .floats(name)
                 .map(|v| v.iter().map(|f| super::chart::short_number(*f)).collect())
-                .or_else(|_| table.strings(name).map(|s| s.iter().map(|t| abbreviate(t)).collect()))
+                .or_else(|_| {
+                    table
+                        .strings(name)
+                        .map(|s| s.iter().map(|t| abbreviate(t)).collect())
+                })
         })
         .collect::<Result<_, _>>()?;
     let cells = rows / 2;
     let every = cells.div_ceil(16).max(1);
     let ticks: Vec<(f64, String)> = (0..cells)
         .step_by(every)
-        .map(|k| (k as f64, values.iter().map(|v| v[2 * k].clone()).collect::<Vec<_>>().join(", ")))
+        .map(|k| {
+            (
+                k as f64,
+                values
+                    .iter()
+                    .map(|v| v[2 * k].clone())
+                    .collect::<Vec<_>>()
+                    .join(", "),
+            )
+        })
         .collect();
-    let x_label = if axes.is_empty() { "(no grid axis)".to_string() } else { format!("grid cell: {}", axes.join(", ")) };
+    let x_label = if axes.is_empty() {
+        "(no grid axis)".to_string()
+    } else {
+        format!("grid cell: {}", axes.join(", "))
+    };
     let x_axis = || Axis {
         ticks: ticks.clone(),
         ..Axis::linear(x_label.clone(), -0.6..(cells as f64 - 0.4))
@@ -477,15 +500,22 @@ pub fn distributions_figure(run_dir: &Path, title: &str) -> Result<Figure, PlotE
                 (x + half * 0.5, max[r]),
                 gap,
             ]);
-            middle.points.extend([(x - half, median[r]), (x + half, median[r]), gap]);
+            middle
+                .points
+                .extend([(x - half, median[r]), (x + half, median[r]), gap]);
         }
         boxes.extend([outline, middle]);
         lost.push(share);
     }
-    let y_values: Vec<f64> = boxes.iter().flat_map(|s| s.points.iter().map(|p| p.1)).chain([0.0]).collect();
+    let y_values: Vec<f64> = boxes
+        .iter()
+        .flat_map(|s| s.points.iter().map(|p| p.1))
+        .chain([0.0])
+        .collect();
     let panels = vec![
         Panel {
-            title: "Trials to learn of the converged sessions: quartiles, median, min and max".into(),
+            title: "Trials to learn of the converged sessions: quartiles, median, min and max"
+                .into(),
             x: x_axis(),
             y: Axis::fit("learning trials", y_values.into_iter(), 1.0),
             series: boxes,
@@ -496,7 +526,10 @@ pub fn distributions_figure(run_dir: &Path, title: &str) -> Result<Figure, PlotE
             title: "Share of the cell's sessions that did not converge (capped or diverged)".into(),
             x: x_axis(),
             y: Axis {
-                ticks: [0.0, 0.25, 0.5, 0.75, 1.0].iter().map(|v| (*v, super::chart::short_number(*v))).collect(),
+                ticks: [0.0, 0.25, 0.5, 0.75, 1.0]
+                    .iter()
+                    .map(|v| (*v, super::chart::short_number(*v)))
+                    .collect(),
                 ..Axis::linear("not converged / sessions", -0.04..1.06)
             },
             series: lost,

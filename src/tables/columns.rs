@@ -234,8 +234,8 @@ pub fn unit(column: &str) -> Option<&'static str> {
         TIME_S => Some("s"),
         N | N_CONVERGED | N_NOT_CONVERGED | N_DIVERGED => Some("sessions"),
         CONVERGED_FRACTION => Some("1"),
-        MEAN | SD | CI_LOW | CI_HIGH | BOOTSTRAP_LOW | BOOTSTRAP_HIGH | MODE | MIN | Q1 | MEDIAN
-        | Q3 | MAX => Some("trials"),
+        MEAN | SD | CI_LOW | CI_HIGH | BOOTSTRAP_LOW | BOOTSTRAP_HIGH | MODE | MIN | Q1
+        | MEDIAN | Q3 | MAX => Some("trials"),
         MODE_SHARE | MODE_SHARE_LOW | MODE_SHARE_HIGH => Some("1"),
         CENTRE | WIDTH => Some("1"),
         OMEGA => Some(UNIT_ACCELERATION),
