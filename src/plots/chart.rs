@@ -139,6 +139,18 @@ impl Axis {
         }
     }
 
+    /// An axis for a share of sessions: [0, 1] with ticks at quarters, never
+    /// beyond 1.
+    pub fn fraction(label: impl Into<String>) -> Self {
+        Self {
+            ticks: [0.0, 0.25, 0.5, 0.75, 1.0]
+                .iter()
+                .map(|v| (*v, short_number(*v)))
+                .collect(),
+            ..Self::linear(label, -0.04..1.06)
+        }
+    }
+
     /// An axis from 0 for counts up to `max` (at least 1), with integer ticks.
     pub fn counts(label: impl Into<String>, max: f64) -> Self {
         let mut axis = Self::linear(label, -0.03 * max.max(1.0)..(max.max(1.0) * 1.08));

@@ -206,7 +206,7 @@ pub fn summary_figure(run_dir: &Path, title: &str) -> Result<Figure, PlotError> 
                 partial.push(format!("{} at {}: 0/{}", label(line), x_text(r), n[r]));
             }
         }
-        none.extend(failed.iter().map(|&r| (x[r], colour(line))));
+        none.extend(failed.iter().map(|&r| (x[r], 0.0)));
     }
     if trials.iter().any(|s| s.marker == Marker::Ring) {
         let mut ring = Series::line("over fewer sessions", (80, 80, 80), Dash::None, Vec::new());
@@ -214,12 +214,7 @@ pub fn summary_figure(run_dir: &Path, title: &str) -> Result<Figure, PlotError> 
         trials.push(ring);
     }
     if !none.is_empty() {
-        let mut cross = Series::line(
-            "none converged",
-            (80, 80, 80),
-            Dash::None,
-            none.iter().map(|(x, _)| (*x, 0.0)).collect(),
-        );
+        let mut cross = Series::line("none converged", (80, 80, 80), Dash::None, none);
         cross.marker = Marker::Cross;
         trials.push(cross);
     }
@@ -326,13 +321,7 @@ pub fn summary_figure(run_dir: &Path, title: &str) -> Result<Figure, PlotError> 
         Panel {
             title: "Converged fraction".into(),
             x: x_axis(),
-            y: Axis {
-                ticks: [0.0, 0.25, 0.5, 0.75, 1.0]
-                    .iter()
-                    .map(|v| (*v, super::chart::short_number(*v)))
-                    .collect(),
-                ..Axis::linear("converged / sessions", -0.04..1.06)
-            },
+            y: Axis::fraction("converged / sessions"),
             series: fraction_series,
             markings: Vec::new(),
             note: String::new(),
@@ -525,13 +514,7 @@ pub fn distributions_figure(run_dir: &Path, title: &str) -> Result<Figure, PlotE
         Panel {
             title: "Share of the cell's sessions that did not converge (capped or diverged)".into(),
             x: x_axis(),
-            y: Axis {
-                ticks: [0.0, 0.25, 0.5, 0.75, 1.0]
-                    .iter()
-                    .map(|v| (*v, super::chart::short_number(*v)))
-                    .collect(),
-                ..Axis::linear("not converged / sessions", -0.04..1.06)
-            },
+            y: Axis::fraction("not converged / sessions"),
             series: lost,
             markings: Vec::new(),
             note: String::new(),
