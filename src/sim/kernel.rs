@@ -478,41 +478,35 @@ impl<const L: usize> LaneSummary<L> {
     }
 }
 
-/// What a sample reads from the per-sample tables.
-#[derive(Clone, Copy)]
-struct SampleInput<'a, const L: usize> {
-    /// f of Eq. (5).
-    forcing: &'a LaneVectors<L>,
-    /// min(n/T, 1) of Eq. (3).
-    progress: &'a Lanes<L>,
-    /// n.
-    sample: usize,
-    /// Replayed positions of sample n + 1 relative to the start, if any
-    /// lane replays.
-    replay_next: Option<&'a LaneVectors<L>>,
-}
-
 /// One coupled sample of every lane, in the order of docs/model.md §3: r (Eq. 3),
 /// spring force from the current positions (Eq. 8), avoidance sensors and
 /// filter (Eqs. 12–14), inhibition η from ‖u^A‖, force sensor and u^I with
 /// the previous ρ (Eqs. 16–17), dead-zone displacement (Eq. 15), Hebbian
 /// update (Eq. 18), then the actual path with F^S/m and the planned path
 /// without it (Eqs. 9–11), both with this sample's u^A and u^I.
+///
+/// The per-sample tables come as separate reference arguments, not in a
+/// struct: only a reference that is itself an argument carries LLVM's
+/// `noalias`. Inside a struct they did not, the lane loops needed runtime
+/// alias checks against the state ("runtime pointer checks needed"), which
+/// the loop vectoriser does not add for a trip count as small as L = 8, and
+/// the loop of Eqs. (15)–(18) and (9)–(11) stayed scalar (with non-point
+/// obstacles). `forcing` is f of Eq. (5),
+/// `progress` min(n/T, 1) of Eq. (3), `replay_next` the replayed positions
+/// of sample n + 1 relative to the start, if any lane replays.
 #[inline(always)]
+#[allow(clippy::too_many_arguments)]
 fn step<const L: usize, const UNIT_MASS: bool, const POINTS: bool, O: LaneObserver<L>>(
     c: &Constants<L>,
     s: &mut LaneState<L>,
     sum: &mut LaneSummary<L>,
-    input: SampleInput<'_, L>,
+    forcing: &LaneVectors<L>,
+    progress: &Lanes<L>,
+    sample: usize,
+    replay_next: Option<&LaneVectors<L>>,
     signals: &mut LaneSignals<L>,
     observer: &mut O,
 ) {
-    let SampleInput {
-        forcing,
-        progress,
-        sample,
-        replay_next,
-    } = input;
     let before = if O::ACTIVE { Some(*s) } else { None };
     // Eq. (8), from the positions at the start of the sample.
     let mut force = [[0.0; L]; DIMENSIONS];
@@ -937,26 +931,55 @@ impl<const L: usize> Engine<L> {
         let replays = self.constants.replays.iter().flatten().any(|r| *r);
         let last = self.samples.saturating_sub(1);
         for n in range {
-            let input = SampleInput {
-                forcing: &self.forcing[n],
-                progress: &self.progress[n],
-                sample: n,
-                replay_next: replays.then(|| &self.replay[(n + 1).min(last)]),
-            };
+            let forcing = &self.forcing[n];
+            let progress = &self.progress[n];
+            let replay_next = replays.then(|| &self.replay[(n + 1).min(last)]);
             let (c, s, signals) = (&self.constants, &mut self.state, &mut *self.signals);
             match (unit_mass, points) {
-                (true, true) => {
-                    step::<L, true, true, O>(c, s, &mut summary, input, signals, observer)
-                }
-                (true, false) => {
-                    step::<L, true, false, O>(c, s, &mut summary, input, signals, observer)
-                }
-                (false, true) => {
-                    step::<L, false, true, O>(c, s, &mut summary, input, signals, observer)
-                }
-                (false, false) => {
-                    step::<L, false, false, O>(c, s, &mut summary, input, signals, observer)
-                }
+                (true, true) => step::<L, true, true, O>(
+                    c,
+                    s,
+                    &mut summary,
+                    forcing,
+                    progress,
+                    n,
+                    replay_next,
+                    signals,
+                    observer,
+                ),
+                (true, false) => step::<L, true, false, O>(
+                    c,
+                    s,
+                    &mut summary,
+                    forcing,
+                    progress,
+                    n,
+                    replay_next,
+                    signals,
+                    observer,
+                ),
+                (false, true) => step::<L, false, true, O>(
+                    c,
+                    s,
+                    &mut summary,
+                    forcing,
+                    progress,
+                    n,
+                    replay_next,
+                    signals,
+                    observer,
+                ),
+                (false, false) => step::<L, false, false, O>(
+                    c,
+                    s,
+                    &mut summary,
+                    forcing,
+                    progress,
+                    n,
+                    replay_next,
+                    signals,
+                    observer,
+                ),
             }
         }
         summary
