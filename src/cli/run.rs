@@ -72,8 +72,13 @@ pub fn sweep(
         plan.replicates,
         out_dir.display()
     );
-    // The stability pre-check ("refuse" already failed the plan).
-    let checks = plan.stability()?;
+    // The stability pre-check ("refuse" already checked it and failed the
+    // plan if a cell is unstable).
+    let checks = if plan.stability_policy == idmp::manifest::sweep::StabilityPolicy::Refuse {
+        Vec::new()
+    } else {
+        plan.stability()?
+    };
     let unstable = checks.iter().filter(|c| c.unstable()).count();
     if unstable > 0 {
         eprintln!(

@@ -4,6 +4,7 @@
 //! update, semi-implicit Euler with dt = 1, linearised at Appendix A's FP1,
 //! eigenvalues by nalgebra) and FP1's own stability (Appendix A).
 
+use rayon::prelude::*;
 use serde_json::Value;
 
 use super::Plan;
@@ -119,35 +120,39 @@ impl Plan {
                 .take(MAX_COMBINATIONS)
                 .collect();
         }
-        let mut checks = Vec::new();
-        for cell in 0..self.cell_count() {
-            if self.random.is_empty() {
-                checks.push(check_experiment(
-                    cell,
-                    self.describe_cell(cell),
-                    self.cell(cell),
-                ));
-                continue;
-            }
-            for combination in &combinations {
-                let mut value = self.cell_value(cell)?;
-                for (axis, v) in self.random.iter().zip(combination) {
-                    self.apply(&mut value, &axis.axis, v, "draw")?;
+        // Cells in parallel (a large grid is checked at every `idmp run`).
+        let per_cell = (0..self.cell_count())
+            .into_par_iter()
+            .map(|cell| -> Result<Vec<CellStability>, ManifestError> {
+                if self.random.is_empty() {
+                    return Ok(vec![check_experiment(
+                        cell,
+                        self.describe_cell(cell),
+                        self.cell(cell),
+                    )]);
                 }
-                let mut description = self.describe_cell(cell);
-                for (axis, v) in self.random.iter().zip(combination) {
-                    if !description.is_empty() {
-                        description.push_str(", ");
+                let mut checks = Vec::new();
+                for combination in &combinations {
+                    let mut value = self.cell_value(cell)?;
+                    for (axis, v) in self.random.iter().zip(combination) {
+                        self.apply(&mut value, &axis.axis, v, "draw")?;
                     }
-                    description.push_str(&format!("{} = {v}", axis.axis.field));
+                    let mut description = self.describe_cell(cell);
+                    for (axis, v) in self.random.iter().zip(combination) {
+                        if !description.is_empty() {
+                            description.push_str(", ");
+                        }
+                        description.push_str(&format!("{} = {v}", axis.axis.field));
+                    }
+                    // A combination the validator refuses is not a session the
+                    // sweep can draw into a valid experiment; it is skipped.
+                    if let Ok(experiment) = self.validate_with(&value, || description.clone()) {
+                        checks.push(check_experiment(cell, description, &experiment));
+                    }
                 }
-                // A combination the validator refuses is not a session the
-                // sweep can draw into a valid experiment; it is skipped.
-                if let Ok(experiment) = self.validate_with(&value, || description.clone()) {
-                    checks.push(check_experiment(cell, description, &experiment));
-                }
-            }
-        }
-        Ok(checks)
+                Ok(checks)
+            })
+            .collect::<Result<Vec<_>, _>>()?;
+        Ok(per_cell.into_iter().flatten().collect())
     }
 }
