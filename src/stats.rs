@@ -48,13 +48,19 @@ impl Sample {
     /// Two-sided Student-t confidence interval of the mean at `level`
     /// (e.g. 0.95): mean ± t_{(1+level)/2, n−1}·sd/√n. Cost: O(n).
     pub fn t_interval(&self, level: f64) -> (f64, f64) {
+        let half = self.t_half_width(level);
+        let m = self.mean();
+        (m - half, m + half)
+    }
+
+    /// Half width of [`Sample::t_interval`]: t_{(1+level)/2, n−1}·sd/√n.
+    /// Cost: O(n).
+    pub fn t_half_width(&self, level: f64) -> f64 {
         let n = self.values.len() as f64;
         let t = StudentsT::new(0.0, 1.0, n - 1.0)
             .map(|d| d.inverse_cdf((1.0 + level) / 2.0))
             .unwrap_or(f64::NAN);
-        let half = t * self.standard_deviation() / n.sqrt();
-        let m = self.mean();
-        (m - half, m + half)
+        t * self.standard_deviation() / n.sqrt()
     }
 
     /// Percentile bootstrap interval of the mean at `level` from

@@ -477,7 +477,13 @@ fn base_for(pointer: &str) -> Value {
         }
         _ => {}
     }
-    if pointer.starts_with("/sweep") {
+    if pointer.starts_with("/sweep/replicates/") {
+        // An adaptive rule, few sessions.
+        m["sweep"]["replicates"] = json!({ "min": 2, "max": 3, "ci_half_width": 1 });
+        if pointer.ends_with("ci_relative") {
+            m["sweep"]["replicates"] = json!({ "min": 2, "max": 3, "ci_relative": 0.1 });
+        }
+    } else if pointer.starts_with("/sweep") {
         // Few sessions, so that validating every one stays quick.
         m["sweep"]["replicates"] = 1.into();
     }

@@ -280,6 +280,7 @@ fn summary_equals_an_independent_computation_from_sessions() {
             assert!(close(floats(&summary, "sd")[row], sd));
             assert!(close(floats(&summary, "ci_low")[row], mean - half));
             assert!(close(floats(&summary, "ci_high")[row], mean + half));
+            assert!(close(floats(&summary, "ci_half_width")[row], half));
             let (low, high) = (
                 floats(&summary, "bootstrap_low")[row].unwrap(),
                 floats(&summary, "bootstrap_high")[row].unwrap(),
@@ -357,6 +358,14 @@ fn summary_equals_an_independent_computation_from_sessions() {
                 got => assert!(close(got, expected), "{column} row {row}"),
             }
         }
+    }
+    // Without adaptive replicates there is no target.
+    for column in ["target_half_width", "target_met"] {
+        assert_eq!(
+            summary.column(column).unwrap().null_count(),
+            summary.height(),
+            "{column}"
+        );
     }
     assert!(diverged_cells > 0, "a cell with diverged sessions");
     assert!(

@@ -7,14 +7,37 @@ use idmp::sweep::{Plan, run_specs};
 
 /// Prints `plan` and an estimate of its run time on `threads` threads.
 pub fn run(plan: &Plan, threads: usize) -> Result<()> {
-    println!(
-        "{}: {} = {} x {}, master seed {}",
-        plan.name,
-        counted(plan.sessions(), "session"),
-        counted(plan.cell_count() as u64, "grid cell"),
-        counted(plan.replicates as u64, "replicate"),
-        plan.seed
-    );
+    match &plan.adaptive {
+        None => println!(
+            "{}: {} = {} x {}, master seed {}",
+            plan.name,
+            counted(plan.sessions(), "session"),
+            counted(plan.cell_count() as u64, "grid cell"),
+            counted(plan.replicates as u64, "replicate"),
+            plan.seed
+        ),
+        Some(rule) => {
+            let cells = plan.cell_count() as u64;
+            println!(
+                "{}: {} to {} = {} x {}..{} (adaptive replicates), master seed {}",
+                plan.name,
+                cells * rule.min,
+                counted(cells * rule.max, "session"),
+                counted(cells, "grid cell"),
+                rule.min,
+                rule.max,
+                plan.seed
+            );
+            let ends: Vec<String> = rule.round_ends().iter().map(u64::to_string).collect();
+            println!(
+                "  rounds: every cell runs {} sessions, then more (its total after each round: {}) while the 95 % interval of either agent's mean trials-to-learn is wider than {} (or fewer than 2 of its sessions converged); session k of cell c is session c x {} + k",
+                rule.min,
+                ends.join(", "),
+                target_phrase(rule),
+                rule.max
+            );
+        }
+    }
     for g in &plan.grid {
         let values: Vec<String> = g
             .values
@@ -89,13 +112,28 @@ pub fn run(plan: &Plan, threads: usize) -> Result<()> {
     let outcomes = run_specs(&specs, plan.seed, &runner);
     let trials: usize = outcomes.iter().map(|o| o.trials.len()).sum();
     let per_session = started.elapsed().as_secs_f64() / probes.len() as f64;
-    let estimate = per_session * plan.sessions() as f64 / threads as f64;
+    let seconds = |sessions: u64| per_session * sessions as f64 / threads as f64;
+    let estimate = match &plan.adaptive {
+        None => format!("about {:.1} s", seconds(plan.sessions())),
+        Some(rule) if rule.min == rule.max => {
+            format!("about {:.2} s", seconds(plan.sessions()))
+        }
+        Some(rule) => {
+            let cells = plan.cell_count() as u64;
+            format!(
+                "between {:.2} s (every cell meets the target after {} sessions) and {:.2} s (every cell runs to {})",
+                seconds(cells * rule.min),
+                rule.min,
+                seconds(cells * rule.max),
+                rule.max
+            )
+        }
+    };
     println!(
-        "estimate: {:.2} ms per session ({:.1} trials on average in {} probe sessions), about {:.1} s on {} threads (this build: {})",
+        "estimate: {:.2} ms per session ({:.1} trials on average in {} probe sessions), {estimate} on {} threads (this build: {})",
         per_session * 1e3,
         trials as f64 / probes.len() as f64,
         probes.len(),
-        estimate,
         threads,
         super::build_description()
     );
@@ -114,5 +152,22 @@ fn abbreviated(text: &str) -> String {
     match text.char_indices().nth(MAX) {
         Some((cut, _)) => format!("{}…", &text[..cut]),
         None => text.to_string(),
+    }
+}
+
+/// "until the 95 % interval of both agents' mean trials-to-learn is within
+/// ±0.5 trials" (or "±5 % of the mean").
+pub fn describe_target(rule: &idmp::sweep::Adaptive) -> String {
+    let within = target_phrase(rule);
+    format!(
+        "until the 95 % interval of both agents' mean trials-to-learn is within {within} (a cell with fewer than 2 converged sessions of an agent never is)"
+    )
+}
+
+/// "±0.5 trials", "±5 % of the mean".
+fn target_phrase(rule: &idmp::sweep::Adaptive) -> String {
+    match rule.target {
+        idmp::sweep::Target::HalfWidth(h) => format!("±{h} trials"),
+        idmp::sweep::Target::Relative(r) => format!("±{} % of the mean", r * 100.0),
     }
 }

@@ -115,6 +115,25 @@ pub fn print_sweep_summary(plan: &Plan, summary: &polars::prelude::DataFrame) ->
     columns.push(text(columns::MODE)?);
     columns.push(float(columns::MODE_SHARE)?);
     columns.push(float(columns::MODE_SHARE_LOW)?);
+    header.push("half_width".into());
+    columns.push(float(columns::CI_HALF_WIDTH)?);
+    // Adaptive replicates: the half width aimed at and whether the cell met it.
+    let target_met = summary.column(columns::TARGET_MET)?.bool()?.clone();
+    if target_met.null_count() < summary.height() {
+        header.push("target".into());
+        columns.push(float(columns::TARGET_HALF_WIDTH)?);
+        header.push("met".into());
+        columns.push(
+            target_met
+                .iter()
+                .map(|m| match m {
+                    Some(true) => "yes".to_string(),
+                    Some(false) => "no (max)".to_string(),
+                    None => "-".to_string(),
+                })
+                .collect(),
+        );
+    }
     let widths: Vec<usize> = header
         .iter()
         .zip(&columns)

@@ -64,14 +64,25 @@ pub fn sweep(
     options: &SweepOptions,
 ) -> Result<()> {
     let manifest = &file.path;
-    eprintln!(
-        "[idmp] {}: {} sessions ({} grid cells x {} replicates) into {}",
-        plan.name,
-        plan.sessions(),
-        plan.cell_count(),
-        plan.replicates,
-        out_dir.display()
-    );
+    match &plan.adaptive {
+        None => eprintln!(
+            "[idmp] {}: {} sessions ({} grid cells x {} replicates) into {}",
+            plan.name,
+            plan.sessions(),
+            plan.cell_count(),
+            plan.replicates,
+            out_dir.display()
+        ),
+        Some(rule) => eprintln!(
+            "[idmp] {}: {} grid cells x {}..{} sessions (adaptive: rounds {}) into {}",
+            plan.name,
+            plan.cell_count(),
+            rule.min,
+            rule.max,
+            super::plan::describe_target(rule),
+            out_dir.display()
+        ),
+    }
     // The stability pre-check ("refuse" already checked it and failed the
     // plan if a cell is unstable).
     let checks = if plan.stability_policy == idmp::manifest::sweep::StabilityPolicy::Refuse {

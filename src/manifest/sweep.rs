@@ -111,8 +111,66 @@ pub const MAX_RANGE_STEPS: usize = 1_000_000;
 /// Most sessions per cell (and in a whole sweep).
 pub const MAX_REPLICATES: usize = 10_000_000;
 
-fn one_replicate() -> usize {
-    1
+/// `sweep.replicates`: a number of sessions per cell, or an adaptive rule.
+#[derive(Clone, Debug, PartialEq, Serialize, JsonSchema)]
+#[serde(untagged)]
+pub enum RawReplicates {
+    /// Sessions per grid cell.
+    Count(#[schemars(range(min = 1, max = MAX_REPLICATES))] usize),
+    /// Rounds of sessions per cell until a precision is reached.
+    Adaptive(RawAdaptive),
+}
+
+impl Default for RawReplicates {
+    fn default() -> Self {
+        Self::Count(1)
+    }
+}
+
+/// Deserialised by the JSON type, so that a mistake inside the object is
+/// reported as such (an untagged enum would only say "did not match").
+impl<'de> Deserialize<'de> for RawReplicates {
+    fn deserialize<D: serde::Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
+        use serde::de::Error;
+        let value = Value::deserialize(deserializer)?;
+        if value.is_object() {
+            RawAdaptive::deserialize(value)
+                .map(Self::Adaptive)
+                .map_err(D::Error::custom)
+        } else {
+            usize::deserialize(value).map(Self::Count).map_err(|e| {
+                D::Error::custom(format!(
+                    "{e}; give the sessions per grid cell (a whole number >= 1), or an adaptive rule {{\"min\": 20, \"max\": 2000, \"ci_half_width\": 0.5}}"
+                ))
+            })
+        }
+    }
+}
+
+/// Adaptive replicates: every cell runs `min` sessions, then rounds of
+/// more (the cell's total grows ×1.5 a round) while the Student-t 95 %
+/// interval of the mean trials-to-learn of either agent is wider than the
+/// target, up to `max` sessions.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct RawAdaptive {
+    /// Sessions every cell runs (≥ 2: an interval needs two).
+    #[serde(default)]
+    #[schemars(range(min = 2, max = MAX_REPLICATES))]
+    pub min: Option<usize>,
+    /// Most sessions a cell may use (≥ `min`).
+    #[serde(default)]
+    #[schemars(range(min = 2, max = MAX_REPLICATES))]
+    pub max: Option<usize>,
+    /// Target half width of the 95 % interval of the mean trials-to-learn,
+    /// in trials (> 0).
+    #[serde(default)]
+    #[schemars(extend("exclusiveMinimum" = 0))]
+    pub ci_half_width: Option<f64>,
+    /// Or the target half width as a fraction of the mean (> 0).
+    #[serde(default)]
+    #[schemars(extend("exclusiveMinimum" = 0))]
+    pub ci_relative: Option<f64>,
 }
 
 /// The `sweep` section of a manifest.
@@ -125,10 +183,11 @@ pub struct RawSweep {
     /// Random axes, drawn per session.
     #[serde(default)]
     pub random: Vec<RawRandomAxis>,
-    /// Sessions per grid cell (default 1).
-    #[serde(default = "one_replicate")]
-    #[schemars(range(min = 1, max = MAX_REPLICATES))]
-    pub replicates: usize,
+    /// Sessions per grid cell (default 1), or an adaptive rule: rounds of
+    /// sessions per cell until the 95 % interval of the mean trials-to-learn
+    /// is narrow enough (`{"min", "max", "ci_half_width" | "ci_relative"}`).
+    #[serde(default)]
+    pub replicates: RawReplicates,
     /// Master seed of every random stream of the sweep.
     #[serde(default)]
     pub seed: u64,
@@ -143,6 +202,15 @@ pub struct RawSweep {
     /// them and goes on) or "refuse" (the plan is an error).
     #[serde(default)]
     pub stability: StabilityPolicy,
+    /// A target written beside `replicates` instead of inside it: refused
+    /// with the place it belongs (not in the schema).
+    #[serde(default, skip_serializing)]
+    #[schemars(skip)]
+    pub ci_half_width: Option<Value>,
+    /// As `ci_half_width`.
+    #[serde(default, skip_serializing)]
+    #[schemars(skip)]
+    pub ci_relative: Option<Value>,
 }
 
 /// The `sweep.stability` option.
@@ -163,11 +231,13 @@ impl Default for RawSweep {
         Self {
             grid: Vec::new(),
             random: Vec::new(),
-            replicates: one_replicate(),
+            replicates: RawReplicates::default(),
             seed: 0,
             session_shift: None,
             plot: RawPlotOptions::default(),
             stability: StabilityPolicy::Warn,
+            ci_half_width: None,
+            ci_relative: None,
         }
     }
 }

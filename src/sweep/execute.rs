@@ -6,6 +6,7 @@
 //! they do not depend on thread count, chunking of the work, interruptions
 //! or shards.
 
+use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::Ordering;
 use std::sync::mpsc::{Receiver, sync_channel};
@@ -14,10 +15,11 @@ use std::time::Instant;
 use polars::prelude::*;
 use serde_json::Value;
 
+use super::adaptive::{Adaptive, CellResults, CellState};
 use super::plan::{Plan, SessionSpec, load_plan};
 use super::progress::Progress;
 use super::run_specs::run_specs;
-use super::store::{ChunkStore, Shard};
+use super::store::{ChunkStore, FolderPlan, Shard};
 use super::summary::{SummaryAccumulator, add_to_summary, value_column};
 use crate::run::{Provenance, RunError};
 use crate::runner::{LaneWidth, Runner};
@@ -252,15 +254,24 @@ pub fn run_sweep(
         .num_threads(options.threads.unwrap_or(0))
         .build()
         .map_err(|e| RunError::Threads(e.to_string()))?;
-    let committed = store.committed_chunks();
-    let todo: Vec<u64> = (0..folder.chunks())
-        .filter(|k| folder.owns(*k) && !committed.contains(k))
-        .collect();
-    let todo_sessions: u64 = todo
-        .iter()
-        .map(|&k| folder.range(k).end - folder.range(k).start)
-        .sum();
-    let progress = Progress::new(todo_sessions, options.progress);
+    let mut committed = store.committed_chunks();
+    // Adaptive replicates: what the committed chunks found so far.
+    let mut cell_results = match &plan.adaptive {
+        Some(_) => {
+            let mut results = CellResults::new(plan.cell_count(), plan.replicates as u64);
+            for &k in &committed {
+                let frame = store.read_part("sessions", k)?;
+                results
+                    .record(&frame)
+                    .map_err(|source| TableError::Polars {
+                        path: store.part_path("sessions", k).display().to_string(),
+                        source,
+                    })?;
+            }
+            Some(results)
+        }
+        None => None,
+    };
     let (sender, receiver) = sync_channel::<(u64, DataFrame, DataFrame)>(2);
     let writer = {
         let mut store = store;
@@ -273,63 +284,103 @@ pub fn run_sweep(
     let width = options
         .max_lanes
         .map_or_else(LaneWidth::detect, LaneWidth::at_most);
-    let batch = plan.sessions_per_batch() as u64;
-    let released = std::sync::Arc::new(crate::sim::ForcingTable { values: Vec::new() });
+    let runner = Runner {
+        width,
+        threads: pool.current_num_threads(),
+    };
     let mut failure = None;
     let mut computed = 0;
-    for &k in &todo {
-        if INTERRUPTED.load(Ordering::Relaxed) {
+    // Waves: a fixed plan is one wave of every chunk it owns; an adaptive
+    // one a wave per round, of the next round of every cell still short
+    // of its target.
+    let mut first_wave = true;
+    'waves: loop {
+        let todo = match (&plan.adaptive, &cell_results) {
+            (Some(rule), Some(results)) => {
+                let running = running_cells(plan, &folder, rule, results);
+                let todo: Vec<u64> = running
+                    .iter()
+                    .flat_map(|&(cell, round)| folder.round_chunks(cell, round))
+                    .filter(|k| !committed.contains(k))
+                    .collect();
+                if !running.is_empty() && todo.is_empty() {
+                    failure = Some(RunError::Folder(format!(
+                        "{}: {} cells lack results of committed chunks; rerun with --force to start over",
+                        out_dir.display(),
+                        running.len()
+                    )));
+                }
+                if options.progress && !todo.is_empty() {
+                    let owned = (0..plan.cell_count() as u64)
+                        .filter(|&c| folder.owns_cell(c))
+                        .count();
+                    let sessions: u64 = todo.iter().map(|&k| chunk_len(&folder, k)).sum();
+                    let rounds: BTreeSet<usize> = running.iter().map(|r| r.1).collect();
+                    let rounds: Vec<String> = rounds.iter().map(|r| r.to_string()).collect();
+                    eprintln!(
+                        "[idmp] round {}: {sessions} sessions for the {} of {owned} cells still short of the target",
+                        rounds.join(", "),
+                        running.len()
+                    );
+                }
+                todo
+            }
+            _ if first_wave => (0..folder.chunks())
+                .filter(|k| folder.owns(*k) && !committed.contains(k))
+                .collect(),
+            _ => Vec::new(),
+        };
+        first_wave = false;
+        if todo.is_empty() || failure.is_some() {
             break;
         }
-        let range = folder.range(k);
-        let results = pool.install(|| {
-            let runner = Runner {
-                width,
-                threads: pool.current_num_threads(),
-            };
-            let mut results = Vec::with_capacity((range.end - range.start) as usize);
-            let mut first = range.start;
-            // Sessions with their own forcing tables (random axes) run in
-            // batches whose tables fit the plan's memory budget.
-            while first < range.end {
-                let last = first.saturating_add(batch).min(range.end);
-                let specs = (first..last)
-                    .map(|i| plan.session(i))
-                    .collect::<Result<Vec<_>, _>>()?;
-                let outcomes = run_specs(&specs, plan.seed, &runner);
-                for outcome in &outcomes {
-                    progress.record(outcome);
-                }
-                results.extend(specs.into_iter().zip(outcomes).map(|(mut spec, outcome)| {
-                    spec.forcing = std::sync::Arc::clone(&released);
-                    (spec, outcome)
-                }));
-                first = last;
-            }
-            Ok::<_, crate::manifest::ManifestError>(results)
-        });
-        let results = match results {
-            Ok(r) => r,
-            Err(e) => {
-                failure = Some(RunError::Manifest(e));
-                break;
-            }
+        let todo_sessions: u64 = todo.iter().map(|&k| chunk_len(&folder, k)).sum();
+        let progress = if plan.adaptive.is_some() {
+            Progress::round(todo_sessions, options.progress)
+        } else {
+            Progress::new(todo_sessions, options.progress)
         };
-        let (sessions, trials) =
-            block_frames(plan, &results).map_err(|source| TableError::Polars {
-                path: out_dir.join("parts").display().to_string(),
-                source,
-            })?;
-        if sender.send((k, sessions, trials)).is_err() {
-            break; // The writer failed; its error is reported below.
+        for group in chunk_groups(&folder, &todo, options.block_size as u64) {
+            if INTERRUPTED.load(Ordering::Relaxed) {
+                progress.finish();
+                break 'waves;
+            }
+            let results = match run_chunks(plan, &folder, &group, &runner, &pool, &progress) {
+                Ok(r) => r,
+                Err(e) => {
+                    failure = Some(RunError::Manifest(e));
+                    progress.finish();
+                    break 'waves;
+                }
+            };
+            for (k, results) in group.iter().zip(results) {
+                let (sessions, trials) =
+                    block_frames(plan, &results).map_err(|source| TableError::Polars {
+                        path: out_dir.join("parts").display().to_string(),
+                        source,
+                    })?;
+                if let Some(cells) = &mut cell_results {
+                    cells
+                        .record(&sessions)
+                        .map_err(|source| TableError::Polars {
+                            path: out_dir.join("parts").display().to_string(),
+                            source,
+                        })?;
+                }
+                if sender.send((*k, sessions, trials)).is_err() {
+                    progress.finish();
+                    break 'waves; // The writer failed; its error is reported below.
+                }
+                committed.insert(*k);
+                computed += results.len() as u64;
+            }
         }
-        computed += results.len() as u64;
+        progress.finish();
     }
     drop(sender);
     let (store, written) = writer
         .join()
         .map_err(|_| RunError::Threads("the parquet writer thread panicked".into()))?;
-    progress.finish();
     if let Err(e) = written {
         return Err(match e {
             RunError::Lock(lock) => RunError::Lock(lock),
@@ -344,15 +395,14 @@ pub fn run_sweep(
         return Err(e);
     }
     let done = store.committed_chunks();
-    let mine = (0..folder.chunks()).filter(|k| folder.owns(*k)).count() as u64;
-    let mine_done = done.iter().filter(|k| folder.owns(**k)).count() as u64;
-    if mine_done < mine {
-        let sessions_done: u64 = done
-            .iter()
-            .map(|&k| folder.range(k).end - folder.range(k).start)
-            .sum();
+    let sessions_done = || done.iter().map(|&k| chunk_len(&folder, k)).sum::<u64>();
+    let finished = match (&plan.adaptive, &cell_results) {
+        (Some(rule), Some(results)) => running_cells(plan, &folder, rule, results).is_empty(),
+        _ => (0..folder.chunks()).all(|k| !folder.owns(k) || done.contains(&k)),
+    };
+    if !finished {
         return Err(RunError::Interrupted {
-            committed: sessions_done,
+            committed: sessions_done(),
             total: plan.sessions(),
         });
     }
@@ -371,10 +421,15 @@ pub fn run_sweep(
             already_complete: false,
         });
     }
+    let chunks = match (&plan.adaptive, &cell_results) {
+        (Some(rule), Some(results)) => needed_chunks(plan, &folder, rule, results)?,
+        _ => (0..folder.chunks()).collect(),
+    };
+    let sessions: u64 = chunks.iter().map(|&k| chunk_len(&folder, k)).sum();
     let (mut files, summary) = assemble(
         plan,
         std::slice::from_ref(&store),
-        folder.chunks(),
+        &chunks,
         out_dir,
         &metadata,
     )?;
@@ -394,7 +449,7 @@ pub fn run_sweep(
     files.dedup();
     Ok(SweepResult {
         out_dir: out_dir.to_path_buf(),
-        sessions: plan.sessions(),
+        sessions,
         files,
         summary,
         seconds: started.elapsed().as_secs_f64(),
@@ -404,13 +459,129 @@ pub fn run_sweep(
     })
 }
 
+/// Sessions in chunk `k`.
+fn chunk_len(folder: &FolderPlan, k: u64) -> u64 {
+    let range = folder.range(k);
+    range.end - range.start
+}
+
+/// The cells of this folder that need more sessions under `rule`, each
+/// with the round whose sessions it needs.
+fn running_cells(
+    plan: &Plan,
+    folder: &FolderPlan,
+    rule: &Adaptive,
+    results: &CellResults,
+) -> Vec<(u64, usize)> {
+    (0..plan.cell_count())
+        .filter(|&c| folder.owns_cell(c as u64))
+        .filter_map(|c| match results.state(rule, c) {
+            CellState::Running { round } => Some((c as u64, round)),
+            CellState::Done { .. } => None,
+        })
+        .collect()
+}
+
+/// The chunks whose sessions the tables of an adaptive plan hold: every
+/// round of every cell up to the one it stopped at. An error names a cell
+/// that has not stopped (its shard is missing or incomplete).
+fn needed_chunks(
+    plan: &Plan,
+    folder: &FolderPlan,
+    rule: &Adaptive,
+    results: &CellResults,
+) -> Result<Vec<u64>, RunError> {
+    let mut chunks = Vec::new();
+    for cell in 0..plan.cell_count() {
+        match results.state(rule, cell) {
+            CellState::Done { round, .. } => {
+                for r in 0..=round {
+                    chunks.extend(folder.round_chunks(cell as u64, r));
+                }
+            }
+            CellState::Running { round } => {
+                let owner = folder
+                    .shard
+                    .map(|s| format!("shard {}/{}", cell as u64 % s.count, s.count))
+                    .unwrap_or_else(|| "the run".into());
+                return Err(RunError::Folder(format!(
+                    "grid cell {cell} ({}) has not reached its target or `max`: the sessions of its round {round} are missing; run or resume {owner} (with adaptive replicates, cell c belongs to shard c mod N)",
+                    plan.describe_cell(cell)
+                )));
+            }
+        }
+    }
+    Ok(chunks)
+}
+
+/// `todo` cut into groups of consecutive chunks of about `sessions`
+/// sessions together (small chunks of adaptive rounds run side by side).
+fn chunk_groups(folder: &FolderPlan, todo: &[u64], sessions: u64) -> Vec<Vec<u64>> {
+    let mut groups: Vec<Vec<u64>> = Vec::new();
+    let mut size = 0;
+    for &k in todo {
+        let n = chunk_len(folder, k);
+        match groups.last_mut() {
+            Some(group) if size + n <= sessions.max(1) => {
+                group.push(k);
+                size += n;
+            }
+            _ => {
+                groups.push(vec![k]);
+                size = n;
+            }
+        }
+    }
+    groups
+}
+
+/// Runs the sessions of chunks `group` together; their results, per chunk.
+fn run_chunks(
+    plan: &Plan,
+    folder: &FolderPlan,
+    group: &[u64],
+    runner: &Runner,
+    pool: &rayon::ThreadPool,
+    progress: &Progress,
+) -> Result<Vec<Vec<(SessionSpec, SessionOutcome)>>, crate::manifest::ManifestError> {
+    let sessions: Vec<u64> = group.iter().flat_map(|&k| folder.range(k)).collect();
+    let batch = plan.sessions_per_batch().max(1);
+    let released = std::sync::Arc::new(crate::sim::ForcingTable { values: Vec::new() });
+    let mut results = Vec::with_capacity(sessions.len());
+    pool.install(|| {
+        // Sessions with their own forcing tables (random axes) run in
+        // batches whose tables fit the plan's memory budget.
+        for indices in sessions.chunks(batch) {
+            let specs = indices
+                .iter()
+                .map(|&i| plan.session(i))
+                .collect::<Result<Vec<_>, _>>()?;
+            let outcomes = run_specs(&specs, plan.seed, runner);
+            for outcome in &outcomes {
+                progress.record(outcome);
+            }
+            results.extend(specs.into_iter().zip(outcomes).map(|(mut spec, outcome)| {
+                spec.forcing = std::sync::Arc::clone(&released);
+                (spec, outcome)
+            }));
+        }
+        Ok::<_, crate::manifest::ManifestError>(())
+    })?;
+    let mut per_chunk = Vec::with_capacity(group.len());
+    let mut rest = results.into_iter();
+    for &k in group {
+        per_chunk.push(rest.by_ref().take(chunk_len(folder, k) as usize).collect());
+    }
+    Ok(per_chunk)
+}
+
 /// Streams the parts of every chunk (found in `sources`) into the final
 /// `sessions.parquet` and `trials.parquet` of `out_dir`, in chunk order,
 /// computes `summary.parquet` from the sessions and draws the plots.
 fn assemble(
     plan: &Plan,
     sources: &[ChunkStore],
-    chunks: u64,
+    chunks: &[u64],
     out_dir: &Path,
     metadata: &[(String, String)],
 ) -> Result<(Vec<PathBuf>, DataFrame), RunError> {
@@ -431,7 +602,7 @@ fn assemble(
         .collect();
     let summary_path = out_dir.join("summary.parquet");
     let mut frame = summary
-        .to_frame(&grid_columns, plan.seed)
+        .to_frame(&grid_columns, plan.seed, plan.adaptive.as_ref())
         .map_err(|source| TableError::Polars {
             path: summary_path.display().to_string(),
             source,
@@ -588,7 +759,23 @@ pub fn merge_shards(
     let plan = load_plan(&manifest_file)?;
     let hash = crate::run::manifest_hash(&plan.manifest_text);
     let sources = ChunkStore::open_shards(shard_dirs, &hash)?;
-    let chunks = sources.last().expect("at least one folder").plan().chunks();
+    let folder = sources.last().expect("at least one folder").plan().clone();
+    let chunks: Vec<u64> = match &plan.adaptive {
+        Some(rule) => {
+            let mut results = CellResults::new(plan.cell_count(), plan.replicates as u64);
+            for source in &sources {
+                for k in source.committed_chunks() {
+                    let frame = source.read_part("sessions", k)?;
+                    results
+                        .record(&frame)
+                        .map_err(|e| RunError::Folder(format!("chunk {k}: {e}")))?;
+                }
+            }
+            needed_chunks(&plan, &folder, rule, &results)?
+        }
+        None => (0..folder.chunks()).collect(),
+    };
+    let sessions: u64 = chunks.iter().map(|&k| chunk_len(&folder, k)).sum();
     let out_dir = &crate::folder::resolve_folder(out_dir).map_err(|source| RunError::Io {
         path: out_dir.to_path_buf(),
         source,
@@ -601,7 +788,7 @@ pub fn merge_shards(
         other => other,
     })?;
     let metadata = sweep_metadata(&plan, &Provenance::new(&plan.manifest_text));
-    let (mut files, summary) = assemble(&plan, &sources, chunks, out_dir, &metadata)?;
+    let (mut files, summary) = assemble(&plan, &sources, &chunks, out_dir, &metadata)?;
     files.push(crate::run::finish_folder(
         out_dir,
         &files,
@@ -612,7 +799,7 @@ pub fn merge_shards(
     )?);
     Ok(SweepResult {
         out_dir: out_dir.to_path_buf(),
-        sessions: plan.sessions(),
+        sessions,
         files,
         summary,
         seconds: started.elapsed().as_secs_f64(),

@@ -13,10 +13,12 @@
 //! - `execute`: the chunked parallel executor, `run_sweep` and `merge_shards`;
 //! - `store`: the run folder's committed chunks, ledger, resume and merge;
 //! - `progress`: the progress display;
+//! - `adaptive`: adaptive replicates (rounds per cell until a precision);
 //! - `summary`: per-cell statistics.
 //!
 //! The raw `sweep` section as written is [`crate::manifest::sweep`].
 
+mod adaptive;
 mod draws;
 mod execute;
 mod path;
@@ -28,6 +30,7 @@ mod stability_check;
 mod store;
 mod summary;
 
+pub use adaptive::{Adaptive, CellResults, CellState, Precision, ROUND_GROWTH, Target};
 pub use draws::{Draw, RandomAxis, SessionShift};
 pub use execute::{GRACEFUL, INTERRUPTED, SweepOptions, SweepResult, merge_shards, run_sweep};
 pub use path::Axis;
@@ -42,5 +45,6 @@ pub use store::{FolderPlan, Shard, committed_chunks, read_folder_plan};
 pub use summary::{GroupSummary, SummaryAccumulator};
 
 pub use crate::manifest::sweep::{
-    RawGridAxis, RawNormal, RawPlotOptions, RawRandomAxis, RawRange, RawSessionShift, RawSweep,
+    RawAdaptive, RawGridAxis, RawNormal, RawPlotOptions, RawRandomAxis, RawRange, RawReplicates,
+    RawSessionShift, RawSweep,
 };

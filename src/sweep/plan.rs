@@ -9,6 +9,7 @@ use rand_distr::{Normal, Uniform};
 use rayon::prelude::*;
 use serde_json::Value;
 
+use super::adaptive::{Adaptive, Target};
 use super::draws::{Draw, RandomAxis, SessionShift, session_draws};
 use super::path::Axis;
 use crate::manifest::sweep::RawRange;
@@ -59,8 +60,11 @@ pub struct Plan {
     pub grid: Vec<GridAxis>,
     /// Random axes.
     pub random: Vec<RandomAxis>,
-    /// Sessions per cell.
+    /// Sessions per cell (with adaptive replicates, the most a cell may
+    /// use: session k of cell c is session c·replicates + k).
     pub replicates: usize,
+    /// Adaptive replicates: rounds per cell until the target is met.
+    pub adaptive: Option<Adaptive>,
     /// Master seed.
     pub seed: u64,
     /// Per-session shift.
@@ -141,6 +145,64 @@ fn range_values(
             Value::from(v)
         })
         .collect())
+}
+
+/// `sweep.replicates`: a count, or an adaptive rule (then the count is
+/// its `max`).
+fn replicates(
+    check: &Checker<'_>,
+    raw: &crate::manifest::sweep::RawReplicates,
+) -> Result<(usize, Option<Adaptive>), ManifestError> {
+    use crate::manifest::sweep::{MAX_REPLICATES, RawReplicates};
+    let rule = match raw {
+        RawReplicates::Count(n) => {
+            return Ok((
+                check.count("sweep.replicates", *n, 1, MAX_REPLICATES)?,
+                None,
+            ));
+        }
+        RawReplicates::Adaptive(rule) => rule,
+    };
+    let field = "sweep.replicates";
+    let target = match (rule.ci_half_width, rule.ci_relative) {
+        (Some(h), None) => Target::HalfWidth(check.positive(&format!("{field}.ci_half_width"), h)?),
+        (None, Some(r)) => Target::Relative(check.positive(&format!("{field}.ci_relative"), r)?),
+        (Some(_), Some(_)) => {
+            return Err(check.error(
+                field,
+                "give one target, `ci_half_width` (trials) or `ci_relative` (a fraction of the mean), not both",
+            ));
+        }
+        (None, None) => {
+            return Err(check.error(
+                field,
+                "an object here is an adaptive rule and needs a target: `ci_half_width` (trials) or `ci_relative` (a fraction of the mean); for a fixed number of sessions per cell give a number",
+            ));
+        }
+    };
+    let bound = |name: &str, value: Option<usize>, what: &str| {
+        let name = format!("{field}.{name}");
+        match value {
+            Some(v) => check.count(&name, v, 2, MAX_REPLICATES),
+            None => Err(check.error(name, format!("missing: give {what}"))),
+        }
+    };
+    let min = bound("min", rule.min, "the sessions every cell runs (>= 2)")?;
+    let max = bound("max", rule.max, "the most sessions a cell may use")?;
+    if min > max {
+        return Err(check.error(
+            field,
+            format!("`min` is {min}, more than `max` ({max}); lower min or raise max"),
+        ));
+    }
+    Ok((
+        max,
+        Some(Adaptive {
+            min: min as u64,
+            max: max as u64,
+            target,
+        }),
+    ))
 }
 
 /// Reads and validates a manifest into a plan. A manifest without a
@@ -246,12 +308,20 @@ pub fn plan_unvalidated(file: &Path, text: &str) -> Result<Plan, ManifestError> 
             ),
         ));
     }
-    let replicates = check.count(
-        "sweep.replicates",
-        sweep.replicates,
-        1,
-        crate::manifest::sweep::MAX_REPLICATES,
-    )?;
+    for (name, value) in [
+        ("ci_half_width", &sweep.ci_half_width),
+        ("ci_relative", &sweep.ci_relative),
+    ] {
+        if let Some(value) = value {
+            return Err(check.error(
+                format!("sweep.{name}"),
+                format!(
+                    "a target sizes the replicates and belongs inside `replicates`: \"replicates\": {{\"min\": 20, \"max\": 2000, \"{name}\": {value}}}"
+                ),
+            ));
+        }
+    }
+    let (replicates, adaptive) = replicates(&check, &sweep.replicates)?;
     let session_shift = match sweep.session_shift {
         Some(s) => Some(SessionShift {
             start: check.shift("sweep.session_shift.start", s.start)?,
@@ -318,6 +388,7 @@ pub fn plan_unvalidated(file: &Path, text: &str) -> Result<Plan, ManifestError> 
         grid,
         random,
         replicates,
+        adaptive,
         // A single experiment plans as its one session, with its own seed.
         seed: match (&raw.sweep, &raw.jitter) {
             (None, Some(jitter)) => jitter.seed,
@@ -427,7 +498,7 @@ fn result_columns(shift: bool) -> Vec<(String, &'static str)> {
         "trials.parquet",
     );
     add(
-        super::summary::SummaryAccumulator::new(0).to_frame(&[], 0),
+        super::summary::SummaryAccumulator::new(0).to_frame(&[], 0, None),
         "summary.parquet",
     );
     add(crate::tables::obstacle_frame(&[]), "obstacles.parquet");

@@ -19,6 +19,7 @@ pub(super) struct Progress {
     bar: Option<ProgressBar>,
     log: Option<Mutex<Instant>>,
     start: Instant,
+    final_line: bool,
 }
 
 impl Progress {
@@ -41,6 +42,16 @@ impl Progress {
             bar,
             log: (enabled && !terminal).then(|| Mutex::new(Instant::now())),
             start: Instant::now(),
+            final_line: true,
+        }
+    }
+
+    /// Progress of one round of adaptive replicates: no final line (the
+    /// executor says what each round did).
+    pub(super) fn round(total: u64, enabled: bool) -> Self {
+        Self {
+            final_line: false,
+            ..Self::new(total, enabled)
         }
     }
 
@@ -92,7 +103,7 @@ impl Progress {
         if let Some(bar) = &self.bar {
             bar.finish_and_clear();
         }
-        if self.log.is_some() || self.bar.is_some() {
+        if self.final_line && (self.log.is_some() || self.bar.is_some()) {
             eprintln!("[idmp] done: {}", self.line());
         }
     }

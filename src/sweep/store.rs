@@ -81,6 +81,12 @@ pub struct FolderPlan {
     /// session is validated again when it runs).
     #[serde(default)]
     pub sessions_validated: bool,
+    /// Adaptive replicates: each cell's round ends (the last is the
+    /// sessions per cell). Chunks then follow cells and rounds: chunk k
+    /// holds sessions of one round of one cell, and shard i owns the cells
+    /// c with c mod N = i (each shard works to the target for its cells).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rounds: Option<Vec<u64>>,
 }
 
 fn format_one() -> u32 {
@@ -90,11 +96,24 @@ fn format_one() -> u32 {
 impl FolderPlan {
     /// Number of chunks of the whole plan.
     pub fn chunks(&self) -> u64 {
-        self.sessions.div_ceil(self.chunk_size.max(1))
+        match &self.rounds {
+            None => self.sessions.div_ceil(self.chunk_size.max(1)),
+            Some(_) => self.cell_count() * self.cell_chunks().len() as u64,
+        }
     }
 
     /// Sessions of chunk `k`.
     pub fn range(&self, k: u64) -> std::ops::Range<u64> {
+        if self.rounds.is_some() {
+            let pieces = self.cell_chunks();
+            let per_cell = self.per_cell();
+            if pieces.is_empty() || k >= self.chunks() {
+                return self.sessions..self.sessions;
+            }
+            let cell = k / pieces.len() as u64;
+            let (_, piece) = &pieces[(k % pieces.len() as u64) as usize];
+            return cell * per_cell + piece.start..cell * per_cell + piece.end;
+        }
         let start = k.saturating_mul(self.chunk_size).min(self.sessions);
         start
             ..k.saturating_add(1)
@@ -104,7 +123,62 @@ impl FolderPlan {
 
     /// True when this folder computes chunk `k`.
     pub fn owns(&self, k: u64) -> bool {
-        k < self.chunks() && self.shard.is_none_or(|s| s.owns(k))
+        k < self.chunks()
+            && self.shard.is_none_or(|s| match self.rounds {
+                None => s.owns(k),
+                Some(_) => s.owns(self.cell_of(k)),
+            })
+    }
+
+    /// True when this folder works on grid cell `cell` (adaptive plans).
+    pub fn owns_cell(&self, cell: u64) -> bool {
+        self.shard.is_none_or(|s| s.owns(cell))
+    }
+
+    /// Sessions per cell (adaptive plans: the last round end).
+    fn per_cell(&self) -> u64 {
+        self.rounds
+            .as_ref()
+            .and_then(|r| r.last().copied())
+            .unwrap_or(self.sessions)
+            .max(1)
+    }
+
+    /// Number of grid cells (adaptive plans).
+    fn cell_count(&self) -> u64 {
+        self.sessions / self.per_cell()
+    }
+
+    /// The grid cell of chunk `k` (adaptive plans).
+    pub fn cell_of(&self, k: u64) -> u64 {
+        k / (self.cell_chunks().len() as u64).max(1)
+    }
+
+    /// One cell's chunks (adaptive plans): (round, sessions within the
+    /// cell), each round cut into pieces of at most `chunk_size`.
+    fn cell_chunks(&self) -> Vec<(usize, std::ops::Range<u64>)> {
+        let mut pieces = Vec::new();
+        let mut start = 0;
+        for (round, &end) in self.rounds.iter().flatten().enumerate() {
+            while start < end {
+                let stop = start.saturating_add(self.chunk_size.max(1)).min(end);
+                pieces.push((round, start..stop));
+                start = stop;
+            }
+        }
+        pieces
+    }
+
+    /// The chunks of round `round` of `cell` (adaptive plans).
+    pub fn round_chunks(&self, cell: u64, round: usize) -> Vec<u64> {
+        let pieces = self.cell_chunks();
+        let first = cell * pieces.len() as u64;
+        pieces
+            .iter()
+            .enumerate()
+            .filter(|(_, (r, _))| *r == round)
+            .map(|(i, _)| first + i as u64)
+            .collect()
     }
 
     /// The first field where `self` (found in `plan.json`) differs from
@@ -140,6 +214,17 @@ impl FolderPlan {
                 "sessions",
                 self.sessions.to_string(),
                 format!("the manifest plans {}", wanted.sessions),
+                "plan.json was edited or damaged: restore it, or rerun with --force to start over",
+            );
+        }
+        if self.rounds != wanted.rounds {
+            return differ(
+                "rounds",
+                format!("{:?}", self.rounds),
+                format!(
+                    "the manifest's adaptive replicates give {:?}",
+                    wanted.rounds
+                ),
                 "plan.json was edited or damaged: restore it, or rerun with --force to start over",
             );
         }
@@ -529,6 +614,7 @@ impl ChunkStore {
             chunk_size: chunk_size.max(1) as u64,
             shard,
             sessions_validated: true,
+            rounds: plan.adaptive.as_ref().map(|a| a.round_ends()),
         };
         let inventory = crate::run::check_foreign(out_dir, force)?;
         crate::run::check_own_names_free(out_dir, &inventory)?;
@@ -732,7 +818,8 @@ impl ChunkStore {
                 )));
             }
             if let Some(p) = stores.last().map(|s| &s.plan)
-                && (p.sessions, p.chunk_size) != (found.sessions, found.chunk_size)
+                && (p.sessions, p.chunk_size, &p.rounds)
+                    != (found.sessions, found.chunk_size, &found.rounds)
             {
                 return Err(RunError::Folder(format!(
                     "{} uses another chunk size or session count than {}",
@@ -772,6 +859,11 @@ impl ChunkStore {
             });
         }
         let folder = &stores.last().expect("at least one folder").plan;
+        if folder.rounds.is_some() {
+            // Which chunks an adaptive plan needs follows from their
+            // results: the merge checks that (`needed_chunks`).
+            return Ok(stores);
+        }
         let missing: Vec<u64> = (0..folder.chunks())
             .filter(|k| !owner.contains_key(k))
             .collect();
@@ -853,7 +945,7 @@ impl ChunkStore {
     /// Reads chunk `k`'s part of `table`, verified against the ledger: its
     /// bytes must match the checksum and its `session` column the chunk's
     /// sessions.
-    fn read_part(&self, table: &str, k: u64) -> Result<DataFrame, RunError> {
+    pub(crate) fn read_part(&self, table: &str, k: u64) -> Result<DataFrame, RunError> {
         let path = self.part_path(table, k);
         let entry = self.committed.get(&k).ok_or_else(|| {
             RunError::Folder(format!(
@@ -923,13 +1015,13 @@ impl ChunkStore {
         Ok(())
     }
 
-    /// Streams the verified parts of chunks `0..chunks` (each from the
+    /// Streams the verified parts of `chunks` (in order; each from the
     /// store of `sources` that committed it) into `sessions.parquet` and
     /// `trials.parquet` of `out_dir`, in chunk order, handing every
     /// sessions part to `on_sessions` on the way; returns the two files.
     pub(crate) fn merge_parts(
         sources: &[Self],
-        chunks: u64,
+        chunks: &[u64],
         out_dir: &Path,
         metadata: &[(String, String)],
         mut on_sessions: impl FnMut(&DataFrame) -> PolarsResult<()>,
@@ -946,7 +1038,7 @@ impl ChunkStore {
             let mut failure: Option<RunError> = None;
             let written = write_atomic(&path, |file| {
                 let mut writer: Option<BatchedWriter<_>> = None;
-                for k in 0..chunks {
+                for &k in chunks {
                     let frame = match locate(k).and_then(|s| s.read_part(table, k)) {
                         Ok(frame) => frame,
                         Err(e) => {

@@ -4,6 +4,7 @@
 use polars::prelude::*;
 use serde_json::Value;
 
+use super::adaptive::Adaptive;
 use crate::jitter::{DRAW_PURPOSE, derive_seed};
 use crate::sim::AGENT_NAMES;
 use crate::stats::{Sample, mean};
@@ -85,7 +86,8 @@ impl SummaryAccumulator {
     /// the cell), `all_equal, mode, mode_share, mode_share_low,
     /// mode_share_high` (Clopper–Pearson 95 % of the modal count's share),
     /// `mean_peak_force_control, mean_peak_force_final` (paired: the sessions
-    /// that did not diverge). Each column's population is
+    /// that did not diverge), `ci_half_width`, and with adaptive replicates
+    /// `target_half_width, target_met` (null without). Each column's population is
     /// [`columns::population`]. Statistics that need two converged sessions
     /// are null with fewer.
     /// Cost: O(sessions · 2000) for the bootstrap.
@@ -93,6 +95,7 @@ impl SummaryAccumulator {
         &self,
         grid_columns: &[(String, bool, Vec<&Value>)],
         master_seed: u64,
+        adaptive: Option<&Adaptive>,
     ) -> PolarsResult<DataFrame> {
         let rows = self.groups.len() * 2;
         let mut agent = Vec::with_capacity(rows);
@@ -108,10 +111,16 @@ impl SummaryAccumulator {
         let (mut force_control, mut force_final) = (vec![], vec![]);
         let (mut all_equal, mut modes, mut mode_share, mut share_low, mut share_high) =
             (vec![], vec![], vec![], vec![], vec![]);
+        let (mut half_width, mut target_half_width, mut target_met) = (vec![], vec![], vec![]);
         // min, q1, median, q3, max of the converged sessions' counts.
         let mut spread: [Vec<Option<f64>>; 5] = Default::default();
         for (cell, pair) in self.groups.iter().enumerate() {
+            let precision =
+                adaptive.map(|rule| pair.clone().map(|g| rule.precision(&g.trials_to_learn)));
+            let met = precision.map(|p| p.iter().all(|p| p.met));
             for (j, group) in pair.iter().enumerate() {
+                target_met.push(met);
+                target_half_width.push(precision.and_then(|p| p[j].allowed));
                 agent.push(AGENT_NAMES[j]);
                 n.push(group.n);
                 converged.push(group.trials_to_learn.len() as u32);
@@ -126,6 +135,7 @@ impl SummaryAccumulator {
                 let t = sample.as_ref().map(|s| s.t_interval(LEVEL));
                 ci_low.push(t.map(|t| t.0));
                 ci_high.push(t.map(|t| t.1));
+                half_width.push(sample.as_ref().map(|s| s.t_half_width(LEVEL)));
                 let seed = derive_seed(master_seed ^ DRAW_PURPOSE, (cell * 2 + j) as u64);
                 let b = sample
                     .as_ref()
@@ -176,6 +186,9 @@ impl SummaryAccumulator {
             Column::new(columns::SD.into(), sds),
             Column::new(columns::CI_LOW.into(), ci_low),
             Column::new(columns::CI_HIGH.into(), ci_high),
+            Column::new(columns::CI_HALF_WIDTH.into(), half_width),
+            Column::new(columns::TARGET_HALF_WIDTH.into(), target_half_width),
+            Column::new(columns::TARGET_MET.into(), target_met),
             Column::new(columns::BOOTSTRAP_LOW.into(), boot_low),
             Column::new(columns::BOOTSTRAP_HIGH.into(), boot_high),
             Column::new(columns::MIN.into(), spread[0].clone()),

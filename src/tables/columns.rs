@@ -152,6 +152,15 @@ pub const MODE_SHARE: &str = "mode_share";
 pub const MODE_SHARE_LOW: &str = "mode_share_low";
 /// Upper end of the same interval.
 pub const MODE_SHARE_HIGH: &str = "mode_share_high";
+/// Half width of the Student-t 95 % interval of the mean, (ci_high − ci_low)/2.
+pub const CI_HALF_WIDTH: &str = "ci_half_width";
+/// The half width adaptive replicates aimed at: `ci_half_width` of the
+/// manifest, or `ci_relative` × |mean| (null without a target).
+pub const TARGET_HALF_WIDTH: &str = "target_half_width";
+/// Whether both agents of the cell met the target (`ci_half_width` ≤
+/// `target_half_width`); the same on both rows of a cell (null without a
+/// target). A cell that did not stopped at `max`.
+pub const TARGET_MET: &str = "target_met";
 /// Mean peak force of the control trial (paired with the final trial's).
 pub const MEAN_PEAK_FORCE_CONTROL: &str = "mean_peak_force_control";
 /// Mean peak force of the final trial (paired with the control trial's).
@@ -171,6 +180,8 @@ pub fn population(column: &str) -> Option<&'static str> {
             Some(CONVERGED)
         }
         MEAN_PEAK_FORCE_CONTROL | MEAN_PEAK_FORCE_FINAL => Some(NOT_DIVERGED),
+        CI_HALF_WIDTH | TARGET_HALF_WIDTH => Some(CONVERGED),
+        TARGET_MET => Some("converged sessions of each agent of the cell"),
         _ => None,
     }
 }
@@ -218,7 +229,7 @@ pub const UNIT_ACCELERATION: &str = "cm/sample²";
 pub fn unit(column: &str) -> Option<&'static str> {
     let exact = match column {
         CELL | SESSION | KIND | AGENT | TRIAL | STATUS | SAMPLE | OBSTACLE | SHAPE | COORDINATE
-        | KERNEL | SOURCE | WEIGHTS_CHANGED | TOUCH | ETA | ALL_EQUAL => Some(""),
+        | KERNEL | SOURCE | WEIGHTS_CHANGED | TOUCH | ETA | ALL_EQUAL | TARGET_MET => Some(""),
         TRIALS_TO_LEARN | TRIALS_RUN | DIVERGED_TRIAL => Some("trials"),
         TOUCH_SAMPLES_CONTROL | TOUCH_SAMPLES_FINAL | TOUCH_SAMPLES | DIVERGED_SAMPLE | SAMPLES => {
             Some("samples")
@@ -235,7 +246,7 @@ pub fn unit(column: &str) -> Option<&'static str> {
         N | N_CONVERGED | N_NOT_CONVERGED | N_DIVERGED => Some("sessions"),
         CONVERGED_FRACTION => Some("1"),
         MEAN | SD | CI_LOW | CI_HIGH | BOOTSTRAP_LOW | BOOTSTRAP_HIGH | MODE | MIN | Q1
-        | MEDIAN | Q3 | MAX => Some("trials"),
+        | MEDIAN | Q3 | MAX | CI_HALF_WIDTH | TARGET_HALF_WIDTH => Some("trials"),
         MODE_SHARE | MODE_SHARE_LOW | MODE_SHARE_HIGH => Some("1"),
         CENTRE | WIDTH => Some("1"),
         OMEGA => Some(UNIT_ACCELERATION),

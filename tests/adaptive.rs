@@ -1,0 +1,385 @@
+//! Adaptive replicates: each cell stops at the first round end where both
+//! agents' 95 % intervals meet the target (derived here from the fixed
+//! sweep's sessions, independently of the executor), its rows are the fixed
+//! sweep's rows of the sessions it used, and the tables do not depend on
+//! threads, chunk size, shards or an interrupted run resumed mid-round.
+
+use std::path::{Path, PathBuf};
+
+use idmp::sweep::{Shard, SweepOptions, merge_shards, plan_from_text, run_sweep};
+use idmp::tables::read_parquet;
+use polars::prelude::*;
+use serde_json::{Value, json};
+
+/// fig3d at `mus` with a 30-trial cap (so that μ = 0.002 never converges
+/// and μ = 0.2 sometimes does not) and `replicates`.
+fn manifest(mus: &[f64], replicates: Value) -> Value {
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("experiments/fig3d.json");
+    let mut m: Value = serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
+    m["sweep"]["grid"][0]["values"] = json!(mus);
+    m["sweep"]["replicates"] = replicates;
+    m["max_learning_trials"] = json!(30);
+    m
+}
+
+fn plan(m: &Value) -> idmp::sweep::Plan {
+    plan_from_text(Path::new("adaptive.json"), &m.to_string()).unwrap_or_else(|e| panic!("{e}"))
+}
+
+fn options(threads: usize, chunk: usize) -> SweepOptions {
+    SweepOptions {
+        threads: Some(threads),
+        block_size: chunk,
+        progress: false,
+        ..SweepOptions::default()
+    }
+}
+
+fn run(m: &Value, out: &Path, options: &SweepOptions) -> PathBuf {
+    run_sweep(&plan(m), out, options).unwrap_or_else(|e| panic!("{e}"));
+    out.to_path_buf()
+}
+
+fn column(frame: &DataFrame, name: &str) -> Vec<Option<f64>> {
+    frame
+        .column(name)
+        .unwrap()
+        .cast(&DataType::Float64)
+        .unwrap()
+        .f64()
+        .unwrap()
+        .iter()
+        .collect()
+}
+
+fn assert_same_tables(a: &Path, b: &Path) {
+    for table in ["sessions.parquet", "trials.parquet", "summary.parquet"] {
+        let (fa, fb) = (
+            read_parquet(&a.join(table)).unwrap(),
+            read_parquet(&b.join(table)).unwrap(),
+        );
+        assert!(
+            fa.equals_missing(&fb),
+            "{table} differs between {} and {}",
+            a.display(),
+            b.display()
+        );
+    }
+}
+
+/// The schedule as the README states it: min, then max(n + 1, ⌈1.5 n⌉), up to max.
+fn round_ends(min: u64, max: u64) -> Vec<u64> {
+    let mut ends = vec![min];
+    while *ends.last().unwrap() < max {
+        let n = *ends.last().unwrap();
+        ends.push(((n as f64 * 1.5).ceil() as u64).max(n + 1).min(max));
+    }
+    ends
+}
+
+/// Half width of the Student-t 95 % interval of the mean of `values`.
+fn half_width(values: &[f64]) -> Option<f64> {
+    if values.len() < 2 {
+        return None;
+    }
+    let n = values.len() as f64;
+    let mean = values.iter().sum::<f64>() / n;
+    let sd = (values.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1.0)).sqrt();
+    let t = statrs::distribution::StudentsT::new(0.0, 1.0, n - 1.0).unwrap();
+    Some(statrs::distribution::ContinuousCDF::inverse_cdf(&t, 0.975) * sd / n.sqrt())
+}
+
+/// The converged trials-to-learn of `agent` among sessions `first..first + n`
+/// of a sessions table.
+fn converged(sessions: &DataFrame, agent: &str, first: u64, n: u64) -> Vec<f64> {
+    let session = column(sessions, "session");
+    let ttl = column(sessions, "trials_to_learn");
+    let agents = sessions.column("agent").unwrap().str().unwrap().clone();
+    let status = sessions.column("status").unwrap().str().unwrap().clone();
+    (0..sessions.height())
+        .filter(|&r| {
+            let s = session[r].unwrap() as u64;
+            agents.get(r) == Some(agent)
+                && status.get(r) == Some("converged")
+                && (first..first + n).contains(&s)
+        })
+        .map(|r| ttl[r].unwrap())
+        .collect()
+}
+
+/// `frame`'s rows whose session is in `used`.
+fn restricted(frame: &DataFrame, used: &dyn Fn(u64) -> bool) -> DataFrame {
+    let mask: Vec<bool> = column(frame, "session")
+        .iter()
+        .map(|s| used(s.unwrap() as u64))
+        .collect();
+    frame
+        .filter(&BooleanChunked::from_slice("used".into(), &mask))
+        .unwrap()
+}
+
+#[test]
+fn each_cell_stops_at_the_first_round_end_where_both_agents_meet_the_target() {
+    let (min, max, target) = (6u64, 40u64, 3.0);
+    let mus = [0.002, 0.2, 0.8];
+    let adaptive = manifest(
+        &mus,
+        json!({ "min": min, "max": max, "ci_half_width": target }),
+    );
+    let fixed = manifest(&mus, json!(max));
+    let dir = tempfile::tempdir().unwrap();
+    let a = run(&adaptive, &dir.path().join("adaptive"), &options(2, 1024));
+    let f = run(&fixed, &dir.path().join("fixed"), &options(2, 1024));
+    let all = read_parquet(&f.join("sessions.parquet")).unwrap();
+    let summary = read_parquet(&a.join("summary.parquet")).unwrap();
+    // The verdicts, from the fixed sweep's sessions c·max + k.
+    let mut used = Vec::new();
+    let (mut early, mut unmet, mut partial) = (0, 0, 0);
+    for cell in 0..mus.len() as u64 {
+        let first = cell * max;
+        let verdict = |n: u64| {
+            ["P", "Q"].map(|agent| {
+                let values = converged(&all, agent, first, n);
+                let half = half_width(&values);
+                (half, half.is_some_and(|h| h <= target))
+            })
+        };
+        let n = round_ends(min, max)
+            .into_iter()
+            .find(|&n| verdict(n).iter().all(|v| v.1))
+            .unwrap_or(max);
+        let at_n = verdict(n);
+        let met = at_n.iter().all(|v| v.1);
+        for (j, (half, _)) in at_n.iter().enumerate() {
+            let row = 2 * cell as usize + j;
+            assert_eq!(column(&summary, "n")[row], Some(n as f64), "cell {cell}");
+            assert_eq!(
+                summary
+                    .column("target_met")
+                    .unwrap()
+                    .bool()
+                    .unwrap()
+                    .get(row),
+                Some(met),
+                "cell {cell}"
+            );
+            match half {
+                Some(h) => {
+                    let got = column(&summary, "ci_half_width")[row].unwrap();
+                    assert!(
+                        (got - h).abs() <= 1e-9 * (1.0 + h),
+                        "cell {cell}: {got} vs {h}"
+                    );
+                    assert_eq!(column(&summary, "target_half_width")[row], Some(target));
+                }
+                None => assert_eq!(column(&summary, "ci_half_width")[row], None),
+            }
+        }
+        early += usize::from(met && n < max);
+        unmet += usize::from(!met && n == max);
+        partial += usize::from(converged(&all, "P", first, n).len() as u64 != n);
+        used.push(n);
+    }
+    assert!(early >= 2, "cells that met the target before max: {used:?}");
+    assert!(
+        unmet >= 1,
+        "a cell that ran to max without meeting it: {used:?}"
+    );
+    assert!(partial >= 2, "cells with non-converged sessions: {used:?}");
+    assert!(
+        used.iter().collect::<std::collections::BTreeSet<_>>().len() == 3,
+        "cells stopping at three different counts: {used:?}"
+    );
+    // The rows are the fixed sweep's rows of the sessions each cell used.
+    let in_use = |s: u64| s % max < used[(s / max) as usize];
+    for table in ["sessions.parquet", "trials.parquet"] {
+        let got = read_parquet(&a.join(table)).unwrap();
+        let expected = restricted(&read_parquet(&f.join(table)).unwrap(), &in_use);
+        assert!(got.height() > 0);
+        assert!(got.equals_missing(&expected), "{table}");
+    }
+}
+
+#[test]
+fn a_relative_target_is_that_fraction_of_the_mean() {
+    let rule = json!({ "min": 4, "max": 30, "ci_relative": 0.25 });
+    let dir = tempfile::tempdir().unwrap();
+    let a = run(
+        &manifest(&[0.4, 0.8], rule),
+        &dir.path().join("a"),
+        &options(2, 1024),
+    );
+    let summary = read_parquet(&a.join("summary.parquet")).unwrap();
+    let (mean, half, allowed) = (
+        column(&summary, "mean"),
+        column(&summary, "ci_half_width"),
+        column(&summary, "target_half_width"),
+    );
+    let met = summary
+        .column("target_met")
+        .unwrap()
+        .bool()
+        .unwrap()
+        .clone();
+    for cell in 0..2 {
+        let rows = [2 * cell, 2 * cell + 1];
+        for &r in &rows {
+            assert!((allowed[r].unwrap() - 0.25 * mean[r].unwrap().abs()).abs() < 1e-12);
+        }
+        let both = rows
+            .iter()
+            .all(|&r| half[r].unwrap() <= allowed[r].unwrap());
+        assert_eq!(met.get(rows[0]), Some(both));
+        assert_eq!(met.get(rows[1]), Some(both));
+        let n = column(&summary, "n")[rows[0]].unwrap() as u64;
+        assert!(
+            both || n == 30,
+            "cell {cell} stopped at {n} without the target"
+        );
+    }
+}
+
+#[test]
+fn adaptive_tables_do_not_depend_on_threads_chunks_shards_or_a_resume_mid_round() {
+    let m = manifest(
+        &[0.002, 0.2, 0.4, 0.8],
+        json!({ "min": 6, "max": 40, "ci_half_width": 3.0 }),
+    );
+    let dir = tempfile::tempdir().unwrap();
+    let base = run(&m, &dir.path().join("base"), &options(2, 1024));
+    let small = run(&m, &dir.path().join("small"), &options(1, 1));
+    assert_same_tables(&base, &small);
+    let odd = run(&m, &dir.path().join("odd"), &options(3, 5));
+    assert_same_tables(&base, &odd);
+    // Two shards, merged.
+    let shard = |i: u64, name: &str| {
+        run(
+            &m,
+            &dir.path().join(name),
+            &SweepOptions {
+                shard: Some(Shard { index: i, count: 2 }),
+                ..options(2, 4)
+            },
+        )
+    };
+    let shards = [shard(0, "s0"), shard(1, "s1")];
+    let merged = dir.path().join("merged");
+    merge_shards(&shards, &merged, false).unwrap_or_else(|e| panic!("{e}"));
+    assert_same_tables(&base, &merged);
+    // A missing shard is named with the cell it owns.
+    let error = merge_shards(&shards[..1], &dir.path().join("partial"), false)
+        .expect_err("shard 1 is missing")
+        .to_string();
+    assert!(
+        error.contains("grid cell 1") && error.contains("shard 1/2"),
+        "{error}"
+    );
+    // Mid-round: a shard folder (which keeps its parts) loses the later
+    // half of its ledger, as if killed there; resuming recomputes only
+    // those chunks and goes on with the rounds.
+    let one = |resume: bool| SweepOptions {
+        shard: Some(Shard { index: 0, count: 1 }),
+        resume,
+        ..options(2, 3)
+    };
+    let cut = run(&m, &dir.path().join("cut"), &one(false));
+    let ledger = cut.join("parts/ledger.jsonl");
+    let lines: Vec<String> = std::fs::read_to_string(&ledger)
+        .unwrap()
+        .lines()
+        .map(String::from)
+        .collect();
+    assert!(lines.len() > 10, "{} chunks", lines.len());
+    let kept = lines.len() / 2;
+    std::fs::write(&ledger, lines[..kept].join("\n") + "\n").unwrap();
+    let resumed = run_sweep(&plan(&m), &cut, &one(true)).unwrap_or_else(|e| panic!("{e}"));
+    let computed_sessions: u64 = lines[kept..]
+        .iter()
+        .map(|l| {
+            serde_json::from_str::<Value>(l).unwrap()["sessions"]
+                .as_u64()
+                .unwrap()
+        })
+        .sum();
+    assert_eq!(resumed.computed, computed_sessions, "only the lost chunks");
+    let whole = dir.path().join("whole");
+    merge_shards(&[cut], &whole, false).unwrap_or_else(|e| panic!("{e}"));
+    assert_same_tables(&base, &whole);
+}
+
+#[test]
+fn bad_adaptive_rules_name_their_field() {
+    let cases = [
+        (
+            json!({ "min": 50, "max": 20, "ci_half_width": 0.5 }),
+            "sweep.replicates",
+        ),
+        (
+            json!({ "min": 20, "max": 50, "ci_half_width": 0 }),
+            "sweep.replicates.ci_half_width",
+        ),
+        (
+            json!({ "min": 20, "max": 50, "ci_relative": -0.1 }),
+            "sweep.replicates.ci_relative",
+        ),
+        (
+            json!({ "min": 20, "max": 50, "ci_half_width": 0.5, "ci_relative": 0.1 }),
+            "sweep.replicates",
+        ),
+        (json!({ "min": 20, "max": 50 }), "sweep.replicates"),
+        (
+            json!({ "max": 50, "ci_half_width": 0.5 }),
+            "sweep.replicates.min",
+        ),
+        (
+            json!({ "min": 20, "ci_half_width": 0.5 }),
+            "sweep.replicates.max",
+        ),
+        (
+            json!({ "min": 1, "max": 50, "ci_half_width": 0.5 }),
+            "sweep.replicates.min",
+        ),
+        (
+            json!({ "min": 2, "max": 50, "ci_halfwidth": 0.5 }),
+            "sweep.replicates",
+        ),
+    ];
+    for (rule, field) in cases {
+        let m = manifest(&[0.2], rule.clone());
+        let error = plan_from_text(Path::new("adaptive.json"), &m.to_string())
+            .expect_err(&format!("{rule} must be refused"));
+        assert_eq!(error.field, field, "{rule}: {error}");
+    }
+    // A target beside `replicates` instead of inside it.
+    let mut beside = manifest(&[0.2], json!(1));
+    let sweep = beside["sweep"].as_object_mut().unwrap();
+    sweep.remove("replicates");
+    sweep.insert("ci_half_width".into(), json!(0.5));
+    let error = plan_from_text(Path::new("adaptive.json"), &beside.to_string()).unwrap_err();
+    assert_eq!(error.field, "sweep.ci_half_width", "{error}");
+    // And the command exits 2 naming it.
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("bad.json");
+    std::fs::write(
+        &file,
+        manifest(
+            &[0.2],
+            json!({ "min": 50, "max": 20, "ci_half_width": 0.5 }),
+        )
+        .to_string(),
+    )
+    .unwrap();
+    for command in ["plan", "run"] {
+        let output = std::process::Command::new(env!("CARGO_BIN_EXE_idmp"))
+            .args([command, file.to_str().unwrap()])
+            .current_dir(dir.path())
+            .output()
+            .unwrap();
+        let stderr = String::from_utf8_lossy(&output.stderr);
+        assert_eq!(output.status.code(), Some(2), "{command}: {stderr}");
+        assert!(
+            stderr.contains("sweep.replicates") && stderr.contains("more than `max`"),
+            "{stderr}"
+        );
+    }
+}
