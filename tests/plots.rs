@@ -268,6 +268,8 @@ fn summary_figure_marks_partial_cells_and_ticks_at_the_grid() {
         .map(|s| s.points.len())
         .sum();
     assert_eq!(rings, partial);
+    // No target: no adaptive panel.
+    assert_eq!(figure.panels.len(), 3);
     assert_eq!(
         trials
             .series("none converged")
@@ -283,6 +285,54 @@ fn summary_figure_marks_partial_cells_and_ticks_at_the_grid() {
         force.labels().iter().all(|l| l.starts_with("P = Q")),
         "{:?}",
         force.labels()
+    );
+}
+
+#[test]
+fn summary_figure_shows_the_sessions_each_adaptive_cell_used() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = run("fig3d", dir.path(), |m| {
+        m["sweep"]["replicates"] = serde_json::json!({ "min": 6, "max": 40, "ci_half_width": 3 });
+        m["sweep"]["grid"][0]["values"] = serde_json::json!([0.002, 0.2, 0.8]);
+        m["max_learning_trials"] = 30.into();
+    });
+    let figure = idmp::plots::summary_figure(&out, "t").unwrap();
+    assert_well_formed(&figure);
+    let summary = read_parquet(&out.join("summary.parquet")).unwrap();
+    let (mu, n, met) = (
+        floats(&summary, "mu"),
+        floats(&summary, "n"),
+        floats(&summary, "target_met"),
+    );
+    // Regression: the ring's legend key has no points of its own and was
+    // dropped as "no data" (μ = 0.2 has a session capped at 30 trials).
+    let trials = &figure.panels[0];
+    assert!(
+        trials
+            .series
+            .iter()
+            .any(|s| s.marker == Marker::Ring && !s.points.is_empty()),
+        "a ring"
+    );
+    assert!(
+        trials.series("over fewer sessions").is_some(),
+        "{:?} / {}",
+        trials.labels(),
+        trials.note
+    );
+    let used = panel(&figure, "sessions each cell used");
+    let p_rows: Vec<usize> = (0..summary.height()).step_by(2).collect();
+    let expected: Vec<(f64, f64)> = p_rows.iter().map(|&r| (mu[r], n[r])).collect();
+    assert_eq!(used.series("sessions used").unwrap().points, expected);
+    let missed: Vec<(f64, f64)> = p_rows
+        .iter()
+        .filter(|&&r| met[r] == 0.0)
+        .map(|&r| (mu[r], n[r]))
+        .collect();
+    assert!(!missed.is_empty(), "μ = 0.002 never converges");
+    assert_eq!(
+        used.series("at max, target not met").unwrap().points,
+        missed
     );
 }
 

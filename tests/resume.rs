@@ -270,3 +270,67 @@ fn shards_from_the_cluster_environment_merge_exactly() {
     let compare = run(&["compare", merged.to_str().unwrap(), clean.to_str().unwrap()]);
     assert!(compare.status.success());
 }
+
+#[test]
+fn sigkill_an_adaptive_sweep_mid_round_then_resume_loses_nothing() {
+    let dir = tempfile::tempdir().unwrap();
+    let base = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("experiments/fig3d_adaptive.json");
+    let manifest = dir.path().join("adaptive.json");
+    std::fs::copy(&base, &manifest).unwrap();
+    let m = manifest.to_str().unwrap();
+    let out = dir.path().join("killed");
+    let o = out.to_str().unwrap();
+    let mut state: u64 = 1848;
+    let mut kills = 0;
+    let mut committed_before = 0;
+    loop {
+        let mut child = idmp()
+            .args(["run", m, "--out", o, "--chunk-size", "64", "--resume"])
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .spawn()
+            .unwrap();
+        state = state
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        std::thread::sleep(Duration::from_millis(80 + (state >> 33) % 250));
+        if kills < 8 && child.try_wait().unwrap().is_none() {
+            child.kill().unwrap(); // SIGKILL
+            child.wait().unwrap();
+            kills += 1;
+            let committed = idmp::sweep::committed_chunks(&out).len();
+            assert!(
+                committed >= committed_before,
+                "a kill lost committed chunks"
+            );
+            committed_before = committed;
+            continue;
+        }
+        assert!(
+            child.wait().unwrap().success(),
+            "the final resume must finish"
+        );
+        break;
+    }
+    assert!(
+        kills >= 4,
+        "only {kills} kills landed before the run finished"
+    );
+    let mut chunks = ledger_chunks(&out);
+    let total = chunks.len();
+    chunks.sort_unstable();
+    chunks.dedup();
+    assert_eq!(chunks.len(), total, "a committed chunk was computed twice");
+    let clean = dir.path().join("clean");
+    let output = run(&[
+        "run",
+        m,
+        "--out",
+        clean.to_str().unwrap(),
+        "--chunk-size",
+        "64",
+    ]);
+    assert!(output.status.success());
+    assert_same_tables(&out, &clean);
+    assert_eq!(ledger_chunks(&clean).len(), total, "the same chunks");
+}

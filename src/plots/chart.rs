@@ -279,7 +279,10 @@ impl Figure {
                     .points
                     .iter()
                     .any(|p| p.0.is_finite() && p.1.is_finite());
-                if !finite && !series.label.is_empty() {
+                // A series without points is a legend key (the ring of
+                // "over fewer sessions"); one whose points are all missing
+                // has no data.
+                if !finite && !series.label.is_empty() && !series.points.is_empty() {
                     empty.push(series.label);
                     continue;
                 }

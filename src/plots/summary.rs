@@ -309,7 +309,8 @@ pub fn summary_figure(run_dir: &Path, title: &str) -> Result<Figure, PlotError> 
             note.push_str(&format!("\n… and {} more cells", partial.len() - 6));
         }
     }
-    let panels = vec![
+    let adaptive = adaptive_panel(&table, &lines, &x, &x_axis, &colour, &families)?;
+    let mut panels = vec![
         Panel {
             title: "Mean trials to learn with 95 % confidence interval".into(),
             x: x_axis(),
@@ -335,13 +336,87 @@ pub fn summary_figure(run_dir: &Path, title: &str) -> Result<Figure, PlotError> 
             note: "sessions that did not diverge;\nthe spring acts on P and Q alike".into(),
         },
     ];
+    panels.extend(adaptive);
+    let rows = panels.len();
     Ok(Figure {
         title: title.to_string(),
-        size: (1500, 1350),
-        grid: (3, 1),
+        size: (1500, 450 * rows as u32),
+        grid: (rows, 1),
         panels,
     }
     .tidy())
+}
+
+/// With adaptive replicates (`target_met` not null): the sessions each
+/// cell used, a dot where both agents met the target, a cross where the
+/// cell stopped at `max` without it. The count is the cell's, so one line
+/// per value of the second axis (P's rows).
+fn adaptive_panel(
+    table: &Table,
+    lines: &[Line],
+    x: &[f64],
+    x_axis: &dyn Fn() -> Axis,
+    colour: &dyn Fn(&Line) -> (u8, u8, u8),
+    families: &[String],
+) -> Result<Option<Panel>, PlotError> {
+    let met = table.floats(columns::TARGET_MET)?;
+    if met.iter().all(|m| m.is_nan()) {
+        return Ok(None);
+    }
+    let n = table.floats(columns::N)?;
+    let (half, target) = (
+        table.floats(columns::CI_HALF_WIDTH)?,
+        table.floats(columns::TARGET_HALF_WIDTH)?,
+    );
+    let mut series = Vec::new();
+    let mut missed = Vec::new();
+    for line in lines.iter().filter(|l| l.agent == 0) {
+        let name = if families.len() > 1 {
+            families[line.family].clone()
+        } else {
+            "sessions used".to_string()
+        };
+        let mut used = Series::line(
+            name,
+            colour(line),
+            Dash::Solid,
+            line.rows.iter().map(|&r| (x[r], n[r])).collect(),
+        );
+        used.marker = Marker::Dot;
+        series.push(used);
+        missed.extend(
+            line.rows
+                .iter()
+                .filter(|&&r| met[r] == 0.0)
+                .map(|&r| (x[r], n[r])),
+        );
+    }
+    if !missed.is_empty() {
+        let mut cross = Series::line("at max, target not met", (80, 80, 80), Dash::None, missed);
+        cross.marker = Marker::Cross;
+        series.push(cross);
+    }
+    let widest = half
+        .iter()
+        .zip(&target)
+        .filter(|(h, t)| h.is_finite() && t.is_finite())
+        .map(|(h, t)| h / t)
+        .fold(f64::NAN, f64::max);
+    let most = n.iter().copied().fold(1.0, f64::max);
+    Ok(Some(Panel {
+        title: "Adaptive replicates: sessions each cell used".into(),
+        x: x_axis(),
+        y: Axis::counts("sessions", most),
+        series,
+        markings: Vec::new(),
+        note: if widest.is_finite() {
+            format!(
+                "dot: both agents' 95 % half\nwidth within the target;\nwidest achieved / target: {widest:.2}"
+            )
+        } else {
+            "dot: both agents' 95 % half\nwidth within the target".into()
+        },
+    }))
 }
 
 /// An axis column as a label: its symbol where the column is named after
