@@ -383,3 +383,44 @@ fn bad_adaptive_rules_name_their_field() {
         );
     }
 }
+
+#[test]
+fn later_rounds_are_validated_as_they_run_and_keep_what_was_committed() {
+    // A mass of -1 is invalid: each session draws 1 or -1.
+    let manifest_with = |seed: u64, replicates: Value| {
+        let mut m = manifest(&[0.8], replicates);
+        m["sweep"]["seed"] = json!(seed);
+        m["sweep"]["random"] = json!([{ "parameter": "agents.*.mass", "choice": [1, -1] }]);
+        m
+    };
+    let rule = json!({ "min": 2, "max": 40, "ci_half_width": 0.001 });
+    let text = |m: &Value| m.to_string();
+    // A seed whose first round (sessions 0 and 1) is valid.
+    let seed = (0..200)
+        .find(|&s| {
+            plan_from_text(Path::new("a.json"), &text(&manifest_with(s, rule.clone()))).is_ok()
+        })
+        .expect("a seed with a valid first round");
+    // The fixed sweep of max sessions is refused at plan time: some draw is invalid.
+    let fixed = plan_from_text(Path::new("a.json"), &text(&manifest_with(seed, json!(40))));
+    let refused = fixed.expect_err("a -1 among 40 draws").to_string();
+    assert!(
+        refused.contains("mass") && refused.contains("session"),
+        "{refused}"
+    );
+    // The adaptive run stops at the first invalid later session, naming it,
+    // with the first round committed.
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("run");
+    let error = run_sweep(&plan(&manifest_with(seed, rule)), &out, &options(2, 1))
+        .expect_err("a later round draws a mass of -1")
+        .to_string();
+    assert!(
+        error.contains("mass") && error.contains("session"),
+        "{error}"
+    );
+    assert!(
+        idmp::sweep::committed_chunks(&out).len() >= 2,
+        "the first round's chunks are kept"
+    );
+}

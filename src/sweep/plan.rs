@@ -435,20 +435,29 @@ pub fn plan_unvalidated(file: &Path, text: &str) -> Result<Plan, ManifestError> 
 
 impl Plan {
     /// Validates every drawn session of the random axes (not its forcing
-    /// table, which is built when it runs). Ctrl-C or SIGTERM stops it.
-    /// Cost: one validation per session; none without random axes.
+    /// table, which is built when it runs); with adaptive replicates, those
+    /// of every cell's first round (the rest are validated as they run).
+    /// Ctrl-C or SIGTERM stops it. Cost: one validation per session; none
+    /// without random axes.
     pub fn validate_sessions(&self) -> Result<(), ManifestError> {
         if self.random.is_empty() {
             return Ok(());
         }
         let check = Checker { file: &self.file };
         super::execute::GRACEFUL.store(true, std::sync::atomic::Ordering::SeqCst);
-        (0..self.sessions()).into_par_iter().try_for_each(|i| {
-            if super::execute::INTERRUPTED.load(std::sync::atomic::Ordering::Relaxed) {
-                return Err(check.error("sweep", "planning interrupted"));
-            }
-            self.session_experiment(i).map(|_| ())
-        })
+        // With adaptive replicates only the first round of every cell is
+        // sure to run; later sessions are validated when they run.
+        let first_round = self.adaptive.as_ref().map_or(u64::MAX, |a| a.min);
+        let replicates = self.replicates as u64;
+        (0..self.sessions())
+            .into_par_iter()
+            .filter(|i| i % replicates < first_round)
+            .try_for_each(|i| {
+                if super::execute::INTERRUPTED.load(std::sync::atomic::Ordering::Relaxed) {
+                    return Err(check.error("sweep", "planning interrupted"));
+                }
+                self.session_experiment(i).map(|_| ())
+            })
     }
 }
 

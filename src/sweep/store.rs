@@ -280,10 +280,11 @@ pub struct LedgerEntry {
 /// about 0.1 ms a session; `--resume` of a folder that did it skips it).
 fn validate_sessions(plan: &Plan) -> Result<(), crate::manifest::ManifestError> {
     if !plan.random.is_empty() {
-        eprintln!(
-            "[idmp] validating the {} sessions drawn for the random axes",
-            plan.sessions()
-        );
+        let sessions = match &plan.adaptive {
+            Some(rule) => plan.cell_count() as u64 * rule.min,
+            None => plan.sessions(),
+        };
+        eprintln!("[idmp] validating the {sessions} sessions drawn for the random axes");
     }
     plan.validate_sessions()
 }
