@@ -586,9 +586,11 @@ fn assemble(
     metadata: &[(String, String)],
 ) -> Result<(Vec<PathBuf>, DataFrame), RunError> {
     let mut summary = SummaryAccumulator::new(plan.cell_count());
-    let mut files = ChunkStore::merge_parts(sources, chunks, out_dir, metadata, |frame| {
-        add_to_summary(&mut summary, frame, plan.replicates as u64)
-    })?;
+    let row_group = sources.first().map_or(1024, |s| s.plan().chunk_size);
+    let mut files =
+        ChunkStore::merge_parts(sources, chunks, row_group, out_dir, metadata, |frame| {
+            add_to_summary(&mut summary, frame, plan.replicates as u64)
+        })?;
     let grid_columns: Vec<(String, bool, Vec<&Value>)> = plan
         .grid
         .iter()

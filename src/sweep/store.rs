@@ -1018,11 +1018,13 @@ impl ChunkStore {
 
     /// Streams the verified parts of `chunks` (in order; each from the
     /// store of `sources` that committed it) into `sessions.parquet` and
-    /// `trials.parquet` of `out_dir`, in chunk order, handing every
-    /// sessions part to `on_sessions` on the way; returns the two files.
+    /// `trials.parquet` of `out_dir`, in chunk order (row groups of about
+    /// `row_group_sessions` sessions), handing every sessions part to
+    /// `on_sessions` on the way; returns the two files.
     pub(crate) fn merge_parts(
         sources: &[Self],
         chunks: &[u64],
+        row_group_sessions: u64,
         out_dir: &Path,
         metadata: &[(String, String)],
         mut on_sessions: impl FnMut(&DataFrame) -> PolarsResult<()>,
@@ -1039,7 +1041,12 @@ impl ChunkStore {
             let mut failure: Option<RunError> = None;
             let written = write_atomic(&path, |file| {
                 let mut writer: Option<BatchedWriter<_>> = None;
-                for &k in chunks {
+                // Small parts (adaptive rounds) are gathered into row groups
+                // of about `row_group_sessions` sessions; a fixed sweep's
+                // chunks already have that many, one row group each.
+                let mut pending: Option<DataFrame> = None;
+                let mut pending_sessions = 0u64;
+                for (i, &k) in chunks.iter().enumerate() {
                     let frame = match locate(k).and_then(|s| s.read_part(table, k)) {
                         Ok(frame) => frame,
                         Err(e) => {
@@ -1064,13 +1071,28 @@ impl ChunkStore {
                                 .map_err(crate::folder::polars_io_error)?,
                         );
                     }
-                    let mut frame = frame;
-                    frame.rechunk_mut();
-                    writer
-                        .as_mut()
-                        .expect("opened above")
-                        .write_batch(&frame)
-                        .map_err(crate::folder::polars_io_error)?;
+                    let range = locate(k).map(|s| s.plan.range(k)).unwrap_or_default();
+                    pending_sessions += range.end - range.start;
+                    match &mut pending {
+                        None => pending = Some(frame),
+                        Some(all) => {
+                            all.vstack_mut(&frame)
+                                .map_err(crate::folder::polars_io_error)?;
+                        }
+                    }
+                    // Small parts (adaptive rounds) are gathered into row
+                    // groups of about `row_group_sessions` sessions; a fixed
+                    // sweep's chunks have that many, one row group each.
+                    if pending_sessions >= row_group_sessions || i + 1 == chunks.len() {
+                        let mut frame = pending.take().expect("a frame is pending");
+                        frame.rechunk_mut();
+                        writer
+                            .as_mut()
+                            .expect("opened above")
+                            .write_batch(&frame)
+                            .map_err(crate::folder::polars_io_error)?;
+                        pending_sessions = 0;
+                    }
                 }
                 if let Some(writer) = writer {
                     writer.finish().map_err(crate::folder::polars_io_error)?;
