@@ -41,14 +41,19 @@ fn assert_same_tables(a: &Path, b: &Path) {
     }
 }
 
+/// Every chunk of every ledger line (a line may commit several: `chunk`
+/// and `more_chunks`).
 fn ledger_chunks(dir: &Path) -> Vec<u64> {
     std::fs::read_to_string(dir.join("ledger.jsonl"))
         .unwrap()
         .lines()
-        .map(|l| {
-            serde_json::from_str::<serde_json::Value>(l).unwrap()["chunk"]
-                .as_u64()
-                .unwrap()
+        .flat_map(|l| {
+            let line = serde_json::from_str::<serde_json::Value>(l).unwrap();
+            let more: Vec<u64> = line["more_chunks"]
+                .as_array()
+                .map(|m| m.iter().map(|k| k.as_u64().unwrap()).collect())
+                .unwrap_or_default();
+            std::iter::once(line["chunk"].as_u64().unwrap()).chain(more)
         })
         .collect()
 }
@@ -332,5 +337,7 @@ fn sigkill_an_adaptive_sweep_mid_round_then_resume_loses_nothing() {
     ]);
     assert!(output.status.success());
     assert_same_tables(&out, &clean);
-    assert_eq!(ledger_chunks(&clean).len(), total, "the same chunks");
+    let mut clean_chunks = ledger_chunks(&clean);
+    clean_chunks.sort_unstable();
+    assert_eq!(clean_chunks, chunks, "the same chunks");
 }

@@ -184,10 +184,10 @@ pub(super) fn block_frames(
 fn commit_chunks(
     store: &mut ChunkStore,
     metadata: &[(String, String)],
-    chunks: Receiver<(u64, DataFrame, DataFrame)>,
+    chunks: Receiver<Vec<(u64, DataFrame, DataFrame)>>,
 ) -> Result<(), RunError> {
-    for (k, mut sessions, mut trials) in chunks {
-        store.commit(k, &mut sessions, &mut trials, metadata)?;
+    for group in chunks {
+        store.commit(group, metadata)?;
     }
     Ok(())
 }
@@ -259,8 +259,8 @@ pub fn run_sweep(
     let mut cell_results = match &plan.adaptive {
         Some(_) => {
             let mut results = CellResults::new(plan.cell_count(), plan.replicates as u64);
-            for &k in &committed {
-                let frame = store.read_part("sessions", k)?;
+            for k in store.entry_chunks() {
+                let frame = store.read_entry("sessions", k)?;
                 results
                     .record(&frame)
                     .map_err(|source| TableError::Polars {
@@ -272,7 +272,7 @@ pub fn run_sweep(
         }
         None => None,
     };
-    let (sender, receiver) = sync_channel::<(u64, DataFrame, DataFrame)>(2);
+    let (sender, receiver) = sync_channel::<Vec<(u64, DataFrame, DataFrame)>>(2);
     let writer = {
         let mut store = store;
         let metadata = metadata.clone();
@@ -340,7 +340,7 @@ pub fn run_sweep(
         } else {
             Progress::new(todo_sessions, options.progress)
         };
-        for group in chunk_groups(&folder, &todo, options.block_size as u64) {
+        for group in chunk_groups(&folder, &todo, folder.chunk_size) {
             if INTERRUPTED.load(Ordering::Relaxed) {
                 progress.finish();
                 break 'waves;
@@ -353,6 +353,9 @@ pub fn run_sweep(
                     break 'waves;
                 }
             };
+            // The group's chunks are committed together (one pair of parts).
+            let mut frames = Vec::with_capacity(group.len());
+            let mut sessions_run = 0;
             for (k, results) in group.iter().zip(results) {
                 let (sessions, trials) =
                     block_frames(plan, &results).map_err(|source| TableError::Polars {
@@ -367,13 +370,15 @@ pub fn run_sweep(
                             source,
                         })?;
                 }
-                if sender.send((*k, sessions, trials)).is_err() {
-                    progress.finish();
-                    break 'waves; // The writer failed; its error is reported below.
-                }
-                committed.insert(*k);
-                computed += results.len() as u64;
+                sessions_run += results.len() as u64;
+                frames.push((*k, sessions, trials));
             }
+            if sender.send(frames).is_err() {
+                progress.finish();
+                break 'waves; // The writer failed; its error is reported below.
+            }
+            committed.extend(group.iter().copied());
+            computed += sessions_run;
         }
         progress.finish();
     }
@@ -766,8 +771,8 @@ pub fn merge_shards(
         Some(rule) => {
             let mut results = CellResults::new(plan.cell_count(), plan.replicates as u64);
             for source in &sources {
-                for k in source.committed_chunks() {
-                    let frame = source.read_part("sessions", k)?;
+                for k in source.entry_chunks() {
+                    let frame = source.read_entry("sessions", k)?;
                     results
                         .record(&frame)
                         .map_err(|e| RunError::Folder(format!("chunk {k}: {e}")))?;

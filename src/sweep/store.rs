@@ -266,14 +266,45 @@ pub struct LedgerEntry {
     pub chunk: u64,
     /// Its first session.
     pub first_session: u64,
-    /// Its number of sessions.
+    /// Its number of sessions (of all its chunks).
     pub sessions: u64,
+    /// Further chunks committed in the same parts (small chunks of adaptive
+    /// rounds are committed together); empty for one chunk.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub more_chunks: Vec<u64>,
     /// `parts/trials-<chunk>.parquet`.
     pub trials_part: Checksum,
     /// `parts/sessions-<chunk>.parquet`.
     pub sessions_part: Checksum,
     /// When it was committed, UTC.
     pub committed_utc: String,
+}
+
+impl LedgerEntry {
+    /// The chunks in its parts: `chunk`, then `more_chunks`.
+    pub fn chunks(&self) -> impl Iterator<Item = u64> + '_ {
+        std::iter::once(self.chunk).chain(self.more_chunks.iter().copied())
+    }
+}
+
+/// The entries of `committed` (a chunk → entry map, an entry under each of
+/// its chunks), each once, in commit order.
+fn distinct_entries(committed: &BTreeMap<u64, LedgerEntry>) -> Vec<&LedgerEntry> {
+    let mut entries: Vec<&LedgerEntry> = committed
+        .iter()
+        .filter(|(k, e)| **k == e.chunk)
+        .map(|(_, e)| e)
+        .collect();
+    entries.sort_by(|a, b| (&a.committed_utc, a.chunk).cmp(&(&b.committed_utc, b.chunk)));
+    entries
+}
+
+/// The ledger text of `entries`.
+fn ledger_text(entries: &[&LedgerEntry]) -> String {
+    entries
+        .iter()
+        .map(|e| serde_json::to_string(e).unwrap_or_default() + "\n")
+        .collect()
 }
 
 /// Validates the sessions of the plan's random axes, saying so (it takes
@@ -365,9 +396,11 @@ fn read_ledger(out_dir: &Path) -> Vec<LedgerEntry> {
 /// Why a chunk's parts cannot be trusted, if they cannot.
 fn verify_entry(out_dir: &Path, plan: &FolderPlan, entry: &LedgerEntry) -> Result<(), String> {
     let range = plan.range(entry.chunk);
-    if !plan.owns(entry.chunk)
+    let ranges: Vec<std::ops::Range<u64>> = entry.chunks().map(|k| plan.range(k)).collect();
+    let sessions: u64 = ranges.iter().map(|r| r.end - r.start).sum();
+    if !entry.chunks().all(|k| plan.owns(k))
         || entry.first_session != range.start
-        || entry.sessions != range.end - range.start
+        || entry.sessions != sessions
     {
         return Err(format!(
             "the ledger's chunk {} (sessions {}..{}) is not a chunk of this plan",
@@ -399,7 +432,7 @@ fn verify_entry(out_dir: &Path, plan: &FolderPlan, entry: &LedgerEntry) -> Resul
             }
             Err(e) => return Err(format!("{}: {e}", path.display())),
         }
-        sessions_within(&path, table, range.clone(), &plan.manifest_hash)?;
+        sessions_within(&path, table, &ranges, &plan.manifest_hash)?;
     }
     Ok(())
 }
@@ -410,7 +443,7 @@ fn verify_entry(out_dir: &Path, plan: &FolderPlan, entry: &LedgerEntry) -> Resul
 fn sessions_within(
     path: &Path,
     table: &str,
-    range: std::ops::Range<u64>,
+    ranges: &[std::ops::Range<u64>],
     manifest_hash: &str,
 ) -> Result<(), String> {
     let file = crate::folder::open_read(path).map_err(|e| format!("{}: {e}", path.display()))?;
@@ -436,16 +469,17 @@ fn sessions_within(
         .with_columns(Some(vec![columns::SESSION.to_string()]))
         .finish()
         .map_err(|e| format!("{}: unreadable ({e})", path.display()))?;
-    session_range_fits(&frame, table, range)
+    session_range_fits(&frame, table, ranges)
         .map_err(|reason| format!("{} {reason}", path.display()))
 }
 
-/// Whether `frame`'s `session` column fits chunk `range` (see
-/// [`sessions_within`]); the reason if not.
+/// Whether `frame`'s `session` column fits the chunks' `ranges` (see
+/// [`sessions_within`]): a sessions part holds every session of them, a
+/// trials part only sessions of them; the reason if not.
 fn session_range_fits(
     frame: &DataFrame,
     table: &str,
-    range: std::ops::Range<u64>,
+    ranges: &[std::ops::Range<u64>],
 ) -> Result<(), String> {
     let sessions = frame
         .column(columns::SESSION)
@@ -455,18 +489,33 @@ fn session_range_fits(
         .u64()
         .map_err(|e| format!("has no usable session column ({e})"))?;
     let (low, high) = (sessions.min(), sessions.max());
-    let fits = if table == "sessions" {
-        low == Some(range.start) && high == Some(range.end - 1)
-    } else {
-        frame.height() == 0
-            || low.is_some_and(|l| l >= range.start) && high.is_some_and(|h| h < range.end)
+    let fits = match ranges {
+        [range] if table == "sessions" => low == Some(range.start) && high == Some(range.end - 1),
+        [range] => {
+            frame.height() == 0
+                || low.is_some_and(|l| l >= range.start) && high.is_some_and(|h| h < range.end)
+        }
+        _ => {
+            let inside = sessions
+                .iter()
+                .all(|s| s.is_some_and(|s| ranges.iter().any(|r| r.contains(&s))));
+            let wanted: u64 = ranges.iter().map(|r| r.end - r.start).sum();
+            let distinct = sessions.n_unique().map_err(|e| e.to_string())? as u64;
+            inside && (table != "sessions" || distinct == wanted)
+        }
     };
     if fits {
         Ok(())
     } else {
+        let shown: Vec<String> = ranges
+            .iter()
+            .take(4)
+            .map(|r| format!("{}..{}", r.start, r.end))
+            .collect();
         Err(format!(
-            "holds sessions {low:?}..={high:?}, not its chunk's {}..{}",
-            range.start, range.end
+            "holds sessions {low:?}..={high:?}, not its chunks' {}{}",
+            shown.join(", "),
+            if ranges.len() > 4 { ", ..." } else { "" }
         ))
     }
 }
@@ -480,15 +529,19 @@ fn verified_chunks(
     let mut verified = BTreeMap::new();
     let mut bad: BTreeMap<u64, String> = BTreeMap::new();
     for entry in read_ledger(out_dir) {
-        if verified.contains_key(&entry.chunk) {
+        if entry.chunks().any(|k| verified.contains_key(&k)) {
             continue; // Listed twice: the first good line counts.
         }
         match verify_entry(out_dir, plan, &entry) {
             Ok(()) => {
-                verified.insert(entry.chunk, entry);
+                for k in entry.chunks() {
+                    verified.insert(k, entry.clone());
+                }
             }
             Err(reason) => {
-                bad.entry(entry.chunk).or_insert(reason);
+                for k in entry.chunks() {
+                    bad.entry(k).or_insert(reason.clone());
+                }
             }
         }
     }
@@ -507,8 +560,12 @@ fn verified_chunks(
 fn check_chunk_size(out_dir: &Path, found: &FolderPlan) -> Result<(), RunError> {
     let entries = read_ledger(out_dir);
     let fits = |entry: &LedgerEntry| {
-        let wanted = found.range(entry.chunk);
-        entry.first_session == wanted.start && entry.sessions == wanted.end - wanted.start
+        let sessions: u64 = entry
+            .chunks()
+            .map(|k| found.range(k))
+            .map(|r| r.end - r.start)
+            .sum();
+        entry.first_session == found.range(entry.chunk).start && entry.sessions == sessions
     };
     // A ledger line that does not fit is a bad line (its chunk is
     // recomputed); plan.json is wrong when no line fits it.
@@ -559,7 +616,10 @@ pub fn read_folder_plan(out_dir: &Path) -> Result<Option<FolderPlan>, RunError> 
 /// Serialises `frame` to parquet bytes (zstd, with `metadata`).
 fn parquet_bytes(frame: &mut DataFrame, metadata: &[(String, String)]) -> PolarsResult<Vec<u8>> {
     let mut bytes = Vec::new();
+    // One part is small: encoding its columns on polars' pool costs more
+    // in handing over than it saves.
     ParquetWriter::new(&mut bytes)
+        .set_parallel(false)
         .with_compression(ParquetCompression::Zstd(None))
         .with_key_value_metadata(Some(KeyValueMetadata::from_static(
             crate::tables::with_units(
@@ -772,12 +832,7 @@ impl ChunkStore {
         if !self.dir.join(PARTS_DIR).is_dir() {
             return Ok(());
         }
-        let mut entries: Vec<&LedgerEntry> = self.committed.values().collect();
-        entries.sort_by(|a, b| (&a.committed_utc, a.chunk).cmp(&(&b.committed_utc, b.chunk)));
-        let text: String = entries
-            .iter()
-            .map(|e| serde_json::to_string(e).unwrap_or_default() + "\n")
-            .collect();
+        let text = ledger_text(&distinct_entries(&self.committed));
         write_bytes_atomic(&path, text.as_bytes())
             .map_err(|source| RunError::Io { path, source })?;
         Ok(())
@@ -896,22 +951,37 @@ impl ChunkStore {
         self.committed.keys().copied().collect()
     }
 
-    /// Commits chunk `chunk`: checks that this process still owns the
-    /// folder, writes its parts (trials, then sessions), each atomically,
-    /// then appends a ledger line with their lengths and hashes, synced.
-    /// The chunk is committed once that line is on disk.
+    /// Commits `chunks` (in increasing order, each with its sessions and
+    /// trials rows) together: checks that this process still owns the
+    /// folder, writes one pair of parts named after the first chunk
+    /// (trials, then sessions), each atomically, then appends one ledger
+    /// line with their lengths and hashes, synced. The chunks are committed
+    /// once that line is on disk.
     pub(crate) fn commit(
         &mut self,
-        chunk: u64,
-        sessions: &mut DataFrame,
-        trials: &mut DataFrame,
+        chunks: Vec<(u64, DataFrame, DataFrame)>,
         metadata: &[(String, String)],
     ) -> Result<(), RunError> {
         use std::io::Write;
         self.lock.check()?;
-        let k = chunk;
+        let mut chunks = chunks.into_iter();
+        let Some((k, mut sessions, mut trials)) = chunks.next() else {
+            return Ok(());
+        };
+        let mut more_chunks = Vec::new();
+        for (more, s, t) in chunks {
+            let polars = |source| TableError::Polars {
+                path: self.part_path("sessions", k).display().to_string(),
+                source,
+            };
+            sessions.vstack_mut(&s).map_err(polars)?;
+            trials.vstack_mut(&t).map_err(polars)?;
+            more_chunks.push(more);
+        }
+        sessions.rechunk_mut();
+        trials.rechunk_mut();
         let mut checksums = Vec::new();
-        for (table, frame) in [("trials", &mut *trials), ("sessions", &mut *sessions)] {
+        for (table, frame) in [("trials", &mut trials), ("sessions", &mut sessions)] {
             let path = self.part_path(table, k);
             let bytes = parquet_bytes(frame, metadata).map_err(|source| TableError::Polars {
                 path: path.display().to_string(),
@@ -922,10 +992,16 @@ impl ChunkStore {
             checksums.push(checksum);
         }
         let range = self.plan.range(k);
+        let sessions: u64 = std::iter::once(k)
+            .chain(more_chunks.iter().copied())
+            .map(|c| self.plan.range(c))
+            .map(|r| r.end - r.start)
+            .sum();
         let entry = LedgerEntry {
             chunk: k,
             first_session: range.start,
-            sessions: range.end - range.start,
+            sessions,
+            more_chunks,
             trials_part: checksums.remove(0),
             sessions_part: checksums.remove(0),
             committed_utc: crate::run::utc_now(),
@@ -939,21 +1015,23 @@ impl ChunkStore {
         let line = serde_json::to_string(&entry).unwrap_or_default() + "\n";
         file.write_all(line.as_bytes()).map_err(io)?;
         file.sync_data().map_err(io)?;
-        self.committed.insert(k, entry);
+        for c in entry.chunks().collect::<Vec<_>>() {
+            self.committed.insert(c, entry.clone());
+        }
         Ok(())
     }
 
-    /// Reads chunk `k`'s part of `table`, verified against the ledger: its
-    /// bytes must match the checksum and its `session` column the chunk's
-    /// sessions.
-    pub(crate) fn read_part(&self, table: &str, k: u64) -> Result<DataFrame, RunError> {
-        let path = self.part_path(table, k);
+    /// The parts of the entry holding chunk `k` (`table`: `sessions` or
+    /// `trials`), whole, verified against the ledger: its bytes must match
+    /// the checksum and its `session` column the entry's chunks.
+    pub(crate) fn read_entry(&self, table: &str, k: u64) -> Result<DataFrame, RunError> {
         let entry = self.committed.get(&k).ok_or_else(|| {
             RunError::Folder(format!(
                 "chunk {k} is not committed in {}",
                 self.dir.display()
             ))
         })?;
+        let path = self.part_path(table, entry.chunk);
         let wanted = if table == "trials" {
             &entry.trials_part
         } else {
@@ -976,7 +1054,7 @@ impl ChunkStore {
                 "{}: {reason}; {}recompute it with: idmp run {} --out {}{shard} --resume",
                 path.display(),
                 if forgotten.is_ok() {
-                    format!("chunk {k} is no longer listed as committed; ")
+                    format!("chunk {} is no longer listed as committed; ", entry.chunk)
                 } else {
                     String::new()
                 },
@@ -991,20 +1069,53 @@ impl ChunkStore {
         }
         let frame =
             parquet_from_bytes(&path, bytes).map_err(|e| untrusted(format!("unreadable ({e})")))?;
-        session_range_fits(&frame, table, self.plan.range(k)).map_err(untrusted)?;
+        let ranges: Vec<_> = entry.chunks().map(|c| self.plan.range(c)).collect();
+        session_range_fits(&frame, table, &ranges).map_err(untrusted)?;
         Ok(frame)
+    }
+
+    /// The rows of chunk `k` in `frame`, the entry's parts that hold it.
+    fn rows_of_chunk(&self, frame: &DataFrame, k: u64) -> PolarsResult<DataFrame> {
+        match self.committed.get(&k) {
+            Some(entry) if !entry.more_chunks.is_empty() => {
+                let range = self.plan.range(k);
+                let sessions = frame.column(columns::SESSION)?.cast(&DataType::UInt64)?;
+                let mask: BooleanChunked = sessions
+                    .u64()?
+                    .iter()
+                    .map(|s| Some(s.is_some_and(|s| range.contains(&s))))
+                    .collect();
+                frame.filter(&mask)
+            }
+            _ => Ok(frame.clone()),
+        }
+    }
+
+    /// Chunk `k`'s rows of `table`, verified (see [`ChunkStore::read_entry`]).
+    pub(crate) fn read_part(&self, table: &str, k: u64) -> Result<DataFrame, RunError> {
+        let frame = self.read_entry(table, k)?;
+        self.rows_of_chunk(&frame, k)
+            .map_err(|source| RunError::Table(TableError::Polars {
+                path: self.part_path(table, k).display().to_string(),
+                source,
+            }))
+    }
+
+    /// The first chunk of each committed entry (each pair of parts once).
+    pub(crate) fn entry_chunks(&self) -> Vec<u64> {
+        distinct_entries(&self.committed).iter().map(|e| e.chunk).collect()
     }
 
     /// Drops chunk `k` from the ledger on disk (and its parts), so that it
     /// is recomputed.
     fn forget(&self, k: u64) -> Result<(), RunError> {
-        let mut entries: Vec<&LedgerEntry> =
-            self.committed.values().filter(|e| e.chunk != k).collect();
-        entries.sort_by(|a, b| (&a.committed_utc, a.chunk).cmp(&(&b.committed_utc, b.chunk)));
-        let text: String = entries
-            .iter()
-            .map(|e| serde_json::to_string(e).unwrap_or_default() + "\n")
+        let first = self.committed.get(&k).map_or(k, |e| e.chunk);
+        let entries: Vec<&LedgerEntry> = distinct_entries(&self.committed)
+            .into_iter()
+            .filter(|e| e.chunk != first)
             .collect();
+        let k = first;
+        let text = ledger_text(&entries);
         let path = ledger_path(&self.dir);
         write_bytes_atomic(&path, text.as_bytes())
             .map_err(|source| RunError::Io { path, source })?;
@@ -1029,16 +1140,50 @@ impl ChunkStore {
         metadata: &[(String, String)],
         mut on_sessions: impl FnMut(&DataFrame) -> PolarsResult<()>,
     ) -> Result<Vec<PathBuf>, RunError> {
-        let locate = |k: u64| -> Result<&Self, RunError> {
+        let locate = |k: u64| -> Result<(usize, &Self), RunError> {
             sources
                 .iter()
-                .find(|s| s.committed.contains_key(&k))
+                .enumerate()
+                .find(|(_, s)| s.committed.contains_key(&k))
                 .ok_or_else(|| RunError::Folder(format!("chunk {k} is not committed")))
         };
+        // Parts holding several chunks are read once and kept until the
+        // last of their chunks is written (they hold one round's sessions
+        // of neighbouring cells, so few are open at a time).
+        let mut uses: std::collections::HashMap<(usize, u64), usize> = Default::default();
+        for &k in chunks {
+            let (i, source) = locate(k)?;
+            *uses.entry((i, source.committed[&k].chunk)).or_default() += 1;
+        }
         let mut files = Vec::new();
         for table in ["sessions", "trials"] {
             let path = out_dir.join(format!("{table}.parquet"));
             let mut failure: Option<RunError> = None;
+            let mut open: std::collections::HashMap<(usize, u64), (DataFrame, usize)> =
+                Default::default();
+            let mut read = |k: u64| -> Result<DataFrame, RunError> {
+                let (i, source) = locate(k)?;
+                let first = source.committed[&k].chunk;
+                if source.committed[&k].more_chunks.is_empty() {
+                    return source.read_part(table, k);
+                }
+                if !open.contains_key(&(i, first)) {
+                    let whole = source.read_entry(table, k)?;
+                    open.insert((i, first), (whole, uses[&(i, first)]));
+                }
+                let (whole, left) = open.get_mut(&(i, first)).expect("inserted above");
+                let rows = source.rows_of_chunk(whole, k).map_err(|source| {
+                    RunError::Table(TableError::Polars {
+                        path: path.display().to_string(),
+                        source,
+                    })
+                })?;
+                *left -= 1;
+                if *left == 0 {
+                    open.remove(&(i, first));
+                }
+                Ok(rows)
+            };
             let written = write_atomic(&path, |file| {
                 let mut writer: Option<BatchedWriter<_>> = None;
                 // Small parts (adaptive rounds) are gathered into row groups
@@ -1047,7 +1192,7 @@ impl ChunkStore {
                 let mut pending: Option<DataFrame> = None;
                 let mut pending_sessions = 0u64;
                 for (i, &k) in chunks.iter().enumerate() {
-                    let frame = match locate(k).and_then(|s| s.read_part(table, k)) {
+                    let frame = match read(k) {
                         Ok(frame) => frame,
                         Err(e) => {
                             failure = Some(e);
@@ -1071,7 +1216,7 @@ impl ChunkStore {
                                 .map_err(crate::folder::polars_io_error)?,
                         );
                     }
-                    let range = locate(k).map(|s| s.plan.range(k)).unwrap_or_default();
+                    let range = locate(k).map(|s| s.1.plan.range(k)).unwrap_or_default();
                     pending_sessions += range.end - range.start;
                     match &mut pending {
                         None => pending = Some(frame),
@@ -1114,12 +1259,7 @@ impl ChunkStore {
     /// The ledger, each chunk once, as the run folder's `ledger.jsonl`.
     pub(crate) fn write_final_ledger(&self, out_dir: &Path) -> Result<PathBuf, RunError> {
         let path = out_dir.join("ledger.jsonl");
-        let mut entries: Vec<&LedgerEntry> = self.committed.values().collect();
-        entries.sort_by(|a, b| (&a.committed_utc, a.chunk).cmp(&(&b.committed_utc, b.chunk)));
-        let text: String = entries
-            .iter()
-            .map(|e| serde_json::to_string(e).unwrap_or_default() + "\n")
-            .collect();
+        let text = ledger_text(&distinct_entries(&self.committed));
         write_bytes_atomic(&path, text.as_bytes()).map_err(|source| RunError::Io {
             path: path.clone(),
             source,
