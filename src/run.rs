@@ -59,13 +59,15 @@ pub enum RunError {
     },
     /// Stopped by Ctrl-C or SIGTERM after committing what was finished.
     #[error(
-        "interrupted: {committed} of {total} sessions are committed; rerun the same command with --resume to finish"
+        "interrupted: {committed} of {}{total} sessions are committed; rerun the same command with --resume to finish", if *.adaptive { "at most " } else { "" }
     )]
     Interrupted {
         /// Sessions committed.
         committed: u64,
-        /// Sessions in the plan.
+        /// Sessions in the plan (with adaptive replicates, the most it may use).
         total: u64,
+        /// The plan has adaptive replicates.
+        adaptive: bool,
     },
     /// A session index outside the plan.
     #[error("session {index} is not in the plan: it has sessions 0..{}", .sessions.saturating_sub(1))]

@@ -190,6 +190,10 @@ fn each_cell_stops_at_the_first_round_end_where_both_agents_meet_the_target() {
         used.iter().collect::<std::collections::BTreeSet<_>>().len() == 3,
         "cells stopping at three different counts: {used:?}"
     );
+    // The tables' metadata counts the sessions they hold.
+    let metadata = idmp::tables::read_parquet_metadata(&a.join("sessions.parquet")).unwrap();
+    let recorded = metadata.iter().find(|(k, _)| k == "idmp.sessions").unwrap();
+    assert_eq!(recorded.1, used.iter().sum::<u64>().to_string());
     // The rows are the fixed sweep's rows of the sessions each cell used.
     let in_use = |s: u64| s % max < used[(s / max) as usize];
     for table in ["sessions.parquet", "trials.parquet"] {
@@ -341,7 +345,7 @@ fn bad_adaptive_rules_name_their_field() {
         ),
         (
             json!({ "min": 2, "max": 50, "ci_halfwidth": 0.5 }),
-            "sweep.replicates",
+            "sweep.replicates.ci_halfwidth",
         ),
     ];
     for (rule, field) in cases {
@@ -423,4 +427,178 @@ fn later_rounds_are_validated_as_they_run_and_keep_what_was_committed() {
         idmp::sweep::committed_chunks(&out).len() >= 2,
         "the first round's chunks are kept"
     );
+}
+
+#[test]
+fn a_mistyped_value_inside_the_rule_names_its_key() {
+    let cases = [
+        (
+            json!({ "min": 20.5, "max": 50, "ci_half_width": 0.5 }),
+            "sweep.replicates.min",
+        ),
+        (
+            json!({ "min": "20", "max": 50, "ci_half_width": 0.5 }),
+            "sweep.replicates.min",
+        ),
+        (
+            json!({ "min": 20, "max": -5, "ci_half_width": 0.5 }),
+            "sweep.replicates.max",
+        ),
+        (
+            json!({ "min": 20, "max": 50, "ci_half_width": "0.5" }),
+            "sweep.replicates.ci_half_width",
+        ),
+    ];
+    for (rule, field) in cases {
+        let m = manifest(&[0.2], rule.clone());
+        let error = plan_from_text(Path::new("adaptive.json"), &m.to_string())
+            .expect_err(&format!("{rule} must be refused"));
+        assert_eq!(error.field, field, "{rule}: {error}");
+    }
+}
+
+#[test]
+fn target_half_width_is_the_absolute_target_even_without_converged_sessions() {
+    let m = manifest(
+        &[0.002],
+        json!({ "min": 3, "max": 5, "ci_half_width": 0.5 }),
+    );
+    let dir = tempfile::tempdir().unwrap();
+    let out = run(&m, &dir.path().join("a"), &options(2, 1024));
+    let summary = read_parquet(&out.join("summary.parquet")).unwrap();
+    assert_eq!(column(&summary, "n_converged"), vec![Some(0.0), Some(0.0)]);
+    assert_eq!(
+        column(&summary, "target_half_width"),
+        vec![Some(0.5), Some(0.5)]
+    );
+    assert_eq!(
+        column(&summary, "n"),
+        vec![Some(5.0), Some(5.0)],
+        "ran to max"
+    );
+}
+
+#[test]
+fn an_edited_rounds_field_is_named_on_resume() {
+    let m = manifest(
+        &[0.2, 0.8],
+        json!({ "min": 4, "max": 40, "ci_half_width": 0.5 }),
+    );
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("a");
+    // A shard keeps its parts and ledger, like an interrupted run.
+    let shard = Some(Shard { index: 0, count: 1 });
+    run_sweep(
+        &plan(&m),
+        &out,
+        &SweepOptions {
+            shard,
+            ..options(2, 7)
+        },
+    )
+    .unwrap_or_else(|e| panic!("{e}"));
+    let path = out.join("plan.json");
+    let original = std::fs::read_to_string(&path).unwrap();
+    for edit in [json!(null), json!([4, 40])] {
+        let mut folder: Value = serde_json::from_str(&original).unwrap();
+        if edit.is_null() {
+            folder.as_object_mut().unwrap().remove("rounds");
+        } else {
+            folder["rounds"] = edit.clone();
+        }
+        std::fs::write(&path, folder.to_string()).unwrap();
+        let error = run_sweep(
+            &plan(&m),
+            &out,
+            &SweepOptions {
+                shard,
+                resume: true,
+                folder_chunk_size: true,
+                ..options(2, 1024)
+            },
+        )
+        .expect_err("an edited plan.json must be refused")
+        .to_string();
+        assert!(
+            error.contains("`rounds`") && !error.contains("Some("),
+            "{edit}: {error}"
+        );
+    }
+}
+
+#[test]
+fn many_small_cells_commit_together_and_do_not_bloat_the_tables() {
+    // min == max: the sessions are exactly the fixed sweep's.
+    let mus: Vec<f64> = (1..=300).map(|i| 0.1 + 0.002 * i as f64).collect();
+    let adaptive = manifest(&mus, json!({ "min": 2, "max": 2, "ci_half_width": 0.5 }));
+    let fixed = manifest(&mus, json!(2));
+    let dir = tempfile::tempdir().unwrap();
+    let a = run(&adaptive, &dir.path().join("a"), &options(2, 1024));
+    let f = run(&fixed, &dir.path().join("f"), &options(2, 1024));
+    assert_same_tables_rows(&a, &f);
+    let size = |p: &Path, t: &str| std::fs::metadata(p.join(t)).unwrap().len();
+    for table in ["sessions.parquet", "trials.parquet"] {
+        assert!(
+            size(&a, table) <= 2 * size(&f, table),
+            "{table}: adaptive {} bytes, fixed {} bytes",
+            size(&a, table),
+            size(&f, table)
+        );
+    }
+    // 300 chunks of 2 sessions, committed in lines of up to 1024 sessions.
+    let lines = std::fs::read_to_string(a.join("ledger.jsonl"))
+        .unwrap()
+        .lines()
+        .count();
+    assert_eq!(lines, 1, "one commit for 600 sessions");
+}
+
+/// The rows of sessions.parquet and trials.parquet are equal.
+fn assert_same_tables_rows(a: &Path, b: &Path) {
+    for table in ["sessions.parquet", "trials.parquet"] {
+        let (fa, fb) = (
+            read_parquet(&a.join(table)).unwrap(),
+            read_parquet(&b.join(table)).unwrap(),
+        );
+        assert!(fa.equals_missing(&fb), "{table}");
+    }
+}
+
+#[test]
+fn a_corrupted_part_of_several_chunks_is_recomputed_on_resume() {
+    let m = manifest(
+        &[0.2, 0.4, 0.8],
+        json!({ "min": 4, "max": 40, "ci_half_width": 3.0 }),
+    );
+    let dir = tempfile::tempdir().unwrap();
+    let base = run(&m, &dir.path().join("base"), &options(2, 1024));
+    let shard = Some(Shard { index: 0, count: 1 });
+    let one = |resume: bool| SweepOptions {
+        shard,
+        resume,
+        ..options(2, 16)
+    };
+    let out = run(&m, &dir.path().join("s"), &one(false));
+    // A line that commits several chunks; flip a byte of its sessions part.
+    let ledger = std::fs::read_to_string(out.join("parts/ledger.jsonl")).unwrap();
+    let line: Value = ledger
+        .lines()
+        .map(|l| serde_json::from_str::<Value>(l).unwrap())
+        .find(|l| l["more_chunks"].as_array().is_some_and(|m| !m.is_empty()))
+        .expect("a line with several chunks");
+    let chunk = line["chunk"].as_u64().unwrap();
+    let part = out.join(format!("parts/sessions-{chunk:08}.parquet"));
+    let mut bytes = std::fs::read(&part).unwrap();
+    let middle = bytes.len() / 2;
+    bytes[middle] ^= 0xff;
+    std::fs::write(&part, bytes).unwrap();
+    let resumed = run_sweep(&plan(&m), &out, &one(true)).unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(
+        resumed.computed,
+        line["sessions"].as_u64().unwrap(),
+        "that line's chunks"
+    );
+    let merged = dir.path().join("merged");
+    merge_shards(&[out], &merged, false).unwrap_or_else(|e| panic!("{e}"));
+    assert_same_tables(&base, &merged);
 }

@@ -48,7 +48,8 @@ pub enum Command {
         /// Continue an interrupted sweep in --out, recomputing only uncommitted chunks.
         #[arg(long)]
         resume: bool,
-        /// Run only shard I of N (chunks k with k mod N = I). Also read from
+        /// Run only shard I of N (chunks k with k mod N = I; with adaptive
+        /// replicates, grid cells c with c mod N = I). Also read from
         /// SLURM_ARRAY_TASK_ID/SLURM_ARRAY_TASK_COUNT or
         /// JOB_COMPLETION_INDEX/IDMP_SHARD_COUNT when not given.
         #[arg(long, value_name = "I/N")]

@@ -29,13 +29,21 @@ pub fn run(plan: &Plan, threads: usize) -> Result<()> {
                 plan.seed
             );
             let ends: Vec<String> = rule.round_ends().iter().map(u64::to_string).collect();
-            println!(
-                "  rounds: every cell runs {} sessions, then more (its total after each round: {}) while the 95 % interval of either agent's mean trials-to-learn is wider than {} (or fewer than 2 of its sessions converged); session k of cell c is session c x {} + k",
-                rule.min,
-                ends.join(", "),
-                target_phrase(rule),
-                rule.max
-            );
+            if rule.min == rule.max {
+                println!(
+                    "  rounds: one, of {} sessions per cell (min = max); the table says per cell whether it met {}",
+                    rule.min,
+                    target_phrase(rule)
+                );
+            } else {
+                println!(
+                    "  rounds: every cell runs {} sessions, then more (its total after each round: {}) while the 95 % interval of either agent's mean trials-to-learn is wider than {} (or fewer than 2 of its sessions converged); session k of cell c is session c x {} + k",
+                    rule.min,
+                    ends.join(", "),
+                    target_phrase(rule),
+                    rule.max
+                );
+            }
         }
     }
     for g in &plan.grid {

@@ -46,6 +46,14 @@ pub fn session(plan: &Plan, index: u64, out: &Path, force: bool) -> Result<()> {
         values.join(", "),
         out.display()
     );
+    if let Some(rule) = &plan.adaptive {
+        let k = index % plan.replicates as u64;
+        if k >= rule.min {
+            eprintln!(
+                "[idmp] note: with adaptive replicates session {index} is session {k} of its cell, which the sweep ran only if the cell needed more than {k} sessions (its `n` in summary.parquet)"
+            );
+        }
+    }
     let summary = rerun_session(plan, index, out, force)?;
     print_summary(&format!("{} session {index}", plan.name), &summary.outcome);
     println!(

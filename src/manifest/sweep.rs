@@ -119,6 +119,10 @@ pub enum RawReplicates {
     Count(#[schemars(range(min = 1, max = MAX_REPLICATES))] usize),
     /// Rounds of sessions per cell until a precision is reached.
     Adaptive(RawAdaptive),
+    /// An object that is not a valid rule, kept as written so that the plan
+    /// can name the key that is wrong (`sweep.replicates.min`).
+    #[schemars(skip)]
+    Invalid(Value),
 }
 
 impl Default for RawReplicates {
@@ -134,9 +138,9 @@ impl<'de> Deserialize<'de> for RawReplicates {
         use serde::de::Error;
         let value = Value::deserialize(deserializer)?;
         if value.is_object() {
-            RawAdaptive::deserialize(value)
+            Ok(RawAdaptive::deserialize(value.clone())
                 .map(Self::Adaptive)
-                .map_err(D::Error::custom)
+                .unwrap_or(Self::Invalid(value)))
         } else {
             usize::deserialize(value).map(Self::Count).map_err(|e| {
                 D::Error::custom(format!(

@@ -44,7 +44,8 @@ pub struct Precision {
     /// Half width of the Student-t 95 % interval of the mean over the
     /// converged sessions (None with fewer than two).
     pub half_width: Option<f64>,
-    /// The half width the target allows (the relative target times |mean|).
+    /// The half width the target allows: `ci_half_width`, or `ci_relative`
+    /// times |mean| (None without a converged session).
     pub allowed: Option<f64>,
     /// `half_width <= allowed`.
     pub met: bool,
@@ -89,10 +90,12 @@ impl Adaptive {
         let half_width = sample
             .as_ref()
             .map(|s| s.t_half_width(super::summary::LEVEL));
-        let allowed = sample.as_ref().map(|s| match self.target {
-            Target::HalfWidth(h) => h,
-            Target::Relative(r) => r * s.mean().abs(),
-        });
+        let allowed = match self.target {
+            Target::HalfWidth(h) => Some(h),
+            Target::Relative(r) => {
+                (!converged.is_empty()).then(|| r * crate::stats::mean(converged).abs())
+            }
+        };
         let met = matches!((half_width, allowed), (Some(h), Some(a)) if h <= a);
         Precision {
             half_width,

@@ -409,6 +409,7 @@ pub fn run_sweep(
         return Err(RunError::Interrupted {
             committed: sessions_done(),
             total: plan.sessions(),
+            adaptive: plan.adaptive.is_some(),
         });
     }
     if folder.shard.is_some() {
@@ -436,7 +437,7 @@ pub fn run_sweep(
         std::slice::from_ref(&store),
         &chunks,
         out_dir,
-        &metadata,
+        &final_metadata(&metadata, sessions),
     )?;
     files.push(store.write_final_ledger(out_dir)?);
     files.push(out_dir.join("plan.json"));
@@ -462,6 +463,18 @@ pub fn run_sweep(
         complete: true,
         already_complete: false,
     })
+}
+
+/// The final tables' metadata: `idmp.sessions` is the sessions they hold
+/// (with adaptive replicates fewer than the plan's cells × max).
+fn final_metadata(metadata: &[(String, String)], sessions: u64) -> Vec<(String, String)> {
+    metadata
+        .iter()
+        .map(|(k, v)| match k.as_str() {
+            "idmp.sessions" => (k.clone(), sessions.to_string()),
+            _ => (k.clone(), v.clone()),
+        })
+        .collect()
 }
 
 /// Sessions in chunk `k`.
@@ -795,7 +808,13 @@ pub fn merge_shards(
         other => other,
     })?;
     let metadata = sweep_metadata(&plan, &Provenance::new(&plan.manifest_text));
-    let (mut files, summary) = assemble(&plan, &sources, &chunks, out_dir, &metadata)?;
+    let (mut files, summary) = assemble(
+        &plan,
+        &sources,
+        &chunks,
+        out_dir,
+        &final_metadata(&metadata, sessions),
+    )?;
     files.push(crate::run::finish_folder(
         out_dir,
         &files,

@@ -162,6 +162,26 @@ fn replicates(
             ));
         }
         RawReplicates::Adaptive(rule) => rule,
+        RawReplicates::Invalid(value) => {
+            // Parsed again to name the key inside the rule.
+            let error = crate::manifest::from_value::<crate::manifest::sweep::RawAdaptive>(
+                check.file,
+                value.clone(),
+            )
+            .err()
+            .unwrap_or_else(|| check.error("(root)", "is not a valid adaptive rule"));
+            let field = match error.field.as_str() {
+                "(root)" | "" => "sweep.replicates".to_string(),
+                inner => format!("sweep.replicates.{inner}"),
+            };
+            return Err(check.error(
+                field,
+                format!(
+                    "{}; an adaptive rule is {{\"min\": 20, \"max\": 2000, \"ci_half_width\": 0.5}} (or \"ci_relative\" instead of \"ci_half_width\")",
+                    error.reason
+                ),
+            ));
+        }
     };
     let field = "sweep.replicates";
     let target = match (rule.ci_half_width, rule.ci_relative) {
@@ -340,9 +360,14 @@ pub fn plan_unvalidated(file: &Path, text: &str) -> Result<Plan, ManifestError> 
             return Err(check.error(
                 "sweep",
                 format!(
-                    "the plan has {} sessions ({} grid cells × {replicates} replicates), more than the limit of {MAX_SESSIONS}",
+                    "the plan has {} sessions ({} grid cells × {replicates} replicates{}), more than the limit of {MAX_SESSIONS}",
                     sessions.map(|n| n.to_string()).unwrap_or_else(|| "more than 2^64".into()),
                     cell_count.map(|n| n.to_string()).unwrap_or_else(|| "more than 2^64".into()),
+                    if adaptive.is_some() {
+                        " at most: lower `sweep.replicates.max`"
+                    } else {
+                        ""
+                    },
                 ),
             ));
         }

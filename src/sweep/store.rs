@@ -98,20 +98,20 @@ impl FolderPlan {
     pub fn chunks(&self) -> u64 {
         match &self.rounds {
             None => self.sessions.div_ceil(self.chunk_size.max(1)),
-            Some(_) => self.cell_count() * self.cell_chunks().len() as u64,
+            Some(_) => self.cell_count() * self.pieces_per_cell(),
         }
     }
 
     /// Sessions of chunk `k`.
     pub fn range(&self, k: u64) -> std::ops::Range<u64> {
         if self.rounds.is_some() {
-            let pieces = self.cell_chunks();
             let per_cell = self.per_cell();
-            if pieces.is_empty() || k >= self.chunks() {
+            let pieces = self.pieces_per_cell();
+            if pieces == 0 || k >= self.chunks() {
                 return self.sessions..self.sessions;
             }
-            let cell = k / pieces.len() as u64;
-            let (_, piece) = &pieces[(k % pieces.len() as u64) as usize];
+            let cell = k / pieces;
+            let (_, piece) = self.piece(k % pieces);
             return cell * per_cell + piece.start..cell * per_cell + piece.end;
         }
         let start = k.saturating_mul(self.chunk_size).min(self.sessions);
@@ -151,34 +151,57 @@ impl FolderPlan {
 
     /// The grid cell of chunk `k` (adaptive plans).
     pub fn cell_of(&self, k: u64) -> u64 {
-        k / (self.cell_chunks().len() as u64).max(1)
+        k / self.pieces_per_cell().max(1)
     }
 
-    /// One cell's chunks (adaptive plans): (round, sessions within the
-    /// cell), each round cut into pieces of at most `chunk_size`.
-    fn cell_chunks(&self) -> Vec<(usize, std::ops::Range<u64>)> {
-        let mut pieces = Vec::new();
+    /// Each round of a cell (adaptive plans) as (its first piece, its
+    /// sessions within the cell); a round is cut into pieces of at most
+    /// `chunk_size` sessions. Cost: O(rounds).
+    fn round_pieces(&self) -> impl Iterator<Item = (u64, std::ops::Range<u64>)> + '_ {
+        let size = self.chunk_size.max(1);
         let mut start = 0;
-        for (round, &end) in self.rounds.iter().flatten().enumerate() {
-            while start < end {
-                let stop = start.saturating_add(self.chunk_size.max(1)).min(end);
-                pieces.push((round, start..stop));
-                start = stop;
+        let mut first = 0;
+        self.rounds.iter().flatten().map(move |&end| {
+            let end = end.max(start);
+            let round = (first, start..end);
+            first += (end - start).div_ceil(size);
+            start = end;
+            round
+        })
+    }
+
+    /// Chunks per cell (adaptive plans).
+    fn pieces_per_cell(&self) -> u64 {
+        let size = self.chunk_size.max(1);
+        self.round_pieces()
+            .map(|(_, r)| (r.end - r.start).div_ceil(size))
+            .sum()
+    }
+
+    /// Piece `j` of a cell: its round and its sessions within the cell.
+    fn piece(&self, j: u64) -> (usize, std::ops::Range<u64>) {
+        let size = self.chunk_size.max(1);
+        for (round, (first, sessions)) in self.round_pieces().enumerate() {
+            let count = (sessions.end - sessions.start).div_ceil(size);
+            if j < first + count {
+                let start = sessions.start + (j - first) * size;
+                return (round, start..(start + size).min(sessions.end));
             }
         }
-        pieces
+        (0, 0..0)
     }
 
     /// The chunks of round `round` of `cell` (adaptive plans).
     pub fn round_chunks(&self, cell: u64, round: usize) -> Vec<u64> {
-        let pieces = self.cell_chunks();
-        let first = cell * pieces.len() as u64;
-        pieces
-            .iter()
-            .enumerate()
-            .filter(|(_, (r, _))| *r == round)
-            .map(|(i, _)| first + i as u64)
-            .collect()
+        let size = self.chunk_size.max(1);
+        let first = cell * self.pieces_per_cell();
+        self.round_pieces()
+            .nth(round)
+            .map(|(start, sessions)| {
+                let count = (sessions.end - sessions.start).div_ceil(size);
+                (first + start..first + start + count).collect()
+            })
+            .unwrap_or_default()
     }
 
     /// The first field where `self` (found in `plan.json`) differs from
@@ -218,12 +241,16 @@ impl FolderPlan {
             );
         }
         if self.rounds != wanted.rounds {
+            let show = |rounds: &Option<Vec<u64>>| match rounds {
+                None => "absent (fixed replicates)".to_string(),
+                Some(ends) => format!("{ends:?}"),
+            };
             return differ(
                 "rounds",
-                format!("{:?}", self.rounds),
+                show(&self.rounds),
                 format!(
-                    "the manifest's adaptive replicates give {:?}",
-                    wanted.rounds
+                    "the manifest's adaptive replicates give {}",
+                    show(&wanted.rounds)
                 ),
                 "plan.json was edited or damaged: restore it, or rerun with --force to start over",
             );
@@ -688,6 +715,17 @@ impl ChunkStore {
         let folder = match existing {
             Some(found) if resume => {
                 if options.folder_chunk_size {
+                    // Every other field first, so that an edited `rounds`
+                    // is named as such, not as a chunk size.
+                    let as_found = FolderPlan {
+                        chunk_size: found.chunk_size,
+                        ..wanted.clone()
+                    };
+                    found.check(
+                        &as_found,
+                        &out_dir.join("plan.json"),
+                        &out_dir.join("manifest.json"),
+                    )?;
                     check_chunk_size(out_dir, &found)?;
                     wanted.chunk_size = found.chunk_size;
                 }
@@ -1094,16 +1132,20 @@ impl ChunkStore {
     /// Chunk `k`'s rows of `table`, verified (see [`ChunkStore::read_entry`]).
     pub(crate) fn read_part(&self, table: &str, k: u64) -> Result<DataFrame, RunError> {
         let frame = self.read_entry(table, k)?;
-        self.rows_of_chunk(&frame, k)
-            .map_err(|source| RunError::Table(TableError::Polars {
+        self.rows_of_chunk(&frame, k).map_err(|source| {
+            RunError::Table(TableError::Polars {
                 path: self.part_path(table, k).display().to_string(),
                 source,
-            }))
+            })
+        })
     }
 
     /// The first chunk of each committed entry (each pair of parts once).
     pub(crate) fn entry_chunks(&self) -> Vec<u64> {
-        distinct_entries(&self.committed).iter().map(|e| e.chunk).collect()
+        distinct_entries(&self.committed)
+            .iter()
+            .map(|e| e.chunk)
+            .collect()
     }
 
     /// Drops chunk `k` from the ledger on disk (and its parts), so that it
@@ -1167,11 +1209,12 @@ impl ChunkStore {
                 if source.committed[&k].more_chunks.is_empty() {
                     return source.read_part(table, k);
                 }
-                if !open.contains_key(&(i, first)) {
-                    let whole = source.read_entry(table, k)?;
-                    open.insert((i, first), (whole, uses[&(i, first)]));
-                }
-                let (whole, left) = open.get_mut(&(i, first)).expect("inserted above");
+                let (whole, left) = match open.entry((i, first)) {
+                    std::collections::hash_map::Entry::Occupied(e) => e.into_mut(),
+                    std::collections::hash_map::Entry::Vacant(e) => {
+                        e.insert((source.read_entry(table, k)?, uses[&(i, first)]))
+                    }
+                };
                 let rows = source.rows_of_chunk(whole, k).map_err(|source| {
                     RunError::Table(TableError::Polars {
                         path: path.display().to_string(),
@@ -1278,5 +1321,64 @@ impl ChunkStore {
         })?;
         remove_empty_parts(&self.dir);
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Chunks of an adaptive folder, enumerated the slow way: per cell, per
+    /// round, pieces of at most `chunk_size`.
+    fn brute(plan: &FolderPlan, cells: u64, max: u64) -> Vec<(u64, usize, std::ops::Range<u64>)> {
+        let mut chunks = Vec::new();
+        for cell in 0..cells {
+            let mut start = 0;
+            for (round, &end) in plan.rounds.as_ref().unwrap().iter().enumerate() {
+                while start < end {
+                    let stop = (start + plan.chunk_size).min(end);
+                    chunks.push((cell, round, cell * max + start..cell * max + stop));
+                    start = stop;
+                }
+            }
+        }
+        chunks
+    }
+
+    #[test]
+    fn adaptive_chunks_cover_every_cells_rounds_in_pieces() {
+        for chunk_size in [1, 3, 7, 64, 5000] {
+            let rule = crate::sweep::Adaptive {
+                min: 5,
+                max: 97,
+                target: crate::sweep::Target::HalfWidth(1.0),
+            };
+            let plan = FolderPlan {
+                format: FOLDER_FORMAT,
+                manifest_hash: String::new(),
+                sessions: 4 * 97,
+                chunk_size,
+                shard: Some(Shard { index: 1, count: 3 }),
+                sessions_validated: true,
+                rounds: Some(rule.round_ends()),
+            };
+            let expected = brute(&plan, 4, 97);
+            assert_eq!(plan.chunks(), expected.len() as u64);
+            for (k, (cell, round, range)) in expected.iter().enumerate() {
+                let k = k as u64;
+                assert_eq!(plan.range(k), *range, "chunk {k}, size {chunk_size}");
+                assert_eq!(plan.cell_of(k), *cell);
+                assert!(plan.round_chunks(*cell, *round).contains(&k));
+                assert_eq!(plan.owns(k), cell % 3 == 1);
+            }
+            let listed: usize = (0..4)
+                .map(|c| {
+                    (0..rule.round_ends().len())
+                        .map(|r| plan.round_chunks(c, r).len())
+                        .sum::<usize>()
+                })
+                .sum();
+            assert_eq!(listed, expected.len());
+        }
     }
 }
