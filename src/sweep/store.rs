@@ -916,9 +916,13 @@ impl ChunkStore {
                     != (found.sessions, found.chunk_size, &found.rounds)
             {
                 return Err(RunError::Folder(format!(
-                    "{} uses another chunk size or session count than {}",
+                    "{} was run with --chunk-size {} ({} sessions), {} with --chunk-size {} ({} sessions); merge shards run with the same --chunk-size: run the odd shard again with the others' --chunk-size, into a new folder",
                     dir.display(),
-                    first.display()
+                    found.chunk_size,
+                    found.sessions,
+                    first.display(),
+                    p.chunk_size,
+                    p.sessions
                 )));
             }
             let mut bad = Vec::new();
