@@ -173,7 +173,7 @@ pub fn describe_target(rule: &idmp::sweep::Adaptive) -> String {
 }
 
 /// "±0.5 trials", "±5 % of the mean".
-fn target_phrase(rule: &idmp::sweep::Adaptive) -> String {
+pub fn target_phrase(rule: &idmp::sweep::Adaptive) -> String {
     match rule.target {
         idmp::sweep::Target::HalfWidth(h) => format!("±{h} trials"),
         idmp::sweep::Target::Relative(r) => format!("±{} % of the mean", r * 100.0),

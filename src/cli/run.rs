@@ -135,6 +135,24 @@ pub fn sweep(
         return Ok(());
     }
     print_sweep_summary(plan, &result.summary)?;
+    if let Some(rule) = &plan.adaptive {
+        // One verdict per cell (on both of its rows).
+        let met = result
+            .summary
+            .column(idmp::tables::columns::TARGET_MET)?
+            .bool()?
+            .clone();
+        let cells = plan.cell_count();
+        let met_cells = (0..cells).filter(|c| met.get(2 * c) == Some(true)).count();
+        println!(
+            "adaptive replicates: {} sessions of at most {}; {met_cells} of {cells} cells reached a 95 % interval within {} for both agents, {} stopped at max = {} without it",
+            result.sessions,
+            plan.sessions(),
+            super::plan::target_phrase(rule),
+            cells - met_cells,
+            rule.max
+        );
+    }
     println!(
         "{} sessions in {:.2} s; wrote {} files to {}",
         result.sessions,
