@@ -58,20 +58,27 @@ fn ledger_chunks(dir: &Path) -> Vec<u64> {
         .collect()
 }
 
-#[test]
-fn sigkill_at_random_moments_then_resume_loses_nothing() {
-    let dir = tempfile::tempdir().unwrap();
-    let manifest = write_manifest(dir.path(), 2000); // 10,000 sessions
-    let m = manifest.to_str().unwrap();
-    let out = dir.path().join("killed");
+/// Runs `idmp run MANIFEST --out OUT --chunk-size CHUNK --resume` again and
+/// again, SIGKILLing it at moments a fixed LCG seeded with `seed` picks
+/// (80–330 ms after each start), at most `most` times, then lets the last
+/// resume finish. Checks that no kill lost a committed chunk; returns the
+/// kills that landed.
+fn kill_and_resume(manifest: &str, out: &Path, chunk: &str, seed: u64, most: usize) -> usize {
     let o = out.to_str().unwrap();
-    // A fixed LCG picks the moments, so the test is repeatable in intent.
-    let mut state: u64 = 2013;
+    let mut state = seed;
     let mut kills = 0;
     let mut committed_before = 0;
     loop {
         let mut child = idmp()
-            .args(["run", m, "--out", o, "--chunk-size", "128", "--resume"])
+            .args([
+                "run",
+                manifest,
+                "--out",
+                o,
+                "--chunk-size",
+                chunk,
+                "--resume",
+            ])
             .stdout(Stdio::null())
             .stderr(Stdio::null())
             .spawn()
@@ -79,13 +86,12 @@ fn sigkill_at_random_moments_then_resume_loses_nothing() {
         state = state
             .wrapping_mul(6364136223846793005)
             .wrapping_add(1442695040888963407);
-        let wait = 80 + (state >> 33) % 250;
-        std::thread::sleep(Duration::from_millis(wait));
-        if kills < 12 && child.try_wait().unwrap().is_none() {
+        std::thread::sleep(Duration::from_millis(80 + (state >> 33) % 250));
+        if kills < most && child.try_wait().unwrap().is_none() {
             child.kill().unwrap(); // SIGKILL
             child.wait().unwrap();
             kills += 1;
-            let committed = idmp::sweep::committed_chunks(&out).len();
+            let committed = idmp::sweep::committed_chunks(out).len();
             assert!(
                 committed >= committed_before,
                 "a kill lost committed chunks"
@@ -93,10 +99,22 @@ fn sigkill_at_random_moments_then_resume_loses_nothing() {
             committed_before = committed;
             continue;
         }
-        let status = child.wait().unwrap();
-        assert!(status.success(), "the final resume must finish");
-        break;
+        assert!(
+            child.wait().unwrap().success(),
+            "the final resume must finish"
+        );
+        return kills;
     }
+}
+
+#[test]
+fn sigkill_at_random_moments_then_resume_loses_nothing() {
+    let dir = tempfile::tempdir().unwrap();
+    let manifest = write_manifest(dir.path(), 2000); // 10,000 sessions
+    let m = manifest.to_str().unwrap();
+    let out = dir.path().join("killed");
+    // A fixed LCG picks the moments, so the test is repeatable in intent.
+    let kills = kill_and_resume(m, &out, "128", 2013, 12);
     assert!(
         kills >= 10,
         "only {kills} kills landed before the run finished"
@@ -284,39 +302,7 @@ fn sigkill_an_adaptive_sweep_mid_round_then_resume_loses_nothing() {
     std::fs::copy(&base, &manifest).unwrap();
     let m = manifest.to_str().unwrap();
     let out = dir.path().join("killed");
-    let o = out.to_str().unwrap();
-    let mut state: u64 = 1848;
-    let mut kills = 0;
-    let mut committed_before = 0;
-    loop {
-        let mut child = idmp()
-            .args(["run", m, "--out", o, "--chunk-size", "64", "--resume"])
-            .stdout(Stdio::null())
-            .stderr(Stdio::null())
-            .spawn()
-            .unwrap();
-        state = state
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        std::thread::sleep(Duration::from_millis(80 + (state >> 33) % 250));
-        if kills < 8 && child.try_wait().unwrap().is_none() {
-            child.kill().unwrap(); // SIGKILL
-            child.wait().unwrap();
-            kills += 1;
-            let committed = idmp::sweep::committed_chunks(&out).len();
-            assert!(
-                committed >= committed_before,
-                "a kill lost committed chunks"
-            );
-            committed_before = committed;
-            continue;
-        }
-        assert!(
-            child.wait().unwrap().success(),
-            "the final resume must finish"
-        );
-        break;
-    }
+    let kills = kill_and_resume(m, &out, "64", 1848, 8);
     assert!(
         kills >= 4,
         "only {kills} kills landed before the run finished"
