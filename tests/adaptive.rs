@@ -592,12 +592,31 @@ fn a_corrupted_part_of_several_chunks_is_recomputed_on_resume() {
     let middle = bytes.len() / 2;
     bytes[middle] ^= 0xff;
     std::fs::write(&part, bytes).unwrap();
+    // And a stray part named after a further chunk of another line (no
+    // line of its own) is removed, not kept as if committed.
+    let other = ledger
+        .lines()
+        .map(|l| serde_json::from_str::<Value>(l).unwrap())
+        .find(|l| {
+            l["chunk"] != line["chunk"]
+                && l["more_chunks"].as_array().is_some_and(|m| !m.is_empty())
+        })
+        .expect("a second line with several chunks");
+    let further = other["more_chunks"][0].as_u64().unwrap();
+    let stray = out.join(format!("parts/sessions-{further:08}.parquet"));
+    let first = other["chunk"].as_u64().unwrap();
+    std::fs::copy(
+        out.join(format!("parts/sessions-{first:08}.parquet")),
+        &stray,
+    )
+    .unwrap();
     let resumed = run_sweep(&plan(&m), &out, &one(true)).unwrap_or_else(|e| panic!("{e}"));
     assert_eq!(
         resumed.computed,
         line["sessions"].as_u64().unwrap(),
         "that line's chunks"
     );
+    assert!(!stray.exists(), "{} is left", stray.display());
     let merged = dir.path().join("merged");
     merge_shards(&[out], &merged, false).unwrap_or_else(|e| panic!("{e}"));
     assert_same_tables(&base, &merged);
