@@ -854,7 +854,7 @@ impl ChunkStore {
             // Parts are named after the first chunk of their ledger line; a
             // file named after a further chunk of a line is not that line's.
             let stale = match part_chunk(&name) {
-                Some((_, k)) => !keep.get(&k).is_some_and(|e| e.chunk == k),
+                Some((_, k)) => keep.get(&k).is_none_or(|e| e.chunk != k),
                 None => crate::folder::is_own_temporary(&name),
             };
             if stale {
