@@ -116,7 +116,7 @@ impl SummaryAccumulator {
         let mut spread: [Vec<Option<f64>>; 5] = Default::default();
         for (cell, pair) in self.groups.iter().enumerate() {
             let precision =
-                adaptive.map(|rule| pair.clone().map(|g| rule.precision(&g.trials_to_learn)));
+                adaptive.map(|rule| pair.each_ref().map(|g| rule.precision(&g.trials_to_learn)));
             let met = precision.map(|p| p.iter().all(|p| p.met));
             for (j, group) in pair.iter().enumerate() {
                 target_met.push(met);
