@@ -13,7 +13,8 @@
 //! - [`runner`]: the one entry point for running sessions (lanes, threads);
 //! - [`run`]: runs an experiment into tables;
 //! - [`sweep`]: sweep manifests, plans and the parallel executor;
-//! - [`stats`]: sample statistics and confidence intervals;
+//! - [`stats`]: sample statistics, confidence intervals, censored times;
+//! - [`diagnostics`]: why an agent could not learn, or learned to no effect;
 //! - [`tables`]: the tidy parquet tables;
 //! - [`plots`]: PNG plots drawn from those tables.
 //!
@@ -37,6 +38,7 @@
 
 pub mod bench;
 pub mod demonstration;
+pub mod diagnostics;
 pub mod folder;
 pub mod jitter;
 pub mod manifest;

@@ -320,8 +320,10 @@ pub fn verify_outputs_but(
         required.extend(
             [
                 "summary.parquet",
+                "survival.parquet",
                 "summary.png",
                 "distributions.png",
+                "survival.png",
                 "plan.json",
                 "ledger.jsonl",
             ]

@@ -77,34 +77,68 @@ fn round_ends(min: u64, max: u64) -> Vec<u64> {
     ends
 }
 
-/// Half width of the Student-t 95 % interval of the mean of `values`.
-fn half_width(values: &[f64]) -> Option<f64> {
+/// The rule's level (docs/model.md §11).
+const LEVEL: f64 = idmp::sweep::ADAPTIVE_LEVEL;
+
+/// Half width of the rule's interval of the restricted mean of `values`
+/// (each session's min(T, τ), every session censored at τ counting τ):
+/// Student-t at the rule's level, or with every value equal the bound
+/// from the share of other values, q·τ/2 with q = 1 − (1 − level)^(1/n).
+fn half_width(values: &[f64], tau: f64) -> Option<f64> {
     if values.len() < 2 {
         return None;
     }
     let n = values.len() as f64;
+    if values.iter().all(|v| *v == values[0]) {
+        let q = 1.0 - (1.0 - LEVEL).powf(1.0 / n);
+        return Some(q * tau / 2.0);
+    }
     let mean = values.iter().sum::<f64>() / n;
     let sd = (values.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1.0)).sqrt();
     let t = statrs::distribution::StudentsT::new(0.0, 1.0, n - 1.0).unwrap();
-    Some(statrs::distribution::ContinuousCDF::inverse_cdf(&t, 0.975) * sd / n.sqrt())
+    Some(statrs::distribution::ContinuousCDF::inverse_cdf(&t, (1.0 + LEVEL) / 2.0) * sd / n.sqrt())
 }
 
-/// The converged trials-to-learn of `agent` among sessions `first..first + n`
-/// of a sessions table.
-fn converged(sessions: &DataFrame, agent: &str, first: u64, n: u64) -> Vec<f64> {
+/// Upper end of the two-sided 95 % Clopper–Pearson interval of x of n.
+fn share_high(x: u64, n: u64) -> f64 {
+    if x >= n {
+        1.0
+    } else {
+        statrs::function::beta::inv_beta_reg(x as f64 + 1.0, (n - x) as f64, 0.975)
+    }
+}
+
+/// min(T, τ) of `agent` among sessions `first..first + n` of a sessions
+/// table: trials-to-learn where converged, τ where censored (the cap, and
+/// no divergence, as in these tests), and how many converged.
+fn truncated(sessions: &DataFrame, agent: &str, first: u64, n: u64, tau: f64) -> (Vec<f64>, u64) {
     let session = column(sessions, "session");
     let ttl = column(sessions, "trials_to_learn");
     let agents = sessions.column("agent").unwrap().str().unwrap().clone();
     let status = sessions.column("status").unwrap().str().unwrap().clone();
-    (0..sessions.height())
-        .filter(|&r| {
-            let s = session[r].unwrap() as u64;
-            agents.get(r) == Some(agent)
-                && status.get(r) == Some("converged")
-                && (first..first + n).contains(&s)
-        })
-        .map(|r| ttl[r].unwrap())
-        .collect()
+    let mut values = Vec::new();
+    let mut converged = 0;
+    for r in 0..sessions.height() {
+        let s = session[r].unwrap() as u64;
+        if agents.get(r) != Some(agent) || !(first..first + n).contains(&s) {
+            continue;
+        }
+        match status.get(r) {
+            Some("converged") => {
+                converged += 1;
+                values.push(ttl[r].unwrap());
+            }
+            Some("not_converged") => values.push(tau),
+            other => panic!("session {s}: status {other:?}"),
+        }
+    }
+    (values, converged)
+}
+
+/// The converged trials-to-learn of `agent` among sessions `first..first + n`.
+fn converged(sessions: &DataFrame, agent: &str, first: u64, n: u64) -> Vec<f64> {
+    let (values, _) = truncated(sessions, agent, first, n, f64::NAN);
+    values.into_iter().filter(|v| v.is_finite()).collect()
 }
 
 /// `frame`'s rows whose session is in `used`.
@@ -132,25 +166,45 @@ fn each_cell_stops_at_the_first_round_end_where_both_agents_meet_the_target() {
     let f = run(&fixed, &dir.path().join("fixed"), &options(2, 1024));
     let all = read_parquet(&f.join("sessions.parquet")).unwrap();
     let summary = read_parquet(&a.join("summary.parquet")).unwrap();
+    let stop = summary
+        .column("adaptive_stop")
+        .unwrap()
+        .str()
+        .unwrap()
+        .clone();
+    // τ = cap − window = 30 − 5.
+    let tau = 25.0;
     // The verdicts, from the fixed sweep's sessions c·max + k.
     let mut used = Vec::new();
-    let (mut early, mut unmet, mut partial) = (0, 0, 0);
+    let (mut early, mut unmet, mut partial, mut futile) = (0, 0, 0, 0);
     for cell in 0..mus.len() as u64 {
         let first = cell * max;
         let verdict = |n: u64| {
             ["P", "Q"].map(|agent| {
-                let values = converged(&all, agent, first, n);
-                let half = half_width(&values);
-                (half, half.is_some_and(|h| h <= target))
+                let (values, converged) = truncated(&all, agent, first, n, tau);
+                let half = half_width(&values, tau);
+                (
+                    half,
+                    converged >= 2 && half.is_some_and(|h| h <= target),
+                    share_high(converged, n) < 0.1,
+                )
             })
         };
-        let n = round_ends(min, max)
-            .into_iter()
-            .find(|&n| verdict(n).iter().all(|v| v.1))
-            .unwrap_or(max);
+        let done = |n: u64| {
+            let v = verdict(n);
+            v.iter().all(|a| a.1) || v.iter().any(|a| a.2) || n == max
+        };
+        let n = round_ends(min, max).into_iter().find(|&n| done(n)).unwrap();
         let at_n = verdict(n);
         let met = at_n.iter().all(|v| v.1);
-        for (j, (half, _)) in at_n.iter().enumerate() {
+        let expected_stop = if met {
+            "target"
+        } else if at_n.iter().any(|v| v.2) {
+            "futile"
+        } else {
+            "max"
+        };
+        for (j, (half, _, _)) in at_n.iter().enumerate() {
             let row = 2 * cell as usize + j;
             assert_eq!(column(&summary, "n")[row], Some(n as f64), "cell {cell}");
             assert_eq!(
@@ -163,32 +217,35 @@ fn each_cell_stops_at_the_first_round_end_where_both_agents_meet_the_target() {
                 Some(met),
                 "cell {cell}"
             );
+            assert_eq!(stop.get(row), Some(expected_stop), "cell {cell}");
             match half {
                 Some(h) => {
-                    let got = column(&summary, "ci_half_width")[row].unwrap();
+                    let got = column(&summary, "adaptive_half_width")[row].unwrap();
                     assert!(
                         (got - h).abs() <= 1e-9 * (1.0 + h),
                         "cell {cell}: {got} vs {h}"
                     );
                     assert_eq!(column(&summary, "target_half_width")[row], Some(target));
                 }
-                None => assert_eq!(column(&summary, "ci_half_width")[row], None),
+                None => assert_eq!(column(&summary, "adaptive_half_width")[row], None),
             }
         }
+        futile += usize::from(expected_stop == "futile");
         early += usize::from(met && n < max);
         unmet += usize::from(!met && n == max);
         partial += usize::from(converged(&all, "P", first, n).len() as u64 != n);
         used.push(n);
     }
-    assert!(early >= 2, "cells that met the target before max: {used:?}");
+    assert!(early >= 1, "cells that met the target before max: {used:?}");
     assert!(
         unmet >= 1,
         "a cell that ran to max without meeting it: {used:?}"
     );
+    assert!(futile >= 1, "a cell that stopped as futile: {used:?}");
     assert!(partial >= 2, "cells with non-converged sessions: {used:?}");
     assert!(
-        used.iter().collect::<std::collections::BTreeSet<_>>().len() == 3,
-        "cells stopping at three different counts: {used:?}"
+        used.iter().collect::<std::collections::BTreeSet<_>>().len() >= 2,
+        "cells stopping at different counts: {used:?}"
     );
     // The tables' metadata counts the sessions they hold.
     let metadata = idmp::tables::read_parquet_metadata(&a.join("sessions.parquet")).unwrap();
@@ -215,8 +272,8 @@ fn a_relative_target_is_that_fraction_of_the_mean() {
     );
     let summary = read_parquet(&a.join("summary.parquet")).unwrap();
     let (mean, half, allowed) = (
-        column(&summary, "mean"),
-        column(&summary, "ci_half_width"),
+        column(&summary, "restricted_mean"),
+        column(&summary, "adaptive_half_width"),
         column(&summary, "target_half_width"),
     );
     let met = summary

@@ -51,10 +51,10 @@ fn run_writes_tables_and_plots_that_match_the_library() {
     let (outcome, traces) = simulate(&load_experiment(&manifest).unwrap());
     let sessions = read_parquet(&out.join("sessions.parquet")).unwrap();
     assert_eq!(sessions.height(), 2);
-    let ttl: Vec<Option<u32>> = sessions
+    let ttl: Vec<Option<i64>> = sessions
         .column("trials_to_learn")
         .unwrap()
-        .u32()
+        .i64()
         .unwrap()
         .iter()
         .collect();
@@ -62,7 +62,7 @@ fn run_writes_tables_and_plots_that_match_the_library() {
         ttl,
         outcome
             .trials_to_learn
-            .map(|t| t.map(|v| v as u32))
+            .map(|t| t.map(|v| v as i64))
             .to_vec()
     );
     let trials = read_parquet(&out.join("trials.parquet")).unwrap();

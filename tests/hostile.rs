@@ -423,7 +423,8 @@ fn row8_axis_names_that_collide_with_result_columns_are_refused_at_plan_time() {
         ("random", "rho_x"),
         ("grid", "session"),
         ("grid", "agent"),
-        ("grid", "mean"),
+        ("grid", "converged_mean"),
+        ("grid", "km_median"),
     ]
     .into_iter()
     .enumerate()

@@ -182,8 +182,13 @@ fn traces_are_identical_at_every_width_and_observing_changes_no_outcome() {
 
 // Regression: the committed tables under results/reference/ were written
 // before the kernel was unified (scalar reference path for single
-// experiments, the old lane path for fig3d); the one kernel reproduces them
-// exactly.
+// experiments, the old lane path for fig3d), regenerated for 0.2.0's fused
+// arithmetic, and regenerated again for the honest statistics (Int64
+// counts, the `not_learning` status, the diagnostics and outcome columns,
+// the censoring-aware summary): every column the earlier references had
+// was equal after casting its integers to Int64, except fig2_master_slave's
+// P, which is now `not_learning` without a count. The kernel reproduces
+// them exactly.
 
 fn assert_same_table(expected: &Path, actual: &Path) {
     let (e, a) = (

@@ -598,8 +598,9 @@ impl SampleObserver for States {
 }
 
 /// A rigid agent (docs/model.md §10): the spring does not move it, so its
-/// actual path is its planned path in every sample, its ρ stays 0 and it
-/// reads converged with 0 trials, while its partner still feels it.
+/// actual path is its planned path in every sample, its ρ stays 0; the
+/// stopping rule counts it as converged with 0 trials (Sec. 4.4), the
+/// tables as `not_learning` without a count; its partner still feels it.
 #[test]
 fn a_rigid_agent_follows_its_planned_path_and_never_learns() {
     let mut fig2 = experiment("fig2");
@@ -615,8 +616,10 @@ fn a_rigid_agent_follows_its_planned_path_and_never_learns() {
         assert_eq!(p.position, p.planned_position);
         assert_eq!(p.interaction_weight, [0.0; 3]);
     }
-    assert_eq!(outcome.status(0), AgentStatus::Converged);
     assert_eq!(outcome.trials_to_learn[0], Some(0));
+    assert_eq!(outcome.status(0), AgentStatus::NotLearning);
+    assert_eq!(outcome.reported_trials_to_learn(0), None);
+    assert!(!outcome.weights_changed(0));
     // Q is pushed: its path leaves its own planned path.
     let q_pushed = states.0.iter().any(|(_, _, _, a)| {
         (a.agents[1].position[1] - a.agents[1].planned_position[1]).abs() > 1e-6

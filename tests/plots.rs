@@ -248,44 +248,69 @@ fn summary_figure_marks_partial_cells_and_ticks_at_the_grid() {
             trials.note
         );
     }
-    // A cell with fewer than all sessions converged is drawn as a ring and
-    // named in the note; one where none did, as a cross.
+    // The restricted mean of each learning row, a ring where fewer than
+    // half converged (no median), a cross where none did (then it is τ).
     let (n, converged) = (floats(&summary, "n"), floats(&summary, "n_converged"));
-    let partial = (0..summary.height())
-        .filter(|&r| converged[r] > 0.0 && converged[r] < n[r])
-        .count();
-    let none = (0..summary.height())
-        .filter(|&r| converged[r] == 0.0)
+    let (restricted, median) = (
+        floats(&summary, "restricted_mean"),
+        floats(&summary, "km_median"),
+    );
+    let estimated = floats(&summary, "restricted_mean_low");
+    let none: Vec<usize> = (0..summary.height())
+        .filter(|&r| converged[r] == 0.0 && estimated[r].is_finite())
+        .collect();
+    let few = (0..summary.height())
+        .filter(|&r| converged[r] > 0.0 && median[r].is_nan())
         .count();
     assert!(
-        partial + none > 0,
+        (0..summary.height()).any(|r| converged[r] < n[r]),
         "the stiff spring makes some cells incomplete"
     );
+    // A row without an interval is named, not drawn.
+    for r in (0..summary.height()).filter(|&r| !estimated[r].is_finite()) {
+        assert!(
+            trials.note.contains("no estimate"),
+            "row {r}: {}",
+            trials.note
+        );
+    }
     let rings: usize = trials
         .series
         .iter()
         .filter(|s| s.marker == Marker::Ring && s.label.is_empty())
         .map(|s| s.points.len())
         .sum();
-    assert_eq!(rings, partial);
+    assert_eq!(rings, few);
+    let crosses = trials
+        .series("none converged (= τ)")
+        .map_or(Vec::new(), |s| s.points.clone());
+    assert_eq!(crosses.len(), none.len());
+    for (point, &r) in crosses.iter().zip(&none) {
+        assert_eq!(point.1, restricted[r], "at its restricted mean, τ");
+        assert_eq!(point.1, floats(&summary, "restricted_to")[r]);
+    }
+    // Every drawn mean has its interval.
+    for series in trials.series.iter().filter(|s| s.marker == Marker::Dot) {
+        let finite = series.points.iter().filter(|p| p.1.is_finite()).count();
+        assert_eq!(series.error_bars.len(), finite, "{}", series.label);
+    }
     // No target: no adaptive panel.
-    assert_eq!(figure.panels.len(), 3);
-    assert_eq!(
-        trials
-            .series("none converged")
-            .map_or(0, |s| s.points.len()),
-        none
-    );
-    // The converged fraction on [0, 1], never above.
-    let fraction = panel(&figure, "Converged fraction");
+    assert_eq!(figure.panels.len(), 4);
+    // The converged share on [0, 1], never above.
+    let fraction = panel(&figure, "Converged share");
     assert!(fraction.y.ticks.iter().all(|t| (0.0..=1.0).contains(&t.0)));
     // Force: P = Q said once per k.
-    let force = panel(&figure, "peak spring force");
+    let force = panel(&figure, "Peak spring force");
     assert!(
         force.labels().iter().all(|l| l.starts_with("P = Q")),
         "{:?}",
         force.labels()
     );
+    // Touches: per agent, before and after.
+    let touches = panel(&figure, "Touch samples");
+    for label in ["P control, k = 0.95", "Q after learning, k = 0.95"] {
+        assert!(touches.series(label).is_some(), "{:?}", touches.labels());
+    }
 }
 
 #[test]
@@ -299,40 +324,34 @@ fn summary_figure_shows_the_sessions_each_adaptive_cell_used() {
     let figure = idmp::plots::summary_figure(&out, "t").unwrap();
     assert_well_formed(&figure);
     let summary = read_parquet(&out.join("summary.parquet")).unwrap();
-    let (mu, n, met) = (
-        floats(&summary, "mu"),
-        floats(&summary, "n"),
-        floats(&summary, "target_met"),
-    );
-    // Regression: the ring's legend key has no points of its own and was
-    // dropped as "no data" (μ = 0.2 has a session capped at 30 trials).
-    let trials = &figure.panels[0];
-    assert!(
-        trials
-            .series
-            .iter()
-            .any(|s| s.marker == Marker::Ring && !s.points.is_empty()),
-        "a ring"
-    );
-    assert!(
-        trials.series("over fewer sessions").is_some(),
-        "{:?} / {}",
-        trials.labels(),
-        trials.note
-    );
+    let (mu, n) = (floats(&summary, "mu"), floats(&summary, "n"));
+    let stop: Vec<String> = summary
+        .column("adaptive_stop")
+        .unwrap()
+        .str()
+        .unwrap()
+        .iter()
+        .map(|s| s.unwrap_or("").to_string())
+        .collect();
     let used = panel(&figure, "sessions each cell used");
     let p_rows: Vec<usize> = (0..summary.height()).step_by(2).collect();
     let expected: Vec<(f64, f64)> = p_rows.iter().map(|&r| (mu[r], n[r])).collect();
     assert_eq!(used.series("sessions used").unwrap().points, expected);
-    let missed: Vec<(f64, f64)> = p_rows
+    let futile: Vec<(f64, f64)> = p_rows
         .iter()
-        .filter(|&&r| met[r] == 0.0)
+        .filter(|&&r| stop[r] == "futile")
         .map(|&r| (mu[r], n[r]))
         .collect();
-    assert!(!missed.is_empty(), "μ = 0.002 never converges");
+    assert!(!futile.is_empty(), "μ = 0.002 never converges: futile");
     assert_eq!(
-        used.series("at max, target not met").unwrap().points,
-        missed
+        used.series("futile: hardly any converge").unwrap().points,
+        futile
+    );
+    let at_max = p_rows.iter().filter(|&&r| stop[r] == "max").count();
+    assert_eq!(
+        used.series("at max, target not met")
+            .map_or(0, |s| s.points.len()),
+        at_max
     );
 }
 
@@ -346,13 +365,14 @@ fn distributions_figure_draws_each_cells_quartiles_and_its_lost_share() {
     assert_well_formed(&figure);
     let summary = read_parquet(&out.join("summary.parquet")).unwrap();
     let (q1, q3, median) = (
-        floats(&summary, "q1"),
-        floats(&summary, "q3"),
-        floats(&summary, "median"),
+        floats(&summary, "converged_q1"),
+        floats(&summary, "converged_q3"),
+        floats(&summary, "converged_median"),
     );
     let (n, converged) = (floats(&summary, "n"), floats(&summary, "n_converged"));
     let boxes = &figure.panels[0];
     let lost = &figure.panels[1];
+    assert!(boxes.title.contains("given convergence"), "{}", boxes.title);
     assert_eq!(
         boxes.x.ticks.len(),
         summary.height() / 2,

@@ -44,12 +44,12 @@ fn manifest_with_replicates(dir: &Path, name: &str, replicates: usize) -> PathBu
 }
 
 /// The rows of `frame` whose `session` is `session`.
-fn rows_of(frame: &DataFrame, session: u32) -> DataFrame {
+fn rows_of(frame: &DataFrame, session: i64) -> DataFrame {
     let mask = frame
         .column("session")
         .unwrap()
         .as_materialized_series()
-        .u32()
+        .i64()
         .unwrap()
         .equal(session);
     frame.filter(&mask).unwrap()
@@ -58,7 +58,10 @@ fn rows_of(frame: &DataFrame, session: u32) -> DataFrame {
 /// Asserts that `rerun` equals the sweep's rows of `session` in `table`:
 /// same columns in the same order, same types, same values (nulls equal).
 fn assert_rows_equal(sweep: &Path, rerun: &Path, table: &str, session: u32) {
-    let expected = rows_of(&read_parquet(&sweep.join(table)).unwrap(), session);
+    let expected = rows_of(
+        &read_parquet(&sweep.join(table)).unwrap(),
+        i64::from(session),
+    );
     let found = read_parquet(&rerun.join(table)).unwrap();
     assert!(expected.height() > 0, "{table}: session {session} has rows");
     assert_eq!(
@@ -118,11 +121,11 @@ fn check_single_run_folder(out: &Path, manifest: &Path, session: u32) {
     // each trial's peak spring force is the peak of its traced forces.
     let traces = read_parquet(&out.join("traces.parquet")).unwrap();
     let trials = read_parquet(&out.join("trials.parquet")).unwrap();
-    let trial_numbers = |frame: &DataFrame| -> Vec<u32> {
-        let mut numbers: Vec<u32> = frame
+    let trial_numbers = |frame: &DataFrame| -> Vec<i64> {
+        let mut numbers: Vec<i64> = frame
             .column("trial")
             .unwrap()
-            .u32()
+            .i64()
             .unwrap()
             .no_null_iter()
             .collect();
@@ -150,10 +153,10 @@ fn check_single_run_folder(out: &Path, manifest: &Path, session: u32) {
             .map(|s| s.unwrap().to_string())
             .collect()
     };
-    let trace_trial: Vec<u32> = traces
+    let trace_trial: Vec<i64> = traces
         .column("trial")
         .unwrap()
-        .u32()
+        .i64()
         .unwrap()
         .no_null_iter()
         .collect();
@@ -168,10 +171,10 @@ fn check_single_run_folder(out: &Path, manifest: &Path, session: u32) {
             .map(|i| (x[i] * x[i] + y[i] * y[i] + z[i] * z[i]).sqrt())
             .collect()
     };
-    let trial_trial: Vec<u32> = trials
+    let trial_trial: Vec<i64> = trials
         .column("trial")
         .unwrap()
-        .u32()
+        .i64()
         .unwrap()
         .no_null_iter()
         .collect();

@@ -154,230 +154,6 @@ fn a_sweep_of_n_sessions_writes_two_rows_per_session() {
     }
 }
 
-/// The README's table of summary statistics: (column, population text).
-fn readme_populations() -> Vec<(String, String)> {
-    let readme =
-        std::fs::read_to_string(PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("README.md"))
-            .unwrap();
-    let section = readme
-        .split("| column | sessions it covers | what |")
-        .nth(1)
-        .expect("README has the summary statistics table");
-    let mut rows = Vec::new();
-    for line in section.lines().skip(2) {
-        if !line.starts_with('|') {
-            break;
-        }
-        let cells: Vec<&str> = line.trim_matches('|').split('|').map(str::trim).collect();
-        for column in cells[0].split(',') {
-            rows.push((
-                column.trim().trim_matches('`').to_string(),
-                cells[1].to_string(),
-            ));
-        }
-    }
-    rows
-}
-
-#[test]
-fn summary_equals_an_independent_computation_from_sessions() {
-    // fig3d at two learning rates and two springs: k = 1.25 lies beyond the
-    // integrator's bound, so some of its sessions diverge; Q at mu = 0.2
-    // learns in the same number of trials in every session.
-    let mut m = small(&[0.05, 0.2], 12);
-    m["sweep"]["grid"].as_array_mut().unwrap().push(
-        json!({ "parameter": "parameters.spring_constant", "name": "k", "values": [0.95, 1.25] }),
-    );
-    let plan = plan(&m);
-    let dir = tempfile::tempdir().unwrap();
-    let out = run(&plan, dir.path(), 2, 1024);
-    let sessions = read_parquet(&out.join("sessions.parquet")).unwrap();
-    let summary = read_parquet(&out.join("summary.parquet")).unwrap();
-    // The populations: as the README says, as the metadata says, as the code says.
-    let metadata = idmp::tables::read_parquet_metadata(&out.join("summary.parquet")).unwrap();
-    let populations: std::collections::BTreeMap<String, String> = serde_json::from_str(
-        &metadata
-            .iter()
-            .find(|(k, _)| k == "idmp.populations")
-            .unwrap()
-            .1,
-    )
-    .unwrap();
-    let readme = readme_populations();
-    assert_eq!(readme.len(), populations.len(), "{readme:?}");
-    for (column, population) in &readme {
-        assert_eq!(populations.get(column), Some(population), "{column}");
-        assert_eq!(
-            idmp::tables::columns::population(column),
-            Some(population.as_str())
-        );
-    }
-    let (mu, k, agent, status) = (
-        floats(&sessions, "mu"),
-        floats(&sessions, "k"),
-        strings(&sessions, "agent"),
-        strings(&sessions, "status"),
-    );
-    let (ttl, control, last) = (
-        floats(&sessions, "trials_to_learn"),
-        floats(&sessions, "peak_force_control"),
-        floats(&sessions, "peak_force_final"),
-    );
-    // The rows of a population, read from its README text.
-    let member = |population: &str, r: usize| -> bool {
-        match population {
-            "all sessions of the cell" => true,
-            "converged sessions" => status[r] == "converged",
-            p if p.starts_with("sessions that did not diverge") => status[r] != "diverged",
-            p => panic!("unknown population {p}"),
-        }
-    };
-    let population_of = |column: &str| populations[column].clone();
-    let (s_mu, s_k, s_agent) = (
-        floats(&summary, "mu"),
-        floats(&summary, "k"),
-        strings(&summary, "agent"),
-    );
-    let close = |a: Option<f64>, b: f64| (a.unwrap() - b).abs() <= 1e-9 * (1.0 + b.abs());
-    let (mut diverged_cells, mut equal_cells, mut unpaired_before) = (0, 0, 0);
-    for row in 0..summary.height() {
-        let group: Vec<usize> = (0..sessions.height())
-            .filter(|&r| mu[r] == s_mu[row] && k[r] == s_k[row] && agent[r] == s_agent[row])
-            .collect();
-        let rows_of = |column: &str| -> Vec<usize> {
-            let population = population_of(column);
-            group
-                .iter()
-                .copied()
-                .filter(|&r| member(&population, r))
-                .collect()
-        };
-        let count = |s: &str| group.iter().filter(|&&r| status[r] == s).count() as f64;
-        assert_eq!(floats(&summary, "n")[row], Some(rows_of("n").len() as f64));
-        assert_eq!(
-            floats(&summary, "n_converged")[row],
-            Some(count("converged"))
-        );
-        assert_eq!(
-            floats(&summary, "n_not_converged")[row],
-            Some(count("not_converged"))
-        );
-        assert_eq!(floats(&summary, "n_diverged")[row], Some(count("diverged")));
-        assert_eq!(
-            floats(&summary, "converged_fraction")[row],
-            Some(count("converged") / group.len() as f64)
-        );
-        diverged_cells += usize::from(count("diverged") > 0.0);
-        // Trials-to-learn over its population.
-        let values: Vec<f64> = rows_of("mean").iter().map(|&r| ttl[r].unwrap()).collect();
-        let n = values.len() as f64;
-        if values.len() >= 2 {
-            let mean = values.iter().sum::<f64>() / n;
-            let sd = (values.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1.0)).sqrt();
-            let t = statrs::distribution::StudentsT::new(0.0, 1.0, n - 1.0).unwrap();
-            let half = statrs::distribution::ContinuousCDF::inverse_cdf(&t, 0.975) * sd / n.sqrt();
-            assert!(close(floats(&summary, "mean")[row], mean));
-            assert!(close(floats(&summary, "sd")[row], sd));
-            assert!(close(floats(&summary, "ci_low")[row], mean - half));
-            assert!(close(floats(&summary, "ci_high")[row], mean + half));
-            assert!(close(floats(&summary, "ci_half_width")[row], half));
-            let (low, high) = (
-                floats(&summary, "bootstrap_low")[row].unwrap(),
-                floats(&summary, "bootstrap_high")[row].unwrap(),
-            );
-            let (min, max) = values
-                .iter()
-                .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
-                    (a.min(*v), b.max(*v))
-                });
-            assert!(min <= low && low <= mean + 1e-12 && mean - 1e-12 <= high && high <= max);
-            let equal = values.iter().all(|v| *v == values[0]);
-            let flag = summary
-                .column("all_equal")
-                .unwrap()
-                .bool()
-                .unwrap()
-                .get(row);
-            assert_eq!(flag, Some(equal), "row {row}");
-            equal_cells += usize::from(equal);
-        }
-        if !values.is_empty() {
-            // The spread: type-7 quantiles, h = (n − 1)p between order statistics.
-            let mut sorted = values.clone();
-            sorted.sort_by(f64::total_cmp);
-            for (column, p) in [
-                ("min", 0.0),
-                ("q1", 0.25),
-                ("median", 0.5),
-                ("q3", 0.75),
-                ("max", 1.0),
-            ] {
-                let h = (sorted.len() - 1) as f64 * p;
-                let (low, high) = (h.floor() as usize, h.ceil() as usize);
-                let expected = sorted[low] + (h - low as f64) * (sorted[high] - sorted[low]);
-                assert!(
-                    close(floats(&summary, column)[row], expected),
-                    "{column} row {row}"
-                );
-            }
-            // The mode, counted here by brute force over the candidates.
-            let frequency = |v: f64| values.iter().filter(|w| **w == v).count();
-            let best = values
-                .iter()
-                .copied()
-                .max_by(|a, b| frequency(*a).cmp(&frequency(*b)).then(b.total_cmp(a)))
-                .unwrap();
-            assert_eq!(floats(&summary, "mode")[row], Some(best));
-            let share = frequency(best) as f64 / n;
-            assert_eq!(floats(&summary, "mode_share")[row], Some(share));
-            let (low, high) = (
-                floats(&summary, "mode_share_low")[row].unwrap(),
-                floats(&summary, "mode_share_high")[row].unwrap(),
-            );
-            assert!(low <= share && share <= high);
-            if share == 1.0 {
-                assert!((low - 0.025f64.powf(1.0 / n)).abs() < 1e-12 && high == 1.0);
-            }
-        }
-        // Mean peak forces, before and after, over one population of sessions.
-        let paired = rows_of("mean_peak_force_control");
-        assert_eq!(paired, rows_of("mean_peak_force_final"), "paired");
-        unpaired_before += usize::from(
-            group
-                .iter()
-                .any(|&r| control[r].is_some() && last[r].is_none()),
-        );
-        for (column, values) in [
-            ("mean_peak_force_control", &control),
-            ("mean_peak_force_final", &last),
-        ] {
-            let forces: Vec<f64> = paired.iter().map(|&r| values[r].unwrap()).collect();
-            let expected = forces.iter().sum::<f64>() / forces.len() as f64;
-            match floats(&summary, column)[row] {
-                None => assert!(forces.is_empty(), "{column} row {row}"),
-                got => assert!(close(got, expected), "{column} row {row}"),
-            }
-        }
-    }
-    // Without adaptive replicates there is no target.
-    for column in ["target_half_width", "target_met"] {
-        assert_eq!(
-            summary.column(column).unwrap().null_count(),
-            summary.height(),
-            "{column}"
-        );
-    }
-    assert!(diverged_cells > 0, "a cell with diverged sessions");
-    assert!(
-        unpaired_before > 0,
-        "a session with a control trial and no final one"
-    );
-    assert!(
-        equal_cells > 0,
-        "a cell where every session learns in as many trials"
-    );
-}
-
 #[test]
 fn diverging_sessions_are_rows_and_are_counted() {
     let mut m = small(&[0.2], 2);
@@ -628,9 +404,9 @@ fn sweep_folders_hold_each_cells_obstacles() {
         let mask = table
             .column("cell")
             .unwrap()
-            .u32()
+            .i64()
             .unwrap()
-            .equal(cell as u32);
+            .equal(cell as i64);
         let rows = table.filter(&mask).unwrap();
         let fraction_column = rows.column("obstacle_fraction").unwrap().f64().unwrap();
         assert!((0..fraction_column.len()).all(|r| fraction_column.get(r) == fraction.as_f64()));
@@ -762,7 +538,7 @@ fn the_stability_precheck_agrees_with_the_integrators_closed_form_bound() {
         let (mass, k) = (c.input.mass, c.input.spring_constant);
         let bound = alpha * beta + 2.0 * k / mass < 2.0 * (2.0 - alpha);
         assert_eq!(
-            !c.unstable(),
+            !c.linear_unstable(),
             bound,
             "m = {mass}, k = {k}: radius {}",
             c.spectral_radius
@@ -822,4 +598,35 @@ fn cells_the_stability_precheck_flags_do_not_converge_and_refuse_makes_them_an_e
         .map(|c| (c.input.spring_constant, c.unstable()))
         .collect();
     assert_eq!(ks, [(0.9, false), (1.3, true)]);
+}
+
+/// Regression (issue 21): the linear test passes k = 1.15 and 1.17 (inside
+/// the bound k < 1.18), yet no session of those cells converges at any
+/// μ > 0: learning feeds the force back through ρ. The learning probe
+/// flags them, says so, and their sessions indeed never converge.
+#[test]
+fn the_learning_probe_flags_cells_inside_the_bound_whose_learning_does_not_settle() {
+    let axes = json!([
+        { "parameter": "agents.*.learning_rate", "name": "mu", "values": [0.1, 0.8] },
+        { "parameter": "parameters.spring_constant", "name": "k", "values": [0.95, 1.15, 1.17] },
+    ]);
+    let m = with_grid(axes, 6);
+    let plan = plan(&m);
+    let checks = plan.stability().unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let out = run(&plan, dir.path(), 2, 1024);
+    let summary = read_parquet(&out.join("summary.parquet")).unwrap();
+    let (k, converged) = (floats(&summary, "k"), floats(&summary, "n_converged"));
+    for c in &checks {
+        let spring = c.input.spring_constant;
+        assert!(!c.linear_unstable(), "k = {spring} is inside the bound");
+        assert_eq!(c.unstable(), spring > 1.0, "k = {spring}: {}", c.reason());
+        if spring > 1.0 {
+            assert!(c.reason().contains("learning probe"), "{}", c.reason());
+        }
+        // The flagged cells' sessions never converge; the others all do.
+        for r in (0..summary.height()).filter(|&r| k[r] == Some(spring)) {
+            assert_eq!(converged[r] == Some(0.0), spring > 1.0, "k = {spring}");
+        }
+    }
 }

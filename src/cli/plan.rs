@@ -37,10 +37,12 @@ pub fn run(plan: &Plan, threads: usize) -> Result<()> {
                 );
             } else {
                 println!(
-                    "  rounds: every cell runs {} sessions, then more (its total after each round: {}) while the 95 % interval of either agent's mean trials-to-learn is wider than {} (or fewer than 2 of its sessions converged); session k of cell c is session c x {} + k",
+                    "  rounds: every cell runs {} sessions, then more (its total after each round: {}) while the {:.0} % interval of a learning agent's restricted mean trials-to-learn (censoring-aware) is wider than {}, unless an agent's converged share is below {} (futile); session k of cell c is session c x {} + k",
                     rule.min,
                     ends.join(", "),
+                    idmp::sweep::ADAPTIVE_LEVEL * 100.0,
                     target_phrase(rule),
+                    rule.futility,
                     rule.max
                 );
             }
@@ -72,31 +74,38 @@ pub fn run(plan: &Plan, threads: usize) -> Result<()> {
             s.start, s.goal, s.per_agent
         );
     }
-    // The stability pre-check: the sampled system and FP1 of every cell.
+    // The stability pre-check: the sampled system and FP1 of every cell,
+    // and a short learning probe.
     let checks = plan.stability()?;
     let unstable: Vec<_> = checks.iter().filter(|c| c.unstable()).collect();
+    let probed = checks.iter().filter(|c| c.probe.is_some()).count();
+    let probes = if probed == checks.len() {
+        "each with a learning probe".to_string()
+    } else {
+        format!("{probed} of them with a learning probe")
+    };
     if unstable.is_empty() {
         println!(
-            "stability: all {} checked cells stable (sampled one-sample update and Appendix A's FP1)",
-            checks.len()
+            "stability: all {} checked cells stable (sampled one-sample update and Appendix A's FP1; {probes} of up to {} learning trials: no divergence, no growing force)",
+            checks.len(),
+            idmp::sweep::PROBE_TRIALS
         );
     } else {
         println!(
-            "stability: {} of {} checked cells will oscillate with growing forces or diverge (spectral radius of the sampled one-sample update >= 1, or FP1 not stable):",
+            "stability: {} of {} checked cells will oscillate with growing forces or diverge ({probes}):",
             unstable.len(),
             checks.len()
         );
         for c in unstable.iter().take(20) {
             println!(
-                "  cell {}: {} (spectral radius {:.4}, FP1 largest real part {:+.4})",
+                "  cell {}: {}: {}",
                 c.cell,
                 if c.description.is_empty() {
                     "(the base)"
                 } else {
                     &c.description
                 },
-                c.spectral_radius,
-                c.fp1_growth
+                c.reason()
             );
         }
         if unstable.len() > 20 {
@@ -118,8 +127,21 @@ pub fn run(plan: &Plan, threads: usize) -> Result<()> {
         .collect::<Result<Vec<_>, _>>()?;
     let started = std::time::Instant::now();
     let outcomes = run_specs(&specs, plan.seed, &runner);
+    let elapsed = started.elapsed();
+    // What the geometry and the probe sessions say about learning.
+    let mut warnings = super::report::geometry_lines(plan);
+    for (spec, outcome) in specs.iter().zip(&outcomes) {
+        for line in super::report::session_findings(&spec.experiment.scenario, outcome) {
+            if !warnings.contains(&line) {
+                warnings.push(line);
+            }
+        }
+    }
+    for line in &warnings {
+        println!("warning: {line}");
+    }
     let trials: usize = outcomes.iter().map(|o| o.trials.len()).sum();
-    let per_session = started.elapsed().as_secs_f64() / probes.len() as f64;
+    let per_session = elapsed.as_secs_f64() / probes.len() as f64;
     let seconds = |sessions: u64| per_session * sessions as f64 / threads as f64;
     let estimate = match &plan.adaptive {
         None => format!("about {:.1} s", seconds(plan.sessions())),
@@ -168,7 +190,9 @@ fn abbreviated(text: &str) -> String {
 pub fn describe_target(rule: &idmp::sweep::Adaptive) -> String {
     let within = target_phrase(rule);
     format!(
-        "until the 95 % interval of both agents' mean trials-to-learn is within {within} (a cell with fewer than 2 converged sessions of an agent never is)"
+        "until the {:.0} % interval of every learning agent's restricted mean trials-to-learn is within {within}, or the cell is futile (an agent's converged share below {})",
+        idmp::sweep::ADAPTIVE_LEVEL * 100.0,
+        rule.futility
     )
 }
 
@@ -176,6 +200,8 @@ pub fn describe_target(rule: &idmp::sweep::Adaptive) -> String {
 pub fn target_phrase(rule: &idmp::sweep::Adaptive) -> String {
     match rule.target {
         idmp::sweep::Target::HalfWidth(h) => format!("±{h} trials"),
-        idmp::sweep::Target::Relative(r) => format!("±{} % of the mean", r * 100.0),
+        idmp::sweep::Target::Relative(r) => {
+            format!("±{} % of the restricted mean", r * 100.0)
+        }
     }
 }

@@ -10,7 +10,10 @@ use idmp::run::{RunError, run_experiment};
 use idmp::sweep::{Plan, SweepOptions, rerun_session, run_sweep};
 
 use super::args::ManifestFile;
-use super::report::{print_summary, print_sweep_summary};
+use super::report::{
+    geometry_lines, print_summary, print_sweep_summary, scenario_geometry_lines, session_findings,
+    sweep_findings, warn,
+};
 
 /// Runs a single experiment into `out`.
 pub fn experiment(
@@ -19,8 +22,12 @@ pub fn experiment(
     out: &Path,
     force: bool,
 ) -> Result<()> {
+    warn(&scenario_geometry_lines(std::iter::once(
+        &experiment.scenario,
+    )));
     let summary = run_experiment(experiment, &file.path, &file.text, out, force)?;
     print_summary(&experiment.name, &summary.outcome);
+    warn(&session_findings(&experiment.scenario, &summary.outcome));
     println!(
         "wrote {} files to {}",
         summary.files.len(),
@@ -56,6 +63,10 @@ pub fn session(plan: &Plan, index: u64, out: &Path, force: bool) -> Result<()> {
     }
     let summary = rerun_session(plan, index, out, force)?;
     print_summary(&format!("{} session {index}", plan.name), &summary.outcome);
+    warn(&session_findings(
+        &plan.session(index)?.experiment.scenario,
+        &summary.outcome,
+    ));
     println!(
         "wrote {} files to {}",
         summary.files.len(),
@@ -91,6 +102,7 @@ pub fn sweep(
             out_dir.display()
         ),
     }
+    warn(&geometry_lines(plan));
     // The stability pre-check ("refuse" already checked it and failed the
     // plan if a cell is unstable).
     let checks = if plan.stability_policy == idmp::manifest::sweep::StabilityPolicy::Refuse {
@@ -101,7 +113,7 @@ pub fn sweep(
     let unstable = checks.iter().filter(|c| c.unstable()).count();
     if unstable > 0 {
         eprintln!(
-            "[idmp] warning: {unstable} of {} checked cells are unstable in the sampled system (their sessions oscillate with growing forces or diverge); `idmp plan {}` lists them; running anyway (\"stability\": \"refuse\" in the sweep section makes this an error)",
+            "[idmp] warning: {unstable} of {} checked cells are unstable (the sampled system's linear test or a learning probe: their sessions oscillate with growing forces or diverge); `idmp plan {}` lists them and which test flagged each; running anyway (\"stability\": \"refuse\" in the sweep section makes this an error)",
             checks.len(),
             manifest.display()
         );
@@ -137,22 +149,32 @@ pub fn sweep(
     print_sweep_summary(plan, &result.summary)?;
     if let Some(rule) = &plan.adaptive {
         // One verdict per cell (on both of its rows).
-        let met = result
+        let stops: Vec<String> = result
             .summary
-            .column(idmp::tables::columns::TARGET_MET)?
-            .bool()?
-            .clone();
-        let cells = plan.cell_count();
-        let met_cells = (0..cells).filter(|c| met.get(2 * c) == Some(true)).count();
+            .column(idmp::tables::columns::ADAPTIVE_STOP)?
+            .str()?
+            .iter()
+            .step_by(2)
+            .map(|s| s.unwrap_or("").to_string())
+            .collect();
+        let count =
+            |stop: idmp::sweep::CellStop| stops.iter().filter(|s| *s == stop.as_str()).count();
+        use idmp::sweep::CellStop;
         println!(
-            "adaptive replicates: {} sessions of at most {}; {met_cells} of {cells} cells reached a 95 % interval within {} for both agents, {} stopped at max = {} without it",
+            "adaptive replicates: {} sessions of at most {}; of {} cells, {} reached an interval within {} for every learning agent, {} stopped as futile (an agent's converged share below {}), {} stopped at max = {}, {} have no learning agent",
             result.sessions,
             plan.sessions(),
+            stops.len(),
+            count(CellStop::Target),
             super::plan::target_phrase(rule),
-            cells - met_cells,
-            rule.max
+            count(CellStop::Futile),
+            rule.futility,
+            count(CellStop::Max),
+            rule.max,
+            count(CellStop::NoLearningAgent),
         );
     }
+    warn(&sweep_findings(plan, &result.summary)?);
     println!(
         "{} sessions in {:.2} s; wrote {} files to {}",
         result.sessions,

@@ -152,9 +152,10 @@ impl<'de> Deserialize<'de> for RawReplicates {
 }
 
 /// Adaptive replicates: every cell runs `min` sessions, then rounds of
-/// more (the cell's total grows ×1.5 a round) while the Student-t 95 %
-/// interval of the mean trials-to-learn of either agent is wider than the
-/// target, up to `max` sessions.
+/// more (the cell's total grows ×1.5 a round) while the interval of the
+/// restricted mean trials-to-learn (censoring-aware) of either learning
+/// agent is wider than the target, up to `max` sessions, unless the cell
+/// is futile (hardly any of its sessions converge).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct RawAdaptive {
@@ -175,6 +176,12 @@ pub struct RawAdaptive {
     #[serde(default)]
     #[schemars(extend("exclusiveMinimum" = 0))]
     pub ci_relative: Option<f64>,
+    /// A cell stops early as futile once the upper end of the 95 %
+    /// Clopper–Pearson interval of an agent's converged share is below
+    /// this share (default 0.1; 0 never stops a cell as futile).
+    #[serde(default)]
+    #[schemars(range(min = 0, max = 1))]
+    pub futility: Option<f64>,
 }
 
 /// The `sweep` section of a manifest.

@@ -245,6 +245,11 @@ impl Panel {
             .collect()
     }
 
+    /// A panel that only fills its place in the grid (nothing to draw).
+    pub fn is_blank(&self) -> bool {
+        self.title.is_empty() && self.series.is_empty() && self.note.is_empty()
+    }
+
     /// The series labelled `label`.
     pub fn series(&self, label: &str) -> Option<&Series> {
         self.series.iter().find(|s| s.label == label)
@@ -403,7 +408,9 @@ pub fn render(figure: &Figure, path: &Path) -> Result<PathBuf, PlotError> {
         .map_err(|e| err(e.to_string()))?;
         let cells = body.split_evenly(figure.grid);
         for (panel, area) in figure.panels.iter().zip(cells.iter()) {
-            draw_panel(&root, area, panel, path)?;
+            if !panel.is_blank() {
+                draw_panel(&root, area, panel, path)?;
+            }
         }
         root.present().map_err(|e| err(e.to_string()))?;
     }
@@ -578,20 +585,22 @@ fn draw_panel(
             }
             .map_err(|e| err(e.to_string()))?;
         }
+        // Whiskers only (plotters' ErrorBar also draws a dot at the middle,
+        // which reads as a data point).
         for &(x, low, high) in &series.error_bars {
             if [x, low, high].iter().all(|v| v.is_finite()) {
                 let x = panel.x.map(x);
                 let (low, high) = (panel.y.map(low), panel.y.map(high));
+                let cap = (5 * SCALE) as i32;
                 chart
-                    .draw_series([ErrorBar::new_vertical(
-                        x,
-                        low,
-                        0.5 * (low + high),
-                        high,
-                        s,
-                        10 * SCALE,
-                    )])
+                    .draw_series([PathElement::new(vec![(x, low), (x, high)], s)])
                     .map_err(|e| err(e.to_string()))?;
+                for end in [low, high] {
+                    chart
+                        .draw_series([EmptyElement::at((x, end))
+                            + PathElement::new(vec![(-cap, 0), (cap, 0)], s)])
+                        .map_err(|e| err(e.to_string()))?;
+                }
             }
         }
         let colour = rgb(series.colour);

@@ -13,12 +13,14 @@ mod fit;
 mod learning;
 mod signals;
 mod summary;
+mod survival;
 mod trajectories;
 
 pub use fit::plot_fit;
 pub use learning::{learning_figure, plot_learning};
 pub use signals::{TrialSelection, plot_signals, signals_figure};
 pub use summary::{distributions_figure, plot_sweep, summary_figure};
+pub use survival::survival_figure;
 pub use trajectories::{plot_trajectories, trajectories_figure};
 
 use std::path::{Path, PathBuf};
@@ -127,6 +129,15 @@ impl Table {
             .str()
             .map_err(|e| PlotError::Table(format!("{}: {name}: {e}", self.path.display())))?;
         Ok(values.iter().map(|v| v.unwrap_or("").to_string()).collect())
+    }
+
+    /// A string column with its nulls.
+    pub fn optional_strings(&self, name: &str) -> Result<Vec<Option<String>>, PlotError> {
+        let values = self
+            .column(name)?
+            .str()
+            .map_err(|e| PlotError::Table(format!("{}: {name}: {e}", self.path.display())))?;
+        Ok(values.iter().map(|v| v.map(str::to_string)).collect())
     }
 
     /// Number of rows.

@@ -17,340 +17,448 @@ struct Line {
 }
 
 /// The figure `summary.png` shows, from `summary.parquet` alone (its
-/// metadata names the grid axes and the log-x option):
-/// - mean trials-to-learn against the first grid axis with 95 % Student-t
-///   error bars (Fig. 3D), one line per agent (P solid, Q dashed) and per
-///   value of a second grid axis (one colour each); a filled dot is a mean
-///   over all sessions, an open ring one over fewer (the others did not
-///   converge: survivor bias), a cross marks a cell where none converged;
-/// - the converged fraction on the same x axis;
-/// - the mean peak force before (dotted) and after (solid) learning, over
-///   the same sessions; the pair's force, so P = Q is drawn once.
+/// metadata names the grid axes and the log-x option), against the first
+/// grid axis, one line per learning agent and value of a second axis:
+/// - trials to learn, censoring-aware: the restricted mean E[min(T, τ)]
+///   with its 95 % interval (sessions that did not converge count τ); a
+///   filled dot where at least half the sessions converged (the median is
+///   known), an open ring where fewer did, a cross where none did (then the
+///   mean is τ itself); agents that cannot learn are left out and named;
+/// - the converged share with its Clopper–Pearson 95 % interval;
+/// - the peak spring force before (control trial) and after learning, mean
+///   and 95 % interval over the same sessions; the pair's force, so P = Q
+///   is drawn once;
+/// - touch samples per session before and after learning, per agent;
+/// - with adaptive replicates, the sessions each cell used.
 ///
 /// The x axis ticks at the grid values, logarithmic on every panel when the
 /// manifest asks (`sweep.plot.log_x`).
 pub fn summary_figure(run_dir: &Path, title: &str) -> Result<Figure, PlotError> {
-    let summary_path = run_dir.join("summary.parquet");
-    let table = Table::read(&summary_path)?;
-    let metadata = crate::tables::read_parquet_metadata(&summary_path)
-        .map_err(|e| PlotError::Table(e.to_string()))?;
-    let meta = |key: &str| {
-        metadata
-            .iter()
-            .find(|(k, _)| k == key)
-            .map(|(_, v)| v.clone())
-    };
-    let axes: Vec<String> = meta("idmp.grid_axes")
-        .and_then(|v| serde_json::from_str(&v).ok())
-        .unwrap_or_default();
-    let log_x = meta("idmp.log_x").is_some_and(|v| v == "true");
-    let rows = table.height();
-    let agent: Vec<usize> = table
-        .strings(columns::AGENT)?
-        .iter()
-        .map(|a| usize::from(a == "Q"))
-        .collect();
-    // x: the first axis's numbers, or the cell's position for other values.
-    let (x, x_labels): (Vec<f64>, Option<Vec<String>>) = match axes.first() {
-        Some(name) => match table.floats(name) {
-            Ok(v) => (v, None),
-            Err(_) => {
-                let text = table.strings(name)?;
-                let mut distinct: Vec<String> = Vec::new();
-                let x = text
-                    .iter()
-                    .map(|t| match distinct.iter().position(|d| d == t) {
-                        Some(k) => k as f64,
-                        None => {
-                            distinct.push(t.clone());
-                            (distinct.len() - 1) as f64
-                        }
-                    })
-                    .collect();
-                (x, Some(distinct))
-            }
-        },
-        None => (vec![0.0; rows], None),
-    };
-    let family_text: Vec<String> = match axes.get(1) {
-        Some(name) => match table.floats(name) {
-            Ok(v) => v
-                .iter()
-                .map(|f| format!("{name} = {}", super::chart::short_number(*f)))
-                .collect(),
-            Err(_) => table
-                .strings(name)?
-                .iter()
-                .map(|s| format!("{name} = {s}"))
-                .collect(),
-        },
-        None => vec![String::new(); rows],
-    };
-    let mut families: Vec<String> = Vec::new();
-    let mut lines: Vec<Line> = Vec::new();
-    for r in 0..rows {
-        let family = match families.iter().position(|f| *f == family_text[r]) {
-            Some(k) => k,
-            None => {
-                families.push(family_text[r].clone());
-                families.len() - 1
-            }
-        };
-        match lines
-            .iter_mut()
-            .find(|l| l.agent == agent[r] && l.family == family)
-        {
-            Some(line) => line.rows.push(r),
-            None => lines.push(Line {
-                agent: agent[r],
-                family,
-                rows: vec![r],
-            }),
-        }
-    }
+    let sweep = SweepTable::read(run_dir)?;
+    let table = &sweep.table;
     let get = |name: &str| table.floats(name);
-    let (mean, low, high) = (
-        get(columns::MEAN)?,
-        get(columns::CI_LOW)?,
-        get(columns::CI_HIGH)?,
+    let (n, converged, not_learning) = (
+        get(columns::N)?,
+        get(columns::N_CONVERGED)?,
+        get(columns::N_NOT_LEARNING)?,
     );
-    let (n, converged) = (get(columns::N)?, get(columns::N_CONVERGED)?);
-    let fraction = get(columns::CONVERGED_FRACTION)?;
-    let (control, last) = (
-        get(columns::MEAN_PEAK_FORCE_CONTROL)?,
-        get(columns::MEAN_PEAK_FORCE_FINAL)?,
-    );
-    let colour = |line: &Line| {
-        if families.len() > 1 {
-            PALETTE[line.family % PALETTE.len()]
-        } else {
-            PALETTE[line.agent]
-        }
-    };
-    let label = |line: &Line| {
-        if families[line.family].is_empty() {
-            AGENT_NAMES[line.agent].to_string()
-        } else {
-            format!("{}, {}", AGENT_NAMES[line.agent], families[line.family])
-        }
-    };
-    let units: std::collections::BTreeMap<String, String> = meta(crate::tables::UNITS_KEY)
-        .and_then(|v| serde_json::from_str(&v).ok())
-        .unwrap_or_default();
-    let x_name = match axes.first() {
-        Some(name) => axis_label(name, units.get(name).map(String::as_str).unwrap_or("")),
-        None => "(no grid axis)".into(),
-    };
-    let x_axis = || {
-        let mut axis = Axis::at_values(x_name.clone(), &x, log_x);
-        if let Some(text) = &x_labels {
-            for (k, t) in axis.ticks.iter_mut().enumerate() {
-                t.1 = text.get(k).map(|s| abbreviate(s)).unwrap_or_default();
-            }
-        }
-        axis
-    };
+    let restricted = [
+        get(columns::RESTRICTED_MEAN)?,
+        get(columns::RESTRICTED_MEAN_LOW)?,
+        get(columns::RESTRICTED_MEAN_HIGH)?,
+    ];
+    let median = get(columns::KM_MEDIAN)?;
+    let share = [
+        get(columns::CONVERGED_FRACTION)?,
+        get(columns::CONVERGED_FRACTION_LOW)?,
+        get(columns::CONVERGED_FRACTION_HIGH)?,
+    ];
+    let horizon = get(columns::RESTRICTED_TO)?;
+    let learns = |r: usize| n[r] > not_learning[r];
+    let x = &sweep.x;
     let mut trials = Vec::new();
-    let mut partial = Vec::new();
-    let mut none = Vec::new();
-    for line in &lines {
-        let all_converged = |r: usize| converged[r] == n[r];
-        let mut complete = Series::line(
-            label(line),
-            colour(line),
+    let mut fraction_series = Vec::new();
+    let (mut rings, mut crosses) = (Vec::new(), Vec::new());
+    let mut idle: Vec<String> = Vec::new();
+    let mut unestimated: Vec<String> = Vec::new();
+    for line in &sweep.lines {
+        let rows: Vec<usize> = line.rows.iter().copied().filter(|&r| learns(r)).collect();
+        if rows.is_empty() {
+            idle.push(sweep.label(line));
+            continue;
+        }
+        let mut mean = Series::line(
+            sweep.label(line),
+            sweep.colour(line),
             AGENT_DASH[line.agent],
             Vec::new(),
         );
-        complete.marker = Marker::Dot;
-        for &r in &line.rows {
-            complete.points.push((x[r], mean[r]));
-            if all_converged(r) {
-                complete.error_bars.push((x[r], low[r], high[r]));
+        mean.marker = Marker::Dot;
+        let mut part = Series::line("", sweep.colour(line), Dash::None, Vec::new());
+        part.marker = Marker::Ring;
+        for &r in &rows {
+            // A mean is drawn with its interval or not at all.
+            if !(restricted[1][r].is_finite() && restricted[2][r].is_finite()) {
+                unestimated.push(format!("{} at {}", sweep.label(line), sweep.x_text(r)));
+                mean.points.push((x[r], f64::NAN));
+                continue;
+            }
+            mean.points.push((x[r], restricted[0][r]));
+            mean.error_bars
+                .push((x[r], restricted[1][r], restricted[2][r]));
+            if converged[r] == 0.0 {
+                crosses.push((x[r], restricted[0][r]));
+            } else if median[r].is_nan() {
+                part.points.push((x[r], restricted[0][r]));
             }
         }
-        trials.push(complete);
-        let mut fewer = Series::line("", colour(line), Dash::None, Vec::new());
-        fewer.marker = Marker::Ring;
-        let x_text = |r: usize| match &x_labels {
-            Some(text) => abbreviate(&text[x[r] as usize]),
-            None => super::chart::short_number(x[r]),
-        };
-        for &r in line
-            .rows
+        rings.push(part);
+        trials.push(mean);
+        let mut s = Series::line(
+            sweep.label(line),
+            sweep.colour(line),
+            AGENT_DASH[line.agent],
+            rows.iter().map(|&r| (x[r], share[0][r])).collect(),
+        );
+        s.marker = Marker::Dot;
+        s.error_bars = rows
             .iter()
-            .filter(|&&r| !all_converged(r) && converged[r] > 0.0)
-        {
-            fewer.points.push((x[r], mean[r]));
-            fewer.error_bars.push((x[r], low[r], high[r]));
-            partial.push(format!(
-                "{} at {}: {}/{}",
-                label(line),
-                x_text(r),
-                converged[r],
-                n[r]
-            ));
-        }
-        if !fewer.points.is_empty() {
-            trials.push(fewer);
-        }
-        let failed: Vec<usize> = line
-            .rows
-            .iter()
-            .copied()
-            .filter(|&r| converged[r] == 0.0)
+            .map(|&r| (x[r], share[1][r], share[2][r]))
+            .filter(|e| e.1.is_finite() && e.2.is_finite())
             .collect();
-        if failed.len() == line.rows.len() {
-            partial.push(format!("{}: none converged", label(line)));
-        } else {
-            for &r in &failed {
-                partial.push(format!("{} at {}: 0/{}", label(line), x_text(r), n[r]));
-            }
-        }
-        none.extend(failed.iter().map(|&r| (x[r], 0.0)));
+        fraction_series.push(s);
     }
-    if trials.iter().any(|s| s.marker == Marker::Ring) {
-        let mut ring = Series::line("over fewer sessions", (80, 80, 80), Dash::None, Vec::new());
+    let any_ring = rings.iter().any(|s| !s.points.is_empty());
+    trials.extend(rings.into_iter().filter(|s| !s.points.is_empty()));
+    if any_ring {
+        let mut ring = Series::line(
+            "fewer than half converged",
+            (80, 80, 80),
+            Dash::None,
+            Vec::new(),
+        );
         ring.marker = Marker::Ring;
         trials.push(ring);
     }
-    if !none.is_empty() {
-        let mut cross = Series::line("none converged", (80, 80, 80), Dash::None, none);
+    if !crosses.is_empty() {
+        let mut cross = Series::line("none converged (= τ)", (80, 80, 80), Dash::None, crosses);
         cross.marker = Marker::Cross;
         trials.push(cross);
     }
+    let tau = horizon.iter().copied().find(|t| t.is_finite());
     let trial_values = trials.iter().flat_map(|s| {
         s.points
             .iter()
             .map(|p| p.1)
             .chain(s.error_bars.iter().flat_map(|e| [e.1, e.2]))
     });
-    let fraction_series: Vec<Series> = lines
-        .iter()
-        .map(|line| {
-            let mut s = Series::line(
-                label(line),
-                colour(line),
-                AGENT_DASH[line.agent],
-                line.rows.iter().map(|&r| (x[r], fraction[r])).collect(),
-            );
-            s.marker = Marker::Dot;
-            s
-        })
-        .collect();
-    // Peak force: the pair's, so one line per family when P's equals Q's.
-    let mut force_series = Vec::new();
-    for (family, name) in families.iter().enumerate() {
-        let of = |j: usize, values: &[f64]| -> Vec<(f64, f64)> {
-            lines
-                .iter()
-                .filter(|l| l.family == family && l.agent == j)
-                .flat_map(|l| l.rows.iter().map(|&r| (x[r], values[r])))
-                .collect()
-        };
-        // Equal, counting two missing means (no session left) as equal.
-        let equal = |a: Vec<(f64, f64)>, b: Vec<(f64, f64)>| {
-            a.len() == b.len()
-                && a.iter()
-                    .zip(&b)
-                    .all(|(p, q)| p.0 == q.0 && (p.1 == q.1 || p.1.is_nan() && q.1.is_nan()))
-        };
-        let same = equal(of(0, &control), of(1, &control)) && equal(of(0, &last), of(1, &last));
-        let agents: Vec<usize> = if same { vec![0] } else { vec![0, 1] };
-        for j in agents {
-            let who = if same {
-                "P = Q".to_string()
-            } else {
-                AGENT_NAMES[j].to_string()
-            };
-            let suffix = if name.is_empty() {
-                String::new()
-            } else {
-                format!(", {name}")
-            };
-            let c = if families.len() > 1 {
-                PALETTE[family % PALETTE.len()]
-            } else {
-                PALETTE[j]
-            };
-            let mut before = Series::line(
-                format!("{who} control{suffix}"),
-                c,
-                Dash::Dotted,
-                of(j, &control),
-            );
-            before.marker = Marker::Ring;
-            let mut after = Series::line(
-                format!("{who} after learning{suffix}"),
-                c,
-                Dash::Solid,
-                of(j, &last),
-            );
-            after.marker = Marker::Dot;
-            force_series.extend([before, after]);
-        }
+    let mut note = format!(
+        "sessions that did not converge\ncount τ = {} (cap − window)",
+        tau.map_or("-".into(), super::chart::short_number)
+    );
+    if !idle.is_empty() {
+        note.push_str(&format!("\nnot learning, not shown:\n{}", idle.join(", ")));
     }
-    let force_values: Vec<f64> = force_series
-        .iter()
-        .flat_map(|s| s.points.iter().map(|p| p.1))
-        .chain([0.0])
-        .collect();
-    let mut note = String::new();
-    if !partial.is_empty() {
-        note = format!(
-            "converged of all sessions:\n{}",
-            partial
-                .iter()
-                .take(6)
-                .cloned()
-                .collect::<Vec<_>>()
-                .join("\n")
-        );
-        if partial.len() > 6 {
-            note.push_str(&format!("\n… and {} more cells", partial.len() - 6));
-        }
+    if !unestimated.is_empty() {
+        let shown: Vec<String> = unestimated.iter().take(4).cloned().collect();
+        note.push_str(&format!(
+            "\nno estimate (fewer than 2\nsessions at risk): {}{}",
+            shown.join(", "),
+            if unestimated.len() > 4 { ", …" } else { "" }
+        ));
     }
-    let adaptive = adaptive_panel(&table, &lines, &x, &x_axis, &colour, &families)?;
+    let force = sweep.before_after(
+        [columns::PEAK_FORCE_MEANS[0], columns::PEAK_FORCE_MEANS[1]],
+        true,
+    )?;
+    let touches = sweep.before_after(
+        [
+            columns::TOUCH_SAMPLES_MEANS[0],
+            columns::TOUCH_SAMPLES_MEANS[1],
+        ],
+        false,
+    )?;
+    let values = |series: &[Series]| -> Vec<f64> {
+        series
+            .iter()
+            .flat_map(|s| {
+                s.points
+                    .iter()
+                    .map(|p| p.1)
+                    .chain(s.error_bars.iter().flat_map(|e| [e.1, e.2]))
+                    .collect::<Vec<_>>()
+            })
+            .chain([0.0])
+            .collect()
+    };
+    let adaptive = adaptive_panel(
+        table,
+        &sweep.lines,
+        x,
+        &|| sweep.x_axis(),
+        &|l| sweep.colour(l),
+        &sweep.families,
+    )?;
     let mut panels = vec![
         Panel {
-            title: "Mean trials to learn with 95 % confidence interval".into(),
-            x: x_axis(),
+            title: "Trials to learn (censoring-aware): restricted mean to τ, 95 % CI".into(),
+            x: sweep.x_axis(),
             y: Axis::fit("learning trials", trial_values.chain([0.0]), 1.0),
             series: trials,
             markings: Vec::new(),
             note,
         },
         Panel {
-            title: "Converged fraction".into(),
-            x: x_axis(),
-            y: Axis::fraction("converged / sessions"),
+            title: "Converged share of the learning sessions, 95 % CI (Clopper–Pearson)".into(),
+            x: sweep.x_axis(),
+            y: Axis::fraction("converged / learning sessions"),
             series: fraction_series,
             markings: Vec::new(),
             note: String::new(),
         },
         Panel {
-            title: "Mean peak spring force, same sessions before and after".into(),
-            x: x_axis(),
-            y: Axis::fit("max ‖F^S‖ [N]", force_values.into_iter(), 0.05),
-            series: force_series,
+            title: "Peak spring force before and after learning: mean, 95 % CI".into(),
+            x: sweep.x_axis(),
+            y: Axis::fit("max ‖F^S‖ [N]", values(&force).into_iter(), 0.05),
+            series: force,
             markings: Vec::new(),
-            note: "sessions that did not diverge;\nthe spring acts on P and Q alike".into(),
+            note: "the same sessions before and after\n(those that did not diverge);\nthe spring acts on P and Q alike".into(),
+        },
+        Panel {
+            title: "Touch samples per session before and after learning: mean, 95 % CI".into(),
+            x: sweep.x_axis(),
+            y: Axis::fit("samples with A_T = 1", values(&touches).into_iter(), 1.0),
+            series: touches,
+            markings: Vec::new(),
+            note: "the same sessions before and after".into(),
         },
     ];
     panels.extend(adaptive);
     let rows = panels.len();
     Ok(Figure {
         title: title.to_string(),
-        size: (1500, 450 * rows as u32),
+        size: (1500, 420 * rows as u32),
         grid: (rows, 1),
         panels,
     }
     .tidy())
 }
 
-/// With adaptive replicates (`target_met` not null): the sessions each
-/// cell used, a dot where both agents met the target, a cross where the
-/// cell stopped at `max` without it. The count is the cell's, so one line
-/// per value of the second axis (P's rows).
+/// A series' points, (x, y).
+type Points = Vec<(f64, f64)>;
+/// A series' error bars, (x, low, high).
+type ErrorBars = Vec<(f64, f64, f64)>;
+
+/// A sweep's `summary.parquet` read for plotting: the rows grouped into
+/// lines (agent × value of the second grid axis), the x of each row and
+/// how to label and colour a line.
+struct SweepTable {
+    table: Table,
+    /// x of each row: the first axis's value, or the cell's position.
+    x: Vec<f64>,
+    /// The first axis's values as text, when they are not numbers.
+    x_labels: Option<Vec<String>>,
+    x_name: String,
+    log_x: bool,
+    /// The values of the second axis ("k = 0.5"), one per family.
+    families: Vec<String>,
+    lines: Vec<Line>,
+}
+
+impl SweepTable {
+    fn read(run_dir: &Path) -> Result<Self, PlotError> {
+        let summary_path = run_dir.join("summary.parquet");
+        let table = Table::read(&summary_path)?;
+        let metadata = crate::tables::read_parquet_metadata(&summary_path)
+            .map_err(|e| PlotError::Table(e.to_string()))?;
+        let meta = |key: &str| {
+            metadata
+                .iter()
+                .find(|(k, _)| k == key)
+                .map(|(_, v)| v.clone())
+        };
+        let axes: Vec<String> = meta("idmp.grid_axes")
+            .and_then(|v| serde_json::from_str(&v).ok())
+            .unwrap_or_default();
+        let log_x = meta("idmp.log_x").is_some_and(|v| v == "true");
+        let rows = table.height();
+        let agent: Vec<usize> = table
+            .strings(columns::AGENT)?
+            .iter()
+            .map(|a| usize::from(a == "Q"))
+            .collect();
+        let (x, x_labels): (Vec<f64>, Option<Vec<String>>) = match axes.first() {
+            Some(name) => match table.floats(name) {
+                Ok(v) => (v, None),
+                Err(_) => {
+                    let text = table.strings(name)?;
+                    let mut distinct: Vec<String> = Vec::new();
+                    let x = text
+                        .iter()
+                        .map(|t| match distinct.iter().position(|d| d == t) {
+                            Some(k) => k as f64,
+                            None => {
+                                distinct.push(t.clone());
+                                (distinct.len() - 1) as f64
+                            }
+                        })
+                        .collect();
+                    (x, Some(distinct))
+                }
+            },
+            None => (vec![0.0; rows], None),
+        };
+        let family_text: Vec<String> = match axes.get(1) {
+            Some(name) => match table.floats(name) {
+                Ok(v) => v
+                    .iter()
+                    .map(|f| format!("{name} = {}", super::chart::short_number(*f)))
+                    .collect(),
+                Err(_) => table
+                    .strings(name)?
+                    .iter()
+                    .map(|s| format!("{name} = {s}"))
+                    .collect(),
+            },
+            None => vec![String::new(); rows],
+        };
+        let mut families: Vec<String> = Vec::new();
+        let mut lines: Vec<Line> = Vec::new();
+        for r in 0..rows {
+            let family = match families.iter().position(|f| *f == family_text[r]) {
+                Some(k) => k,
+                None => {
+                    families.push(family_text[r].clone());
+                    families.len() - 1
+                }
+            };
+            match lines
+                .iter_mut()
+                .find(|l| l.agent == agent[r] && l.family == family)
+            {
+                Some(line) => line.rows.push(r),
+                None => lines.push(Line {
+                    agent: agent[r],
+                    family,
+                    rows: vec![r],
+                }),
+            }
+        }
+        let units: std::collections::BTreeMap<String, String> = meta(crate::tables::UNITS_KEY)
+            .and_then(|v| serde_json::from_str(&v).ok())
+            .unwrap_or_default();
+        let x_name = match axes.first() {
+            Some(name) => axis_label(name, units.get(name).map(String::as_str).unwrap_or("")),
+            None => "(no grid axis)".into(),
+        };
+        Ok(Self {
+            table,
+            x,
+            x_labels,
+            x_name,
+            log_x,
+            families,
+            lines,
+        })
+    }
+
+    fn x_axis(&self) -> Axis {
+        let mut axis = Axis::at_values(self.x_name.clone(), &self.x, self.log_x);
+        if let Some(text) = &self.x_labels {
+            for (k, t) in axis.ticks.iter_mut().enumerate() {
+                t.1 = text.get(k).map(|s| abbreviate(s)).unwrap_or_default();
+            }
+        }
+        axis
+    }
+
+    /// Row `r`'s x as text (its grid value).
+    fn x_text(&self, r: usize) -> String {
+        match &self.x_labels {
+            Some(text) => abbreviate(&text[self.x[r] as usize]),
+            None => super::chart::short_number(self.x[r]),
+        }
+    }
+
+    fn colour(&self, line: &Line) -> (u8, u8, u8) {
+        if self.families.len() > 1 {
+            PALETTE[line.family % PALETTE.len()]
+        } else {
+            PALETTE[line.agent]
+        }
+    }
+
+    fn label(&self, line: &Line) -> String {
+        if self.families[line.family].is_empty() {
+            AGENT_NAMES[line.agent].to_string()
+        } else {
+            format!(
+                "{}, {}",
+                AGENT_NAMES[line.agent], self.families[line.family]
+            )
+        }
+    }
+
+    /// Before (dotted, rings) and after (solid, dots) series of a paired
+    /// mean with its interval, `names` = [[control mean, low, high], [final
+    /// …]], per line; with `pair`, P's and Q's equal lines (the pair's
+    /// spring force) are drawn once as "P = Q".
+    fn before_after(&self, names: [[&str; 3]; 2], pair: bool) -> Result<Vec<Series>, PlotError> {
+        let read = |[m, l, h]: [&str; 3]| -> Result<[Vec<f64>; 3], PlotError> {
+            Ok([
+                self.table.floats(m)?,
+                self.table.floats(l)?,
+                self.table.floats(h)?,
+            ])
+        };
+        let phases = [read(names[0])?, read(names[1])?];
+        let x = &self.x;
+        let mut series = Vec::new();
+        for (family, name) in self.families.iter().enumerate() {
+            let of = |j: usize, values: &[Vec<f64>; 3]| -> (Points, ErrorBars) {
+                let rows: Vec<usize> = self
+                    .lines
+                    .iter()
+                    .filter(|l| l.family == family && l.agent == j)
+                    .flat_map(|l| l.rows.iter().copied())
+                    .collect();
+                (
+                    rows.iter().map(|&r| (x[r], values[0][r])).collect(),
+                    rows.iter()
+                        .map(|&r| (x[r], values[1][r], values[2][r]))
+                        .filter(|e| e.1.is_finite() && e.2.is_finite())
+                        .collect(),
+                )
+            };
+            let equal = |a: &[(f64, f64)], b: &[(f64, f64)]| {
+                a.len() == b.len()
+                    && a.iter()
+                        .zip(b)
+                        .all(|(p, q)| p.0 == q.0 && (p.1 == q.1 || p.1.is_nan() && q.1.is_nan()))
+            };
+            let same = pair
+                && phases
+                    .iter()
+                    .all(|values| equal(&of(0, values).0, &of(1, values).0));
+            let agents: Vec<usize> = if same { vec![0] } else { vec![0, 1] };
+            for j in agents {
+                let who = if same {
+                    "P = Q".to_string()
+                } else {
+                    AGENT_NAMES[j].to_string()
+                };
+                let suffix = if name.is_empty() {
+                    String::new()
+                } else {
+                    format!(", {name}")
+                };
+                let colour = if self.families.len() > 1 {
+                    PALETTE[family % PALETTE.len()]
+                } else {
+                    PALETTE[j]
+                };
+                for (phase, values) in phases.iter().enumerate() {
+                    let (points, bars) = of(j, values);
+                    let (text, dash, marker) = if phase == 0 {
+                        ("control", Dash::Dotted, Marker::Ring)
+                    } else {
+                        ("after learning", Dash::Solid, Marker::Dot)
+                    };
+                    let mut s = Series::line(format!("{who} {text}{suffix}"), colour, dash, points);
+                    s.marker = marker;
+                    s.error_bars = bars;
+                    series.push(s);
+                }
+            }
+        }
+        Ok(series)
+    }
+}
+
+/// With adaptive replicates (`adaptive_stop` not null): the sessions each
+/// cell used, with a cross where the cell stopped at `max` without the
+/// target and a ring where it stopped as futile. The count is the cell's,
+/// so one line per value of the second axis (P's rows).
 fn adaptive_panel(
     table: &Table,
     lines: &[Line],
@@ -359,17 +467,17 @@ fn adaptive_panel(
     colour: &dyn Fn(&Line) -> (u8, u8, u8),
     families: &[String],
 ) -> Result<Option<Panel>, PlotError> {
-    let met = table.floats(columns::TARGET_MET)?;
-    if met.iter().all(|m| m.is_nan()) {
+    let stop = table.optional_strings(columns::ADAPTIVE_STOP)?;
+    if stop.iter().all(Option::is_none) {
         return Ok(None);
     }
     let n = table.floats(columns::N)?;
     let (half, target) = (
-        table.floats(columns::CI_HALF_WIDTH)?,
+        table.floats(columns::ADAPTIVE_HALF_WIDTH)?,
         table.floats(columns::TARGET_HALF_WIDTH)?,
     );
     let mut series = Vec::new();
-    let mut missed = Vec::new();
+    let (mut at_max, mut futile) = (Vec::new(), Vec::new());
     for line in lines.iter().filter(|l| l.agent == 0) {
         let name = if families.len() > 1 {
             families[line.family].clone()
@@ -384,17 +492,23 @@ fn adaptive_panel(
         );
         used.marker = Marker::Dot;
         series.push(used);
-        missed.extend(
-            line.rows
-                .iter()
-                .filter(|&&r| met[r] == 0.0)
-                .map(|&r| (x[r], n[r])),
-        );
+        for &r in &line.rows {
+            match stop[r].as_deref() {
+                Some("max") => at_max.push((x[r], n[r])),
+                Some("futile") => futile.push((x[r], n[r])),
+                _ => {}
+            }
+        }
     }
-    if !missed.is_empty() {
-        let mut cross = Series::line("at max, target not met", (80, 80, 80), Dash::None, missed);
-        cross.marker = Marker::Cross;
-        series.push(cross);
+    for (points, label, marker) in [
+        (at_max, "at max, target not met", Marker::Cross),
+        (futile, "futile: hardly any converge", Marker::Ring),
+    ] {
+        if !points.is_empty() {
+            let mut s = Series::line(label, (80, 80, 80), Dash::None, points);
+            s.marker = marker;
+            series.push(s);
+        }
     }
     let widest = half
         .iter()
@@ -403,19 +517,20 @@ fn adaptive_panel(
         .map(|(h, t)| h / t)
         .fold(f64::NAN, f64::max);
     let most = n.iter().copied().fold(1.0, f64::max);
+    let mut note = format!(
+        "dot: every learning agent's\n{:.0} % half width within the target",
+        crate::sweep::ADAPTIVE_LEVEL * 100.0
+    );
+    if widest.is_finite() {
+        note.push_str(&format!("\nwidest achieved / target: {widest:.2}"));
+    }
     Ok(Some(Panel {
         title: "Adaptive replicates: sessions each cell used".into(),
         x: x_axis(),
         y: Axis::counts("sessions", most),
         series,
         markings: Vec::new(),
-        note: if widest.is_finite() {
-            format!(
-                "dot: both agents' 95 % half\nwidth within the target;\nwidest achieved / target: {widest:.2}"
-            )
-        } else {
-            "dot: both agents' 95 % half\nwidth within the target".into()
-        },
+        note,
     }))
 }
 
@@ -456,6 +571,10 @@ pub fn plot_sweep(run_dir: &Path, title: &str) -> Result<Vec<PathBuf>, PlotError
             &distributions_figure(run_dir, &title)?,
             &run_dir.join("distributions.png"),
         )?,
+        render(
+            &super::survival_figure(run_dir, &title)?,
+            &run_dir.join("survival.png"),
+        )?,
     ])
 }
 
@@ -483,13 +602,17 @@ pub fn distributions_figure(run_dir: &Path, title: &str) -> Result<Figure, PlotE
         .collect();
     let get = |name: &str| table.floats(name);
     let (min, q1, median, q3, max) = (
-        get(columns::MIN)?,
-        get(columns::Q1)?,
-        get(columns::MEDIAN)?,
-        get(columns::Q3)?,
-        get(columns::MAX)?,
+        get(columns::CONVERGED_MIN)?,
+        get(columns::CONVERGED_Q1)?,
+        get(columns::CONVERGED_MEDIAN)?,
+        get(columns::CONVERGED_Q3)?,
+        get(columns::CONVERGED_MAX)?,
     );
-    let (n, converged) = (get(columns::N)?, get(columns::N_CONVERGED)?);
+    let (n, converged, not_learning) = (
+        get(columns::N)?,
+        get(columns::N_CONVERGED)?,
+        get(columns::N_NOT_LEARNING)?,
+    );
     // The cell's label: its grid values.
     let values: Vec<Vec<String>> = axes
         .iter()
@@ -537,9 +660,11 @@ pub fn distributions_figure(run_dir: &Path, title: &str) -> Result<Figure, PlotE
         middle.width = 3;
         let mut share = Series::line(AGENT_NAMES[j], PALETTE[j], Dash::None, Vec::new());
         share.marker = if j == 0 { Marker::Dot } else { Marker::Ring };
-        for r in (0..rows).filter(|&r| agent[r] == j) {
+        for r in (0..rows).filter(|&r| agent[r] == j && n[r] > not_learning[r]) {
             let x = (r / 2) as f64 + if j == 0 { -0.2 } else { 0.2 };
-            share.points.push((x, 1.0 - converged[r] / n[r]));
+            share
+                .points
+                .push((x, 1.0 - converged[r] / (n[r] - not_learning[r])));
             if !median[r].is_finite() {
                 continue;
             }
@@ -578,16 +703,16 @@ pub fn distributions_figure(run_dir: &Path, title: &str) -> Result<Figure, PlotE
         .collect();
     let panels = vec![
         Panel {
-            title: "Trials to learn of the converged sessions: quartiles, median, min and max"
-                .into(),
+            title: "Trials to learn given convergence: quartiles, median, min and max".into(),
             x: x_axis(),
             y: Axis::fit("learning trials", y_values.into_iter(), 1.0),
             series: boxes,
             markings: Vec::new(),
-            note: "box: q1 to q3, bar: median,\nwhiskers: min and max".into(),
+            note: "converged sessions only: biased\nlow where sessions are censored\n(see the share below);\nbox: q1 to q3, bar: median,\nwhiskers: min and max".into(),
         },
         Panel {
-            title: "Share of the cell's sessions that did not converge (capped or diverged)".into(),
+            title: "Share of the learning sessions that did not converge (capped or diverged)"
+                .into(),
             x: x_axis(),
             y: Axis::fraction("not converged / sessions"),
             series: lost,

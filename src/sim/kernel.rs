@@ -433,6 +433,10 @@ pub struct LaneSummary<const L: usize> {
     max_abs_displacement: [Lanes<L>; 2],
     /// 1 once some ρ update was nonzero.
     weights_changed: [Lanes<L>; 2],
+    /// Samples with η = 0 (Eq. 15: the agent is inhibited).
+    inhibited_samples: [Lanes<L>; 2],
+    /// Samples with D ≠ 0 in some coordinate (Eq. 15).
+    displacement_samples: [Lanes<L>; 2],
 }
 
 impl<const L: usize> LaneSummary<L> {
@@ -444,6 +448,8 @@ impl<const L: usize> LaneSummary<L> {
             distance_squared: true,
             max_abs_displacement: [[0.0; L]; 2],
             weights_changed: [[0.0; L]; 2],
+            inhibited_samples: [[0.0; L]; 2],
+            displacement_samples: [[0.0; L]; 2],
         }
     }
 
@@ -475,6 +481,17 @@ impl<const L: usize> LaneSummary<L> {
     /// Whether some ρ update of agent `j` in lane `l` was nonzero.
     pub fn weights_changed(&self, j: usize, l: usize) -> bool {
         self.weights_changed[j][l] != 0.0
+    }
+
+    /// Samples in which agent `j` of lane `l` was inhibited (η = 0, Eq. 15).
+    pub fn inhibited_samples(&self, j: usize, l: usize) -> u32 {
+        self.inhibited_samples[j][l] as u32
+    }
+
+    /// Samples in which some coordinate of agent `j`'s D (Eq. 15) in lane
+    /// `l` was nonzero.
+    pub fn displacement_samples(&self, j: usize, l: usize) -> u32 {
+        self.displacement_samples[j][l] as u32
     }
 }
 
@@ -622,6 +639,11 @@ fn step<const L: usize, const UNIT_MASS: bool, const POINTS: bool, O: LaneObserv
             signals.eta[j] = eta;
             signals.weights_changed[j] = [false; L];
         }
+        // 1 where some coordinate's D is nonzero this sample.
+        let mut displaced = [0.0; L];
+        for l in 0..L {
+            sum.inhibited_samples[j][l] += 1.0 - eta[l];
+        }
         for i in 0..DIMENSIONS {
             for l in 0..L {
                 let (a, one_minus_a) = (c.filter[l], c.one_minus_filter[l]);
@@ -651,6 +673,11 @@ fn step<const L: usize, const UNIT_MASS: bool, const POINTS: bool, O: LaneObserv
                     sum.weights_changed[j][l]
                 };
                 sum.max_abs_displacement[j][l] = sum.max_abs_displacement[j][l].max(raw.abs());
+                displaced[l] = if displacement != 0.0 {
+                    1.0
+                } else {
+                    displaced[l]
+                };
                 if O::ACTIVE {
                     signals.raw_displacement[j][i][l] = raw;
                     signals.displacement[j][i][l] = displacement;
@@ -677,6 +704,9 @@ fn step<const L: usize, const UNIT_MASS: bool, const POINTS: bool, O: LaneObserv
                 (s.planned_position[j][i][l], s.planned_velocity[j][i][l]) =
                     integrate(y_p, s.planned_velocity[j][i][l], planned_acceleration);
             }
+        }
+        for l in 0..L {
+            sum.displacement_samples[j][l] += displaced[l];
         }
         // A replayed agent (docs/model.md §10) is where its recording says
         // in the next sample, at rest on its planned (= recorded) path.

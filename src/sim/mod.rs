@@ -17,7 +17,7 @@ pub mod kernel;
 pub mod params;
 pub mod session;
 
-pub use dmp::{ForcingTable, canonical_phase, uncoupled_path_position};
+pub use dmp::{ForcingTable, canonical_phase, lone_path, uncoupled_path_position};
 pub use kernel::{
     AgentSignals, AgentState, CoupledState, FLOPS_PER_OBSTACLE, FLOPS_PER_SAMPLE_BASE, TrialSetup,
     coupled_step,

@@ -167,6 +167,15 @@ pub struct AgentSpec {
 }
 
 impl AgentSpec {
+    /// Whether the agent can learn at all by construction: a DMP (not rigid,
+    /// not a replay) with some coordinate that learns (`learns`) at μ > 0
+    /// (Eq. 18). Otherwise ρ can never move: the agent is `not_learning`
+    /// (docs/model.md §4), whatever happens in its trials.
+    pub fn can_learn(&self) -> bool {
+        matches!(self.kind, AgentKind::Dmp)
+            && (0..DIMENSIONS).any(|i| self.learns[i] && self.learning_rate[i] != 0.0)
+    }
+
     /// An agent moving from `start` to `goal` with zero weights, no avoidance
     /// and no learning, on the given number of kernels.
     pub fn straight(start: Vector3, goal: Vector3, kernel_count: usize) -> Self {

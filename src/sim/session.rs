@@ -35,6 +35,12 @@ pub struct AgentTrialSummary {
     /// Largest |y_i − y_p,i| over samples and coordinates (raw Δ, before the
     /// dead zone and η), cm.
     pub max_abs_displacement: f64,
+    /// Samples with η = 0: inhibited by its own avoidance, ‖u^A‖ ≥ ε
+    /// (Eq. 15), so neither F nor D reaches the Hebbian rule.
+    pub inhibited_samples: u32,
+    /// Samples with D ≠ 0 (Eq. 15) in some coordinate: displaced beyond
+    /// Θ_D while not inhibited, on a learned coordinate.
+    pub displacement_samples: u32,
     /// ρ after the trial.
     pub interaction_weight: Vector3,
 }
@@ -122,16 +128,37 @@ pub enum AgentStatus {
     NotConverged,
     /// The session diverged.
     Diverged,
+    /// The agent cannot learn by construction ([`super::AgentSpec::can_learn`]:
+    /// rigid, replay, μ = 0 or no learned coordinate). By Sec. 4.4 its
+    /// weights never change, so the stopping rule counts it as converged
+    /// with 0 trials; the tables say `not_learning` instead, and leave it
+    /// out of every trials-to-learn statistic (docs/model.md §4).
+    NotLearning,
 }
 
 impl AgentStatus {
-    /// The name written to tables: "converged", "not_converged", "diverged".
+    /// Every status, in the order the tables document them.
+    pub const ALL: [Self; 4] = [
+        Self::Converged,
+        Self::NotConverged,
+        Self::Diverged,
+        Self::NotLearning,
+    ];
+
+    /// The name written to tables: "converged", "not_converged",
+    /// "diverged", "not_learning".
     pub fn as_str(self) -> &'static str {
         match self {
             Self::Converged => "converged",
             Self::NotConverged => "not_converged",
             Self::Diverged => "diverged",
+            Self::NotLearning => "not_learning",
         }
+    }
+
+    /// The status named `name` (as written by [`AgentStatus::as_str`]).
+    pub fn parse(name: &str) -> Option<Self> {
+        Self::ALL.into_iter().find(|s| s.as_str() == name)
     }
 }
 
@@ -144,6 +171,8 @@ pub struct SessionOutcome {
     pub trials: Vec<TrialRecord>,
     /// Trials-to-learn per agent (None unless converged).
     pub trials_to_learn: [Option<usize>; 2],
+    /// Whether each agent can learn at all ([`super::AgentSpec::can_learn`]).
+    pub can_learn: [bool; 2],
 }
 
 impl SessionOutcome {
@@ -152,13 +181,35 @@ impl SessionOutcome {
         self.trials.len().saturating_sub(1)
     }
 
-    /// Status of agent `j`.
+    /// Status of agent `j`: `NotLearning` for an agent that cannot learn
+    /// (whatever the session did: a diverged session's divergence is in
+    /// [`SessionOutcome::stop`]), else from the stop reason and its count.
     pub fn status(&self, j: usize) -> AgentStatus {
+        if !self.can_learn[j] {
+            return AgentStatus::NotLearning;
+        }
         match (self.stop, self.trials_to_learn[j]) {
             (StopReason::Diverged(_), _) => AgentStatus::Diverged,
             (_, Some(_)) => AgentStatus::Converged,
             (_, None) => AgentStatus::NotConverged,
         }
+    }
+
+    /// Trials-to-learn of agent `j` as a table reports it: its count when
+    /// its status is `Converged`, else None.
+    pub fn reported_trials_to_learn(&self, j: usize) -> Option<usize> {
+        match self.status(j) {
+            AgentStatus::Converged => self.trials_to_learn[j],
+            _ => None,
+        }
+    }
+
+    /// Whether some learning trial changed agent `j`'s weights (ρ moved).
+    pub fn weights_changed(&self, j: usize) -> bool {
+        self.trials
+            .iter()
+            .skip(1)
+            .any(|t| t.agents[j].weights_changed)
     }
 
     /// The control trial, if it completed.
@@ -202,6 +253,7 @@ pub struct SessionProgress {
     trackers: [ConvergenceTracker; 2],
     trials: Vec<TrialRecord>,
     max_learning_trials: usize,
+    can_learn: [bool; 2],
 }
 
 impl SessionProgress {
@@ -211,6 +263,7 @@ impl SessionProgress {
             trackers: [ConvergenceTracker::new(scenario.convergence_window); 2],
             trials: Vec::with_capacity(32),
             max_learning_trials: scenario.max_learning_trials,
+            can_learn: std::array::from_fn(|j| scenario.agents[j].can_learn()),
         }
     }
 
@@ -243,6 +296,7 @@ impl SessionProgress {
             stop,
             trials: self.trials,
             trials_to_learn: self.trackers.map(|t| t.trials_to_learn()),
+            can_learn: self.can_learn,
         }
     }
 }
@@ -510,6 +564,8 @@ fn finish_trial<const L: usize, Src: SessionSource>(
                     touch_samples: summary.touch_samples(j, l),
                     min_obstacle_distance: summary.min_obstacle_distance(j, l),
                     max_abs_displacement: summary.max_abs_displacement(j, l),
+                    inhibited_samples: summary.inhibited_samples(j, l),
+                    displacement_samples: summary.displacement_samples(j, l),
                     interaction_weight: state.agents[j].interaction_weight,
                 }),
             };

@@ -1,6 +1,8 @@
 //! Adaptive replicates: each grid cell runs rounds of sessions until the
-//! Student-t 95 % interval of the mean trials-to-learn of both agents is
-//! within the target, or the cell reaches `max` sessions.
+//! interval of the restricted mean trials-to-learn (censoring-aware,
+//! docs/model.md §11) of every learning agent is within the target, or the
+//! cell is futile (hardly any of its sessions converge), or it reaches
+//! `max` sessions.
 //!
 //! Session k of cell c is always session c·max + k of the plan (the same
 //! session whatever the round, thread count, shard or machine), and round
@@ -12,18 +14,38 @@
 
 use polars::prelude::*;
 
-use crate::stats::Sample;
+use crate::sim::AgentStatus;
+use crate::stats::survival::{KaplanMeier, Observation};
+use crate::stats::{MeanEstimate, clopper_pearson};
 use crate::tables::columns;
 
 /// The schedule's growth: a round takes a cell's total from n to ⌈1.5 n⌉.
 pub const ROUND_GROWTH: f64 = 1.5;
 
+/// Level of the interval the rule judges and reports (`adaptive_low`,
+/// `adaptive_high`): stopping when an interval is narrow enough makes it
+/// slightly optimistic, so the rule uses a level above 95 % whose
+/// measured coverage under this stopping rule is ≥ 95 % (docs/model.md
+/// §11 gives the measurement).
+pub const ADAPTIVE_LEVEL: f64 = 0.96;
+
+/// Default `futility`: a cell stops once the 95 % Clopper–Pearson upper
+/// bound of an agent's converged share is below 10 %.
+pub const DEFAULT_FUTILITY: f64 = 0.1;
+
+/// Converged sessions an agent needs before its interval can meet the
+/// target.
+pub const MIN_CONVERGED: u64 = 2;
+
+/// Level of the converged share's interval in the futility rule.
+const FUTILITY_LEVEL: f64 = 0.95;
+
 /// The precision a cell must reach.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Target {
-    /// Half width of the 95 % interval, trials.
+    /// Half width of the interval, trials.
     HalfWidth(f64),
-    /// Half width as a fraction of |mean|.
+    /// Half width as a fraction of |restricted mean|.
     Relative(f64),
 }
 
@@ -34,21 +56,59 @@ pub struct Adaptive {
     pub min: u64,
     /// Most sessions a cell may use (≥ min).
     pub max: u64,
-    /// The target of both agents' intervals.
+    /// The target of every learning agent's interval.
     pub target: Target,
+    /// A cell is futile once an agent's converged share is, with 95 %
+    /// confidence, below this (0: never).
+    pub futility: f64,
 }
 
 /// One agent's precision over some sessions of a cell.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Precision {
-    /// Half width of the Student-t 95 % interval of the mean over the
-    /// converged sessions (None with fewer than two).
-    pub half_width: Option<f64>,
+    /// The restricted mean's interval at [`ADAPTIVE_LEVEL`] (None with
+    /// fewer than two sessions at risk).
+    pub interval: Option<(f64, f64)>,
     /// The half width the target allows: `ci_half_width`, or `ci_relative`
-    /// times |mean| (None without a converged session).
+    /// times |restricted mean| (None without such a mean).
     pub allowed: Option<f64>,
-    /// `half_width <= allowed`.
+    /// The interval's half width is within `allowed`, with at least
+    /// [`MIN_CONVERGED`] converged sessions.
     pub met: bool,
+    /// The converged share's 95 % upper bound is below `futility`.
+    pub futile: bool,
+}
+
+impl Precision {
+    /// Half width of [`Precision::interval`].
+    pub fn half_width(&self) -> Option<f64> {
+        self.interval.map(|(low, high)| (high - low) / 2.0)
+    }
+}
+
+/// Why a cell stopped.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum CellStop {
+    /// Every learning agent met the target.
+    Target,
+    /// A learning agent's sessions hardly ever converge.
+    Futile,
+    /// The cell reached `max` without either.
+    Max,
+    /// No agent of the cell learns: there is nothing to measure.
+    NoLearningAgent,
+}
+
+impl CellStop {
+    /// The name in `summary.parquet`'s `adaptive_stop`.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Self::Target => "target",
+            Self::Futile => "futile",
+            Self::Max => "max",
+            Self::NoLearningAgent => "no_learning_agent",
+        }
+    }
 }
 
 /// Where a cell stands.
@@ -59,13 +119,12 @@ pub enum CellState {
         /// The round whose sessions are needed.
         round: usize,
     },
-    /// The cell stopped after round `round`: the target was met there, or
-    /// the round reached `max`.
+    /// The cell stopped after round `round`.
     Done {
         /// Its last round.
         round: usize,
-        /// Whether both agents met the target at its last round.
-        met: bool,
+        /// Why.
+        stop: CellStop,
     },
 }
 
@@ -83,55 +142,106 @@ impl Adaptive {
         ends
     }
 
-    /// The precision of one agent from its converged sessions' counts (in
-    /// session order). The target is met only with ≥ 2 converged sessions.
-    pub fn precision(&self, converged: &[f64]) -> Precision {
-        let sample = Sample::new(converged.to_vec());
-        let half_width = sample
-            .as_ref()
-            .map(|s| s.t_half_width(super::summary::LEVEL));
+    /// One learning agent's precision from its sessions' censored times,
+    /// restricted to `horizon` (τ = cap − window).
+    pub fn precision(
+        &self,
+        observations: &[Observation],
+        horizon: i64,
+        deterministic: bool,
+    ) -> Precision {
+        let km = KaplanMeier::new(observations);
+        let estimate = km.restricted_mean_estimate(horizon, deterministic);
+        let interval = estimate.map(|e| {
+            let i = e.interval(ADAPTIVE_LEVEL);
+            (i.low, i.high)
+        });
         let allowed = match self.target {
             Target::HalfWidth(h) => Some(h),
-            Target::Relative(r) => {
-                (!converged.is_empty()).then(|| r * crate::stats::mean(converged).abs())
-            }
+            Target::Relative(r) => estimate.map(|e| r * MeanEstimate::mean(&e).abs()),
         };
-        let met = matches!((half_width, allowed), (Some(h), Some(a)) if h <= a);
+        let half_width = interval.map(|(low, high)| (high - low) / 2.0);
+        let converged = observations.iter().filter(|o| o.event).count() as u64;
+        // A cell none (or one) of whose sessions converged knows only that
+        // counts are above τ: precise about min(T, τ), not about learning.
+        let met = converged >= MIN_CONVERGED
+            && matches!((half_width, allowed), (Some(h), Some(a)) if h <= a);
+        let sessions = observations.len() as u64;
+        let futile =
+            sessions > 0 && clopper_pearson(converged, sessions, FUTILITY_LEVEL).1 < self.futility;
         Precision {
-            half_width,
+            interval,
             allowed,
             met,
+            futile,
+        }
+    }
+
+    /// The verdict on a cell from each agent's censored times (None: the
+    /// agent does not learn), or None while the cell must go on (and is
+    /// below `max`).
+    pub fn verdict(
+        &self,
+        agents: [Option<&[Observation]>; 2],
+        sessions: u64,
+        horizon: i64,
+        deterministic: bool,
+    ) -> Option<CellStop> {
+        let precisions: Vec<Precision> = agents
+            .iter()
+            .flatten()
+            .map(|o| self.precision(o, horizon, deterministic))
+            .collect();
+        if precisions.is_empty() {
+            Some(CellStop::NoLearningAgent)
+        } else if precisions.iter().all(|p| p.met) {
+            Some(CellStop::Target)
+        } else if precisions.iter().any(|p| p.futile) {
+            Some(CellStop::Futile)
+        } else if sessions >= self.max {
+            Some(CellStop::Max)
+        } else {
+            None
         }
     }
 }
 
-/// The trials-to-learn of each agent of each cell's sessions seen so far,
-/// indexed by the session's place in its cell (None: not run yet; an inner
-/// None: that agent did not converge).
+/// One (session, agent) result as the rule needs it: None for an agent
+/// that does not learn.
+type AgentResult = Option<Observation>;
+
+/// The censored times of each agent of each cell's sessions seen so far,
+/// indexed by the session's place in its cell (None: not run yet).
 #[derive(Clone, Debug)]
 pub struct CellResults {
     per_cell: u64,
-    cells: Vec<Vec<Option<[Option<f64>; 2]>>>,
+    horizons: Vec<i64>,
+    deterministic: bool,
+    cells: Vec<Vec<Option<[AgentResult; 2]>>>,
 }
 
 impl CellResults {
-    /// No results for `cells` cells of `per_cell` (= max) session slots.
-    pub fn new(cells: usize, per_cell: u64) -> Self {
+    /// No results for `horizons.len()` cells of `per_cell` (= max) session
+    /// slots; cell c's counts are restricted to `horizons[c]`.
+    pub fn new(per_cell: u64, horizons: Vec<i64>, deterministic: bool) -> Self {
         Self {
             per_cell: per_cell.max(1),
-            cells: vec![Vec::new(); cells],
+            cells: vec![Vec::new(); horizons.len()],
+            horizons,
+            deterministic,
         }
     }
 
     /// Records the rows of a sessions table (`session`, `agent`, `status`,
-    /// `trials_to_learn`).
+    /// `trials_to_learn`, `censored_at`).
     pub fn record(&mut self, frame: &DataFrame) -> PolarsResult<()> {
-        let session = frame.column(columns::SESSION)?.u32()?.clone();
+        let session = frame.column(columns::SESSION)?.i64()?.clone();
         let agent = frame.column(columns::AGENT)?.str()?.clone();
         let status = frame.column(columns::STATUS)?.str()?.clone();
-        let trials = frame.column(columns::TRIALS_TO_LEARN)?.u32()?.clone();
+        let trials = frame.column(columns::TRIALS_TO_LEARN)?.i64()?.clone();
+        let censored = frame.column(columns::CENSORED_AT)?.i64()?.clone();
         for r in 0..frame.height() {
-            let index = session.get(r).unwrap_or(0) as u64;
+            let index = session.get(r).unwrap_or(0).max(0) as u64;
             let (cell, k) = (
                 (index / self.per_cell) as usize,
                 (index % self.per_cell) as usize,
@@ -144,36 +254,56 @@ impl CellResults {
             }
             let slot = slots[k].get_or_insert([None, None]);
             let j = usize::from(agent.get(r) == Some("Q"));
-            slot[j] = (status.get(r) == Some("converged"))
-                .then(|| trials.get(r).unwrap_or_default() as f64);
+            slot[j] = match status.get(r).and_then(AgentStatus::parse) {
+                Some(AgentStatus::Converged) => {
+                    trials.get(r).map(|time| Observation { time, event: true })
+                }
+                Some(AgentStatus::NotConverged | AgentStatus::Diverged) => censored
+                    .get(r)
+                    .map(|time| Observation { time, event: false }),
+                Some(AgentStatus::NotLearning) | None => None,
+            };
         }
         Ok(())
+    }
+
+    /// Each agent's censored times among the first `end` sessions of
+    /// `cell` (None for an agent none of whose sessions learns).
+    fn observations(&self, cell: usize, end: usize) -> [Option<Vec<Observation>>; 2] {
+        std::array::from_fn(|j| {
+            let seen: Vec<Observation> = self.cells[cell][..end]
+                .iter()
+                .filter_map(|s| s.and_then(|s| s[j]))
+                .collect();
+            (!seen.is_empty()).then_some(seen)
+        })
     }
 
     /// Where `cell` stands under `rule`: the first round whose sessions are
     /// not all in, or the round it stopped at.
     pub fn state(&self, rule: &Adaptive, cell: usize) -> CellState {
         let slots = &self.cells[cell];
-        for (round, &end) in rule.round_ends().iter().enumerate() {
+        let ends = rule.round_ends();
+        for (round, &end) in ends.iter().enumerate() {
             let end = end as usize;
             if slots.len() < end || slots[..end].iter().any(Option::is_none) {
                 return CellState::Running { round };
             }
-            let met = (0..2).all(|j| {
-                let converged: Vec<f64> = slots[..end]
-                    .iter()
-                    .filter_map(|s| s.and_then(|s| s[j]))
-                    .collect();
-                rule.precision(&converged).met
-            });
-            if met || end as u64 >= rule.max {
-                return CellState::Done { round, met };
+            let agents = self.observations(cell, end);
+            let verdict = rule.verdict(
+                [agents[0].as_deref(), agents[1].as_deref()],
+                end as u64,
+                self.horizons[cell],
+                self.deterministic,
+            );
+            if let Some(stop) = verdict {
+                return CellState::Done { round, stop };
             }
         }
         // round_ends ends at max, where every cell stops.
         CellState::Done {
-            round: rule.round_ends().len() - 1,
-            met: false,
+            round: ends.len() - 1,
+            stop: CellStop::Max,
         }
     }
 }
@@ -187,7 +317,15 @@ mod tests {
             min,
             max,
             target: Target::HalfWidth(0.5),
+            futility: DEFAULT_FUTILITY,
         }
+    }
+
+    fn events(times: &[i64]) -> Vec<Observation> {
+        times
+            .iter()
+            .map(|&time| Observation { time, event: true })
+            .collect()
     }
 
     #[test]
@@ -201,20 +339,74 @@ mod tests {
     }
 
     #[test]
-    fn precision_is_the_t_intervals_half_width_against_the_target() {
-        // 1, 2, 3: mean 2, sd 1, t(0.975, 2) = 4.302653, half = t/√3.
-        let half = 4.302_652_729_911_275 / 3f64.sqrt();
-        let p = rule(2, 9).precision(&[1.0, 2.0, 3.0]);
-        assert!((p.half_width.unwrap() - half).abs() < 1e-9);
+    fn precision_is_the_restricted_means_interval_against_the_target() {
+        // 1, 2, 3 below τ = 10: the mean of min(T, τ) = 2, sd 1: the t
+        // interval at the rule's level, half = t(ADAPTIVE_LEVEL, 2)/√3.
+        let half = crate::stats::survival::t_quantile(ADAPTIVE_LEVEL, 2.0) / 3f64.sqrt();
+        let p = rule(2, 9).precision(&events(&[1, 2, 3]), 10, false);
+        assert!((p.half_width().unwrap() - half).abs() < 1e-9);
         assert!(!p.met);
         let relative = Adaptive {
             target: Target::Relative(half / 2.0 + 1e-9),
             ..rule(2, 9)
         };
-        assert!(relative.precision(&[1.0, 2.0, 3.0]).met);
-        // Fewer than two converged sessions are never precise.
-        assert!(!rule(2, 9).precision(&[4.0]).met);
-        // All equal: width 0 meets any target.
-        assert!(rule(2, 9).precision(&[4.0, 4.0]).met);
+        assert!(relative.precision(&events(&[1, 2, 3]), 10, false).met);
+        // Fewer than two sessions are never precise.
+        assert!(!rule(2, 9).precision(&events(&[4]), 10, false).met);
+        // Censored at τ alone: precise about min(T, τ), never met.
+        let censored: Vec<Observation> = (0..400)
+            .map(|_| Observation {
+                time: 10,
+                event: false,
+            })
+            .collect();
+        let p = rule(2, 9).precision(&censored, 10, false);
+        assert!(p.half_width().unwrap() < 0.5 && !p.met);
+        // All equal: not 0 wide; the bound over [0, τ] needs many sessions.
+        let equal = rule(2, 9).precision(&events(&[4, 4]), 10, false);
+        assert!(equal.half_width().unwrap() > 1.0 && !equal.met);
+        let many = rule(2, 9).precision(&events(&[4; 400]), 10, false);
+        assert!(many.met, "{:?}", many.half_width());
+    }
+
+    #[test]
+    fn censoring_does_not_shrink_a_cell_into_its_target() {
+        // Half of the sessions censored at τ = 25: the restricted mean
+        // counts them at 25, so the interval stays wide, while the mean of
+        // the converged ones alone (all 3) would look exact.
+        let mut observations = events(&[3; 40]);
+        observations.extend((0..40).map(|_| Observation {
+            time: 25,
+            event: false,
+        }));
+        let p = rule(2, 9).precision(&observations, 25, false);
+        assert!(p.half_width().unwrap() > 2.0, "{:?}", p.half_width());
+        assert!(!p.met);
+    }
+
+    #[test]
+    fn a_cell_whose_sessions_never_converge_is_futile() {
+        let never: Vec<Observation> = (0..45)
+            .map(|_| Observation {
+                time: 95,
+                event: false,
+            })
+            .collect();
+        // 0 of 45: the 95 % upper bound is 1 − 0.025^(1/45) = 0.079 < 0.1.
+        assert!(rule(20, 2000).precision(&never, 95, false).futile);
+        assert!(!rule(20, 2000).precision(&never[..30], 95, false).futile);
+        let off = Adaptive {
+            futility: 0.0,
+            ..rule(20, 2000)
+        };
+        assert!(!off.precision(&never, 95, false).futile);
+        assert_eq!(
+            rule(20, 2000).verdict([Some(&never), None], 45, 95, false),
+            Some(CellStop::Futile)
+        );
+        assert_eq!(
+            rule(20, 2000).verdict([None, None], 20, 95, false),
+            Some(CellStop::NoLearningAgent)
+        );
     }
 }

@@ -163,8 +163,8 @@ pub(super) fn block_frames(
     let mut sessions = SessionRows::default();
     let mut trials = TrialRows::default();
     for (spec, outcome) in results {
-        sessions.push(spec.index as u32, &spec.experiment.scenario, outcome);
-        trials.push(spec.index as u32, outcome);
+        sessions.push(spec.index, &spec.experiment.scenario, outcome);
+        trials.push(spec.index, outcome);
     }
     let specs: Vec<&SessionSpec> = results.iter().map(|r| &r.0).collect();
     let mut sessions = sessions.to_frame()?;
@@ -258,7 +258,7 @@ pub fn run_sweep(
     // Adaptive replicates: what the committed chunks found so far.
     let mut cell_results = match &plan.adaptive {
         Some(_) => {
-            let mut results = CellResults::new(plan.cell_count(), plan.replicates as u64);
+            let mut results = plan.cell_results();
             for k in store.entry_chunks() {
                 let frame = store.read_entry("sessions", k)?;
                 results
@@ -622,7 +622,13 @@ fn assemble(
         .collect();
     let summary_path = out_dir.join("summary.parquet");
     let mut frame = summary
-        .to_frame(&grid_columns, plan.seed, plan.adaptive.as_ref())
+        .to_frame(
+            &grid_columns,
+            &plan.cell_contexts(),
+            plan.deterministic(),
+            plan.seed,
+            plan.adaptive.as_ref(),
+        )
         .map_err(|source| TableError::Polars {
             path: summary_path.display().to_string(),
             source,
@@ -644,6 +650,16 @@ fn assemble(
     ));
     write_parquet(&summary_path, &mut frame, &summary_metadata)?;
     files.push(summary_path);
+    let survival_path = out_dir.join("survival.parquet");
+    let mut survival =
+        summary
+            .survival_frame(&grid_columns)
+            .map_err(|source| TableError::Polars {
+                path: survival_path.display().to_string(),
+                source,
+            })?;
+    write_parquet(&survival_path, &mut survival, &summary_metadata)?;
+    files.push(survival_path);
     files.push(write_cell_obstacles(plan, out_dir, metadata)?);
     files.extend(crate::tables::write_fit_tables(
         out_dir,
@@ -705,7 +721,7 @@ fn write_cell_obstacles(
         let rows = frame.height();
         let values = plan.cell_values(cell);
         frame
-            .with_column(Column::new(columns::CELL.into(), vec![cell as u32; rows]))
+            .with_column(Column::new(columns::CELL.into(), vec![cell as i64; rows]))
             .map_err(polars_error)?;
         for (axis, value) in plan.grid.iter().zip(values) {
             frame
@@ -782,7 +798,7 @@ pub fn merge_shards(
     let folder = sources.last().expect("at least one folder").plan().clone();
     let chunks: Vec<u64> = match &plan.adaptive {
         Some(rule) => {
-            let mut results = CellResults::new(plan.cell_count(), plan.replicates as u64);
+            let mut results = plan.cell_results();
             for source in &sources {
                 for k in source.entry_chunks() {
                     let frame = source.read_entry("sessions", k)?;

@@ -30,7 +30,10 @@ mod stability_check;
 mod store;
 mod summary;
 
-pub use adaptive::{Adaptive, CellResults, CellState, Precision, ROUND_GROWTH, Target};
+pub use adaptive::{
+    ADAPTIVE_LEVEL, Adaptive, CellResults, CellState, CellStop, DEFAULT_FUTILITY, Precision,
+    ROUND_GROWTH, Target,
+};
 pub use draws::{Draw, RandomAxis, SessionShift};
 pub use execute::{GRACEFUL, INTERRUPTED, SweepOptions, SweepResult, merge_shards, run_sweep};
 pub use path::Axis;
@@ -40,9 +43,15 @@ pub use plan::{
 };
 pub use rerun::{rerun_session, simulate_session};
 pub use run_specs::{PlannedSessions, ShiftSource, run_specs};
-pub use stability_check::{CellStability, check_experiment, stability_input};
+pub use stability_check::{
+    CellStability, MAX_PROBES, PROBE_TRIALS, Probe, check_experiment, probe_experiment,
+    stability_input,
+};
 pub use store::{FolderPlan, Shard, committed_chunks, read_folder_plan};
-pub use summary::{GroupSummary, SummaryAccumulator};
+pub use summary::{
+    BOOTSTRAP_PRECISION, BOOTSTRAP_PURPOSE, CellContext, GroupSummary, SessionRow,
+    SummaryAccumulator, bootstrap_resamples, evidence,
+};
 
 pub use crate::manifest::sweep::{
     RawAdaptive, RawGridAxis, RawNormal, RawPlotOptions, RawRandomAxis, RawRange, RawReplicates,

@@ -215,12 +215,27 @@ fn replicates(
             format!("`min` is {min}, more than `max` ({max}); lower min or raise max"),
         ));
     }
+    let futility = match rule.futility {
+        None => super::adaptive::DEFAULT_FUTILITY,
+        Some(f) => {
+            let name = format!("{field}.futility");
+            let f = check.finite(&name, f)?;
+            if !(0.0..=1.0).contains(&f) {
+                return Err(check.error(
+                    name,
+                    format!("must be a share in [0, 1], got {f}; 0 never stops a cell as futile"),
+                ));
+            }
+            f
+        }
+    };
     Ok((
         max,
         Some(Adaptive {
             min: min as u64,
             max: max as u64,
             target,
+            futility,
         }),
     ))
 }
@@ -445,12 +460,11 @@ pub fn plan_unvalidated(file: &Path, text: &str) -> Result<Plan, ManifestError> 
             return Err(check.error(
                 "sweep.stability",
                 format!(
-                    "is \"refuse\", and {} of {} checked cells are unstable, first {} (spectral radius of the sampled one-sample update {:.4}, ≥ 1; FP1's largest real part {:+.4}): keep α·β + 2k/m below 2(2 − α) (lower k, raise m; docs/model.md §1), or set \"stability\": \"warn\" to run them anyway",
+                    "is \"refuse\", and {} of {} checked cells are unstable, first {} ({}): keep α·β + 2k/m below 2(2 − α) (lower k, raise m; docs/model.md §1) and learning from raising the force (lower μ or k), or set \"stability\": \"warn\" to run them anyway",
                     unstable.len(),
                     checks.len(),
                     first.description,
-                    first.spectral_radius,
-                    first.fp1_growth
+                    first.reason()
                 ),
             ));
         }
@@ -532,7 +546,7 @@ fn result_columns(shift: bool) -> Vec<(String, &'static str)> {
         "trials.parquet",
     );
     add(
-        super::summary::SummaryAccumulator::new(0).to_frame(&[], 0, None),
+        super::summary::SummaryAccumulator::new(0).to_frame(&[], &[], false, 0, None),
         "summary.parquet",
     );
     add(crate::tables::obstacle_frame(&[]), "obstacles.parquet");
@@ -643,7 +657,19 @@ impl Plan {
         Ok(value)
     }
 
-    pub(super) fn describe_cell(&self, cell: usize) -> String {
+    /// The cell's grid values as `name = value, …` with the axes' column
+    /// names (`mu = 0.05`), for people; empty without a grid.
+    pub fn cell_label(&self, cell: usize) -> String {
+        self.grid
+            .iter()
+            .zip(self.cell_values(cell))
+            .map(|(g, v)| format!("{} = {v}", g.axis.name))
+            .collect::<Vec<_>>()
+            .join(", ")
+    }
+
+    /// The cell's grid values as `field = value, …` (empty without a grid).
+    pub fn describe_cell(&self, cell: usize) -> String {
         self.grid
             .iter()
             .zip(self.cell_values(cell))
@@ -736,5 +762,47 @@ impl Plan {
     /// Column names of the grid axes.
     pub fn grid_names(&self) -> Vec<String> {
         self.grid.iter().map(|g| g.axis.name.clone()).collect()
+    }
+
+    /// τ of `cell`: its trial cap minus its convergence window, the last
+    /// trial at which every session's count is known (docs/model.md §11).
+    pub fn horizon(&self, cell: usize) -> i64 {
+        let s = &self.cell(cell).scenario;
+        s.max_learning_trials as i64 - s.convergence_window as i64
+    }
+
+    /// Whether the plan draws nothing: no random axis, no session shift and
+    /// no per-trial jitter in any cell. Then every session of a cell is the
+    /// same computation and its statistics are exact.
+    pub fn deterministic(&self) -> bool {
+        self.random.is_empty()
+            && self
+                .session_shift
+                .as_ref()
+                .is_none_or(|s| s.start == 0.0 && s.goal == 0.0)
+            && (0..self.cell_count()).all(|c| {
+                self.cell(c)
+                    .jitter
+                    .as_ref()
+                    .is_none_or(|j| j.start == 0.0 && j.goal == 0.0)
+            })
+    }
+
+    /// What the summary needs of each cell: its τ.
+    pub fn cell_contexts(&self) -> Vec<super::summary::CellContext> {
+        (0..self.cell_count())
+            .map(|c| super::summary::CellContext {
+                horizon: self.horizon(c),
+            })
+            .collect()
+    }
+
+    /// An empty record of the cells' adaptive results.
+    pub fn cell_results(&self) -> super::adaptive::CellResults {
+        super::adaptive::CellResults::new(
+            self.replicates as u64,
+            (0..self.cell_count()).map(|c| self.horizon(c)).collect(),
+            self.deterministic(),
+        )
     }
 }

@@ -8,7 +8,7 @@ use std::time::{Duration, Instant};
 
 use indicatif::{ProgressBar, ProgressStyle};
 
-use crate::sim::{AgentStatus, SessionOutcome};
+use crate::sim::{AgentStatus, SessionOutcome, StopReason};
 
 /// Progress: a bar on a terminal, a log line every few seconds elsewhere.
 pub(super) struct Progress {
@@ -77,7 +77,7 @@ impl Progress {
     pub(super) fn record(&self, outcome: &SessionOutcome) {
         self.done.fetch_add(1, Ordering::Relaxed);
         let statuses = [outcome.status(0), outcome.status(1)];
-        if statuses.contains(&AgentStatus::Diverged) {
+        if matches!(outcome.stop, StopReason::Diverged(_)) {
             self.diverged.fetch_add(1, Ordering::Relaxed);
         } else if statuses.contains(&AgentStatus::NotConverged) {
             self.not_converged.fetch_add(1, Ordering::Relaxed);

@@ -2,7 +2,10 @@
 //! every random axis) through the same analysis `idmp stability` reports,
 //! before anything runs: the sampled system (the simulation's one-sample
 //! update, semi-implicit Euler with dt = 1, linearised at Appendix A's FP1,
-//! eigenvalues by nalgebra) and FP1's own stability (Appendix A).
+//! eigenvalues by nalgebra) and FP1's own stability (Appendix A). The
+//! linearisation leaves out learning, which feeds F back through ρ (u^I,
+//! Eq. 17) and can destabilise a cell inside the bound; so each check also
+//! runs a short learning probe (docs/model.md §12).
 
 use rayon::prelude::*;
 use serde_json::Value;
@@ -32,12 +35,120 @@ pub struct CellStability {
     /// Largest real part of the continuous system's eigenvalues at FP1
     /// (≥ 0: Appendix A's fixed point itself is not stable).
     pub fp1_growth: f64,
+    /// What the learning probe found (None: not probed, beyond
+    /// [`MAX_PROBES`]).
+    pub probe: Option<Probe>,
 }
 
+/// The learning probe of one check: a session of the cell without any
+/// shift, of at most [`PROBE_TRIALS`] learning trials.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Probe {
+    /// Neither of the two below.
+    Fine,
+    /// The probe diverged (trial 0 = control).
+    Diverged {
+        /// The trial.
+        trial: usize,
+        /// Its sample.
+        sample: usize,
+    },
+    /// The median peak force of its learning trials exceeds the control
+    /// trial's: learning makes the pair push harder instead of less.
+    ForceGrew {
+        /// Peak force of the control trial, N.
+        control: f64,
+        /// Median peak force of the learning trials, N.
+        learning: f64,
+        /// Learning trials run.
+        trials: usize,
+    },
+}
+
+/// Learning trials of a probe (at most the cell's cap).
+pub const PROBE_TRIALS: usize = 10;
+/// Most probes one pre-check runs (spread evenly over the checks; the
+/// others have no probe, which `idmp plan` says).
+pub const MAX_PROBES: usize = 256;
+
 impl CellStability {
-    /// True when the sampled system or FP1 is not stable.
-    pub fn unstable(&self) -> bool {
+    /// True when the sampled system or FP1 is not stable (the linear test).
+    pub fn linear_unstable(&self) -> bool {
         !(self.spectral_radius < 1.0 && self.fp1_growth < 0.0)
+    }
+
+    /// True when the learning probe diverged or its force grew.
+    pub fn probe_flagged(&self) -> bool {
+        matches!(
+            self.probe,
+            Some(Probe::Diverged { .. } | Probe::ForceGrew { .. })
+        )
+    }
+
+    /// True when either test flags the cell.
+    pub fn unstable(&self) -> bool {
+        self.linear_unstable() || self.probe_flagged()
+    }
+
+    /// Which test flagged the cell, in words (empty when none did).
+    pub fn reason(&self) -> String {
+        let mut reasons = Vec::new();
+        if self.linear_unstable() {
+            reasons.push(format!(
+                "linear test: spectral radius of the sampled one-sample update {:.4}, FP1 largest real part {:+.4}",
+                self.spectral_radius, self.fp1_growth
+            ));
+        }
+        match self.probe {
+            Some(Probe::Diverged { trial, sample }) => reasons.push(format!(
+                "learning probe: diverged in trial {trial} at sample {sample}"
+            )),
+            Some(Probe::ForceGrew {
+                control,
+                learning,
+                trials,
+            }) => reasons.push(format!(
+                "learning probe: the peak force grew under learning ({control:.3} N in the control trial, median {learning:.3} N over {trials} learning trials)"
+            )),
+            Some(Probe::Fine) | None => {}
+        }
+        reasons.join("; ")
+    }
+}
+
+/// The learning probe of `experiment` ([`Probe`]).
+pub fn probe_experiment(experiment: &Experiment) -> Probe {
+    let mut scenario = experiment.scenario.clone();
+    scenario.max_learning_trials = scenario.max_learning_trials.min(PROBE_TRIALS);
+    let outcome = crate::sim::run_session(&scenario, |_| Default::default(), &mut ());
+    if let crate::sim::StopReason::Diverged(d) = outcome.stop {
+        return Probe::Diverged {
+            trial: d.trial,
+            sample: d.sample,
+        };
+    }
+    let Some(control) = outcome.control().map(|t| t.agents[0].peak_force) else {
+        return Probe::Fine;
+    };
+    let mut learning: Vec<f64> = outcome
+        .trials
+        .iter()
+        .skip(1)
+        .map(|t| t.agents[0].peak_force)
+        .collect();
+    if learning.is_empty() {
+        return Probe::Fine;
+    }
+    learning.sort_by(f64::total_cmp);
+    let median = crate::stats::quantile(&learning, 0.5);
+    if median > control {
+        Probe::ForceGrew {
+            control,
+            learning: median,
+            trials: learning.len(),
+        }
+    } else {
+        Probe::Fine
     }
 }
 
@@ -82,6 +193,7 @@ pub fn check_experiment(
         input,
         spectral_radius: spectral_radius(&sampled_eigenvalues(&input, &at_fp1)),
         fp1_growth: largest_real_part(&numerical_eigenvalues(&input, &at_fp1)),
+        probe: None,
     }
 }
 
@@ -91,8 +203,10 @@ const MAX_COMBINATIONS: usize = 64;
 impl Plan {
     /// The pre-check of every grid cell, and, with random axes, of every
     /// combination of their extremes (a uniform's ends, a normal's mean ±
-    /// 3 sd, each of a choice's values; at most 64 per cell). Cost: one
-    /// 12×12 and one 12×12 sampled eigenvalue problem per check.
+    /// 3 sd, each of a choice's values; at most 64 per cell), each with its
+    /// learning probe (the first [`MAX_PROBES`] checks). Cost: one 12×12 and
+    /// one 12×12 sampled eigenvalue problem per check, and up to
+    /// [`PROBE_TRIALS`] + 1 trials per probe.
     pub fn stability(&self) -> Result<Vec<CellStability>, ManifestError> {
         let extremes: Vec<Vec<Value>> = self
             .random
@@ -120,34 +234,41 @@ impl Plan {
                 .take(MAX_COMBINATIONS)
                 .collect();
         }
+        // Probes spread evenly over at most MAX_PROBES checks.
+        let checks = self.cell_count() * combinations.len().max(1);
+        let stride = checks.div_ceil(MAX_PROBES).max(1);
         // Cells in parallel (a large grid is checked at every `idmp run`).
         let per_cell = (0..self.cell_count())
             .into_par_iter()
             .map(|cell| -> Result<Vec<CellStability>, ManifestError> {
+                let probed = |description: String, experiment: &Experiment, k: usize| {
+                    let mut check = check_experiment(cell, description, experiment);
+                    if k.is_multiple_of(stride) {
+                        check.probe = Some(probe_experiment(experiment));
+                    }
+                    check
+                };
+                let first = cell * combinations.len().max(1);
                 if self.random.is_empty() {
-                    return Ok(vec![check_experiment(
-                        cell,
-                        self.describe_cell(cell),
-                        self.cell(cell),
-                    )]);
+                    return Ok(vec![probed(self.cell_label(cell), self.cell(cell), cell)]);
                 }
                 let mut checks = Vec::new();
-                for combination in &combinations {
+                for (k, combination) in combinations.iter().enumerate() {
                     let mut value = self.cell_value(cell)?;
                     for (axis, v) in self.random.iter().zip(combination) {
                         self.apply(&mut value, &axis.axis, v, "draw")?;
                     }
-                    let mut description = self.describe_cell(cell);
+                    let mut description = self.cell_label(cell);
                     for (axis, v) in self.random.iter().zip(combination) {
                         if !description.is_empty() {
                             description.push_str(", ");
                         }
-                        description.push_str(&format!("{} = {v}", axis.axis.field));
+                        description.push_str(&format!("{} = {v}", axis.axis.name));
                     }
                     // A combination the validator refuses is not a session the
                     // sweep can draw into a valid experiment; it is skipped.
                     if let Ok(experiment) = self.validate_with(&value, || description.clone()) {
-                        checks.push(check_experiment(cell, description, &experiment));
+                        checks.push(probed(description, &experiment, first + k));
                     }
                 }
                 Ok(checks)

@@ -1358,6 +1358,7 @@ mod tests {
                 min: 5,
                 max: 97,
                 target: crate::sweep::Target::HalfWidth(1.0),
+                futility: crate::sweep::DEFAULT_FUTILITY,
             };
             let plan = FolderPlan {
                 format: FOLDER_FORMAT,

@@ -30,12 +30,17 @@ pub const RHO: &str = "rho";
 
 // `sessions.parquet`.
 
-/// Agent status: converged, not_converged or diverged.
+/// Agent status: converged, not_converged, diverged or not_learning
+/// (docs/model.md §4).
 pub const STATUS: &str = "status";
 /// Learning trials until convergence (null unless converged).
 pub const TRIALS_TO_LEARN: &str = "trials_to_learn";
 /// Learning trials the session ran.
 pub const TRIALS_RUN: &str = "trials_run";
+/// Where a session that did not converge (or diverged) is right-censored:
+/// its count would be larger than this, `trials_run` minus the convergence
+/// window (null for converged and not_learning rows; docs/model.md §11).
+pub const CENSORED_AT: &str = "censored_at";
 /// Peak spring force of the control trial.
 pub const PEAK_FORCE_CONTROL: &str = "peak_force_control";
 /// Peak spring force of the final trial.
@@ -44,6 +49,22 @@ pub const PEAK_FORCE_FINAL: &str = "peak_force_final";
 pub const TOUCH_SAMPLES_CONTROL: &str = "touch_samples_control";
 /// Touch samples of the final trial.
 pub const TOUCH_SAMPLES_FINAL: &str = "touch_samples_final";
+/// Peak force of the final trial minus that of the control trial, N.
+pub const PEAK_FORCE_CHANGE: &str = "peak_force_change";
+/// Touch samples of the final trial minus those of the control trial.
+pub const TOUCH_CHANGE: &str = "touch_change";
+/// Smallest δ of the control trial, cm (null without obstacles).
+pub const MIN_OBSTACLE_DISTANCE_CONTROL: &str = "min_obstacle_distance_control";
+/// Smallest δ of the final trial, cm (null without obstacles).
+pub const MIN_OBSTACLE_DISTANCE_FINAL: &str = "min_obstacle_distance_final";
+/// Share of the control trial's samples with η = 0 (inhibited).
+pub const INHIBITED_SHARE_CONTROL: &str = "inhibited_share_control";
+/// Share of the learning trials' samples with η = 0 (inhibited).
+pub const INHIBITED_SHARE_LEARNING: &str = "inhibited_share_learning";
+/// Share of the control trial's samples with D ≠ 0 in some coordinate.
+pub const DISPLACEMENT_SHARE_CONTROL: &str = "displacement_share_control";
+/// Share of the learning trials' samples with D ≠ 0 in some coordinate.
+pub const DISPLACEMENT_SHARE_LEARNING: &str = "displacement_share_learning";
 /// Trial in which the session diverged.
 pub const DIVERGED_TRIAL: &str = "diverged_trial";
 /// Sample at which the session diverged.
@@ -55,7 +76,8 @@ pub const SESSION_GOAL_SHIFT: &str = "session_goal_shift";
 
 // `trials.parquet`.
 
-/// Whether the trial changed the DMP weights.
+/// Whether the trial changed the interaction weight ρ (`trials`), or some
+/// learning trial of the session did (`sessions`).
 pub const WEIGHTS_CHANGED: &str = "weights_changed";
 /// Peak spring force of the trial.
 pub const PEAK_FORCE: &str = "peak_force";
@@ -65,6 +87,10 @@ pub const TOUCH_SAMPLES: &str = "touch_samples";
 pub const MIN_OBSTACLE_DISTANCE: &str = "min_obstacle_distance";
 /// Largest absolute displacement D.
 pub const MAX_ABS_DISPLACEMENT: &str = "max_abs_displacement";
+/// Samples of the trial with η = 0 (inhibited).
+pub const INHIBITED_SAMPLES: &str = "inhibited_samples";
+/// Samples of the trial with D ≠ 0 in some coordinate.
+pub const DISPLACEMENT_SAMPLES: &str = "displacement_samples";
 
 // `traces.parquet`.
 
@@ -106,7 +132,7 @@ pub const HALF_SIZES: [&str; DIMENSIONS] = ["half_size_x", "half_size_y", "half_
 /// H of a cylinder, cm (null for other shapes).
 pub const HALF_HEIGHT: &str = "half_height";
 
-// `summary.parquet` (besides the grid axes and `agent`).
+// `summary.parquet` (besides the grid axes and `agent`); docs/model.md §11.
 
 /// Sessions in the group.
 pub const N: &str = "n";
@@ -116,72 +142,230 @@ pub const N_CONVERGED: &str = "n_converged";
 pub const N_NOT_CONVERGED: &str = "n_not_converged";
 /// Diverged sessions.
 pub const N_DIVERGED: &str = "n_diverged";
-/// n_converged / n.
+/// Sessions in which the agent cannot learn.
+pub const N_NOT_LEARNING: &str = "n_not_learning";
+/// n_converged over the learning sessions.
 pub const CONVERGED_FRACTION: &str = "converged_fraction";
-/// Mean trials-to-learn over converged sessions.
-pub const MEAN: &str = "mean";
-/// Standard deviation of trials-to-learn.
-pub const SD: &str = "sd";
-/// Lower end of the Student-t interval of the mean.
-pub const CI_LOW: &str = "ci_low";
-/// Upper end of the Student-t interval of the mean.
-pub const CI_HIGH: &str = "ci_high";
-/// Lower end of the percentile bootstrap interval.
-pub const BOOTSTRAP_LOW: &str = "bootstrap_low";
-/// Upper end of the percentile bootstrap interval.
-pub const BOOTSTRAP_HIGH: &str = "bootstrap_high";
-/// Smallest trials-to-learn.
-pub const MIN: &str = "min";
-/// First quartile of trials-to-learn (type-7 quantile).
-pub const Q1: &str = "q1";
-/// Median of trials-to-learn (type-7 quantile).
-pub const MEDIAN: &str = "median";
-/// Third quartile of trials-to-learn (type-7 quantile).
-pub const Q3: &str = "q3";
-/// Largest trials-to-learn.
-pub const MAX: &str = "max";
-/// Whether every converged session has the same trials-to-learn (then the
-/// intervals of the mean are 0 wide: see [`MODE_SHARE_LOW`]).
+/// Lower end of its Clopper–Pearson 95 % interval.
+pub const CONVERGED_FRACTION_LOW: &str = "converged_fraction_low";
+/// Upper end of its Clopper–Pearson 95 % interval.
+pub const CONVERGED_FRACTION_HIGH: &str = "converged_fraction_high";
+/// τ: the cap minus the window, where non-converged sessions are censored.
+pub const RESTRICTED_TO: &str = "restricted_to";
+/// Kaplan–Meier median trials-to-learn (censoring-aware).
+pub const KM_MEDIAN: &str = "km_median";
+/// Lower end of its Brookmeyer–Crowley 95 % interval.
+pub const KM_MEDIAN_LOW: &str = "km_median_low";
+/// Upper end of its Brookmeyer–Crowley 95 % interval.
+pub const KM_MEDIAN_HIGH: &str = "km_median_high";
+/// Restricted mean trials-to-learn, E[min(T, τ)] (censoring-aware).
+pub const RESTRICTED_MEAN: &str = "restricted_mean";
+/// Lower end of its 95 % interval.
+pub const RESTRICTED_MEAN_LOW: &str = "restricted_mean_low";
+/// Upper end of its 95 % interval.
+pub const RESTRICTED_MEAN_HIGH: &str = "restricted_mean_high";
+/// Half width of that interval.
+pub const RESTRICTED_MEAN_HALF_WIDTH: &str = "restricted_mean_half_width";
+/// How that interval was obtained: student_t, all_equal_bound or exact.
+pub const RESTRICTED_MEAN_METHOD: &str = "restricted_mean_method";
+/// Lower end of its Šidák interval (all rows' intervals hold jointly at 95 %).
+pub const RESTRICTED_MEAN_SIMULTANEOUS_LOW: &str = "restricted_mean_simultaneous_low";
+/// Upper end of its Šidák interval.
+pub const RESTRICTED_MEAN_SIMULTANEOUS_HIGH: &str = "restricted_mean_simultaneous_high";
+/// Mean trials-to-learn given convergence.
+pub const CONVERGED_MEAN: &str = "converged_mean";
+/// Standard deviation of trials-to-learn given convergence.
+pub const CONVERGED_SD: &str = "converged_sd";
+/// Lower end of the 95 % interval of the mean given convergence.
+pub const CONVERGED_CI_LOW: &str = "converged_ci_low";
+/// Upper end of the 95 % interval of the mean given convergence.
+pub const CONVERGED_CI_HIGH: &str = "converged_ci_high";
+/// How that interval was obtained: student_t, all_equal_bound or exact.
+pub const CONVERGED_CI_METHOD: &str = "converged_ci_method";
+/// Lower end of its Šidák interval.
+pub const CONVERGED_CI_SIMULTANEOUS_LOW: &str = "converged_ci_simultaneous_low";
+/// Upper end of its Šidák interval.
+pub const CONVERGED_CI_SIMULTANEOUS_HIGH: &str = "converged_ci_simultaneous_high";
+/// Lower end of the bootstrap-t 95 % interval of the mean given convergence.
+pub const CONVERGED_BOOTSTRAP_LOW: &str = "converged_bootstrap_low";
+/// Upper end of the bootstrap-t 95 % interval.
+pub const CONVERGED_BOOTSTRAP_HIGH: &str = "converged_bootstrap_high";
+/// Resamples that bootstrap took.
+pub const CONVERGED_BOOTSTRAP_RESAMPLES: &str = "converged_bootstrap_resamples";
+/// Smallest trials-to-learn given convergence.
+pub const CONVERGED_MIN: &str = "converged_min";
+/// First quartile given convergence (type-7 quantile).
+pub const CONVERGED_Q1: &str = "converged_q1";
+/// Median given convergence (type-7 quantile).
+pub const CONVERGED_MEDIAN: &str = "converged_median";
+/// Third quartile given convergence (type-7 quantile).
+pub const CONVERGED_Q3: &str = "converged_q3";
+/// Largest trials-to-learn given convergence.
+pub const CONVERGED_MAX: &str = "converged_max";
+/// Whether every converged session has the same trials-to-learn.
 pub const ALL_EQUAL: &str = "all_equal";
 /// The most frequent trials-to-learn (the smaller of a tie).
 pub const MODE: &str = "mode";
 /// Share of the converged sessions whose trials-to-learn is the mode.
 pub const MODE_SHARE: &str = "mode_share";
-/// Lower end of the Clopper–Pearson 95 % interval of that share: an honest
-/// bound even when every value is equal.
+/// Lower end of the Clopper–Pearson 95 % interval of that share.
 pub const MODE_SHARE_LOW: &str = "mode_share_low";
 /// Upper end of the same interval.
 pub const MODE_SHARE_HIGH: &str = "mode_share_high";
-/// Half width of the Student-t 95 % interval of the mean, (ci_high − ci_low)/2.
-pub const CI_HALF_WIDTH: &str = "ci_half_width";
-/// The half width adaptive replicates aimed at: `ci_half_width` of the
-/// manifest, or `ci_relative` × |mean| (null without a target).
+/// Adaptive replicates: lower end of the restricted mean's interval at the
+/// rule's level (measured coverage ≥ 95 % under its stopping).
+pub const ADAPTIVE_LOW: &str = "adaptive_low";
+/// Upper end of the same interval.
+pub const ADAPTIVE_HIGH: &str = "adaptive_high";
+/// Its half width, which the rule compares with the target.
+pub const ADAPTIVE_HALF_WIDTH: &str = "adaptive_half_width";
+/// The half width aimed at: `ci_half_width` of the manifest, or
+/// `ci_relative` × |restricted mean|.
 pub const TARGET_HALF_WIDTH: &str = "target_half_width";
-/// Whether both agents of the cell met the target (`ci_half_width` ≤
-/// `target_half_width`); the same on both rows of a cell (null without a
-/// target). A cell that did not stopped at `max`.
+/// Whether every learning agent of the cell met the target (both rows).
 pub const TARGET_MET: &str = "target_met";
+/// Why the cell stopped: target, futile, max or no_learning_agent.
+pub const ADAPTIVE_STOP: &str = "adaptive_stop";
+/// Learning sessions whose ρ never moved.
+pub const N_WEIGHTS_UNCHANGED: &str = "n_weights_unchanged";
+/// Mean share of the learning trials' samples with η = 0.
+pub const MEAN_INHIBITED_SHARE_LEARNING: &str = "mean_inhibited_share_learning";
+/// Mean share of the learning trials' samples with D ≠ 0.
+pub const MEAN_DISPLACEMENT_SHARE_LEARNING: &str = "mean_displacement_share_learning";
+/// Sessions with both a control and a final trial (did not diverge).
+pub const N_PAIRED: &str = "n_paired";
 /// Mean peak force of the control trial (paired with the final trial's).
 pub const MEAN_PEAK_FORCE_CONTROL: &str = "mean_peak_force_control";
 /// Mean peak force of the final trial (paired with the control trial's).
 pub const MEAN_PEAK_FORCE_FINAL: &str = "mean_peak_force_final";
+/// Mean of `peak_force_change` over the same sessions.
+pub const MEAN_PEAK_FORCE_CHANGE: &str = "mean_peak_force_change";
+/// Mean touch samples of the control trial.
+pub const MEAN_TOUCH_SAMPLES_CONTROL: &str = "mean_touch_samples_control";
+/// Mean touch samples of the final trial.
+pub const MEAN_TOUCH_SAMPLES_FINAL: &str = "mean_touch_samples_final";
+/// Mean of `touch_change`.
+pub const MEAN_TOUCH_CHANGE: &str = "mean_touch_change";
+/// (mean, low, high) of peak force before, after and after − before.
+pub const PEAK_FORCE_MEANS: [[&str; 3]; 3] = [
+    [
+        MEAN_PEAK_FORCE_CONTROL,
+        "mean_peak_force_control_low",
+        "mean_peak_force_control_high",
+    ],
+    [
+        MEAN_PEAK_FORCE_FINAL,
+        "mean_peak_force_final_low",
+        "mean_peak_force_final_high",
+    ],
+    [
+        MEAN_PEAK_FORCE_CHANGE,
+        "mean_peak_force_change_low",
+        "mean_peak_force_change_high",
+    ],
+];
+/// (mean, low, high) of touch samples before, after and after − before.
+pub const TOUCH_SAMPLES_MEANS: [[&str; 3]; 3] = [
+    [
+        MEAN_TOUCH_SAMPLES_CONTROL,
+        "mean_touch_samples_control_low",
+        "mean_touch_samples_control_high",
+    ],
+    [
+        MEAN_TOUCH_SAMPLES_FINAL,
+        "mean_touch_samples_final_low",
+        "mean_touch_samples_final_high",
+    ],
+    [
+        MEAN_TOUCH_CHANGE,
+        "mean_touch_change_low",
+        "mean_touch_change_high",
+    ],
+];
+/// Paired sessions that touched in the control trial.
+pub const N_TOUCHED_CONTROL: &str = "n_touched_control";
+/// Share of those whose final trial has no touch.
+pub const TOUCHES_CLEARED_SHARE: &str = "touches_cleared_share";
+/// Lower end of its Clopper–Pearson 95 % interval.
+pub const TOUCHES_CLEARED_LOW: &str = "touches_cleared_low";
+/// Upper end of its Clopper–Pearson 95 % interval.
+pub const TOUCHES_CLEARED_HIGH: &str = "touches_cleared_high";
+/// Why a statistic is null or how an interval was obtained, in words.
+pub const NOTE: &str = "note";
 
-/// The sessions a summary column is computed over, as the README's summary
-/// table and the parquet metadata `idmp.populations` say; None for a column
+// `survival.parquet`: the Kaplan–Meier curve of each learning (cell,
+// agent) group, one row per trial at which a session converged or was
+// censored (plus `cell`, the grid values, `agent` and `trial`).
+
+/// Learning sessions whose count is not below this trial.
+pub const AT_RISK: &str = "at_risk";
+/// Of them, those that converged with this trials-to-learn.
+pub const CONVERGED_HERE: &str = "converged";
+/// Of them, those censored at this trial.
+pub const CENSORED: &str = "censored";
+/// Ŝ: the share of learning sessions whose count is above this trial.
+pub const STILL_LEARNING: &str = "still_learning";
+/// Lower end of its pointwise 95 % interval (log-log Greenwood).
+pub const STILL_LEARNING_LOW: &str = "still_learning_low";
+/// Upper end of the same interval.
+pub const STILL_LEARNING_HIGH: &str = "still_learning_high";
+
+// The populations of `population`.
+const ALL: &str = "all sessions of the cell";
+const LEARNING: &str = "learning sessions (status other than not_learning); censored ones (not_converged, diverged) at censored_at";
+const CONVERGED: &str =
+    "converged sessions (given convergence: biased low when sessions are censored)";
+const PAIRED: &str = "paired sessions: those that did not diverge (control and final trial both finished), the same for every outcome column";
+
+/// The sessions a summary column is computed over, as docs/model.md §11
+/// and the parquet metadata `idmp.populations` say; None for a column
 /// that is not a statistic.
 pub fn population(column: &str) -> Option<&'static str> {
-    const ALL: &str = "all sessions of the cell";
-    const CONVERGED: &str = "converged sessions";
-    const NOT_DIVERGED: &str = "sessions that did not diverge (control and final trial both finished), the same for both columns";
-    match column {
-        N | N_CONVERGED | N_NOT_CONVERGED | N_DIVERGED | CONVERGED_FRACTION => Some(ALL),
-        MEAN | SD | CI_LOW | CI_HIGH | BOOTSTRAP_LOW | BOOTSTRAP_HIGH | ALL_EQUAL | MODE
-        | MODE_SHARE | MODE_SHARE_LOW | MODE_SHARE_HIGH | MIN | Q1 | MEDIAN | Q3 | MAX => {
-            Some(CONVERGED)
+    let base = column
+        .strip_suffix("_low")
+        .or_else(|| column.strip_suffix("_high"))
+        .unwrap_or(column);
+    match base {
+        N | N_CONVERGED | N_NOT_CONVERGED | N_DIVERGED | N_NOT_LEARNING => Some(ALL),
+        CONVERGED_FRACTION
+        | RESTRICTED_TO
+        | KM_MEDIAN
+        | RESTRICTED_MEAN
+        | RESTRICTED_MEAN_HALF_WIDTH
+        | RESTRICTED_MEAN_METHOD
+        | N_WEIGHTS_UNCHANGED => Some(LEARNING),
+        "restricted_mean_simultaneous" => Some(LEARNING),
+        MEAN_INHIBITED_SHARE_LEARNING | MEAN_DISPLACEMENT_SHARE_LEARNING => {
+            Some("learning sessions that completed a learning trial")
         }
-        MEAN_PEAK_FORCE_CONTROL | MEAN_PEAK_FORCE_FINAL => Some(NOT_DIVERGED),
-        CI_HALF_WIDTH | TARGET_HALF_WIDTH => Some(CONVERGED),
-        TARGET_MET => Some("converged sessions of each agent of the cell"),
+        ADAPTIVE_HALF_WIDTH | TARGET_HALF_WIDTH | "adaptive" => Some(LEARNING),
+        TARGET_MET | ADAPTIVE_STOP => Some("learning sessions of each agent of the cell"),
+        CONVERGED_MEAN
+        | CONVERGED_SD
+        | "converged_ci"
+        | CONVERGED_CI_METHOD
+        | "converged_ci_simultaneous"
+        | "converged_bootstrap"
+        | CONVERGED_BOOTSTRAP_RESAMPLES
+        | CONVERGED_MIN
+        | CONVERGED_Q1
+        | CONVERGED_MEDIAN
+        | CONVERGED_Q3
+        | CONVERGED_MAX
+        | ALL_EQUAL
+        | MODE
+        | MODE_SHARE => Some(CONVERGED),
+        N_PAIRED
+        | MEAN_PEAK_FORCE_CONTROL
+        | MEAN_PEAK_FORCE_FINAL
+        | MEAN_PEAK_FORCE_CHANGE
+        | MEAN_TOUCH_SAMPLES_CONTROL
+        | MEAN_TOUCH_SAMPLES_FINAL
+        | MEAN_TOUCH_CHANGE
+        | N_TOUCHED_CONTROL => Some(PAIRED),
+        TOUCHES_CLEARED_SHARE | "touches_cleared" => {
+            Some("paired sessions that touched in the control trial")
+        }
         _ => None,
     }
 }
@@ -227,27 +411,94 @@ pub const UNIT_ACCELERATION: &str = "cm/sample²";
 /// (`trials`, `samples`, `sessions`); labels, indices and flags the empty
 /// string.
 pub fn unit(column: &str) -> Option<&'static str> {
-    let exact = match column {
-        CELL | SESSION | KIND | AGENT | TRIAL | STATUS | SAMPLE | OBSTACLE | SHAPE | COORDINATE
-        | KERNEL | SOURCE | WEIGHTS_CHANGED | TOUCH | ETA | ALL_EQUAL | TARGET_MET => Some(""),
-        TRIALS_TO_LEARN | TRIALS_RUN | DIVERGED_TRIAL => Some("trials"),
-        TOUCH_SAMPLES_CONTROL | TOUCH_SAMPLES_FINAL | TOUCH_SAMPLES | DIVERGED_SAMPLE | SAMPLES => {
-            Some("samples")
-        }
+    // An interval's ends have the unit of what they bound.
+    let base = column
+        .strip_suffix("_low")
+        .or_else(|| column.strip_suffix("_high"))
+        .unwrap_or(column);
+    let exact = match base {
+        CELL
+        | SESSION
+        | KIND
+        | AGENT
+        | TRIAL
+        | STATUS
+        | SAMPLE
+        | OBSTACLE
+        | SHAPE
+        | COORDINATE
+        | KERNEL
+        | SOURCE
+        | WEIGHTS_CHANGED
+        | TOUCH
+        | ETA
+        | ALL_EQUAL
+        | TARGET_MET
+        | ADAPTIVE_STOP
+        | RESTRICTED_MEAN_METHOD
+        | CONVERGED_CI_METHOD
+        | NOTE => Some(""),
+        TRIALS_TO_LEARN | TRIALS_RUN | DIVERGED_TRIAL | CENSORED_AT => Some("trials"),
+        TOUCH_SAMPLES_CONTROL
+        | TOUCH_SAMPLES_FINAL
+        | TOUCH_SAMPLES
+        | TOUCH_CHANGE
+        | DIVERGED_SAMPLE
+        | SAMPLES
+        | INHIBITED_SAMPLES
+        | DISPLACEMENT_SAMPLES
+        | MEAN_TOUCH_SAMPLES_CONTROL
+        | MEAN_TOUCH_SAMPLES_FINAL
+        | MEAN_TOUCH_CHANGE => Some("samples"),
         PEAK_FORCE_CONTROL
         | PEAK_FORCE_FINAL
         | PEAK_FORCE
+        | PEAK_FORCE_CHANGE
         | MEAN_PEAK_FORCE_CONTROL
-        | MEAN_PEAK_FORCE_FINAL => Some("N"),
-        MIN_OBSTACLE_DISTANCE | MAX_ABS_DISPLACEMENT | RADIUS | HALF_HEIGHT | RMS_CM | MAX_CM => {
-            Some("cm")
-        }
+        | MEAN_PEAK_FORCE_FINAL
+        | MEAN_PEAK_FORCE_CHANGE => Some("N"),
+        MIN_OBSTACLE_DISTANCE
+        | MIN_OBSTACLE_DISTANCE_CONTROL
+        | MIN_OBSTACLE_DISTANCE_FINAL
+        | MAX_ABS_DISPLACEMENT
+        | RADIUS
+        | HALF_HEIGHT
+        | RMS_CM
+        | MAX_CM => Some("cm"),
         TIME_S => Some("s"),
-        N | N_CONVERGED | N_NOT_CONVERGED | N_DIVERGED => Some("sessions"),
-        CONVERGED_FRACTION => Some("1"),
-        MEAN | SD | CI_LOW | CI_HIGH | BOOTSTRAP_LOW | BOOTSTRAP_HIGH | MODE | MIN | Q1
-        | MEDIAN | Q3 | MAX | CI_HALF_WIDTH | TARGET_HALF_WIDTH => Some("trials"),
-        MODE_SHARE | MODE_SHARE_LOW | MODE_SHARE_HIGH => Some("1"),
+        N | N_CONVERGED | N_NOT_CONVERGED | N_DIVERGED | N_NOT_LEARNING | N_WEIGHTS_UNCHANGED
+        | N_PAIRED | N_TOUCHED_CONTROL | AT_RISK | CONVERGED_HERE | CENSORED => Some("sessions"),
+        CONVERGED_BOOTSTRAP_RESAMPLES => Some("resamples"),
+        CONVERGED_FRACTION
+        | MODE_SHARE
+        | TOUCHES_CLEARED_SHARE
+        | "touches_cleared"
+        | INHIBITED_SHARE_CONTROL
+        | INHIBITED_SHARE_LEARNING
+        | DISPLACEMENT_SHARE_CONTROL
+        | DISPLACEMENT_SHARE_LEARNING
+        | MEAN_INHIBITED_SHARE_LEARNING
+        | MEAN_DISPLACEMENT_SHARE_LEARNING
+        | STILL_LEARNING => Some("1"),
+        RESTRICTED_TO
+        | KM_MEDIAN
+        | RESTRICTED_MEAN
+        | RESTRICTED_MEAN_HALF_WIDTH
+        | "restricted_mean_simultaneous"
+        | CONVERGED_MEAN
+        | CONVERGED_SD
+        | "converged_ci"
+        | "converged_ci_simultaneous"
+        | "converged_bootstrap"
+        | CONVERGED_MIN
+        | CONVERGED_Q1
+        | CONVERGED_MEDIAN
+        | CONVERGED_Q3
+        | CONVERGED_MAX
+        | MODE
+        | "adaptive"
+        | ADAPTIVE_HALF_WIDTH
+        | TARGET_HALF_WIDTH => Some("trials"),
         CENTRE | WIDTH => Some("1"),
         OMEGA => Some(UNIT_ACCELERATION),
         _ => None,

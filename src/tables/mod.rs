@@ -10,8 +10,9 @@ use polars::prelude::*;
 
 use crate::sim::fit::Fit;
 use crate::sim::{
-    AGENT_NAMES, AgentKind, AgentSignals, COORDINATE_NAMES, CoupledState, DIMENSIONS, Kernels,
-    Obstacle, SampleObserver, Scenario, SessionOutcome, Shape, StopReason, Vector3,
+    AGENT_NAMES, AgentKind, AgentSignals, AgentStatus, AgentTrialSummary, COORDINATE_NAMES,
+    CoupledState, DIMENSIONS, Kernels, Obstacle, SampleObserver, Scenario, SessionOutcome, Shape,
+    StopReason, TrialRecord, Vector3,
 };
 use columns::xyz;
 
@@ -71,60 +72,128 @@ fn push_vector(into: &mut [Vec<f64>; DIMENSIONS], value: &Vector3) {
 /// Rows of `sessions.parquet`: one per (session, agent).
 #[derive(Clone, Debug, Default)]
 pub struct SessionRows {
-    session: Vec<u32>,
+    session: Vec<i64>,
     agent: Vec<&'static str>,
     kind: Vec<&'static str>,
     status: Vec<&'static str>,
-    trials_to_learn: Vec<Option<u32>>,
-    trials_run: Vec<u32>,
+    trials_to_learn: Vec<Option<i64>>,
+    censored_at: Vec<Option<i64>>,
+    trials_run: Vec<i64>,
+    weights_changed: Vec<bool>,
     rho: [Vec<Option<f64>>; DIMENSIONS],
     peak_force_control: Vec<Option<f64>>,
     peak_force_final: Vec<Option<f64>>,
-    touch_samples_control: Vec<Option<u32>>,
-    touch_samples_final: Vec<Option<u32>>,
-    diverged_trial: Vec<Option<u32>>,
-    diverged_sample: Vec<Option<u32>>,
+    peak_force_change: Vec<Option<f64>>,
+    touch_samples_control: Vec<Option<i64>>,
+    touch_samples_final: Vec<Option<i64>>,
+    touch_change: Vec<Option<i64>>,
+    min_obstacle_distance_control: Vec<Option<f64>>,
+    min_obstacle_distance_final: Vec<Option<f64>>,
+    inhibited_share_control: Vec<Option<f64>>,
+    inhibited_share_learning: Vec<Option<f64>>,
+    displacement_share_control: Vec<Option<f64>>,
+    displacement_share_learning: Vec<Option<f64>>,
+    diverged_trial: Vec<Option<i64>>,
+    diverged_sample: Vec<Option<i64>>,
+}
+
+/// The share of `samples` per trial over `trials` in which `count` holds
+/// (None without trials).
+fn sample_share<'a>(
+    trials: impl Iterator<Item = &'a AgentTrialSummary>,
+    samples: usize,
+    count: impl Fn(&AgentTrialSummary) -> u32,
+) -> Option<f64> {
+    let (mut hits, mut trial_count) = (0u64, 0u64);
+    for t in trials {
+        hits += u64::from(count(t));
+        trial_count += 1;
+    }
+    (trial_count > 0 && samples > 0).then(|| hits as f64 / (trial_count * samples as u64) as f64)
+}
+
+/// The minimum obstacle distance of a trial as a table holds it: null
+/// without obstacles (∞).
+fn finite_distance(distance: f64) -> Option<f64> {
+    distance.is_finite().then_some(distance)
 }
 
 impl SessionRows {
     /// Appends both agents of one session of `scenario`. Final figures are
-    /// null for a diverged session; trials-to-learn is null unless converged.
-    pub fn push(&mut self, session: u32, scenario: &Scenario, outcome: &SessionOutcome) {
+    /// null for a diverged session; trials-to-learn is null unless
+    /// converged (and for `not_learning` agents); the changes are final −
+    /// control of the same session.
+    pub fn push(&mut self, session: u64, scenario: &Scenario, outcome: &SessionOutcome) {
         let control = outcome.control();
         let last = outcome.final_trial();
         let divergence = match outcome.stop {
             StopReason::Diverged(d) => Some(d),
             _ => None,
         };
+        let samples = scenario.parameters.trial_samples;
         for (j, name) in AGENT_NAMES.iter().enumerate() {
-            let status = outcome.status(j);
-            self.session.push(session);
+            let of = |t: Option<&TrialRecord>| t.map(|t| t.agents[j]);
+            let (control, last) = (of(control), of(last));
+            self.session.push(session as i64);
             self.agent.push(name);
             self.kind.push(match scenario.agents[j].kind {
                 AgentKind::Dmp => "dmp",
                 AgentKind::Rigid => "rigid",
                 AgentKind::Replay { .. } => "replay",
             });
+            let status = outcome.status(j);
             self.status.push(status.as_str());
-            self.trials_to_learn.push(match status {
-                crate::sim::AgentStatus::Converged => outcome.trials_to_learn[j].map(|t| t as u32),
-                _ => None,
+            self.trials_to_learn
+                .push(outcome.reported_trials_to_learn(j).map(|t| t as i64));
+            // Right-censored (docs/model.md §11): the count is larger than
+            // the last trial at which the criterion could still have been met.
+            self.censored_at.push(match status {
+                AgentStatus::NotConverged | AgentStatus::Diverged => {
+                    Some(outcome.learning_trials_run() as i64 - scenario.convergence_window as i64)
+                }
+                AgentStatus::Converged | AgentStatus::NotLearning => None,
             });
-            self.trials_run.push(outcome.learning_trials_run() as u32);
+            self.trials_run.push(outcome.learning_trials_run() as i64);
+            self.weights_changed.push(outcome.weights_changed(j));
             for i in 0..DIMENSIONS {
-                self.rho[i].push(last.map(|t| t.agents[j].interaction_weight[i]));
+                self.rho[i].push(last.map(|t| t.interaction_weight[i]));
             }
-            self.peak_force_control
-                .push(control.map(|t| t.agents[j].peak_force));
-            self.peak_force_final
-                .push(last.map(|t| t.agents[j].peak_force));
-            self.touch_samples_control
-                .push(control.map(|t| t.agents[j].touch_samples));
-            self.touch_samples_final
-                .push(last.map(|t| t.agents[j].touch_samples));
-            self.diverged_trial.push(divergence.map(|d| d.trial as u32));
+            let force = (control.map(|t| t.peak_force), last.map(|t| t.peak_force));
+            self.peak_force_control.push(force.0);
+            self.peak_force_final.push(force.1);
+            self.peak_force_change
+                .push(force.0.zip(force.1).map(|(c, f)| f - c));
+            let touches = (
+                control.map(|t| i64::from(t.touch_samples)),
+                last.map(|t| i64::from(t.touch_samples)),
+            );
+            self.touch_samples_control.push(touches.0);
+            self.touch_samples_final.push(touches.1);
+            self.touch_change
+                .push(touches.0.zip(touches.1).map(|(c, f)| f - c));
+            self.min_obstacle_distance_control
+                .push(control.and_then(|t| finite_distance(t.min_obstacle_distance)));
+            self.min_obstacle_distance_final
+                .push(last.and_then(|t| finite_distance(t.min_obstacle_distance)));
+            let learning = || outcome.trials.iter().skip(1).map(|t| &t.agents[j]);
+            let control_only = || outcome.trials.iter().take(1).map(|t| &t.agents[j]);
+            self.inhibited_share_control
+                .push(sample_share(control_only(), samples, |t| {
+                    t.inhibited_samples
+                }));
+            self.inhibited_share_learning
+                .push(sample_share(learning(), samples, |t| t.inhibited_samples));
+            self.displacement_share_control
+                .push(sample_share(control_only(), samples, |t| {
+                    t.displacement_samples
+                }));
+            self.displacement_share_learning
+                .push(sample_share(learning(), samples, |t| {
+                    t.displacement_samples
+                }));
+            self.diverged_trial.push(divergence.map(|d| d.trial as i64));
             self.diverged_sample
-                .push(divergence.map(|d| d.sample as u32));
+                .push(divergence.map(|d| d.sample as i64));
         }
     }
 
@@ -146,20 +215,54 @@ impl SessionRows {
             Column::new(columns::KIND.into(), &self.kind),
             Column::new(columns::STATUS.into(), &self.status),
             Column::new(columns::TRIALS_TO_LEARN.into(), &self.trials_to_learn),
+            Column::new(columns::CENSORED_AT.into(), &self.censored_at),
             Column::new(columns::TRIALS_RUN.into(), &self.trials_run),
+            Column::new(columns::WEIGHTS_CHANGED.into(), &self.weights_changed),
         ];
         columns.extend(optional_vector_columns(columns::RHO, &self.rho));
+        for (name, values) in [
+            (columns::PEAK_FORCE_CONTROL, &self.peak_force_control),
+            (columns::PEAK_FORCE_FINAL, &self.peak_force_final),
+            (columns::PEAK_FORCE_CHANGE, &self.peak_force_change),
+        ] {
+            columns.push(Column::new(name.into(), values));
+        }
+        for (name, values) in [
+            (columns::TOUCH_SAMPLES_CONTROL, &self.touch_samples_control),
+            (columns::TOUCH_SAMPLES_FINAL, &self.touch_samples_final),
+            (columns::TOUCH_CHANGE, &self.touch_change),
+        ] {
+            columns.push(Column::new(name.into(), values));
+        }
+        for (name, values) in [
+            (
+                columns::MIN_OBSTACLE_DISTANCE_CONTROL,
+                &self.min_obstacle_distance_control,
+            ),
+            (
+                columns::MIN_OBSTACLE_DISTANCE_FINAL,
+                &self.min_obstacle_distance_final,
+            ),
+            (
+                columns::INHIBITED_SHARE_CONTROL,
+                &self.inhibited_share_control,
+            ),
+            (
+                columns::INHIBITED_SHARE_LEARNING,
+                &self.inhibited_share_learning,
+            ),
+            (
+                columns::DISPLACEMENT_SHARE_CONTROL,
+                &self.displacement_share_control,
+            ),
+            (
+                columns::DISPLACEMENT_SHARE_LEARNING,
+                &self.displacement_share_learning,
+            ),
+        ] {
+            columns.push(Column::new(name.into(), values));
+        }
         columns.extend([
-            Column::new(columns::PEAK_FORCE_CONTROL.into(), &self.peak_force_control),
-            Column::new(columns::PEAK_FORCE_FINAL.into(), &self.peak_force_final),
-            Column::new(
-                columns::TOUCH_SAMPLES_CONTROL.into(),
-                &self.touch_samples_control,
-            ),
-            Column::new(
-                columns::TOUCH_SAMPLES_FINAL.into(),
-                &self.touch_samples_final,
-            ),
             Column::new(columns::DIVERGED_TRIAL.into(), &self.diverged_trial),
             Column::new(columns::DIVERGED_SAMPLE.into(), &self.diverged_sample),
         ]);
@@ -170,35 +273,37 @@ impl SessionRows {
 /// Rows of `trials.parquet`: one per (session, trial, agent).
 #[derive(Clone, Debug, Default)]
 pub struct TrialRows {
-    session: Vec<u32>,
-    trial: Vec<u32>,
+    session: Vec<i64>,
+    trial: Vec<i64>,
     agent: Vec<&'static str>,
     weights_changed: Vec<bool>,
     peak_force: Vec<f64>,
-    touch_samples: Vec<u32>,
+    touch_samples: Vec<i64>,
     min_obstacle_distance: Vec<Option<f64>>,
     max_abs_displacement: Vec<f64>,
+    inhibited_samples: Vec<i64>,
+    displacement_samples: Vec<i64>,
     rho: [Vec<f64>; DIMENSIONS],
 }
 
 impl TrialRows {
     /// Appends every completed trial of one session. The minimum obstacle
     /// distance is null when there are no obstacles.
-    pub fn push(&mut self, session: u32, outcome: &SessionOutcome) {
+    pub fn push(&mut self, session: u64, outcome: &SessionOutcome) {
         for record in &outcome.trials {
             for (j, a) in record.agents.iter().enumerate() {
-                self.session.push(session);
-                self.trial.push(record.trial as u32);
+                self.session.push(session as i64);
+                self.trial.push(record.trial as i64);
                 self.agent.push(AGENT_NAMES[j]);
                 self.weights_changed.push(a.weights_changed);
                 self.peak_force.push(a.peak_force);
-                self.touch_samples.push(a.touch_samples);
-                self.min_obstacle_distance.push(
-                    a.min_obstacle_distance
-                        .is_finite()
-                        .then_some(a.min_obstacle_distance),
-                );
+                self.touch_samples.push(i64::from(a.touch_samples));
+                self.min_obstacle_distance
+                    .push(finite_distance(a.min_obstacle_distance));
                 self.max_abs_displacement.push(a.max_abs_displacement);
+                self.inhibited_samples.push(i64::from(a.inhibited_samples));
+                self.displacement_samples
+                    .push(i64::from(a.displacement_samples));
                 push_vector(&mut self.rho, &a.interaction_weight);
             }
         }
@@ -231,6 +336,11 @@ impl TrialRows {
                 columns::MAX_ABS_DISPLACEMENT.into(),
                 &self.max_abs_displacement,
             ),
+            Column::new(columns::INHIBITED_SAMPLES.into(), &self.inhibited_samples),
+            Column::new(
+                columns::DISPLACEMENT_SAMPLES.into(),
+                &self.displacement_samples,
+            ),
         ];
         columns.extend(vector_columns(columns::RHO, &self.rho));
         DataFrame::new(self.len(), columns)
@@ -243,8 +353,8 @@ impl TrialRows {
 /// values after the sample's update.
 #[derive(Clone, Debug, Default)]
 pub struct TraceRecorder {
-    trial: Vec<u32>,
-    sample: Vec<u32>,
+    trial: Vec<i64>,
+    sample: Vec<i64>,
     agent: Vec<&'static str>,
     time: Vec<f64>,
     position: [Vec<f64>; DIMENSIONS],
@@ -271,8 +381,8 @@ impl SampleObserver for TraceRecorder {
     ) {
         for j in 0..2 {
             let (b, a, s) = (&before.agents[j], &after.agents[j], &signals[j]);
-            self.trial.push(trial as u32);
-            self.sample.push(sample as u32);
+            self.trial.push(trial as i64);
+            self.sample.push(sample as i64);
             self.agent.push(AGENT_NAMES[j]);
             self.time.push(sample as f64 * SAMPLE_SECONDS);
             push_vector(&mut self.position, &b.position);
@@ -353,7 +463,7 @@ pub fn obstacle_frame(obstacles: &[Obstacle]) -> PolarsResult<DataFrame> {
         }
         half_height.push(hh);
     }
-    let index: Vec<u32> = (0..obstacles.len() as u32).collect();
+    let index: Vec<i64> = (0..obstacles.len() as i64).collect();
     let mut columns = vec![Column::new(columns::OBSTACLE.into(), index)];
     columns.extend(
         columns::OBSTACLE_COORDINATES
@@ -383,7 +493,7 @@ pub fn weights_frame(kernels: &Kernels, fits: &[(&str, &Fit)]) -> PolarsResult<D
             for (k, w) in c.weights.iter().enumerate() {
                 agent.push(name.to_string());
                 coordinate.push(COORDINATE_NAMES[i]);
-                kernel.push(k as u32);
+                kernel.push(k as i64);
                 centre.push(kernels.centres[k]);
                 width.push(kernels.widths[k]);
                 omega.push(*w);
@@ -417,7 +527,7 @@ pub fn fits_frame(fits: &[(&str, &Fit)]) -> PolarsResult<DataFrame> {
             coordinate.push(COORDINATE_NAMES[i]);
             rms.push(c.rms);
             max.push(c.max);
-            samples.push(c.samples as u32);
+            samples.push(c.samples as i64);
         }
     }
     DataFrame::new(
@@ -574,7 +684,7 @@ pub fn demonstration_frame(fits: &[(&str, &[Vector3])]) -> PolarsResult<DataFram
     for (name, rows) in fits {
         for (n, row) in rows.iter().enumerate() {
             agent.push(*name);
-            sample.push(n as u32);
+            sample.push(n as i64);
             push_vector(&mut xyz, row);
         }
     }

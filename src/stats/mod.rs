@@ -1,0 +1,632 @@
+//! Statistics of a sweep's outcomes (no I/O): a [`Sample`] of at least two
+//! finite values, its mean, standard deviation, Student-t and bootstrap-t
+//! intervals; the bound that holds when every value is equal; shares with
+//! Clopper–Pearson intervals; Šidák levels; and in [`survival`] the
+//! censoring-aware statistics of trials-to-learn. docs/model.md §11 lists
+//! each interval's measured coverage.
+
+pub mod survival;
+
+use rand::Rng;
+use statrs::distribution::{ContinuousCDF, StudentsT};
+
+/// How an interval was obtained (the summary's `*_method` columns).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum IntervalMethod {
+    /// Student-t: mean ± t·se.
+    StudentT,
+    /// Every value equal: the bound from the share of other values and the
+    /// values' possible range ([`all_equal_bound`]).
+    AllEqualBound,
+    /// No random input: every session is the same computation, so the
+    /// value is the mean exactly.
+    Exact,
+}
+
+impl IntervalMethod {
+    /// The name written to tables.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Self::StudentT => "student_t",
+            Self::AllEqualBound => "all_equal_bound",
+            Self::Exact => "exact",
+        }
+    }
+}
+
+/// What an interval of a mean is built from, at any level (so the same
+/// estimate gives its 95 % and its simultaneous interval).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum MeanEstimate {
+    /// mean ± t(df)·standard_error.
+    StudentT {
+        /// The estimate.
+        mean: f64,
+        /// Its standard error.
+        standard_error: f64,
+        /// Degrees of freedom of t.
+        df: f64,
+    },
+    /// `n` values all equal to `value`, in a population within `range`.
+    AllEqual {
+        /// The value.
+        value: f64,
+        /// How many.
+        n: usize,
+        /// The possible range of a value.
+        range: (f64, f64),
+    },
+    /// The exact value (no random input).
+    Exact {
+        /// The value.
+        value: f64,
+    },
+}
+
+impl MeanEstimate {
+    /// The estimate of `values`: Student-t; all equal: exact when
+    /// `deterministic`, else the bound over `range` (None without one).
+    /// None with fewer than 2 values.
+    pub fn of_values(
+        n: usize,
+        mean: f64,
+        sd: f64,
+        all_equal: bool,
+        range: Option<(f64, f64)>,
+        deterministic: bool,
+    ) -> Option<Self> {
+        if n < 2 || !mean.is_finite() {
+            return None;
+        }
+        if all_equal {
+            if deterministic {
+                return Some(Self::Exact { value: mean });
+            }
+            return range.map(|range| Self::AllEqual {
+                value: mean,
+                n,
+                range,
+            });
+        }
+        Some(Self::StudentT {
+            mean,
+            standard_error: sd / (n as f64).sqrt(),
+            df: n as f64 - 1.0,
+        })
+    }
+
+    /// The point estimate.
+    pub fn mean(&self) -> f64 {
+        match *self {
+            Self::StudentT { mean, .. } => mean,
+            Self::AllEqual { value, .. } | Self::Exact { value } => value,
+        }
+    }
+
+    /// The two-sided interval at `level`.
+    pub fn interval(&self, level: f64) -> Interval {
+        match *self {
+            Self::StudentT {
+                mean,
+                standard_error,
+                df,
+            } => {
+                let half = survival::t_quantile(level, df) * standard_error;
+                Interval {
+                    low: mean - half,
+                    high: mean + half,
+                    method: IntervalMethod::StudentT,
+                }
+            }
+            Self::AllEqual { value, n, range } => {
+                let (low, high) = all_equal_bound(value, n, range, level);
+                Interval {
+                    low,
+                    high,
+                    method: IntervalMethod::AllEqualBound,
+                }
+            }
+            Self::Exact { value } => Interval {
+                low: value,
+                high: value,
+                method: IntervalMethod::Exact,
+            },
+        }
+    }
+}
+
+/// Whole-number values kept as a histogram: O(distinct values) memory
+/// whatever the number of sessions, and exact sums.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Counts {
+    histogram: std::collections::BTreeMap<i64, u64>,
+    n: u64,
+}
+
+impl Counts {
+    /// Adds one value.
+    pub fn push(&mut self, value: i64) {
+        *self.histogram.entry(value).or_default() += 1;
+        self.n += 1;
+    }
+
+    /// Values added.
+    pub fn len(&self) -> u64 {
+        self.n
+    }
+
+    /// True when none was added.
+    pub fn is_empty(&self) -> bool {
+        self.n == 0
+    }
+
+    /// (value, how often) in increasing value.
+    pub fn iter(&self) -> impl Iterator<Item = (i64, u64)> + '_ {
+        self.histogram.iter().map(|(v, c)| (*v, *c))
+    }
+
+    /// The values in increasing order, each as often as it was added.
+    /// Cost: O(n).
+    pub fn sorted_values(&self) -> Vec<f64> {
+        let mut values = Vec::with_capacity(self.n as usize);
+        for (v, c) in self.iter() {
+            values.extend(std::iter::repeat_n(v as f64, c as usize));
+        }
+        values
+    }
+
+    /// The k-th smallest value (0-based).
+    fn order_statistic(&self, k: u64) -> f64 {
+        let mut seen = 0;
+        for (v, c) in self.iter() {
+            seen += c;
+            if k < seen {
+                return v as f64;
+            }
+        }
+        f64::NAN
+    }
+
+    /// Type-7 quantile (linear interpolation, R's default); None when empty.
+    pub fn quantile(&self, p: f64) -> Option<f64> {
+        if self.n == 0 {
+            return None;
+        }
+        let position = p.clamp(0.0, 1.0) * (self.n - 1) as f64;
+        let (low, high) = (position.floor() as u64, position.ceil() as u64);
+        let (a, b) = (self.order_statistic(low), self.order_statistic(high));
+        Some(a + (b - a) * (position - low as f64))
+    }
+
+    /// The most frequent value (the smallest of a tie) and its count.
+    pub fn mode(&self) -> Option<(i64, u64)> {
+        let mut best: Option<(i64, u64)> = None;
+        for (v, c) in self.iter() {
+            if best.is_none_or(|(_, count)| c > count) {
+                best = Some((v, c));
+            }
+        }
+        best
+    }
+
+    /// Mean (None when empty).
+    pub fn mean(&self) -> Option<f64> {
+        (self.n > 0)
+            .then(|| self.iter().map(|(v, c)| v as f64 * c as f64).sum::<f64>() / self.n as f64)
+    }
+
+    /// Sample standard deviation (None with fewer than 2).
+    pub fn standard_deviation(&self) -> Option<f64> {
+        let mean = self.mean()?;
+        (self.n > 1).then(|| {
+            let squares: f64 = self
+                .iter()
+                .map(|(v, c)| (v as f64 - mean).powi(2) * c as f64)
+                .sum();
+            (squares / (self.n - 1) as f64).sqrt()
+        })
+    }
+
+    /// Whether every value is the same (None when empty).
+    pub fn all_equal(&self) -> Option<bool> {
+        (self.n > 0).then_some(self.histogram.len() == 1)
+    }
+}
+
+/// Streaming count, mean, variance (Welford), minimum and maximum of
+/// finite values: O(1) memory whatever the number of sessions.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Moments {
+    n: u64,
+    mean: f64,
+    m2: f64,
+    min: f64,
+    max: f64,
+}
+
+impl Moments {
+    /// Adds `x` (non-finite values are skipped).
+    pub fn push(&mut self, x: f64) {
+        if !x.is_finite() {
+            return;
+        }
+        if self.n == 0 {
+            (self.min, self.max) = (x, x);
+        } else {
+            self.min = self.min.min(x);
+            self.max = self.max.max(x);
+        }
+        self.n += 1;
+        let delta = x - self.mean;
+        self.mean += delta / self.n as f64;
+        self.m2 += delta * (x - self.mean);
+    }
+
+    /// Values added.
+    pub fn count(&self) -> u64 {
+        self.n
+    }
+
+    /// Their mean (None when empty).
+    pub fn mean(&self) -> Option<f64> {
+        (self.n > 0).then_some(self.mean)
+    }
+
+    /// Their sample standard deviation (None with fewer than 2).
+    pub fn standard_deviation(&self) -> Option<f64> {
+        (self.n > 1).then(|| (self.m2 / (self.n - 1) as f64).max(0.0).sqrt())
+    }
+
+    /// Whether every value is the same (None when empty).
+    pub fn all_equal(&self) -> Option<bool> {
+        (self.n > 0).then_some(self.min == self.max)
+    }
+
+    /// The estimate of their mean ([`MeanEstimate::of_values`]).
+    pub fn estimate(&self, range: Option<(f64, f64)>, deterministic: bool) -> Option<MeanEstimate> {
+        MeanEstimate::of_values(
+            self.n as usize,
+            self.mean,
+            self.standard_deviation().unwrap_or(0.0),
+            self.min == self.max,
+            range,
+            deterministic,
+        )
+    }
+}
+
+/// An interval and how it was obtained.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Interval {
+    /// Lower end.
+    pub low: f64,
+    /// Upper end.
+    pub high: f64,
+    /// How.
+    pub method: IntervalMethod,
+}
+
+impl Interval {
+    /// (high − low)/2.
+    pub fn half_width(&self) -> f64 {
+        (self.high - self.low) / 2.0
+    }
+}
+
+/// The `level` interval of a mean when all `n` observed values equal
+/// `value` and every value of the population lies in `range`: the share q
+/// of values other than `value` is at most 1 − (1 − level)^(1/n) (the
+/// one-sided Clopper–Pearson bound for 0 of n, which holds with
+/// probability ≥ level), and the mean is `value` + q·(other mean −
+/// `value`), so it lies within `value` − q·(value − low) … `value` +
+/// q·(high − value). Never 0 wide unless the range is.
+pub fn all_equal_bound(value: f64, n: usize, range: (f64, f64), level: f64) -> (f64, f64) {
+    let other = 1.0 - (1.0 - level).powf(1.0 / n.max(1) as f64);
+    (
+        value - other * (value - range.0).max(0.0),
+        value + other * (range.1 - value).max(0.0),
+    )
+}
+
+/// The level of each of `family` intervals whose joint level is `level`
+/// when they are independent (Šidák): level^(1/family).
+pub fn sidak_level(level: f64, family: usize) -> f64 {
+    level.powf(1.0 / family.max(1) as f64)
+}
+
+/// At least two finite values; checked once on construction.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Sample {
+    values: Vec<f64>,
+}
+
+impl Sample {
+    /// `None` unless there are ≥ 2 values, all finite. Cost: O(n).
+    pub fn new(values: Vec<f64>) -> Option<Self> {
+        (values.len() >= 2 && values.iter().all(|v| v.is_finite())).then_some(Self { values })
+    }
+
+    /// The values.
+    pub fn values(&self) -> &[f64] {
+        &self.values
+    }
+
+    /// Number of values.
+    pub fn len(&self) -> usize {
+        self.values.len()
+    }
+
+    /// Never true (a sample has ≥ 2 values); present for API symmetry.
+    pub fn is_empty(&self) -> bool {
+        self.values.is_empty()
+    }
+
+    /// Arithmetic mean. Cost: O(n).
+    pub fn mean(&self) -> f64 {
+        mean(&self.values)
+    }
+
+    /// Sample standard deviation (n − 1 in the denominator). Cost: O(n).
+    pub fn standard_deviation(&self) -> f64 {
+        let m = self.mean();
+        let squares: f64 = self.values.iter().map(|v| (v - m) * (v - m)).sum();
+        (squares / (self.values.len() - 1) as f64).sqrt()
+    }
+
+    /// Two-sided Student-t confidence interval of the mean at `level`
+    /// (e.g. 0.95): mean ± t_{(1+level)/2, n−1}·sd/√n. Cost: O(n).
+    pub fn t_interval(&self, level: f64) -> (f64, f64) {
+        let half = self.t_half_width(level);
+        let m = self.mean();
+        (m - half, m + half)
+    }
+
+    /// Half width of [`Sample::t_interval`]: t_{(1+level)/2, n−1}·sd/√n.
+    /// Cost: O(n).
+    pub fn t_half_width(&self, level: f64) -> f64 {
+        let n = self.values.len() as f64;
+        let t = StudentsT::new(0.0, 1.0, n - 1.0)
+            .map(|d| d.inverse_cdf((1.0 + level) / 2.0))
+            .unwrap_or(f64::NAN);
+        t * self.standard_deviation() / n.sqrt()
+    }
+
+    /// Whether every value is the same.
+    pub fn all_equal(&self) -> bool {
+        self.values.iter().all(|v| *v == self.values[0])
+    }
+
+    /// The `level` interval of the mean: Student-t, or, when every value is
+    /// equal, [`all_equal_bound`] over `range` (None without a range: no
+    /// interval that holds can be given). Cost: O(n).
+    pub fn mean_interval(&self, level: f64, range: Option<(f64, f64)>) -> Option<Interval> {
+        if self.all_equal() {
+            let (low, high) = all_equal_bound(self.values[0], self.len(), range?, level);
+            return Some(Interval {
+                low,
+                high,
+                method: IntervalMethod::AllEqualBound,
+            });
+        }
+        let (low, high) = self.t_interval(level);
+        Some(Interval {
+            low,
+            high,
+            method: IntervalMethod::StudentT,
+        })
+    }
+
+    /// Bootstrap-t (studentised) interval of the mean at `level` from
+    /// `resamples` resamples drawn from `rng`: with t* = (m* − m)/(s*/√n)
+    /// of each resample, [m − t*₍₁₋α/₂₎·s/√n, m − t*₍α/₂₎·s/√n]. None when
+    /// an end is not finite (too many resamples without spread, as with
+    /// nearly all values equal). Cost: O(resamples · n) time,
+    /// O(resamples) memory.
+    pub fn bootstrap_t_interval(
+        &self,
+        level: f64,
+        resamples: usize,
+        rng: &mut impl Rng,
+    ) -> Option<(f64, f64)> {
+        let n = self.values.len();
+        let mean = self.mean();
+        // Centred values keep the sums of squares exact enough.
+        let centred: Vec<f64> = self.values.iter().map(|v| v - mean).collect();
+        let nf = n as f64;
+        let mut t: Vec<f64> = (0..resamples.max(1))
+            .map(|_| {
+                let (mut sum, mut squares) = (0.0, 0.0);
+                for _ in 0..n {
+                    // One 64-bit draw per pick, scaled to 0..n (Lemire's
+                    // multiply-shift; its bias, below n/2^64, is nil here).
+                    let pick = ((u128::from(rng.next_u64()) * n as u128) >> 64) as usize;
+                    let v = centred[pick];
+                    sum += v;
+                    squares += v * v;
+                }
+                let shift = sum / nf;
+                let variance = ((squares - nf * shift * shift) / (nf - 1.0)).max(0.0);
+                let se = (variance / nf).sqrt();
+                if se > 0.0 {
+                    shift / se
+                } else if shift == 0.0 {
+                    0.0
+                } else {
+                    shift.signum() * f64::INFINITY
+                }
+            })
+            .collect();
+        t.sort_by(f64::total_cmp);
+        let tail = (1.0 - level) / 2.0;
+        let se = self.standard_deviation() / nf.sqrt();
+        let low = mean - quantile(&t, 1.0 - tail) * se;
+        let high = mean - quantile(&t, tail) * se;
+        (low.is_finite() && high.is_finite()).then_some((low, high))
+    }
+}
+
+/// The most frequent of `values` (the smallest of equally frequent ones)
+/// and how often it occurs; None when empty. Cost: O(n log n).
+pub fn mode(values: &[f64]) -> Option<(f64, u64)> {
+    let mut sorted = values.to_vec();
+    sorted.sort_by(f64::total_cmp);
+    let mut best: Option<(f64, u64)> = None;
+    for run in sorted.chunk_by(|a, b| a == b) {
+        if best.is_none_or(|(_, count)| run.len() as u64 > count) {
+            best = Some((run[0], run.len() as u64));
+        }
+    }
+    best
+}
+
+/// Clopper–Pearson ("exact") two-sided interval at `level` of a binomial
+/// share, `successes` of `trials` (≥ 1): the shares p for which neither
+/// tail of Binomial(trials, p) at `successes` falls below (1 − level)/2.
+/// With every trial a success it is [((1 − level)/2)^(1/trials), 1]: 100
+/// equal values out of 100 bound the share of other values by 3.6 %.
+pub fn clopper_pearson(successes: u64, trials: u64, level: f64) -> (f64, f64) {
+    use statrs::function::beta::inv_beta_reg;
+    let tail = (1.0 - level) / 2.0;
+    let (x, n) = (successes as f64, trials as f64);
+    let low = if successes == 0 {
+        0.0
+    } else {
+        inv_beta_reg(x, n - x + 1.0, tail)
+    };
+    let high = if successes >= trials {
+        1.0
+    } else {
+        inv_beta_reg(x + 1.0, n - x, 1.0 - tail)
+    };
+    (low, high)
+}
+
+/// Mean of `values` (NaN when empty). Cost: O(n).
+pub fn mean(values: &[f64]) -> f64 {
+    values.iter().sum::<f64>() / values.len() as f64
+}
+
+/// Linear-interpolation quantile (type 7) of sorted `values`. Cost: O(1).
+pub fn quantile(sorted: &[f64], p: f64) -> f64 {
+    if sorted.is_empty() {
+        return f64::NAN;
+    }
+    let position = p.clamp(0.0, 1.0) * (sorted.len() - 1) as f64;
+    let low = position.floor() as usize;
+    let high = position.ceil() as usize;
+    sorted[low] + (sorted[high] - sorted[low]) * (position - low as f64)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn sample_needs_two_finite_values() {
+        assert!(Sample::new(vec![1.0]).is_none());
+        assert!(Sample::new(vec![1.0, f64::NAN]).is_none());
+        assert!(Sample::new(vec![1.0, 2.0]).is_some());
+    }
+
+    #[test]
+    fn t_interval_of_two_values_uses_t_one_degree() {
+        // n = 2: sd = |a − b|/√2, t_{0.975,1} = tan(π·0.475) = 12.7062…
+        let s = Sample::new(vec![1.0, 3.0]).unwrap();
+        let t = (std::f64::consts::PI * 0.475).tan();
+        let half = t * 2f64.sqrt() / 2f64.sqrt();
+        let (low, high) = s.t_interval(0.95);
+        assert!((low - (2.0 - half)).abs() < 1e-9 && (high - (2.0 + half)).abs() < 1e-9);
+    }
+
+    /// P(X ≥ x) or P(X ≤ x) for X ~ Binomial(n, p), summed term by term.
+    fn binomial_tail(n: u64, p: f64, x: u64, upper: bool) -> f64 {
+        let mut total = 0.0;
+        for k in 0..=n {
+            if (upper && k >= x) || (!upper && k <= x) {
+                let ln_choose: f64 = (1..=k).map(|i| ((n - k + i) as f64 / i as f64).ln()).sum();
+                total += (ln_choose + k as f64 * p.ln() + (n - k) as f64 * (1.0 - p).ln()).exp();
+            }
+        }
+        total
+    }
+
+    #[test]
+    fn clopper_pearson_ends_leave_each_tail_its_share() {
+        for (x, n) in [(1, 10), (7, 10), (37, 50), (99, 100), (3, 4)] {
+            let (low, high) = clopper_pearson(x, n, 0.95);
+            let share = x as f64 / n as f64;
+            assert!(low < share && share < high);
+            assert!(
+                (binomial_tail(n, low, x, true) - 0.025).abs() < 1e-9,
+                "{x}/{n}"
+            );
+            assert!(
+                (binomial_tail(n, high, x, false) - 0.025).abs() < 1e-9,
+                "{x}/{n}"
+            );
+        }
+        // All equal: the closed form (1 − level)/2 to the power 1/n.
+        for n in [2, 20, 100, 2000] {
+            let (low, high) = clopper_pearson(n, n, 0.95);
+            assert!((low - 0.025f64.powf(1.0 / n as f64)).abs() < 1e-12, "{n}");
+            assert_eq!(high, 1.0);
+        }
+        assert_eq!(clopper_pearson(0, 5, 0.95).0, 0.0);
+    }
+
+    #[test]
+    fn mode_is_the_most_frequent_value_and_the_smaller_of_a_tie() {
+        assert_eq!(mode(&[3.0, 1.0, 3.0, 2.0]), Some((3.0, 2)));
+        assert_eq!(mode(&[2.0, 1.0, 1.0, 2.0]), Some((1.0, 2)));
+        assert_eq!(mode(&[5.0; 4]), Some((5.0, 4)));
+        assert_eq!(mode(&[]), None);
+    }
+
+    #[test]
+    fn bootstrap_t_is_seeded_and_contains_the_mean_of_a_symmetric_sample() {
+        use rand::SeedableRng;
+        let rng = || rand_chacha::ChaCha8Rng::seed_from_u64(7);
+        let varied = Sample::new((0..50).map(f64::from).collect()).unwrap();
+        let (low, high) = varied.bootstrap_t_interval(0.95, 2000, &mut rng()).unwrap();
+        assert!(low < varied.mean() && varied.mean() < high);
+        assert_eq!(
+            Some((low, high)),
+            varied.bootstrap_t_interval(0.95, 2000, &mut rng()),
+            "seeded"
+        );
+        // A symmetric sample: about as wide as the t interval (within 10 %).
+        let (t_low, t_high) = varied.t_interval(0.95);
+        assert!(((high - low) / (t_high - t_low) - 1.0).abs() < 0.1);
+        // All equal: every resample has no spread, t* = 0, the interval is
+        // the point; the summary uses [`all_equal_bound`] there instead.
+        let constant = Sample::new(vec![4.0; 10]).unwrap();
+        assert_eq!(
+            constant.bootstrap_t_interval(0.95, 100, &mut rng()),
+            Some((4.0, 4.0))
+        );
+    }
+
+    #[test]
+    fn all_equal_bound_is_the_range_weighted_by_the_largest_share_of_other_values() {
+        // 100 equal values: other values have a share ≤ 1 − 0.05^(1/100).
+        let q = 1.0 - 0.05f64.powf(0.01);
+        let (low, high) = all_equal_bound(1.0, 100, (0.0, 95.0), 0.95);
+        assert!((low - (1.0 - q)).abs() < 1e-15);
+        assert!((high - (1.0 + 94.0 * q)).abs() < 1e-12);
+        // The share bound holds with probability exactly 1 − level at q:
+        // (1 − q)^n = 0.05.
+        assert!(((1.0 - q).powi(100) - 0.05).abs() < 1e-12);
+        let s = Sample::new(vec![1.0; 100]).unwrap();
+        let interval = s.mean_interval(0.95, Some((0.0, 95.0))).unwrap();
+        assert_eq!(interval.method, IntervalMethod::AllEqualBound);
+        assert_eq!((interval.low, interval.high), (low, high));
+        assert!(s.mean_interval(0.95, None).is_none());
+    }
+
+    #[test]
+    fn sidak_levels_multiply_to_the_joint_level() {
+        for m in [1, 2, 5, 10, 40] {
+            assert!((sidak_level(0.95, m).powi(m as i32) - 0.95).abs() < 1e-12);
+        }
+    }
+}
