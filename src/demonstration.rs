@@ -4,9 +4,7 @@
 //! "Weights from a demonstration"). Every refusal names the file, the line
 //! (1-based, the header is line 1) and what to do.
 
-use std::collections::HashMap;
 use std::path::{Path, PathBuf};
-use std::sync::{Arc, Mutex, OnceLock};
 
 use polars::prelude::{DataFrame, DataType};
 
@@ -64,16 +62,27 @@ impl Demonstration {
 
 const COLUMN_HELP: &str = "a demonstration needs exactly the columns x, y, z (cm) and optionally time_s (seconds), any order";
 
+/// Most data rows a recording may have (a 1 kHz recording of 83 min).
+pub const MAX_RECORDING_ROWS: usize = 5_000_000;
+/// Most samples of 5 ms a recording may resample to: the longest trial
+/// (`crate::manifest::MAX_TRIAL_SAMPLES`) and two more, as no fit or replay
+/// uses more.
+pub const MAX_RESAMPLED_ROWS: usize = crate::manifest::MAX_TRIAL_SAMPLES + 2;
+/// Largest |coordinate| a recording may hold, cm (10 km).
+pub const MAX_RECORDED_CM: f64 = 1e6;
+
 /// Linear interpolation of `(times, rows)` onto t_0 + n·0.005 s, n = 0, 1, …,
 /// up to the last grid point ≤ the last stamp. `times` must be strictly
-/// increasing and as long as `rows`.
+/// increasing and as long as `rows`. The output is at most
+/// [`MAX_RESAMPLED_ROWS`] long (a reader refuses a longer span first,
+/// naming its rows: [`resampled_len`]).
 pub fn resample(times: &[f64], rows: &[Vector3]) -> Vec<Vector3> {
     let Some((&t0, &last)) = times.first().zip(times.last()) else {
         return Vec::new();
     };
-    let mut out = Vec::new();
+    let mut out = Vec::with_capacity(resampled_len(t0, last).unwrap_or(0));
     let mut k = 0;
-    for n in 0.. {
+    for n in 0..MAX_RESAMPLED_ROWS {
         let t = t0 + n as f64 * SAMPLE_SECONDS;
         if t > last {
             break;
@@ -93,20 +102,50 @@ pub fn resample(times: &[f64], rows: &[Vector3]) -> Vec<Vector3> {
     out
 }
 
-/// Reads `path` (`.parquet` by extension, anything else as CSV).
+/// The number of 5 ms samples from `t0` to `last` (seconds), if it is at
+/// most [`MAX_RESAMPLED_ROWS`].
+pub fn resampled_len(t0: f64, last: f64) -> Option<usize> {
+    let n = ((last - t0) / SAMPLE_SECONDS).floor() + 1.0;
+    (n.is_finite() && n >= 0.0 && n <= MAX_RESAMPLED_ROWS as f64).then_some(n as usize)
+}
+
+/// Reads `path` (`.parquet` by extension, anything else as CSV): a regular
+/// file of at most [`crate::folder::MAX_RECORDING_BYTES`] (a link is
+/// followed: the user named it).
 pub fn read_demonstration(path: &Path) -> Result<Demonstration, DemonstrationError> {
+    let bytes = read_recording_bytes(path)?;
+    parse_demonstration(path, &bytes)
+}
+
+/// The bytes of the recording at `path`, bounded and typed (a regular file
+/// of at most [`crate::folder::MAX_RECORDING_BYTES`]).
+pub fn read_recording_bytes(path: &Path) -> Result<Vec<u8>, DemonstrationError> {
+    crate::folder::read_user_file(path, crate::folder::MAX_RECORDING_BYTES, "a recording").map_err(
+        |e| DemonstrationError {
+            file: path.to_path_buf(),
+            line: None,
+            reason: if crate::folder::is_bad_file(&e) {
+                format!(
+                    "{e}; give a CSV or parquet recording (columns x, y, z and optionally time_s)"
+                )
+            } else {
+                format!(
+                    "cannot read the demonstration: {e}; check the path (a manifest's `demonstration.file` is relative to the manifest's folder)"
+                )
+            },
+        },
+    )
+}
+
+/// Parses the recording `bytes` (named `path` in messages; `.parquet` by
+/// extension, anything else as CSV).
+pub fn parse_demonstration(path: &Path, bytes: &[u8]) -> Result<Demonstration, DemonstrationError> {
     let error = |line: Option<usize>, reason: String| DemonstrationError {
         file: path.to_path_buf(),
         line,
         reason,
     };
-    let metadata = std::fs::metadata(path).map_err(|e| {
-        error(
-            None,
-            format!("cannot read the demonstration: {e}; check the path (a manifest's `demonstration.file` is relative to the manifest's folder)"),
-        )
-    })?;
-    if metadata.len() == 0 {
+    if bytes.is_empty() {
         return Err(error(
             Some(1),
             format!("the file is empty; {COLUMN_HELP}, then one row per sample"),
@@ -116,43 +155,48 @@ pub fn read_demonstration(path: &Path) -> Result<Demonstration, DemonstrationErr
         .extension()
         .is_some_and(|e| e.eq_ignore_ascii_case("parquet"));
     let (columns, values) = if is_parquet {
-        read_parquet_columns(path)?
+        read_parquet_columns(path, bytes)?
     } else {
-        read_csv_columns(path)?
+        read_csv_columns(path, bytes)?
     };
     from_columns(path, &columns, values)
-}
-
-/// Process-wide cache of [`read_demonstration`] keyed by path, so a sweep
-/// that validates its manifest once per cell or session reads each file once.
-pub fn read_demonstration_cached(path: &Path) -> Result<Arc<Demonstration>, DemonstrationError> {
-    type Cache = Mutex<HashMap<PathBuf, Result<Arc<Demonstration>, DemonstrationError>>>;
-    static CACHE: OnceLock<Cache> = OnceLock::new();
-    let cache = CACHE.get_or_init(Default::default);
-    if let Some(hit) = cache.lock().ok().and_then(|c| c.get(path).cloned()) {
-        return hit;
-    }
-    let result = read_demonstration(path).map(Arc::new);
-    if let Ok(mut c) = cache.lock() {
-        c.insert(path.to_path_buf(), result.clone());
-    }
-    result
 }
 
 /// Column names and, per data row, (line, values in column order).
 type Columns = (Vec<String>, Vec<(usize, Vec<f64>)>);
 
-fn read_csv_columns(path: &Path) -> Result<Columns, DemonstrationError> {
+/// The first blank line (1-based) that data rows follow, if any: the csv
+/// reader would skip it silently, hiding a gap in the recording.
+fn blank_line_inside(bytes: &[u8]) -> Option<usize> {
+    let mut blank = None;
+    for (i, line) in bytes.split(|&b| b == b'\n').enumerate() {
+        let is_blank = line.iter().all(|b| b.is_ascii_whitespace());
+        match (is_blank, blank) {
+            (true, None) => blank = Some(i + 1),
+            (false, Some(at)) => return Some(at),
+            _ => {}
+        }
+    }
+    None
+}
+
+fn read_csv_columns(path: &Path, bytes: &[u8]) -> Result<Columns, DemonstrationError> {
     let error = |line: Option<usize>, reason: String| DemonstrationError {
         file: path.to_path_buf(),
         line,
         reason,
     };
+    if let Some(line) = blank_line_inside(bytes) {
+        return Err(error(
+            Some(line),
+            "is blank, and rows follow it; remove the blank line (or fill the gap it marks in the recording)"
+                .into(),
+        ));
+    }
     let mut reader = csv::ReaderBuilder::new()
         .has_headers(true)
         .trim(csv::Trim::All)
-        .from_path(path)
-        .map_err(|e| error(None, format!("cannot read the demonstration: {e}")))?;
+        .from_reader(bytes);
     let header = reader
         .headers()
         .map_err(|e| error(Some(1), format!("cannot read the header: {e}")))?
@@ -176,6 +220,14 @@ fn read_csv_columns(path: &Path) -> Result<Columns, DemonstrationError> {
         let line = record
             .position()
             .map_or(rows.len() + 2, |p| p.line() as usize);
+        if rows.len() >= MAX_RECORDING_ROWS {
+            return Err(error(
+                Some(line),
+                format!(
+                    "the recording has more than {MAX_RECORDING_ROWS} rows; cut it, or record at a lower rate"
+                ),
+            ));
+        }
         let values = record
             .iter()
             .zip(&columns)
@@ -183,7 +235,10 @@ fn read_csv_columns(path: &Path) -> Result<Columns, DemonstrationError> {
                 text.parse::<f64>().map_err(|_| {
                     error(
                         Some(line),
-                        format!("column `{name}`: {text:?} is not a number; write plain decimal numbers (cm, seconds)"),
+                        format!(
+                            "column `{name}`: {:?} is not a number; write plain decimal numbers (cm, seconds)",
+                            abbreviated(text)
+                        ),
                     )
                 })
             })
@@ -193,13 +248,63 @@ fn read_csv_columns(path: &Path) -> Result<Columns, DemonstrationError> {
     Ok((columns, rows))
 }
 
-fn read_parquet_columns(path: &Path) -> Result<Columns, DemonstrationError> {
+/// `text` cut to 40 characters for a message.
+fn abbreviated(text: &str) -> String {
+    match text.char_indices().nth(40) {
+        Some((cut, _)) => format!("{}…", &text[..cut]),
+        None => text.to_string(),
+    }
+}
+
+/// The column types a recording's parquet columns may have.
+pub const ACCEPTED_TYPES: &str = "Float64, Float32, Int8..Int64 or UInt8..UInt64";
+
+/// Why a parquet column of type `dtype` cannot hold coordinates, if it cannot.
+fn refused_type(dtype: &polars::prelude::ArrowDataType) -> Option<String> {
+    use polars::prelude::ArrowDataType as A;
+    match dtype {
+        A::Float64
+        | A::Float32
+        | A::Int8
+        | A::Int16
+        | A::Int32
+        | A::Int64
+        | A::UInt8
+        | A::UInt16
+        | A::UInt32
+        | A::UInt64 => None,
+        A::Boolean => Some("bool (true/false is not a coordinate)".into()),
+        A::Utf8 | A::LargeUtf8 | A::Utf8View => {
+            Some("text (store numbers, not strings of digits)".into())
+        }
+        other => Some(format!("{other:?}")),
+    }
+}
+
+fn read_parquet_columns(path: &Path, bytes: &[u8]) -> Result<Columns, DemonstrationError> {
     let error = |line: Option<usize>, reason: String| DemonstrationError {
         file: path.to_path_buf(),
         line,
         reason,
     };
-    let frame: DataFrame = crate::tables::read_user_parquet(path)
+    // The schema first, from the file's metadata: a column type polars
+    // cannot convert (decimal, float16, map, ...) is refused by name before
+    // any data is decoded.
+    let schema = crate::tables::parquet_schema(path, bytes)
+        .map_err(|e| error(None, format!("cannot read the parquet file: {e}")))?;
+    let names: Vec<String> = schema.iter().map(|(n, _)| n.clone()).collect();
+    check_columns(path, &names)?;
+    for (name, dtype) in &schema {
+        if let Some(kind) = refused_type(dtype) {
+            return Err(error(
+                Some(1),
+                format!(
+                    "column `{name}` has the type {kind}, which idmp does not read as a coordinate; store {ACCEPTED_TYPES}"
+                ),
+            ));
+        }
+    }
+    let frame: DataFrame = crate::tables::parquet_from_bytes(path, bytes.to_vec())
         .map_err(|e| error(None, format!("cannot read the parquet file: {e}")))?;
     let columns: Vec<String> = frame
         .get_column_names()
@@ -207,6 +312,15 @@ fn read_parquet_columns(path: &Path) -> Result<Columns, DemonstrationError> {
         .map(|n| n.to_string())
         .collect();
     check_columns(path, &columns)?;
+    if frame.height() > MAX_RECORDING_ROWS {
+        return Err(error(
+            Some(MAX_RECORDING_ROWS + 2),
+            format!(
+                "the recording has {} rows, more than {MAX_RECORDING_ROWS}; cut it, or record at a lower rate",
+                frame.height()
+            ),
+        ));
+    }
     let mut data = Vec::new();
     for name in &columns {
         let column = frame
@@ -215,7 +329,7 @@ fn read_parquet_columns(path: &Path) -> Result<Columns, DemonstrationError> {
             .map_err(|e| {
                 error(
                     Some(1),
-                    format!("column `{name}` is not numeric ({e}); store numbers"),
+                    format!("column `{name}` is not numeric ({e}); store {ACCEPTED_TYPES}"),
                 )
             })?;
         let values = column.f64().map_err(|e| error(Some(1), e.to_string()))?;
@@ -289,6 +403,18 @@ fn from_columns(
                 ),
             ));
         }
+        if let Some((name, v)) = columns
+            .iter()
+            .zip(values)
+            .find(|(name, v)| name.as_str() != TIME_S && v.abs() > MAX_RECORDED_CM)
+        {
+            return Err(error(
+                *line,
+                format!(
+                    "column `{name}` is {v:e} cm, beyond ±{MAX_RECORDED_CM:e} cm (10 km); coordinates are in cm: check the units or fix the row"
+                ),
+            ));
+        }
         if let Some(t) = time {
             let stamp = values[t];
             let previous = times.last().copied().unwrap_or(f64::NEG_INFINITY);
@@ -305,6 +431,18 @@ fn from_columns(
         rows.push(coordinates.map(|i| values[i]));
     }
     let last_line = data.last().map_or(1, |(l, _)| *l);
+    if let (Some(&t0), Some(&last)) = (times.first(), times.last())
+        && resampled_len(t0, last).is_none()
+    {
+        return Err(error(
+            last_line,
+            format!(
+                "time_s spans {:e} s from the first row (line {}) to this one: more than {MAX_RESAMPLED_ROWS} samples of 5 ms (83 min), the longest a recording may resample to; time_s is in seconds (divide milliseconds by 1e3, microseconds by 1e6)",
+                last - t0,
+                data.first().map_or(2, |(l, _)| *l)
+            ),
+        ));
+    }
     let resampled = time.is_some();
     if resampled {
         rows = resample(&times, &rows);

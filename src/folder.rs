@@ -88,9 +88,12 @@ impl Checksum {
 /// What to do about an I/O error, for the end of an error message.
 pub fn advice(error: &std::io::Error) -> &'static str {
     use std::io::ErrorKind as K;
+    if is_bad_file(error) {
+        return "replace it with the regular file idmp expects there, or choose another path";
+    }
     match error.kind() {
         K::StorageFull | K::QuotaExceeded => {
-            "the disk is full: free space, then rerun the same command (a sweep with --resume: committed chunks are kept)"
+            "the disk is full: free space, then finish with --resume (a sweep keeps its committed chunks; a single run or a merge is rerun with --force)"
         }
         K::ReadOnlyFilesystem => "the file system is read-only: choose an --out on a writable disk",
         K::PermissionDenied => {
@@ -267,7 +270,129 @@ impl Parent {
 pub fn open_read(path: &Path) -> std::io::Result<File> {
     fault(Stage::Read, path)?;
     let parent = Parent::of(path)?;
-    parent.open(&parent.name, libc::O_RDONLY)
+    // Non-blocking: a FIFO planted at one of idmp's names cannot hang the
+    // open; fstat then refuses anything but a regular file.
+    let file = parent.open(&parent.name, libc::O_RDONLY | libc::O_NONBLOCK)?;
+    require_regular(&file)?;
+    Ok(file)
+}
+
+/// Largest manifest idmp reads, bytes.
+pub const MAX_MANIFEST_BYTES: u64 = 64 << 20;
+/// Largest recording (demonstration or replay file) idmp reads, bytes.
+pub const MAX_RECORDING_BYTES: u64 = 256 << 20;
+/// Largest record of a run folder (run.json, plan.json, a ledger) read
+/// whole, bytes.
+pub const MAX_RECORD_BYTES: u64 = 1 << 30;
+
+/// A path that is not a regular file, or too large to read: what it is.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("{0}")]
+pub struct BadFile(pub String);
+
+fn bad_file(reason: String) -> std::io::Error {
+    std::io::Error::new(std::io::ErrorKind::InvalidInput, BadFile(reason))
+}
+
+/// True when `error` is a [`BadFile`] (not a regular file, too large).
+pub fn is_bad_file(error: &std::io::Error) -> bool {
+    error.get_ref().is_some_and(|e| e.is::<BadFile>())
+}
+
+/// What kind of file `meta` describes, for messages ("a FIFO").
+pub fn kind_name(meta: &std::fs::Metadata) -> &'static str {
+    use std::os::unix::fs::FileTypeExt;
+    let t = meta.file_type();
+    if t.is_file() {
+        "a regular file"
+    } else if t.is_dir() {
+        "a folder"
+    } else if t.is_symlink() {
+        "a symbolic link"
+    } else if t.is_fifo() {
+        "a FIFO (named pipe)"
+    } else if t.is_char_device() {
+        "a character device"
+    } else if t.is_block_device() {
+        "a block device"
+    } else if t.is_socket() {
+        "a socket"
+    } else {
+        "not a regular file"
+    }
+}
+
+/// Refuses an open `file` that is not a regular file, or that lives on
+/// /proc or /sys (whose sizes are not their contents).
+fn require_regular(file: &File) -> std::io::Result<()> {
+    use std::os::fd::AsRawFd;
+    let meta = file.metadata()?;
+    if !meta.is_file() {
+        return Err(bad_file(format!(
+            "is {}, not a regular file; idmp reads regular files only: put the file itself there",
+            kind_name(&meta)
+        )));
+    }
+    // SAFETY: a valid fd and a zeroed statfs buffer of the right size.
+    let mut fs: libc::statfs = unsafe { std::mem::zeroed() };
+    if unsafe { libc::fstatfs(file.as_raw_fd(), &mut fs) } == 0 {
+        const PROC_SUPER_MAGIC: i64 = 0x9fa0;
+        const SYSFS_MAGIC: i64 = 0x6265_6572;
+        let kind = fs.f_type as i64;
+        if kind == PROC_SUPER_MAGIC || kind == SYSFS_MAGIC {
+            return Err(bad_file(
+                "is a file of /proc or /sys, not a regular file on disk; copy what you need into a file first"
+                    .into(),
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// Opens `path` (a file the user names: a link is followed, as the user's
+/// choice) for reading only if it is a regular file: checked before the
+/// open (so a FIFO or device is never opened), opened non-blocking (so one
+/// swapped in meanwhile cannot block), and checked again on the handle.
+pub fn open_user_file(path: &Path) -> std::io::Result<File> {
+    fault(Stage::Read, path)?;
+    let meta = std::fs::metadata(path)?;
+    if !meta.is_file() {
+        return Err(bad_file(format!(
+            "is {}, not a regular file; idmp reads regular files only",
+            kind_name(&meta)
+        )));
+    }
+    let file = std::fs::OpenOptions::new()
+        .read(true)
+        .custom_flags(libc::O_NONBLOCK | libc::O_CLOEXEC)
+        .open(path)?;
+    require_regular(&file)?;
+    Ok(file)
+}
+
+/// Reads all of `file`, refusing more than `limit` bytes (`what` names
+/// the limit in the message).
+fn read_limited(mut file: File, limit: u64, what: &str) -> std::io::Result<Vec<u8>> {
+    let size = file.metadata()?.len();
+    if size > limit {
+        return Err(bad_file(format!(
+            "is {size} bytes, more than the {limit} bytes idmp reads as {what}"
+        )));
+    }
+    let mut bytes = Vec::with_capacity(size as usize);
+    (&mut file).take(limit + 1).read_to_end(&mut bytes)?;
+    if bytes.len() as u64 > limit {
+        return Err(bad_file(format!(
+            "grew past the {limit} bytes idmp reads as {what} while it was read"
+        )));
+    }
+    Ok(bytes)
+}
+
+/// Reads a file the user names ([`open_user_file`]), at most `limit`
+/// bytes (`what`: "a manifest", "a recording").
+pub fn read_user_file(path: &Path, limit: u64, what: &str) -> std::io::Result<Vec<u8>> {
+    read_limited(open_user_file(path)?, limit, what)
 }
 
 /// Opens `path` for appending (created if missing), never through a link.
@@ -317,11 +442,10 @@ pub fn create_subfolder(path: &Path) -> std::io::Result<()> {
     }
 }
 
-/// Reads all of `path` (not followed if a link).
+/// Reads all of `path` (not followed if a link; a regular file of at most
+/// [`MAX_RECORD_BYTES`]).
 pub fn read_bytes(path: &Path) -> std::io::Result<Vec<u8>> {
-    let mut bytes = Vec::new();
-    open_read(path)?.read_to_end(&mut bytes)?;
-    Ok(bytes)
+    read_limited(open_read(path)?, MAX_RECORD_BYTES, "a file of a run folder")
 }
 
 /// `dir` created if missing and resolved to its real path once, so that
@@ -560,10 +684,11 @@ impl FolderLock {
             .write(true)
             .create(true)
             .truncate(false)
-            .custom_flags(libc::O_NOFOLLOW)
+            .custom_flags(libc::O_NOFOLLOW | libc::O_NONBLOCK)
             .mode(0o644)
             .open(&path)
             .map_err(io(&path))?;
+        require_regular(&file).map_err(io(&path))?;
         // A hard link would make the owner record land in someone else's file.
         if std::os::unix::fs::MetadataExt::nlink(&file.metadata().map_err(io(&path))?) > 1 {
             return Err(LockError::Io {
@@ -680,8 +805,77 @@ pub fn part_chunk(name: &str) -> Option<(&str, u64)> {
     Some((table, digits.parse().ok()?))
 }
 
+/// What a folder's `run.json` says idmp wrote there.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum Record {
+    /// No `run.json` of idmp's: only the lock file and idmp's temporaries
+    /// are its own.
+    None,
+    /// A `run.json` of idmp 0.2.0 or before, which lists no files: its own
+    /// files are told by name.
+    Legacy,
+    /// The files idmp writes there (`run.json`'s `files` and `outputs`).
+    Files(std::collections::BTreeSet<String>),
+}
+
+impl Record {
+    /// The record of `dir` (its `run.json`, never through a link).
+    pub fn read(dir: &Path) -> Self {
+        let Ok(bytes) = read_bytes(&dir.join("run.json")) else {
+            return Self::None;
+        };
+        let Ok(info) = serde_json::from_slice::<serde_json::Value>(&bytes) else {
+            return Self::None;
+        };
+        let is_idmp = ["crate_version", "manifest_hash", "name"]
+            .iter()
+            .all(|key| info.get(key).is_some_and(|v| v.is_string()));
+        if !is_idmp {
+            return Self::None;
+        }
+        let Some(files) = info.get("files").and_then(|f| f.as_array()) else {
+            return Self::Legacy;
+        };
+        let mut names: std::collections::BTreeSet<String> = files
+            .iter()
+            .filter_map(|f| f.as_str().map(str::to_string))
+            .collect();
+        if let Some(outputs) = info.get("outputs").and_then(|o| o.as_object()) {
+            names.extend(outputs.keys().cloned());
+        }
+        names.insert("run.json".into());
+        Self::Files(names)
+    }
+
+    /// True when the record makes the regular file `name` (relative to the
+    /// folder) idmp's own.
+    pub fn owns(&self, name: &str) -> bool {
+        if name == LOCK_FILE || is_own_temporary(name) {
+            return true;
+        }
+        match self {
+            Self::None => false,
+            Self::Legacy => OWN_FILES.contains(&name),
+            Self::Files(names) => names.contains(name),
+        }
+    }
+
+    /// True when the folder's `parts/` holds idmp's chunk parts (a sweep's
+    /// record).
+    pub fn owns_parts(&self) -> bool {
+        match self {
+            Self::None => false,
+            Self::Legacy => true,
+            Self::Files(names) => names.contains("plan.json"),
+        }
+    }
+}
+
 impl Inventory {
-    /// Scans `dir` (and its `parts/`). A missing folder is empty.
+    /// Scans `dir` (and its `parts/` and `inputs/`). A missing folder is
+    /// empty. A file is idmp's own only when the folder's record
+    /// ([`Record`]) says idmp wrote it, never by its name alone (and only
+    /// regular files are).
     pub fn scan(dir: &Path) -> std::io::Result<Self> {
         let mut inventory = Self::default();
         let entries = match std::fs::read_dir(dir) {
@@ -689,20 +883,26 @@ impl Inventory {
             Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(inventory),
             Err(e) => return Err(e),
         };
+        let record = Record::read(dir);
         for entry in entries {
             let entry = entry?;
             let name = entry.file_name().to_string_lossy().into_owned();
             let kind = entry.file_type()?;
             let relative = PathBuf::from(&name);
-            if name == PARTS_DIR && kind.is_dir() {
+            if (name == PARTS_DIR || name == crate::inputs::INPUTS_DIR) && kind.is_dir() {
                 for part in std::fs::read_dir(entry.path())? {
                     let part = part?;
                     let part_name = part.file_name().to_string_lossy().into_owned();
-                    let own = part.file_type()?.is_file()
-                        && (is_part_name(&part_name)
-                            || part_name == "ledger.jsonl"
-                            || is_own_temporary(&part_name));
                     let path = relative.join(&part_name);
+                    let own = part.file_type()?.is_file()
+                        && if name == PARTS_DIR {
+                            record.owns_parts()
+                                && (is_part_name(&part_name)
+                                    || part_name == "ledger.jsonl"
+                                    || is_own_temporary(&part_name))
+                        } else {
+                            record.owns(&path.to_string_lossy()) || is_own_temporary(&part_name)
+                        };
                     if own {
                         inventory.own.push(path);
                     } else {
@@ -711,8 +911,7 @@ impl Inventory {
                 }
                 continue;
             }
-            let own =
-                kind.is_file() && (OWN_FILES.contains(&name.as_str()) || is_own_temporary(&name));
+            let own = kind.is_file() && record.owns(&name);
             if own {
                 inventory.own.push(relative);
             } else {
@@ -750,22 +949,36 @@ impl Inventory {
     }
 }
 
-/// Removes the tool's own files in `dir` (all but the lock file), then
-/// `parts/` if it is left empty. Foreign entries are left alone.
+/// Removes the tool's own files in `dir` (all but the lock file; run.json,
+/// the record, last), then `parts/` and `inputs/` if they are left empty.
+/// Foreign entries are left alone.
 pub fn remove_own_files(dir: &Path, inventory: &Inventory) -> std::io::Result<()> {
+    let mut record = false;
     for relative in &inventory.own {
         if relative.as_os_str() == LOCK_FILE {
             continue;
         }
+        if relative.as_os_str() == "run.json" {
+            record = true;
+            continue;
+        }
         remove_file(&dir.join(relative))?;
     }
+    if record {
+        remove_file(&dir.join("run.json"))?;
+    }
     remove_empty_parts(dir);
+    remove_empty_subfolder(dir, crate::inputs::INPUTS_DIR);
     Ok(())
 }
 
 /// Removes `parts/` if it is an empty folder (never a link).
 pub fn remove_empty_parts(dir: &Path) {
-    if let (Ok(parent), Ok(name)) = (folder_handle(dir), c_name(std::ffi::OsStr::new(PARTS_DIR))) {
+    remove_empty_subfolder(dir, PARTS_DIR);
+}
+
+fn remove_empty_subfolder(dir: &Path, sub: &str) {
+    if let (Ok(parent), Ok(name)) = (folder_handle(dir), c_name(std::ffi::OsStr::new(sub))) {
         use std::os::fd::AsRawFd;
         // SAFETY: valid fd and NUL-terminated name; AT_REMOVEDIR removes
         // only an empty folder, not a link.

@@ -38,6 +38,7 @@
 pub mod bench;
 pub mod demonstration;
 pub mod folder;
+pub mod inputs;
 pub mod jitter;
 pub mod manifest;
 pub mod plots;

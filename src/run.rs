@@ -110,7 +110,60 @@ pub struct Provenance {
     /// The sweep session this folder re-runs on its own (`idmp run
     /// --session N`), if it is one.
     pub session: Option<u64>,
+    /// The files the manifest refers to, hashed (recorded in `run.json`,
+    /// not in the tables' metadata).
+    pub inputs: Vec<crate::inputs::InputRecord>,
+    /// The files idmp writes at the top of this folder (`run.json`'s
+    /// `files`, written before any of them: the record by which its own
+    /// files are told from anyone else's).
+    pub writes: Vec<String>,
 }
+
+/// Files a single run (or a re-run session) may write at the top of its folder.
+pub const SINGLE_RUN_FILES: &[&str] = &[
+    "sessions.parquet",
+    "trials.parquet",
+    "obstacles.parquet",
+    "traces.parquet",
+    "demonstrations.parquet",
+    "weights.parquet",
+    "fits.parquet",
+    "manifest.json",
+    "run.json",
+    "learning.png",
+    "trajectories.png",
+    "signals.png",
+];
+/// Files a sweep writes at the top of its folder (besides `parts/`).
+pub const SWEEP_FILES: &[&str] = &[
+    "sessions.parquet",
+    "trials.parquet",
+    "summary.parquet",
+    "obstacles.parquet",
+    "weights.parquet",
+    "fits.parquet",
+    "manifest.json",
+    "run.json",
+    "plan.json",
+    "ledger.jsonl",
+    "summary.png",
+    "distributions.png",
+];
+/// Files a merge writes.
+pub const MERGED_FILES: &[&str] = &[
+    "sessions.parquet",
+    "trials.parquet",
+    "summary.parquet",
+    "obstacles.parquet",
+    "weights.parquet",
+    "fits.parquet",
+    "manifest.json",
+    "run.json",
+    "summary.png",
+    "distributions.png",
+];
+/// Files `idmp fit` writes.
+pub const FIT_FILES: &[&str] = &["weights.parquet", "fits.parquet", "fit.png", "run.json"];
 
 impl Provenance {
     /// Provenance of a run of `manifest_text`, now.
@@ -123,7 +176,18 @@ impl Provenance {
             manifest_hash: manifest_hash(manifest_text),
             created_utc: utc_now(),
             session: None,
+            inputs: Vec::new(),
+            writes: Vec::new(),
         }
+    }
+
+    /// The same, recording `inputs` and the files `writes` (plus the
+    /// inputs' copies).
+    pub fn recording(mut self, inputs: Vec<crate::inputs::InputRecord>, writes: &[&str]) -> Self {
+        self.writes = writes.iter().map(|w| w.to_string()).collect();
+        self.writes.extend(inputs.iter().map(|i| i.copy.clone()));
+        self.inputs = inputs;
+        self
     }
 
     /// Provenance of a re-run of session `session` of the sweep `manifest_text`, now.
@@ -224,18 +288,33 @@ pub fn check_foreign(out_dir: &Path, force: bool) -> Result<Inventory, RunError>
 }
 
 /// Refuses a folder (foreign, kept by `--force`) where idmp must write one
-/// of its own files: a rename cannot replace it.
-pub fn check_own_names_free(out_dir: &Path, inventory: &Inventory) -> Result<(), RunError> {
+/// of its own files (`writes`, or a part): a rename cannot replace a
+/// folder, and would replace someone's regular file of that name (a link
+/// there is replaced itself, its target never touched).
+pub fn check_own_names_free(
+    out_dir: &Path,
+    inventory: &Inventory,
+    writes: &[&str],
+) -> Result<(), RunError> {
     for entry in &inventory.foreign {
         let name = entry.to_string_lossy();
-        let own_name = crate::folder::OWN_FILES.contains(&name.as_ref())
+        let own_name = writes.contains(&name.as_ref())
             || entry.starts_with(crate::folder::PARTS_DIR)
                 && entry
                     .file_name()
                     .is_some_and(|n| crate::folder::is_part_name(&n.to_string_lossy()));
-        if own_name && std::fs::symlink_metadata(out_dir.join(entry)).is_ok_and(|m| m.is_dir()) {
+        let Ok(meta) = std::fs::symlink_metadata(out_dir.join(entry)) else {
+            continue;
+        };
+        if own_name && meta.is_dir() {
             return Err(RunError::Folder(format!(
                 "{} is a folder where idmp writes its own file; move it away, or choose another --out",
+                out_dir.join(entry).display()
+            )));
+        }
+        if own_name && meta.is_file() {
+            return Err(RunError::Folder(format!(
+                "{} is not a file idmp wrote (the folder's run.json does not record it), and idmp would replace it; move it away, or choose another --out (--force never replaces files idmp did not write)",
                 out_dir.join(entry).display()
             )));
         }
@@ -243,16 +322,86 @@ pub fn check_own_names_free(out_dir: &Path, inventory: &Inventory) -> Result<(),
     Ok(())
 }
 
-/// Locks `out_dir` for a run folder that is written in one go (a single
-/// run, a merge): refuses foreign files and earlier results unless
-/// `force`, which removes the tool's own files only.
-pub fn prepare_out_dir(out_dir: &Path, force: bool) -> Result<FolderLock, RunError> {
-    let lock = FolderLock::acquire(out_dir)?;
-    let inventory = check_foreign(out_dir, force)?;
-    check_own_names_free(out_dir, &inventory)?;
-    if inventory.has_results() && !force {
-        return Err(RunError::Exists(out_dir.to_path_buf()));
+/// `dir` as given for `--out`, resolved to its real path without creating
+/// anything (a link the user named is followed once): refused when it is a
+/// file or a dangling link.
+pub fn resolve_out(dir: &Path) -> Result<PathBuf, RunError> {
+    match std::fs::symlink_metadata(dir) {
+        Ok(meta) if meta.is_symlink() && std::fs::metadata(dir).is_err() => {
+            Err(RunError::Folder(format!(
+                "--out {} is a symbolic link to {}, which does not exist; remove the link, point it at a folder, or choose another --out",
+                dir.display(),
+                std::fs::read_link(dir)
+                    .map(|t| t.display().to_string())
+                    .unwrap_or_else(|_| "?".into())
+            )))
+        }
+        Ok(_) => {
+            let meta = std::fs::metadata(dir).map_err(io_error(dir))?;
+            if !meta.is_dir() {
+                return Err(RunError::Folder(format!(
+                    "--out {} is {}, not a folder; choose a folder path (it is created if missing)",
+                    dir.display(),
+                    crate::folder::kind_name(&meta)
+                )));
+            }
+            std::fs::canonicalize(dir).map_err(io_error(dir))
+        }
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
+            // The longest existing prefix resolved, the rest appended.
+            let mut rest = Vec::new();
+            let mut current = dir.to_path_buf();
+            loop {
+                match (current.file_name(), current.parent()) {
+                    (Some(name), Some(parent)) => {
+                        rest.push(name.to_os_string());
+                        current = if parent.as_os_str().is_empty() {
+                            PathBuf::from(".")
+                        } else {
+                            parent.to_path_buf()
+                        };
+                    }
+                    _ => return Ok(dir.to_path_buf()),
+                }
+                if let Ok(meta) = std::fs::metadata(&current) {
+                    if !meta.is_dir() {
+                        return Err(RunError::Folder(format!(
+                            "--out {}: {} is {}, not a folder; choose another --out",
+                            dir.display(),
+                            current.display(),
+                            crate::folder::kind_name(&meta)
+                        )));
+                    }
+                    let real = std::fs::canonicalize(&current).map_err(io_error(&current))?;
+                    return Ok(rest.iter().rev().fold(real, |p, c| p.join(c)));
+                }
+            }
+        }
+        Err(e) => Err(io_error(dir)(e)),
     }
+}
+
+/// Locks `out_dir` for a run folder that is written in one go (a single
+/// run, a merge, a fit): refuses foreign files and earlier results unless
+/// `force`, which removes the tool's own files only. The checks run
+/// before anything is created (a refused command leaves nothing behind,
+/// not even the lock file) and again under the lock.
+pub fn prepare_out_dir(
+    out_dir: &Path,
+    force: bool,
+    writes: &[&str],
+) -> Result<FolderLock, RunError> {
+    let check = || -> Result<Inventory, RunError> {
+        let inventory = check_foreign(out_dir, force)?;
+        check_own_names_free(out_dir, &inventory, writes)?;
+        if inventory.has_results() && !force {
+            return Err(RunError::Exists(out_dir.to_path_buf()));
+        }
+        Ok(inventory)
+    };
+    check()?;
+    let lock = FolderLock::acquire(out_dir)?;
+    let inventory = check()?;
     remove_own_files(out_dir, &inventory).map_err(io_error(out_dir))?;
     Ok(lock)
 }
@@ -347,6 +496,28 @@ pub fn verify_outputs_but(
         ));
     }
     let mut files = Vec::new();
+    // The copies of the manifest's input files, against their record.
+    let inputs: Vec<crate::inputs::InputRecord> = info
+        .get("inputs")
+        .and_then(|i| serde_json::from_value(i.clone()).ok())
+        .unwrap_or_default();
+    for input in &inputs {
+        let copy = dir.join(&input.copy);
+        match Checksum::of_file(&copy) {
+            Ok(found) if found == input.checksum() => {}
+            Ok(_) => {
+                return Err(not(
+                    true,
+                    format!(
+                        "{} (the copy of {}) differs from what run.json records",
+                        copy.display(),
+                        input.file
+                    ),
+                ));
+            }
+            Err(e) => return Err(not(true, format!("{}: {e}", copy.display()))),
+        }
+    }
     for (name, wanted) in outputs {
         if !crate::folder::OWN_FILES.contains(&name.as_str()) {
             return Err(not(
@@ -400,13 +571,18 @@ pub fn finish_folder(
         let Some(file_name) = file.file_name().map(|n| n.to_string_lossy().into_owned()) else {
             continue;
         };
-        if file_name == "run.json" {
+        if file_name == "run.json"
+            || file
+                .parent()
+                .is_some_and(|p| p.ends_with(crate::inputs::INPUTS_DIR))
+        {
+            // Input copies are checked against the `inputs` record.
             continue;
         }
         let checksum = Checksum::of_file(file).map_err(io_error(file))?;
         outputs.insert(file_name, checksum);
     }
-    let written = write_run_files(
+    write_run_files(
         dir,
         manifest_file,
         manifest_text,
@@ -414,7 +590,11 @@ pub fn finish_folder(
         provenance,
         Some(&outputs),
     )?;
-    Ok(written[1].clone())
+    Ok(out_dir_run_json(dir))
+}
+
+fn out_dir_run_json(dir: &Path) -> PathBuf {
+    dir.join("run.json")
 }
 
 /// Runs session 0 of `experiment` (jitter stream 0), recording traces if asked.
@@ -444,10 +624,18 @@ pub fn run_experiment(
     out_dir: &Path,
     force: bool,
 ) -> Result<RunSummary, RunError> {
-    let out_dir = &crate::folder::resolve_folder(out_dir).map_err(io_error(out_dir))?;
-    let _lock = prepare_out_dir(out_dir, force)?;
-    let provenance = Provenance::new(manifest_text);
+    let out_dir = &resolve_out(out_dir)?;
+    let _lock = prepare_out_dir(out_dir, force, SINGLE_RUN_FILES)?;
+    let provenance =
+        Provenance::new(manifest_text).recording(experiment.inputs.records(), SINGLE_RUN_FILES);
     let metadata = provenance.key_values();
+    write_intent(
+        out_dir,
+        manifest_file,
+        manifest_text,
+        &experiment.name,
+        &provenance,
+    )?;
     let (outcome, traces) = simulate(experiment);
     let mut sessions = SessionRows::default();
     sessions.push(0, &experiment.scenario, &outcome);
@@ -504,6 +692,27 @@ pub struct RunFolder<'a> {
     pub metadata: &'a [(String, String)],
 }
 
+/// Writes `run.json` (without outputs) and `manifest.json` before any
+/// other file of a folder, so that every file idmp then writes is in the
+/// folder's record even if the run is killed.
+pub fn write_intent(
+    out_dir: &Path,
+    manifest_file: &Path,
+    manifest_text: &str,
+    name: &str,
+    provenance: &Provenance,
+) -> Result<(), RunError> {
+    write_run_files(
+        out_dir,
+        manifest_file,
+        manifest_text,
+        name,
+        provenance,
+        None,
+    )
+    .map(|_| ())
+}
+
 /// Writes a single-run folder into `out_dir` (prepared and locked by the
 /// caller, [`prepare_out_dir`]): its tables, `obstacles.parquet`,
 /// `traces.parquet`, the demonstration and fit tables, `manifest.json`,
@@ -512,7 +721,10 @@ pub struct RunFolder<'a> {
 pub fn write_run_folder(out_dir: &Path, run: RunFolder<'_>) -> Result<Vec<PathBuf>, RunError> {
     let experiment = run.experiment;
     let metadata = run.metadata;
-    let mut files = Vec::new();
+    let mut files = experiment
+        .inputs
+        .write_copies(out_dir)
+        .map_err(io_error(out_dir))?;
     let mut write = |name: &str, frame: PolarsResult<DataFrame>| -> Result<(), RunError> {
         let path = out_dir.join(name);
         let mut frame = frame.map_err(|source| TableError::Polars {
@@ -609,9 +821,14 @@ pub fn write_run_files(
     provenance: &Provenance,
     outputs: Option<&std::collections::BTreeMap<String, Checksum>>,
 ) -> Result<Vec<PathBuf>, RunError> {
-    let manifest_copy = out_dir.join("manifest.json");
-    write_bytes_atomic(&manifest_copy, manifest_text.as_bytes())
-        .map_err(io_error(&manifest_copy))?;
+    let mut written = Vec::new();
+    // Only what the record declares (a fit folder has no manifest).
+    if provenance.writes.is_empty() || provenance.writes.iter().any(|w| w == "manifest.json") {
+        let manifest_copy = out_dir.join("manifest.json");
+        write_bytes_atomic(&manifest_copy, manifest_text.as_bytes())
+            .map_err(io_error(&manifest_copy))?;
+        written.push(manifest_copy);
+    }
     let run_json = out_dir.join("run.json");
     let mut info = serde_json::json!({
         "crate_version": provenance.crate_version,
@@ -624,10 +841,13 @@ pub fn write_run_files(
     if let Some(session) = provenance.session {
         info["session"] = session.into();
     }
+    info["files"] = serde_json::to_value(&provenance.writes).unwrap_or_default();
+    info["inputs"] = serde_json::to_value(&provenance.inputs).unwrap_or_default();
     if let Some(outputs) = outputs {
         info["outputs"] = serde_json::to_value(outputs).unwrap_or_default();
     }
     let text = serde_json::to_string_pretty(&info).unwrap_or_default() + "\n";
     write_bytes_atomic(&run_json, text.as_bytes()).map_err(io_error(&run_json))?;
-    Ok(vec![manifest_copy, run_json])
+    written.push(run_json);
+    Ok(written)
 }

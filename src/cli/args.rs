@@ -135,6 +135,9 @@ pub enum Command {
         /// Output folder (default results/fit-<file stem>).
         #[arg(long)]
         out: Option<PathBuf>,
+        /// Replace an earlier fit (or run) in --out (idmp removes only its own files).
+        #[arg(long)]
+        force: bool,
     },
     /// Appendix A: fixed points, (A.5) oscillators and critical damping,
     /// checked against a numerically linearised 12×12 system.
@@ -192,6 +195,43 @@ pub fn read_manifest(path: &Path) -> Result<(ManifestFile, Manifest)> {
     Ok((file, manifest))
 }
 
+/// `--threads`: at least 1 and at most 4 × the cores here (more threads
+/// only contend for them; a pool of 10^5 threads takes the machine down).
+fn threads_flag(value: usize, advice: &str) -> Result<usize> {
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let most = 4 * cores;
+    if value > most {
+        return Err(BadFlag(format!(
+            "--threads {value}: at most {most} (4 x the {cores} cores of this machine){advice}"
+        ))
+        .into());
+    }
+    at_least_one("--threads", value, advice)
+}
+
+/// A default run folder (`results/<name>`): refused when any part of it
+/// is a symbolic link, which idmp follows only where the user names it
+/// (a link committed in a cloned repository would redirect the writes).
+fn default_out(path: PathBuf) -> Result<PathBuf> {
+    let mut current = PathBuf::new();
+    for component in path.components() {
+        current.push(component);
+        if std::fs::symlink_metadata(&current).is_ok_and(|m| m.is_symlink()) {
+            let target = std::fs::read_link(&current)
+                .map(|t| t.display().to_string())
+                .unwrap_or_else(|_| "?".into());
+            return Err(BadFlag(format!(
+                "{} is a symbolic link (to {target}), and the default --out {} is never followed through a link you did not name; give --out {} to write there on purpose, or remove the link",
+                current.display(),
+                path.display(),
+                path.display()
+            ))
+            .into());
+        }
+    }
+    Ok(path)
+}
+
 /// `value` when it is at least 1, else an error naming `flag`.
 fn at_least_one(flag: &str, value: usize, advice: &str) -> Result<usize> {
     if value >= 1 {
@@ -229,20 +269,18 @@ impl Cli {
                     }
                     (Manifest::Sweep(plan), None) => {
                         let threads = threads
-                            .map(|t| {
-                                at_least_one("--threads", t, "; leave it out for one per core")
-                            })
+                            .map(|t| threads_flag(t, "; leave it out for one per core"))
                             .transpose()?;
                         let shard = shard_from(shard.as_deref())?;
-                        let out = out.unwrap_or_else(|| {
-                            let name = match shard {
+                        let out = match out {
+                            Some(out) => out,
+                            None => default_out(PathBuf::from("results").join(match shard {
                                 Some(s) => {
                                     format!("{}-shard-{}-of-{}", plan.name, s.index, s.count)
                                 }
                                 None => plan.name.clone(),
-                            };
-                            PathBuf::from("results").join(name)
-                        });
+                            }))?,
+                        };
                         let options = SweepOptions {
                             threads,
                             force,
@@ -270,8 +308,10 @@ impl Cli {
                             ))
                             .into());
                         }
-                        let out =
-                            out.unwrap_or_else(|| PathBuf::from("results").join(&experiment.name));
+                        let out = match out {
+                            Some(out) => out,
+                            None => default_out(PathBuf::from("results").join(&experiment.name))?,
+                        };
                         Task::Experiment {
                             file,
                             experiment,
@@ -285,7 +325,7 @@ impl Cli {
             Command::Compare { a, b } => Task::Compare { a, b },
             Command::Plan { manifest, threads } => {
                 let threads = match threads {
-                    Some(t) => at_least_one("--threads", t, "")?,
+                    Some(t) => threads_flag(t, "")?,
                     None => std::thread::available_parallelism().map_or(1, |n| n.get()),
                 };
                 Task::Plan {
@@ -320,7 +360,9 @@ impl Cli {
                 run_dir,
                 trials: trials
                     .map(|t| {
-                        idmp::plots::TrialSelection::parse(&t)
+                        descending_range(&t)
+                            .map_or(Ok(()), Err)
+                            .and_then(|()| idmp::plots::TrialSelection::parse(&t))
                             .map_err(|reason| BadFlag(format!("--trials {t}: {reason}")))
                     })
                     .transpose()?,
@@ -331,6 +373,7 @@ impl Cli {
                 width,
                 lambda,
                 out,
+                force,
             } => {
                 if !(1..=idmp::manifest::MAX_KERNELS).contains(&kernels) {
                     return Err(BadFlag(format!(
@@ -348,22 +391,28 @@ impl Cli {
                     ))
                     .into());
                 }
-                let demonstration = idmp::demonstration::read_demonstration(&file)?;
+                let inputs = idmp::inputs::Inputs::for_file(&file);
+                let demonstration = inputs.recording(&file)?;
                 demonstration.require_rows(idmp::sim::fit::minimum_rows(
                     &idmp::sim::Parameters::default(),
                 ))?;
-                let out = out.unwrap_or_else(|| {
-                    let stem = file
-                        .file_stem()
-                        .map(|s| s.to_string_lossy().into_owned())
-                        .unwrap_or_else(|| "demonstration".into());
-                    PathBuf::from("results").join(format!("fit-{stem}"))
-                });
+                let out = match out {
+                    Some(out) => out,
+                    None => {
+                        let stem = file
+                            .file_stem()
+                            .map(|s| s.to_string_lossy().into_owned())
+                            .unwrap_or_else(|| "demonstration".into());
+                        default_out(PathBuf::from("results").join(format!("fit-{stem}")))?
+                    }
+                };
                 Task::Fit {
-                    demonstration: Box::new(demonstration),
+                    demonstration: Box::new((*demonstration).clone()),
+                    inputs,
                     kernels: idmp::sim::fit::fit_kernels(kernels, width),
                     lambda,
                     out,
+                    force,
                 }
             }
             Command::Stability {
@@ -385,6 +434,24 @@ impl Cli {
             },
         })
     }
+}
+
+/// Why `--trials` text holds a range that runs backwards (`5-2`), if it
+/// does: it would select nothing.
+fn descending_range(text: &str) -> Option<String> {
+    for part in text.split(',') {
+        let Some((a, b)) = part.trim().split_once('-') else {
+            continue;
+        };
+        if let (Ok(a), Ok(b)) = (a.trim().parse::<u64>(), b.trim().parse::<u64>())
+            && a > b
+        {
+            return Some(format!(
+                "the range {a}-{b} runs backwards and selects no trial; write it as {b}-{a}"
+            ));
+        }
+    }
+    None
 }
 
 /// The task of `run SWEEP --session INDEX`: session `index` of `plan` re-run
@@ -426,8 +493,12 @@ fn session_task(
         ))
         .into());
     }
-    let out = out
-        .unwrap_or_else(|| PathBuf::from("results").join(format!("{}-session-{index}", plan.name)));
+    let out = match out {
+        Some(out) => out,
+        None => {
+            default_out(PathBuf::from("results").join(format!("{}-session-{index}", plan.name)))?
+        }
+    };
     Ok(Task::Session {
         plan,
         index,
@@ -452,18 +523,33 @@ fn shard_from(flag: Option<&str>) -> Result<Option<Shard>> {
         ("JOB_COMPLETION_INDEX", "IDMP_SHARD_COUNT"),
     ];
     for (index, count) in pairs {
+        let slurm = index == "SLURM_ARRAY_TASK_ID";
         match (var(index), var(count)) {
             (Some(i), Some(n)) => {
-                let shard = Shard::parse(&format!("{i}/{n}"))
-                    .map_err(|r| bad(&format!("{index}/{count}"), r))?;
+                if slurm && let Some(min) = var("SLURM_ARRAY_TASK_MIN").filter(|m| m != "0") {
+                    return Err(BadFlag(format!(
+                        "SLURM_ARRAY_TASK_MIN is {min}: the job array does not start at 0, so shard 0 would never run; submit it as --array=0-{} (shards are numbered 0..N-1), or pass --shard I/N",
+                        n.parse::<u64>().map_or("N-1".into(), |n| n.saturating_sub(1).to_string())
+                    ))
+                    .into());
+                }
+                let shard = Shard::parse(&format!("{i}/{n}")).map_err(|r| {
+                    let hint = if slurm {
+                        "; a Slurm array for N shards is --array=0-(N-1) (it starts at 0)"
+                    } else {
+                        ""
+                    };
+                    bad(&format!("{index}/{count}"), format!("{r}{hint}"))
+                })?;
                 return Ok(Some(shard));
             }
-            (Some(_), None) if index == "JOB_COMPLETION_INDEX" => {
-                return Err(bad(
-                    index,
-                    "is set but IDMP_SHARD_COUNT (the number of completions) is not".into(),
-                )
-                .into());
+            (Some(_), None) => {
+                let reason = if slurm {
+                    "is set but SLURM_ARRAY_TASK_COUNT is not (the whole sweep would run in every task): submit a job array with sbatch --array=0-(N-1), or unset it"
+                } else {
+                    "is set but IDMP_SHARD_COUNT (the number of completions) is not"
+                };
+                return Err(bad(index, reason.into()).into());
             }
             _ => {}
         }

@@ -9,7 +9,7 @@ use super::{BadFlag, Different};
 
 /// Refuses `dir` unless it is a complete run folder whose outputs match
 /// their checksums in `run.json`.
-fn complete(dir: &Path) -> Result<Vec<String>> {
+fn complete(dir: &Path) -> Result<(std::path::PathBuf, Vec<String>)> {
     if !dir.is_dir() {
         return Err(BadFlag(format!(
             "{} is not a folder; give two run folders (the --out of `idmp run` or `idmp merge`)",
@@ -17,6 +17,8 @@ fn complete(dir: &Path) -> Result<Vec<String>> {
         ))
         .into());
     }
+    // A link the user names is followed, once (as plot and merge do).
+    let dir = &std::fs::canonicalize(dir)?;
     if let Ok(Some(plan)) = idmp::sweep::read_folder_plan(dir)
         && let Some(shard) = plan.shard
     {
@@ -35,11 +37,28 @@ fn complete(dir: &Path) -> Result<Vec<String>> {
             e.reason
         ))
     })?;
-    Ok(files
+    let tables: Vec<String> = files
         .iter()
         .filter_map(|f| f.file_name().map(|n| n.to_string_lossy().into_owned()))
         .filter(|n| n.ends_with(".parquet"))
-        .collect())
+        .collect();
+    for table in &tables {
+        idmp::tables::check_parquet_types(&dir.join(table))?;
+    }
+    Ok((dir.clone(), tables))
+}
+
+/// A value for a message, floats with every digit they hold (the shortest
+/// text that reads back as the same number), so two values that differ
+/// never print alike.
+fn exact(value: Option<AnyValue<'_>>) -> String {
+    match value {
+        Some(AnyValue::Float64(v)) => format!("{v:?}"),
+        Some(AnyValue::Float32(v)) => format!("{v:?}"),
+        Some(AnyValue::Null) => "null".into(),
+        Some(other) => other.to_string(),
+        None => String::new(),
+    }
 }
 
 /// Where `a` and `b` first differ: a column, then a row.
@@ -62,8 +81,8 @@ fn first_difference(a: &DataFrame, b: &DataFrame) -> Option<String> {
         return Some(match row {
             Some(r) => format!(
                 "column `{name}` first differs at row {r}: {} vs {}",
-                column.get(r).map(|v| v.to_string()).unwrap_or_default(),
-                other.get(r).map(|v| v.to_string()).unwrap_or_default()
+                exact(column.get(r).ok()),
+                exact(other.get(r).ok())
             ),
             None => format!(
                 "column `{name}` differs (types {} vs {})",
@@ -80,7 +99,7 @@ fn first_difference(a: &DataFrame, b: &DataFrame) -> Option<String> {
 
 /// Compares the tables of complete run folders `a` and `b`.
 pub fn run(a: &Path, b: &Path) -> Result<()> {
-    let (tables_a, tables_b) = (complete(a)?, complete(b)?);
+    let ((a_dir, tables_a), (b_dir, tables_b)) = (complete(a)?, complete(b)?);
     let mut differences = Vec::new();
     let mut tables: Vec<&String> = tables_a.iter().chain(&tables_b).collect();
     tables.sort();
@@ -93,8 +112,8 @@ pub fn run(a: &Path, b: &Path) -> Result<()> {
             ));
             continue;
         }
-        let fa = idmp::tables::read_parquet(&a.join(table))?;
-        let fb = idmp::tables::read_parquet(&b.join(table))?;
+        let fa = idmp::tables::read_parquet(&a_dir.join(table))?;
+        let fb = idmp::tables::read_parquet(&b_dir.join(table))?;
         match first_difference(&fa, &fb) {
             None => println!("{table}: identical ({} rows)", fa.height()),
             Some(what) => differences.push(format!("{table}: {what}")),

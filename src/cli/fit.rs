@@ -15,12 +15,17 @@ use super::BadFlag;
 
 /// Fits `demonstration` with the default parameters from its first row to
 /// its last, prints the weights and the fit error, and writes
-/// `weights.parquet`, `fits.parquet` and `fit.png` into `out`.
+/// `weights.parquet`, `fits.parquet`, `fit.png`, a copy of the recording
+/// (`inputs/`) and `run.json` (what it wrote, with checksums) into `out`,
+/// by the rules of every run folder: locked, foreign files refused without
+/// `force`, an earlier run replaced only with it, every file atomic.
 pub fn run(
     demonstration: &Demonstration,
+    inputs: &idmp::inputs::Inputs,
     kernels: &Kernels,
     lambda: f64,
     out: &Path,
+    force: bool,
 ) -> Result<()> {
     let parameters = Parameters::default();
     let rows = &demonstration.rows;
@@ -50,10 +55,8 @@ pub fn run(
             weights.join(", ")
         );
     }
-    std::fs::create_dir_all(out).map_err(|source| RunError::Io {
-        path: out.to_path_buf(),
-        source,
-    })?;
+    let out = &idmp::run::resolve_out(out)?;
+    let _lock = idmp::run::prepare_out_dir(out, force, idmp::run::FIT_FILES)?;
     let description = serde_json::json!({
         "fit": demonstration.file.display().to_string(),
         "kernels": kernels.len(),
@@ -61,8 +64,21 @@ pub fn run(
         "lambda": lambda,
     })
     .to_string();
-    let metadata = Provenance::new(&description).key_values();
-    let mut files = write_fit_tables(out, kernels, &[("P", &fit)], &metadata)?;
+    let provenance =
+        Provenance::new(&description).recording(inputs.records(), idmp::run::FIT_FILES);
+    let metadata = provenance.key_values();
+    let name = format!(
+        "fit-{}",
+        out.file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_default()
+    );
+    idmp::run::write_intent(out, &demonstration.file, &description, &name, &provenance)?;
+    let mut files = inputs.write_copies(out).map_err(|source| RunError::Io {
+        path: out.join(idmp::inputs::INPUTS_DIR),
+        source,
+    })?;
+    files.extend(write_fit_tables(out, kernels, &[("P", &fit)], &metadata)?);
     let samples = fit.coordinates[0].samples;
     let lone = lone_path(&parameters, kernels, start, goal, &fit.weights(), samples);
     let title = format!("idmp fit {}", demonstration.file.display());
@@ -71,6 +87,14 @@ pub fn run(
         &title,
         &rows[..samples],
         &lone,
+    )?);
+    files.push(idmp::run::finish_folder(
+        out,
+        &files,
+        &demonstration.file,
+        &description,
+        &name,
+        &provenance,
     )?);
     println!("wrote {} files to {}", files.len(), out.display());
     Ok(())

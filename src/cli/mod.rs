@@ -114,10 +114,14 @@ pub enum Task {
         demonstration: Box<idmp::demonstration::Demonstration>,
         /// Kernels of the fit.
         kernels: idmp::sim::Kernels,
+        /// The recording as read and hashed (recorded in the folder).
+        inputs: idmp::inputs::Inputs,
         /// Ridge λ.
         lambda: f64,
         /// Output folder.
         out: PathBuf,
+        /// Replace an earlier fit in `out`.
+        force: bool,
     },
     /// `stability`: Appendix A.
     Stability {
@@ -160,10 +164,12 @@ pub fn dispatch(task: Task) -> Result<()> {
         Task::Stability { input } => stability::run(&input),
         Task::Fit {
             demonstration,
+            inputs,
             kernels,
             lambda,
             out,
-        } => fit::run(&demonstration, &kernels, lambda, &out),
+            force,
+        } => fit::run(&demonstration, &inputs, &kernels, lambda, &out, force),
     }
 }
 
@@ -206,6 +212,29 @@ pub fn exit_code(error: &anyhow::Error) -> u8 {
             .is_some()
     {
         return EXIT_BAD_INPUT;
+    }
+    // A file that is not a regular file, too large, or a table with a
+    // column type idmp does not read: bad input wherever it is met.
+    let bad_file = |e: &(dyn std::error::Error + 'static)| {
+        e.downcast_ref::<std::io::Error>()
+            .is_some_and(idmp::folder::is_bad_file)
+            || matches!(
+                e.downcast_ref::<idmp::tables::TableError>(),
+                Some(idmp::tables::TableError::Unsupported { .. })
+            )
+            || matches!(
+                e.downcast_ref::<RunError>(),
+                Some(RunError::Table(
+                    idmp::tables::TableError::Unsupported { .. }
+                ))
+            )
+    };
+    let mut source: Option<&(dyn std::error::Error + 'static)> = Some(error.as_ref());
+    while let Some(e) = source {
+        if bad_file(e) {
+            return EXIT_BAD_INPUT;
+        }
+        source = e.source();
     }
     match error.downcast_ref::<RunError>() {
         Some(RunError::Interrupted { .. }) => EXIT_INTERRUPTED,

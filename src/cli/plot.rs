@@ -17,22 +17,16 @@ pub fn run(run_dir: &Path, trials: Option<&idmp::plots::TrialSelection>) -> Resu
         .into());
     }
     let run_dir = &std::fs::canonicalize(run_dir)?;
+    // Checked before the lock file is created (a folder that is not a
+    // finished run gets nothing), then again under the lock.
+    verified(run_dir)?;
     let _lock = idmp::folder::FolderLock::acquire(run_dir).map_err(idmp::run::RunError::from)?;
-    // Only a finished folder whose tables verify is redrawn (its plots may
-    // be damaged or missing); it then records the new plots' checksums.
-    if let Err(incomplete) = idmp::run::verify_outputs_but(run_dir, |name| name.ends_with(".png")) {
-        let recorded = incomplete.recorded;
-        return Err(BadFlag(format!(
-            "{} is not a complete run folder ({}); {}",
-            run_dir.display(),
-            incomplete.reason,
-            if recorded {
-                "rerun its command with --resume (a sweep) or --force (a single run) to rebuild it, then plot"
-            } else {
-                "finish it first (idmp run MANIFEST --out DIR --resume, or rerun the merge), then plot"
-            }
-        ))
-        .into());
+    let tables = verified(run_dir)?;
+    for table in tables
+        .iter()
+        .filter(|f| f.extension().is_some_and(|e| e == "parquet"))
+    {
+        idmp::tables::check_parquet_types(table)?;
     }
 
     let title = run_dir
@@ -45,4 +39,26 @@ pub fn run(run_dir: &Path, trials: Option<&idmp::plots::TrialSelection>) -> Resu
         println!("wrote {}", file.display());
     }
     Ok(())
+}
+
+/// The files of `run_dir` if it is a finished folder whose tables verify
+/// (its plots may be damaged or missing: they are redrawn).
+fn verified(run_dir: &Path) -> Result<Vec<std::path::PathBuf>> {
+    match idmp::run::verify_outputs_but(run_dir, |name| name.ends_with(".png")) {
+        Ok(files) => Ok(files),
+        Err(incomplete) => {
+            let recorded = incomplete.recorded;
+            Err(BadFlag(format!(
+            "{} is not a complete run folder ({}); {}",
+            run_dir.display(),
+            incomplete.reason,
+            if recorded {
+                "rerun its command with --resume (a sweep) or --force (a single run) to rebuild it, then plot"
+            } else {
+                "finish it first (idmp run MANIFEST --out DIR --resume, or rerun the merge), then plot"
+            }
+        ))
+        .into())
+        }
+    }
 }

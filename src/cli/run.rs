@@ -107,7 +107,15 @@ pub fn sweep(
         );
     }
     let result = run_sweep(plan, out_dir, options).inspect_err(|e| {
-        if matches!(e, RunError::Interrupted { .. } | RunError::Commit { .. }) {
+        // Whatever stopped the run once chunks were committed (a full disk
+        // during the final tables or plots too), --resume finishes it.
+        let committed = || !idmp::sweep::committed_chunks(out_dir).is_empty();
+        if matches!(e, RunError::Interrupted { .. } | RunError::Commit { .. })
+            || matches!(
+                e,
+                RunError::Io { .. } | RunError::Table(_) | RunError::Plot(_) | RunError::Folder(_)
+            ) && committed()
+        {
             let shard = options
                 .shard
                 .map(|s| format!(" --shard {}/{}", s.index, s.count))

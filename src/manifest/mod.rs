@@ -39,6 +39,14 @@ pub const MAX_LEARNING_TRIALS: usize = 100_000;
 pub const MAX_KERNELS: usize = 1_000;
 /// Largest start or goal shift half width (jitter, session shift), cm.
 pub const MAX_SHIFT_CM: f64 = 1e6;
+/// Most obstacles a manifest may place (each costs a distance per sample
+/// and agent).
+pub const MAX_OBSTACLES: usize = 1_000;
+/// Longest `description`, in characters (it becomes the plots' titles).
+pub const MAX_DESCRIPTION_CHARS: usize = 4_096;
+/// Longest `name`, in bytes (it names folders; with `-session-N` or
+/// `-shard-I-of-N` appended the name stays within a file name's 255).
+pub const MAX_NAME_BYTES: usize = 200;
 
 /// Global constants as written in a manifest; absent fields take the
 /// paper's values, and an absent β is α/4 (critical damping, Sec. 4.1).
@@ -504,11 +512,16 @@ pub struct Experiment {
     pub jitter: Option<Jitter>,
     /// Agents whose weights were fitted to a demonstration, P before Q.
     pub fits: Vec<AgentFit>,
+    /// The files the manifest refers to, read and hashed (shared by every
+    /// cell and session of a sweep).
+    pub inputs: crate::inputs::Inputs,
 }
 
-/// Collects the file name for error messages.
+/// Collects the file name for error messages, and reads the files the
+/// manifest refers to.
 pub(crate) struct Checker<'a> {
     pub file: &'a Path,
+    pub inputs: &'a crate::inputs::Inputs,
 }
 
 impl Checker<'_> {
@@ -591,6 +604,7 @@ pub fn parse_json<T: serde::de::DeserializeOwned>(
     file: &Path,
     text: &str,
 ) -> Result<T, ManifestError> {
+    check_strict_json(file, text)?;
     let deserializer = &mut serde_json::Deserializer::from_str(text);
     serde_path_to_error::deserialize(deserializer).map_err(|e| {
         let path = e.path().to_string();
@@ -604,6 +618,107 @@ pub fn parse_json<T: serde::de::DeserializeOwned>(
             file: file.to_path_buf(),
             field,
             reason: inner.to_string(),
+        }
+    })
+}
+
+/// A JSON walk that refuses a key repeated in one object (serde_json
+/// would keep the last silently), naming its path.
+struct NoDuplicates(String);
+
+impl NoDuplicates {
+    fn child(&self, key: &str) -> String {
+        if self.0.is_empty() {
+            key.to_string()
+        } else {
+            format!("{}.{key}", self.0)
+        }
+    }
+}
+
+impl<'de> serde::de::DeserializeSeed<'de> for NoDuplicates {
+    type Value = ();
+    fn deserialize<D: serde::Deserializer<'de>>(self, d: D) -> Result<(), D::Error> {
+        d.deserialize_any(self)
+    }
+}
+
+impl<'de> serde::de::Visitor<'de> for NoDuplicates {
+    type Value = ();
+    fn expecting(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("JSON")
+    }
+    fn visit_bool<E>(self, _: bool) -> Result<(), E> {
+        Ok(())
+    }
+    fn visit_i64<E>(self, _: i64) -> Result<(), E> {
+        Ok(())
+    }
+    fn visit_u64<E>(self, _: u64) -> Result<(), E> {
+        Ok(())
+    }
+    fn visit_f64<E>(self, _: f64) -> Result<(), E> {
+        Ok(())
+    }
+    fn visit_str<E>(self, _: &str) -> Result<(), E> {
+        Ok(())
+    }
+    fn visit_unit<E>(self) -> Result<(), E> {
+        Ok(())
+    }
+    fn visit_none<E>(self) -> Result<(), E> {
+        Ok(())
+    }
+    fn visit_seq<A: serde::de::SeqAccess<'de>>(self, mut seq: A) -> Result<(), A::Error> {
+        let mut i = 0;
+        while seq
+            .next_element_seed(NoDuplicates(format!("{}[{i}]", self.0)))?
+            .is_some()
+        {
+            i += 1;
+        }
+        Ok(())
+    }
+    fn visit_map<A: serde::de::MapAccess<'de>>(self, mut map: A) -> Result<(), A::Error> {
+        let mut seen = std::collections::HashSet::new();
+        while let Some(key) = map.next_key::<String>()? {
+            let path = self.child(&key);
+            if !seen.insert(key) {
+                return Err(serde::de::Error::custom(format!(
+                    "duplicate key `{path}` (JSON would keep only the last); give each key once"
+                )));
+            }
+            map.next_value_seed(NoDuplicates(path))?;
+        }
+        Ok(())
+    }
+}
+
+/// Refuses JSON text with a key repeated in one object or anything after
+/// its value, naming the key's path or the line and column.
+pub fn check_strict_json(file: &Path, text: &str) -> Result<(), ManifestError> {
+    use serde::de::DeserializeSeed;
+    let mut deserializer = serde_json::Deserializer::from_str(text);
+    let result = NoDuplicates(String::new())
+        .deserialize(&mut deserializer)
+        .and_then(|()| deserializer.end());
+    result.map_err(|e| {
+        let reason = e.to_string();
+        let field = reason
+            .strip_prefix("duplicate key `")
+            .and_then(|r| r.split('`').next())
+            .map(str::to_string)
+            .unwrap_or_else(|| "(root)".into());
+        ManifestError {
+            file: file.to_path_buf(),
+            field,
+            reason: if reason.starts_with("trailing characters") {
+                format!(
+                    "{reason}: there is text after the manifest's JSON object; remove it (one object per file)"
+                )
+            } else {
+                reason
+            },
         }
     })
 }
@@ -635,10 +750,25 @@ pub fn schema() -> serde_json::Value {
 
 /// Reads a file's text, turning I/O errors into a [`ManifestError`].
 pub fn read_text(file: &Path) -> Result<String, ManifestError> {
-    std::fs::read_to_string(file).map_err(|e| ManifestError {
+    let error = |reason: String| ManifestError {
         file: file.to_path_buf(),
         field: "(file)".into(),
-        reason: format!("cannot read the manifest: {e}"),
+        reason,
+    };
+    let bytes =
+        crate::folder::read_user_file(file, crate::folder::MAX_MANIFEST_BYTES, "a manifest")
+            .map_err(|e| {
+                error(if crate::folder::is_bad_file(&e) {
+                    format!("{e}; give the path of a JSON manifest")
+                } else {
+                    format!("cannot read the manifest: {e}; check the path")
+                })
+            })?;
+    String::from_utf8(bytes).map_err(|e| {
+        error(format!(
+            "is not UTF-8 text (byte {}); a manifest is a JSON file",
+            e.utf8_error().valid_up_to()
+        ))
     })
 }
 
@@ -650,7 +780,7 @@ pub fn load_experiment(file: &Path) -> Result<Experiment, ManifestError> {
 /// Validates the text of a single-experiment manifest read from `file`.
 pub fn experiment_from_text(file: &Path, text: &str) -> Result<Experiment, ManifestError> {
     let raw: RawExperiment = parse_json(file, text)?;
-    raw.validate(file)
+    raw.validate_with(file, &crate::inputs::Inputs::for_manifest(file))
 }
 
 impl RawParameters {
@@ -935,12 +1065,11 @@ impl RawAgent {
                     ));
                 }
                 let demo_field = format!("{field}.demonstration.file");
-                let path = match check.file.parent() {
-                    Some(folder) if d.file.is_relative() => folder.join(&d.file),
-                    _ => d.file.clone(),
-                };
-                let demo = crate::demonstration::read_demonstration_cached(&path)
+                let demo = check
+                    .inputs
+                    .recording(&d.file)
                     .map_err(|e| check.error(&demo_field, e.to_string()))?;
+                let path = demo.file.clone();
                 // A replay needs 2 rows; a fit needs T + 2 (docs/model.md).
                 let rows = if self.kind == RawAgentKind::Replay {
                     2
@@ -966,11 +1095,9 @@ impl RawAgent {
                         "is the recording of a replay agent: add \"kind\": \"replay\" and give no `demonstration`",
                     ));
                 }
-                let path = match check.file.parent() {
-                    Some(folder) if r.file.is_relative() => folder.join(&r.file),
-                    _ => r.file.clone(),
-                };
-                let demo = crate::demonstration::read_demonstration_cached(&path)
+                let demo = check
+                    .inputs
+                    .recording(&r.file)
                     .map_err(|e| check.error(&replay_field, e.to_string()))?;
                 demo.require_rows(2)
                     .map_err(|e| check.error(&replay_field, e.to_string()))?;
@@ -1127,9 +1254,40 @@ impl RawJitter {
 }
 
 impl RawExperiment {
-    /// Validates every field, resolving bumps and on-path obstacles.
+    /// Validates every field, resolving bumps and on-path obstacles (the
+    /// files it refers to are read relative to `file`'s folder).
     pub fn validate(&self, file: &Path) -> Result<Experiment, ManifestError> {
-        let check = Checker { file };
+        self.validate_with(file, &crate::inputs::Inputs::for_manifest(file))
+    }
+
+    /// [`RawExperiment::validate`], reading the files it refers to through
+    /// `inputs` (once per file, shared by every cell of a sweep).
+    pub fn validate_with(
+        &self,
+        file: &Path,
+        inputs: &crate::inputs::Inputs,
+    ) -> Result<Experiment, ManifestError> {
+        let check = Checker { file, inputs };
+        if let Some(description) = &self.description {
+            let chars = description.chars().count();
+            if chars > MAX_DESCRIPTION_CHARS {
+                return Err(check.error(
+                    "description",
+                    format!(
+                        "has {chars} characters, more than {MAX_DESCRIPTION_CHARS} (it titles the plots); shorten it and keep longer notes in a file beside the manifest"
+                    ),
+                ));
+            }
+        }
+        if self.obstacles.len() > MAX_OBSTACLES {
+            return Err(check.error(
+                "obstacles",
+                format!(
+                    "has {} obstacles, more than {MAX_OBSTACLES} (each costs a distance per sample and agent); merge nearby points into shapes (a box, a cylinder)",
+                    self.obstacles.len()
+                ),
+            ));
+        }
         let parameters = self.parameters.validate(&check)?;
         let mut kernels = self.kernels.validate(&check)?;
         let fits_any =
@@ -1180,8 +1338,35 @@ impl RawExperiment {
                 .map(|s| s.to_string_lossy().into_owned())
                 .unwrap_or_else(|| "experiment".into())
         });
-        if name.is_empty() || name.contains(['/', '\\']) || name.starts_with('.') {
-            return Err(check.error("name", format!("must be a plain folder name, got {name:?}")));
+        let shown = if name.len() > 40 {
+            let cut = (0..=40)
+                .rev()
+                .find(|&i| name.is_char_boundary(i))
+                .unwrap_or(0);
+            format!("{:?}… ({} bytes)", &name[..cut], name.len())
+        } else {
+            format!("{name:?}")
+        };
+        if name.len() > MAX_NAME_BYTES {
+            return Err(check.error(
+                "name",
+                format!(
+                    "is {} bytes, more than {MAX_NAME_BYTES} (it names the run folder); give a shorter name (it starts {shown})",
+                    name.len()
+                ),
+            ));
+        }
+        if name.is_empty()
+            || name.contains(['/', '\\'])
+            || name.starts_with('.')
+            || name.chars().any(char::is_control)
+        {
+            return Err(check.error(
+                "name",
+                format!(
+                    "must be a plain folder name (no /, \\, control characters or NUL, not starting with a dot), got {shown}"
+                ),
+            ));
         }
         Ok(Experiment {
             name,
@@ -1196,6 +1381,7 @@ impl RawExperiment {
             traces: self.traces,
             jitter: self.jitter.map(|j| j.validate(&check)).transpose()?,
             fits,
+            inputs: inputs.clone(),
         })
     }
 }

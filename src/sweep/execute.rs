@@ -225,10 +225,7 @@ pub fn run_sweep(
 ) -> Result<SweepResult, RunError> {
     let started = Instant::now();
     GRACEFUL.store(true, Ordering::SeqCst);
-    let out_dir = &crate::folder::resolve_folder(out_dir).map_err(|source| RunError::Io {
-        path: out_dir.to_path_buf(),
-        source,
-    })?;
+    let out_dir = &crate::run::resolve_out(out_dir)?;
     let (store, opened) = ChunkStore::open(plan, out_dir, options)?;
     let folder = store.plan().clone();
     if opened.complete {
@@ -438,10 +435,11 @@ pub fn run_sweep(
         &chunks,
         out_dir,
         &final_metadata(&metadata, sessions),
+        crate::run::SWEEP_FILES,
     )?;
     files.push(store.write_final_ledger(out_dir)?);
     files.push(out_dir.join("plan.json"));
-    let provenance = Provenance::new(&plan.manifest_text);
+    let provenance = plan.provenance(crate::run::SWEEP_FILES);
     files.push(crate::run::finish_folder(
         out_dir,
         &files,
@@ -602,6 +600,7 @@ fn assemble(
     chunks: &[u64],
     out_dir: &Path,
     metadata: &[(String, String)],
+    writes: &[&str],
 ) -> Result<(Vec<PathBuf>, DataFrame), RunError> {
     let mut summary = SummaryAccumulator::new(plan.cell_count());
     let row_group = sources.first().map_or(1024, |s| s.plan().chunk_size);
@@ -656,11 +655,23 @@ fn assemble(
         &plan.file,
         &plan.manifest_text,
         &plan.name,
-        &Provenance::new(&plan.manifest_text),
+        &plan.provenance(writes),
         None,
     )?);
+    interrupted_check()?;
     files.extend(crate::plots::plot_sweep(out_dir, &plan.name)?);
     Ok((files, frame))
+}
+
+/// Stops between the phases of the final assembly on Ctrl-C or SIGTERM
+/// (every chunk is committed by then: `--resume` finishes).
+pub(super) fn interrupted_check() -> Result<(), RunError> {
+    if INTERRUPTED.load(Ordering::Relaxed) {
+        return Err(RunError::Folder(
+            "interrupted during the final tables and plots: every chunk is committed; rerun the same command with --resume to finish".into(),
+        ));
+    }
+    Ok(())
 }
 
 /// `path` with its longest existing prefix resolved (links included).
@@ -778,7 +789,7 @@ pub fn merge_shards(
     let manifest_file = first.join("manifest.json");
     let plan = load_plan(&manifest_file)?;
     let hash = crate::run::manifest_hash(&plan.manifest_text);
-    let sources = ChunkStore::open_shards(shard_dirs, &hash)?;
+    let sources = ChunkStore::open_shards(shard_dirs, &hash, &plan.inputs.records())?;
     let folder = sources.last().expect("at least one folder").plan().clone();
     let chunks: Vec<u64> = match &plan.adaptive {
         Some(rule) => {
@@ -796,32 +807,48 @@ pub fn merge_shards(
         None => (0..folder.chunks()).collect(),
     };
     let sessions: u64 = chunks.iter().map(|&k| chunk_len(&folder, k)).sum();
-    let out_dir = &crate::folder::resolve_folder(out_dir).map_err(|source| RunError::Io {
-        path: out_dir.to_path_buf(),
-        source,
-    })?;
-    let _lock = crate::run::prepare_out_dir(out_dir, force).map_err(|e| match e {
-        RunError::Exists(dir) => RunError::Folder(format!(
-            "{} already holds a run; pass --force to replace it (idmp removes only its own files), or choose another --out",
-            dir.display()
-        )),
-        other => other,
-    })?;
-    let metadata = sweep_metadata(&plan, &Provenance::new(&plan.manifest_text));
-    let (mut files, summary) = assemble(
+    let out_dir = &crate::run::resolve_out(out_dir)?;
+    let _lock = crate::run::prepare_out_dir(out_dir, force, crate::run::MERGED_FILES).map_err(
+        |e| match e {
+            RunError::Exists(dir) => RunError::Folder(format!(
+                "{} already holds a run; pass --force to replace it (idmp removes only its own files), or choose another --out",
+                dir.display()
+            )),
+            other => other,
+        },
+    )?;
+    let provenance = plan.provenance(crate::run::MERGED_FILES);
+    crate::run::write_intent(
+        out_dir,
+        &manifest_file,
+        &plan.manifest_text,
+        &plan.name,
+        &provenance,
+    )?;
+    let mut files = plan
+        .inputs
+        .write_copies(out_dir)
+        .map_err(|source| RunError::Io {
+            path: out_dir.join(crate::inputs::INPUTS_DIR),
+            source,
+        })?;
+    let metadata = sweep_metadata(&plan, &provenance);
+    let (assembled, summary) = assemble(
         &plan,
         &sources,
         &chunks,
         out_dir,
         &final_metadata(&metadata, sessions),
+        crate::run::MERGED_FILES,
     )?;
+    files.extend(assembled);
     files.push(crate::run::finish_folder(
         out_dir,
         &files,
         &manifest_file,
         &plan.manifest_text,
         &plan.name,
-        &Provenance::new(&plan.manifest_text),
+        &provenance,
     )?);
     Ok(SweepResult {
         out_dir: out_dir.to_path_buf(),

@@ -79,6 +79,9 @@ pub struct Plan {
     base: Value,
     cells: Vec<(Arc<Experiment>, Arc<ForcingTable>)>,
     largest_trial: u64,
+    /// The files the manifest refers to (every cell's and session's),
+    /// read once and hashed.
+    pub inputs: crate::inputs::Inputs,
 }
 
 /// One session of a plan, ready to run.
@@ -248,7 +251,11 @@ pub fn plan_from_text(file: &Path, text: &str) -> Result<Plan, ManifestError> {
 /// for this manifest (each session is validated again when it runs, so
 /// skipping it only moves when an error is seen).
 pub fn plan_unvalidated(file: &Path, text: &str) -> Result<Plan, ManifestError> {
-    let check = Checker { file };
+    let inputs = crate::inputs::Inputs::for_manifest(file);
+    let check = Checker {
+        file,
+        inputs: &inputs,
+    };
     let mut value: Value = parse_json(file, text)?;
     let raw: RawExperiment = crate::manifest::from_value(file, value.clone())?;
     let sweep = raw.sweep.clone().unwrap_or_default();
@@ -256,7 +263,7 @@ pub fn plan_unvalidated(file: &Path, text: &str) -> Result<Plan, ManifestError> 
         object.remove("sweep");
     }
     // The base must be valid on its own.
-    let base_experiment = validate_value(file, &value)?;
+    let base_experiment = validate_value(file, &inputs, &value)?;
     if raw.traces && raw.sweep.is_some() {
         return Err(check.error(
             "traces",
@@ -426,6 +433,7 @@ pub fn plan_unvalidated(file: &Path, text: &str) -> Result<Plan, ManifestError> 
         base: value,
         cells: Vec::new(),
         largest_trial,
+        inputs: inputs.clone(),
     };
     let cells = plan.cell_count();
     plan.cells = (0..cells)
@@ -468,23 +476,62 @@ impl Plan {
         if self.random.is_empty() {
             return Ok(());
         }
-        let check = Checker { file: &self.file };
+        let check = Checker {
+            file: &self.file,
+            inputs: &self.inputs,
+        };
         super::execute::GRACEFUL.store(true, std::sync::atomic::Ordering::SeqCst);
-        // With adaptive replicates only the first round of every cell is
-        // sure to run; later sessions are validated when they run.
+        let sessions = self.upfront_sessions();
+        sessions.into_par_iter().try_for_each(|i| {
+            if super::execute::INTERRUPTED.load(std::sync::atomic::Ordering::Relaxed) {
+                return Err(check.error("sweep", "planning interrupted"));
+            }
+            self.session_experiment(i).map(|_| ())
+        })
+    }
+
+    /// The sessions of the random axes that [`Plan::validate_sessions`]
+    /// checks before anything runs: every one that is sure to run (with
+    /// adaptive replicates, each cell's first round), or, past
+    /// [`MAX_UPFRONT_SESSIONS`], that many spread evenly over them (the
+    /// first and last of each run of them included); the others are
+    /// validated as they run.
+    pub fn upfront_sessions(&self) -> Vec<u64> {
+        if self.random.is_empty() {
+            return Vec::new();
+        }
         let first_round = self.adaptive.as_ref().map_or(u64::MAX, |a| a.min);
         let replicates = self.replicates as u64;
-        (0..self.sessions())
-            .into_par_iter()
-            .filter(|i| i % replicates < first_round)
-            .try_for_each(|i| {
-                if super::execute::INTERRUPTED.load(std::sync::atomic::Ordering::Relaxed) {
-                    return Err(check.error("sweep", "planning interrupted"));
-                }
-                self.session_experiment(i).map(|_| ())
-            })
+        let per_cell = first_round.min(replicates);
+        let total = self.cell_count() as u64 * per_cell;
+        let nth = |k: u64| (k / per_cell) * replicates + k % per_cell;
+        if total <= MAX_UPFRONT_SESSIONS {
+            return (0..total).map(nth).collect();
+        }
+        let step = total as f64 / MAX_UPFRONT_SESSIONS as f64;
+        let mut picked: Vec<u64> = (0..MAX_UPFRONT_SESSIONS)
+            .map(|j| nth(((j as f64 * step) as u64).min(total - 1)))
+            .chain(std::iter::once(nth(total - 1)))
+            .collect();
+        picked.dedup();
+        picked
+    }
+
+    /// Sessions of the random axes sure to run (with adaptive replicates,
+    /// each cell's first round).
+    pub fn sure_sessions(&self) -> u64 {
+        if self.random.is_empty() {
+            return 0;
+        }
+        let first_round = self.adaptive.as_ref().map_or(u64::MAX, |a| a.min);
+        self.cell_count() as u64 * first_round.min(self.replicates as u64)
     }
 }
+
+/// Most sessions of random axes validated before a sweep runs (about a
+/// second on two cores); a larger plan validates a sample of that many
+/// spread over it, and every session again when it runs.
+pub const MAX_UPFRONT_SESSIONS: u64 = 20_000;
 
 /// The longest trial any session may have: the base's, a grid value or
 /// the upper end of a random axis on `trial_samples`.
@@ -581,12 +628,22 @@ fn check_column_names(
     Ok(())
 }
 
-fn validate_value(file: &Path, value: &Value) -> Result<Experiment, ManifestError> {
+fn validate_value(
+    file: &Path,
+    inputs: &crate::inputs::Inputs,
+    value: &Value,
+) -> Result<Experiment, ManifestError> {
     let raw: RawExperiment = crate::manifest::from_value(file, value.clone())?;
-    raw.validate(file)
+    raw.validate_with(file, inputs)
 }
 
 impl Plan {
+    /// Provenance of a run of this plan now, recording its inputs and the
+    /// files a sweep folder holds (`writes`).
+    pub fn provenance(&self, writes: &[&str]) -> crate::run::Provenance {
+        crate::run::Provenance::new(&self.manifest_text).recording(self.inputs.records(), writes)
+    }
+
     /// Number of grid cells.
     pub fn cell_count(&self) -> usize {
         self.grid.iter().map(|g| g.values.len()).product()
@@ -629,7 +686,7 @@ impl Plan {
         value: &Value,
         what: impl Fn() -> String,
     ) -> Result<Experiment, ManifestError> {
-        validate_value(&self.file, value).map_err(|mut e| {
+        validate_value(&self.file, &self.inputs, value).map_err(|mut e| {
             e.reason = format!("{} (set by {})", e.reason, what());
             e
         })

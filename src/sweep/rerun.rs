@@ -62,13 +62,13 @@ pub fn rerun_session(
             sessions: plan.sessions(),
         });
     }
-    let out_dir = &crate::folder::resolve_folder(out_dir).map_err(|source| RunError::Io {
-        path: out_dir.to_path_buf(),
-        source,
-    })?;
-    let _lock = prepare_out_dir(out_dir, force)?;
-    let provenance = Provenance::of_session(&plan.manifest_text, index);
+    let out_dir = &crate::run::resolve_out(out_dir)?;
+    let _lock = prepare_out_dir(out_dir, force, crate::run::SINGLE_RUN_FILES)?;
+    let provenance = Provenance::of_session(&plan.manifest_text, index)
+        .recording(plan.inputs.records(), crate::run::SINGLE_RUN_FILES);
     let metadata = sweep_metadata(plan, &provenance);
+    let name = format!("{}-session-{index}", plan.name);
+    crate::run::write_intent(out_dir, &plan.file, &plan.manifest_text, &name, &provenance)?;
     let (spec, outcome, traces) = simulate_session(plan, index)?;
     let results = [(spec, outcome)];
     let (sessions, trials) = block_frames(plan, &results).map_err(|source| TableError::Polars {
@@ -76,7 +76,6 @@ pub fn rerun_session(
         source,
     })?;
     let [(spec, outcome)] = results;
-    let name = format!("{}-session-{index}", plan.name);
     let files = write_run_folder(
         out_dir,
         RunFolder {

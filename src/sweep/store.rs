@@ -87,6 +87,11 @@ pub struct FolderPlan {
     /// c with c mod N = i (each shard works to the target for its cells).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub rounds: Option<Vec<u64>>,
+    /// The files the manifest refers to, each with its length and BLAKE3
+    /// hash (absent in folders of idmp 0.2.0 and before): part of what the
+    /// folder is, checked on `--resume` and by `merge`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub inputs: Option<Vec<crate::inputs::InputRecord>>,
 }
 
 fn format_one() -> u32 {
@@ -202,6 +207,38 @@ impl FolderPlan {
                 (first + start..first + start + count).collect()
             })
             .unwrap_or_default()
+    }
+
+    /// Refuses a folder whose recorded input files differ from the ones
+    /// the manifest now reads: exit 2 naming the file and both hashes.
+    fn check_inputs(&self, wanted: &Self, path: &Path, out_dir: &Path) -> Result<(), RunError> {
+        let now = wanted.inputs.as_deref().unwrap_or_default();
+        let found = match &self.inputs {
+            Some(found) => found.as_slice(),
+            None if now.is_empty() => return Ok(()),
+            None => {
+                return Err(RunError::Folder(format!(
+                    "{}: records no input files (it was started by idmp 0.2.0 or before), but the manifest reads {}; its sessions cannot be checked against them: rerun with --force to start over, or choose another --out",
+                    path.display(),
+                    now.iter()
+                        .map(|r| r.file.clone())
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                )));
+            }
+        };
+        match crate::inputs::first_change(found, now) {
+            None => Ok(()),
+            Some(change) => Err(RunError::Folder(format!(
+                "{}: an input file changed since the folder was started: {change}; its committed sessions used the recorded file: restore it, or resume from the folder's own copy (idmp run {} --out {}{} --resume), or start over with --force or another --out",
+                path.display(),
+                out_dir.join("manifest.json").display(),
+                out_dir.display(),
+                self.shard
+                    .map(|s| format!(" --shard {}/{}", s.index, s.count))
+                    .unwrap_or_default()
+            ))),
+        }
     }
 
     /// The first field where `self` (found in `plan.json`) differs from
@@ -338,11 +375,15 @@ fn ledger_text(entries: &[&LedgerEntry]) -> String {
 /// about 0.1 ms a session; `--resume` of a folder that did it skips it).
 fn validate_sessions(plan: &Plan) -> Result<(), crate::manifest::ManifestError> {
     if !plan.random.is_empty() {
-        let sessions = match &plan.adaptive {
-            Some(rule) => plan.cell_count() as u64 * rule.min,
-            None => plan.sessions(),
-        };
-        eprintln!("[idmp] validating the {sessions} sessions drawn for the random axes");
+        let sure = plan.sure_sessions();
+        let checked = plan.upfront_sessions().len() as u64;
+        if checked < sure {
+            eprintln!(
+                "[idmp] validating {checked} of the {sure} sessions drawn for the random axes, spread over the plan (every session is validated again when it runs; an invalid one stops the run, committed chunks kept)"
+            );
+        } else {
+            eprintln!("[idmp] validating the {sure} sessions drawn for the random axes");
+        }
     }
     plan.validate_sessions()
 }
@@ -492,10 +533,13 @@ fn sessions_within(
             path.display()
         ));
     }
-    let frame = reader
-        .with_columns(Some(vec![columns::SESSION.to_string()]))
-        .finish()
-        .map_err(|e| format!("{}: unreadable ({e})", path.display()))?;
+    let frame = crate::tables::guarded(|| {
+        reader
+            .with_columns(Some(vec![columns::SESSION.to_string()]))
+            .finish()
+    })
+    .map_err(|e| format!("{}: unreadable ({e})", path.display()))?
+    .map_err(|e| format!("{}: unreadable ({e})", path.display()))?;
     session_range_fits(&frame, table, ranges)
         .map_err(|reason| format!("{} {reason}", path.display()))
 }
@@ -692,9 +736,8 @@ impl ChunkStore {
         out_dir: &Path,
         options: &super::SweepOptions,
     ) -> Result<(Self, Opened), RunError> {
-        let (shard, resume, force) = (options.shard, options.resume, options.force);
+        let (shard, resume) = (options.shard, options.resume);
         let chunk_size = options.block_size;
-        let lock = Arc::new(FolderLock::acquire(out_dir)?);
         let mut wanted = FolderPlan {
             format: FOLDER_FORMAT,
             manifest_hash: crate::run::manifest_hash(&plan.manifest_text),
@@ -703,17 +746,17 @@ impl ChunkStore {
             shard,
             sessions_validated: true,
             rounds: plan.adaptive.as_ref().map(|a| a.round_ends()),
+            inputs: Some(plan.inputs.records()),
         };
-        let inventory = crate::run::check_foreign(out_dir, force)?;
-        crate::run::check_own_names_free(out_dir, &inventory)?;
+        // The folder's checks run before anything is created in it (a
+        // refused command leaves nothing behind, not even the lock file),
+        // then again under the lock.
+        Self::decide(out_dir, options, &wanted)?;
+        let lock = Arc::new(FolderLock::acquire(out_dir)?);
+        let (inventory, existing) = Self::decide(out_dir, options, &wanted)?;
         let mut opened = Opened::default();
-        let existing = if force {
-            None
-        } else {
-            read_folder_plan(out_dir)?
-        };
         let folder = match existing {
-            Some(found) if resume => {
+            Some(found) => {
                 if options.folder_chunk_size {
                     // Every other field first, so that an edited `rounds`
                     // is named as such, not as a chunk size.
@@ -738,16 +781,6 @@ impl ChunkStore {
                     validate_sessions(plan)?;
                 }
                 found
-            }
-            None if resume && !force && inventory.has_results() => {
-                return Err(RunError::Folder(format!(
-                    "{} holds results without a plan.json; choose another --out or pass --force to start over",
-                    out_dir.display()
-                )));
-            }
-            Some(_) => return Err(RunError::Exists(out_dir.to_path_buf())),
-            None if inventory.has_results() && !force => {
-                return Err(RunError::Exists(out_dir.to_path_buf()));
             }
             None => {
                 validate_sessions(plan)?;
@@ -782,7 +815,7 @@ impl ChunkStore {
                         &plan.file,
                         &plan.manifest_text,
                         &plan.name,
-                        &crate::run::Provenance::new(&plan.manifest_text),
+                        &plan.provenance(crate::run::SWEEP_FILES),
                         None,
                     )?;
                     opened.damaged = Some(incomplete.reason);
@@ -821,22 +854,68 @@ impl ChunkStore {
         Ok((store, opened))
     }
 
-    /// Starts a new folder: `parts/`, `plan.json`, `manifest.json` and
-    /// `run.json` (without outputs: not complete).
+    /// What `open` does with `out_dir`, checked without changing
+    /// anything: the folder's inventory and, to resume, its `plan.json`
+    /// (checked field by field against `wanted` later, under the lock);
+    /// refuses foreign files (without `force`), a file idmp did not write
+    /// where it writes one, and earlier results without `--resume` or
+    /// `--force`.
+    fn decide(
+        out_dir: &Path,
+        options: &super::SweepOptions,
+        wanted: &FolderPlan,
+    ) -> Result<(crate::folder::Inventory, Option<FolderPlan>), RunError> {
+        let (resume, force) = (options.resume, options.force);
+        let inventory = crate::run::check_foreign(out_dir, force)?;
+        crate::run::check_own_names_free(out_dir, &inventory, crate::run::SWEEP_FILES)?;
+        let existing = if force {
+            None
+        } else {
+            read_folder_plan(out_dir)?
+        };
+        match existing {
+            Some(found) if resume => {
+                // The inputs first: a changed recording is named with both
+                // hashes, whatever else differs.
+                found.check_inputs(wanted, &out_dir.join("plan.json"), out_dir)?;
+                Ok((inventory, Some(found)))
+            }
+            None if resume && !force && inventory.has_results() => Err(RunError::Folder(format!(
+                "{} holds results without a plan.json; choose another --out or pass --force to start over",
+                out_dir.display()
+            ))),
+            Some(_) => Err(RunError::Exists(out_dir.to_path_buf())),
+            None if inventory.has_results() && !force => {
+                Err(RunError::Exists(out_dir.to_path_buf()))
+            }
+            None => Ok((inventory, None)),
+        }
+    }
+
+    /// Starts a new folder: `run.json` first (without outputs: not
+    /// complete; its `files` are the record of what idmp writes here),
+    /// `manifest.json`, the copies of the manifest's input files, `parts/`
+    /// and `plan.json`.
     fn start(plan: &Plan, out_dir: &Path, wanted: &FolderPlan) -> Result<(), RunError> {
-        ensure_parts(out_dir)?;
-        let path = out_dir.join("plan.json");
-        let text = serde_json::to_string_pretty(wanted).unwrap_or_default() + "\n";
-        write_bytes_atomic(&path, text.as_bytes())
-            .map_err(|source| RunError::Io { path, source })?;
         crate::run::write_run_files(
             out_dir,
             &plan.file,
             &plan.manifest_text,
             &plan.name,
-            &crate::run::Provenance::new(&plan.manifest_text),
+            &plan.provenance(crate::run::SWEEP_FILES),
             None,
         )?;
+        plan.inputs
+            .write_copies(out_dir)
+            .map_err(|source| RunError::Io {
+                path: out_dir.join(crate::inputs::INPUTS_DIR),
+                source,
+            })?;
+        ensure_parts(out_dir)?;
+        let path = out_dir.join("plan.json");
+        let text = serde_json::to_string_pretty(wanted).unwrap_or_default() + "\n";
+        write_bytes_atomic(&path, text.as_bytes())
+            .map_err(|source| RunError::Io { path, source })?;
         Ok(())
     }
 
@@ -883,7 +962,11 @@ impl ChunkStore {
     /// that manifest, that they agree on chunk size and session count, and
     /// that every chunk of the plan is committed, verified, in exactly one
     /// of them.
-    pub(crate) fn open_shards(shard_dirs: &[PathBuf], hash: &str) -> Result<Vec<Self>, RunError> {
+    pub(crate) fn open_shards(
+        shard_dirs: &[PathBuf],
+        hash: &str,
+        inputs: &[crate::inputs::InputRecord],
+    ) -> Result<Vec<Self>, RunError> {
         let Some(first) = shard_dirs.first() else {
             return Err(RunError::Folder(
                 "merge needs at least one shard folder".into(),
@@ -898,13 +981,27 @@ impl ChunkStore {
                     dir.display()
                 )));
             }
-            let lock = Arc::new(FolderLock::acquire(dir)?);
-            let found = read_folder_plan(dir)?.ok_or_else(|| {
+            let no_plan = || {
                 RunError::Folder(format!(
                     "{} has no plan.json: is it a shard folder of `idmp run --shard`?",
                     dir.display()
                 ))
-            })?;
+            };
+            // Checked before the lock file is created in it.
+            read_folder_plan(dir)?.ok_or_else(no_plan)?;
+            let lock = Arc::new(FolderLock::acquire(dir)?);
+            let found = read_folder_plan(dir)?.ok_or_else(no_plan)?;
+            let recorded = found.inputs.as_deref().unwrap_or_default();
+            if let Some(change) = crate::inputs::first_change(recorded, inputs) {
+                return Err(RunError::Folder(format!(
+                    "{} and {} were run with different input files: {change} (as {} recorded it, against {}); merge shards run with the same recordings: run the odd shard again from {} into a new folder",
+                    dir.display(),
+                    first.display(),
+                    dir.join("plan.json").display(),
+                    first.join("run.json").display(),
+                    first.join("manifest.json").display()
+                )));
+            }
             if found.manifest_hash != hash {
                 return Err(RunError::Folder(format!(
                     "{} was written by a different manifest (hash {}) than {} (hash {hash}); merge shards of one manifest only",
@@ -1241,6 +1338,10 @@ impl ChunkStore {
                 let mut pending: Option<DataFrame> = None;
                 let mut pending_sessions = 0u64;
                 for (i, &k) in chunks.iter().enumerate() {
+                    if let Err(e) = super::execute::interrupted_check() {
+                        failure = Some(e);
+                        return Err(std::io::Error::other("interrupted"));
+                    }
                     let frame = match read(k) {
                         Ok(frame) => frame,
                         Err(e) => {
@@ -1367,6 +1468,7 @@ mod tests {
                 shard: Some(Shard { index: 1, count: 3 }),
                 sessions_validated: true,
                 rounds: Some(rule.round_ends()),
+                inputs: None,
             };
             let expected = brute(&plan, 4, 97);
             assert_eq!(plan.chunks(), expected.len() as u64);

@@ -29,6 +29,17 @@ pub enum TableError {
         /// The polars error.
         source: PolarsError,
     },
+    /// The file holds a column type idmp does not read (or that polars
+    /// cannot decode).
+    #[error(
+        "{path}: {reason}; restore the file (a run folder's table: rebuild it with --resume or --force)"
+    )]
+    Unsupported {
+        /// The file concerned.
+        path: String,
+        /// Which column, and why.
+        reason: String,
+    },
     /// The file could not be opened or created.
     #[error("{path}: {source}; {}", crate::folder::advice(.source))]
     Io {
@@ -537,16 +548,115 @@ fn parquet_from(path: &Path, file: std::io::Result<File>) -> Result<DataFrame, T
         path: path.display().to_string(),
         source,
     })?;
-    ParquetReader::new(file)
-        .finish()
-        .map_err(polars_error(path))
+    decode_checked(path, ParquetReader::new(file))
 }
 
 /// Reads parquet bytes (already read and verified) named `path` in errors.
 pub fn parquet_from_bytes(path: &Path, bytes: Vec<u8>) -> Result<DataFrame, TableError> {
-    ParquetReader::new(std::io::Cursor::new(bytes))
-        .finish()
+    decode_checked(path, ParquetReader::new(std::io::Cursor::new(bytes)))
+}
+
+/// The column types idmp writes and reads back (integers, floats, bools,
+/// text, nulls).
+pub const TABLE_TYPES: &str =
+    "Int8..Int64, UInt8..UInt64, Float32, Float64, Boolean, String or Null";
+
+/// True for the column types of [`TABLE_TYPES`].
+fn table_type(dtype: &ArrowDataType) -> bool {
+    use ArrowDataType as A;
+    matches!(
+        dtype,
+        A::Null
+            | A::Boolean
+            | A::Int8
+            | A::Int16
+            | A::Int32
+            | A::Int64
+            | A::UInt8
+            | A::UInt16
+            | A::UInt32
+            | A::UInt64
+            | A::Float32
+            | A::Float64
+            | A::Utf8
+            | A::LargeUtf8
+            | A::Utf8View
+    )
+}
+
+/// A panic inside polars (some column types it cannot convert panic)
+/// caught as an error message.
+pub(crate) fn guarded<T>(f: impl FnOnce() -> T) -> Result<T, String> {
+    std::panic::catch_unwind(std::panic::AssertUnwindSafe(f)).map_err(|panic| {
+        let what = panic
+            .downcast_ref::<&str>()
+            .map(|s| s.to_string())
+            .or_else(|| panic.downcast_ref::<String>().cloned())
+            .unwrap_or_else(|| "a panic".into());
+        format!("polars cannot decode this file ({what})")
+    })
+}
+
+/// The columns and their types of the parquet `bytes`, read from the
+/// file's metadata only (named `path` in errors).
+pub fn parquet_schema(path: &Path, bytes: &[u8]) -> Result<Vec<(String, ArrowDataType)>, String> {
+    let mut reader = ParquetReader::new(std::io::Cursor::new(bytes));
+    let schema = guarded(|| reader.schema())?.map_err(|e| format!("{}: {e}", path.display()))?;
+    Ok(schema
+        .iter()
+        .map(|(name, field)| (name.to_string(), field.dtype().clone()))
+        .collect())
+}
+
+/// Decodes a parquet file after checking from its metadata that every
+/// column has a type idmp reads ([`TABLE_TYPES`]): a table edited to hold
+/// a decimal, float16 or map column is an error naming the column, never
+/// a panic.
+fn decode_checked<R: polars::io::mmap::MmapBytesReader>(
+    path: &Path,
+    mut reader: ParquetReader<R>,
+) -> Result<DataFrame, TableError> {
+    let unsupported = |reason: String| TableError::Unsupported {
+        path: path.display().to_string(),
+        reason,
+    };
+    let schema = guarded(|| reader.schema())
+        .map_err(unsupported)?
+        .map_err(polars_error(path))?;
+    if let Some((name, field)) = schema.iter().find(|(_, f)| !table_type(f.dtype())) {
+        return Err(unsupported(format!(
+            "column `{name}` has the type {:?}, which idmp never writes (it writes {TABLE_TYPES})",
+            field.dtype()
+        )));
+    }
+    guarded(|| reader.finish())
+        .map_err(unsupported)?
         .map_err(polars_error(path))
+}
+
+/// Checks from its metadata alone that every column of the parquet file
+/// at `path` (in a run folder: a link is refused) has a type idmp reads
+/// ([`TABLE_TYPES`]).
+pub fn check_parquet_types(path: &Path) -> Result<(), TableError> {
+    let file = crate::folder::open_read(path).map_err(|source| TableError::Io {
+        path: path.display().to_string(),
+        source,
+    })?;
+    let unsupported = |reason: String| TableError::Unsupported {
+        path: path.display().to_string(),
+        reason,
+    };
+    let mut reader = ParquetReader::new(file);
+    let schema = guarded(|| reader.schema())
+        .map_err(unsupported)?
+        .map_err(polars_error(path))?;
+    match schema.iter().find(|(_, f)| !table_type(f.dtype())) {
+        Some((name, field)) => Err(unsupported(format!(
+            "column `{name}` has the type {:?}, which idmp never writes (it writes {TABLE_TYPES})",
+            field.dtype()
+        ))),
+        None => Ok(()),
+    }
 }
 
 /// The key-value metadata of a parquet file.
