@@ -277,7 +277,7 @@ fn refused_type(dtype: &polars::prelude::ArrowDataType) -> Option<String> {
         A::Utf8 | A::LargeUtf8 | A::Utf8View => {
             Some("text (store numbers, not strings of digits)".into())
         }
-        other => Some(format!("{other:?}")),
+        other => Some(crate::tables::type_name(other)),
     }
 }
 

@@ -924,11 +924,17 @@ impl Inventory {
     }
 
     /// True when the folder holds results (own files other than the lock,
-    /// temporaries and the run files written at start).
+    /// temporaries and the files written at start: `run.json`,
+    /// `manifest.json`, the input copies).
     pub fn has_results(&self) -> bool {
         self.own.iter().any(|p| {
             let name = p.to_string_lossy();
-            name != LOCK_FILE && !p.starts_with(PARTS_DIR) && !name.starts_with(TEMPORARY_PREFIX)
+            let start = matches!(name.as_ref(), "run.json" | "manifest.json")
+                || p.starts_with(crate::inputs::INPUTS_DIR);
+            name != LOCK_FILE
+                && !start
+                && !p.starts_with(PARTS_DIR)
+                && !name.starts_with(TEMPORARY_PREFIX)
                 || p.file_name()
                     .is_some_and(|n| is_part_name(&n.to_string_lossy()))
         })

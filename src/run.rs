@@ -808,7 +808,7 @@ pub fn refresh_outputs(dir: &Path, files: &[PathBuf]) -> Result<(), RunError> {
     Ok(())
 }
 
-/// Writes `manifest.json` (the manifest as given) and `run.json` (crate
+/// Writes `run.json` (crate
 /// version, git commit, time, manifest file and hash, name, the sweep
 /// session for a re-run of one, and — once the folder is complete —
 /// `outputs`: each file's length and BLAKE3 hash),
@@ -822,13 +822,6 @@ pub fn write_run_files(
     outputs: Option<&std::collections::BTreeMap<String, Checksum>>,
 ) -> Result<Vec<PathBuf>, RunError> {
     let mut written = Vec::new();
-    // Only what the record declares (a fit folder has no manifest).
-    if provenance.writes.is_empty() || provenance.writes.iter().any(|w| w == "manifest.json") {
-        let manifest_copy = out_dir.join("manifest.json");
-        write_bytes_atomic(&manifest_copy, manifest_text.as_bytes())
-            .map_err(io_error(&manifest_copy))?;
-        written.push(manifest_copy);
-    }
     let run_json = out_dir.join("run.json");
     let mut info = serde_json::json!({
         "crate_version": provenance.crate_version,
@@ -847,7 +840,15 @@ pub fn write_run_files(
         info["outputs"] = serde_json::to_value(outputs).unwrap_or_default();
     }
     let text = serde_json::to_string_pretty(&info).unwrap_or_default() + "\n";
+    // The record first: every file written after it is in it.
     write_bytes_atomic(&run_json, text.as_bytes()).map_err(io_error(&run_json))?;
+    // Only what the record declares (a fit folder has no manifest).
+    if provenance.writes.is_empty() || provenance.writes.iter().any(|w| w == "manifest.json") {
+        let manifest_copy = out_dir.join("manifest.json");
+        write_bytes_atomic(&manifest_copy, manifest_text.as_bytes())
+            .map_err(io_error(&manifest_copy))?;
+        written.push(manifest_copy);
+    }
     written.push(run_json);
     Ok(written)
 }

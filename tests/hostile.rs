@@ -1154,7 +1154,7 @@ fn parts_from_another_manifest_are_recomputed() {
 /// write learning.png into a sweep folder, which then never verified),
 /// and such a stray file is removed by `--resume`.
 #[test]
-fn plot_refuses_an_unfinished_folder_and_resume_removes_stray_plots() {
+fn plot_refuses_an_unfinished_folder_and_resume_refuses_stray_plots() {
     let dir = tempfile::tempdir().unwrap();
     let m = manifest(dir.path(), "m", 4, |_| {});
     let out = dir.path().join("p");
@@ -1169,10 +1169,24 @@ fn plot_refuses_an_unfinished_folder_and_resume_removes_stray_plots() {
         stderr(&plotted)
     );
     assert!(!out.join("learning.png").exists());
+    // A file planted at a single run's name is not idmp's (the folder's
+    // run.json does not record it, issue 24): --resume refuses it and
+    // leaves it; once it is moved away the folder resumes.
     std::fs::write(out.join("learning.png"), "stray").unwrap();
     let resumed = run(&[&args[..], &["--resume"]].concat());
+    assert_eq!(resumed.status.code(), Some(2), "{}", stderr(&resumed));
+    assert!(
+        stderr(&resumed).contains("learning.png"),
+        "{}",
+        stderr(&resumed)
+    );
+    assert_eq!(
+        std::fs::read_to_string(out.join("learning.png")).unwrap(),
+        "stray"
+    );
+    std::fs::remove_file(out.join("learning.png")).unwrap();
+    let resumed = run(&[&args[..], &["--resume"]].concat());
     assert!(resumed.status.success(), "{}", stderr(&resumed));
-    assert!(!out.join("learning.png").exists());
     assert_finished(&out, 20u64.div_ceil(16));
 }
 
@@ -1241,8 +1255,11 @@ fn a_hard_linked_lock_file_is_refused_and_its_twin_kept() {
             "{args:?}: {}",
             stderr(&output)
         );
+        // `plot` refuses a folder that is not a finished run before it
+        // touches the lock file at all (issue 24).
         assert!(
-            stderr(&output).contains("hard links"),
+            stderr(&output).contains("hard links")
+                || args[0] == "plot" && stderr(&output).contains("not a complete run folder"),
             "{}",
             stderr(&output)
         );

@@ -66,6 +66,18 @@ pub fn run(plan: &Plan, threads: usize) -> Result<()> {
             r.axis.name, r.axis.parameter, r.draw
         );
     }
+    let sure = plan.sure_sessions();
+    if sure > 0 {
+        let checked = plan.upfront_sessions().len() as u64;
+        println!(
+            "  validated {checked} of the {sure} sessions drawn for the random axes{}",
+            if checked < sure {
+                " (a sample spread over the plan; every session is validated again when it runs)"
+            } else {
+                ""
+            }
+        );
+    }
     if let Some(s) = plan.session_shift {
         println!(
             "  session shift: start ±{} cm, goal ±{} cm, per agent: {}",
@@ -112,14 +124,54 @@ pub fn run(plan: &Plan, threads: usize) -> Result<()> {
         .collect::<std::collections::BTreeSet<_>>()
         .into_iter()
         .collect();
-    let specs = probes
+    let mut specs = probes
         .iter()
         .map(|&i| plan.session(i))
         .collect::<Result<Vec<_>, _>>()?;
+    // The probes' work is capped, so that `plan` stays within seconds: a
+    // probe session may run at most PROBE_BUDGET samples x obstacles; past
+    // that its cap on learning trials is lowered and the estimate scaled
+    // up to every session running to its own cap (an upper bound).
+    let cost = |s: &idmp::sweep::SessionSpec, trials: usize| {
+        let scenario = &s.experiment.scenario;
+        (scenario.parameters.trial_samples as f64)
+            * (trials as f64 + 1.0)
+            * (1.0 + scenario.obstacles.len() as f64)
+    };
+    let full: f64 = specs
+        .iter()
+        .map(|s| cost(s, s.experiment.scenario.max_learning_trials))
+        .sum();
+    let cut = full > PROBE_BUDGET;
+    let mut cut_at = usize::MAX;
+    if cut {
+        for spec in &mut specs {
+            let mut experiment = (*spec.experiment).clone();
+            let scenario = &mut experiment.scenario;
+            let per_trial = cost(spec, 0);
+            let trials = ((PROBE_BUDGET / probes.len() as f64 / per_trial) as usize)
+                .clamp(1, scenario.max_learning_trials);
+            scenario.max_learning_trials = trials;
+            scenario.convergence_window = scenario.convergence_window.min(trials);
+            cut_at = cut_at.min(trials);
+            spec.experiment = std::sync::Arc::new(experiment);
+        }
+    }
+    let probe_cost: f64 = specs
+        .iter()
+        .map(|s| cost(s, s.experiment.scenario.max_learning_trials))
+        .sum();
     let started = std::time::Instant::now();
     let outcomes = run_specs(&specs, plan.seed, &runner);
     let trials: usize = outcomes.iter().map(|o| o.trials.len()).sum();
-    let per_session = started.elapsed().as_secs_f64() / probes.len() as f64;
+    let mut per_session = started.elapsed().as_secs_f64() / probes.len() as f64;
+    if cut {
+        // Measured per unit of work at most, scaled to every session at its cap.
+        per_session *= full / probe_cost.max(1.0);
+        println!(
+            "  probes were cut at {cut_at} learning trials to keep `idmp plan` quick; the estimate below assumes every session runs to its cap (an upper bound)"
+        );
+    }
     let seconds = |sessions: u64| per_session * sessions as f64 / threads as f64;
     let estimate = match &plan.adaptive {
         None => format!("about {:.1} s", seconds(plan.sessions())),
@@ -147,6 +199,10 @@ pub fn run(plan: &Plan, threads: usize) -> Result<()> {
     );
     Ok(())
 }
+
+/// Most work the estimate's probe sessions may do together, in samples x
+/// (1 + obstacles) (about a second at this kernel's speed).
+const PROBE_BUDGET: f64 = 3e7;
 
 /// "1 session", "2 sessions".
 fn counted(n: u64, noun: &str) -> String {

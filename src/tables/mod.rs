@@ -561,6 +561,39 @@ pub fn parquet_from_bytes(path: &Path, bytes: Vec<u8>) -> Result<DataFrame, Tabl
 pub const TABLE_TYPES: &str =
     "Int8..Int64, UInt8..UInt64, Float32, Float64, Boolean, String or Null";
 
+/// A short name of a column type for messages ("decimal(10, 2)", "map").
+pub fn type_name(dtype: &ArrowDataType) -> String {
+    use ArrowDataType as A;
+    match dtype {
+        A::Decimal(p, s) | A::Decimal32(p, s) | A::Decimal64(p, s) | A::Decimal256(p, s) => {
+            format!("decimal({p}, {s})")
+        }
+        A::Float16 => "float16".into(),
+        A::Map(..) => "map".into(),
+        // A parquet MAP is read as a list of {key, value} structs.
+        A::List(inner) | A::LargeList(inner)
+            if matches!(inner.dtype(), A::Struct(fields)
+                if fields.len() == 2 && fields[0].name == "key" && fields[1].name == "value") =>
+        {
+            "map".into()
+        }
+        A::List(_) | A::LargeList(_) | A::FixedSizeList(..) => "list".into(),
+        A::Struct(_) => "struct".into(),
+        A::Dictionary(..) => "dictionary".into(),
+        A::Binary | A::LargeBinary | A::BinaryView | A::FixedSizeBinary(_) => "binary".into(),
+        A::Boolean => "bool".into(),
+        A::Utf8 | A::LargeUtf8 | A::Utf8View => "text".into(),
+        other => {
+            let text = format!("{other:?}");
+            match text.char_indices().nth(40) {
+                Some((cut, _)) => format!("{}…", &text[..cut]),
+                None => text,
+            }
+            .to_lowercase()
+        }
+    }
+}
+
 /// True for the column types of [`TABLE_TYPES`].
 fn table_type(dtype: &ArrowDataType) -> bool {
     use ArrowDataType as A;
@@ -625,8 +658,8 @@ fn decode_checked<R: polars::io::mmap::MmapBytesReader>(
         .map_err(polars_error(path))?;
     if let Some((name, field)) = schema.iter().find(|(_, f)| !table_type(f.dtype())) {
         return Err(unsupported(format!(
-            "column `{name}` has the type {:?}, which idmp never writes (it writes {TABLE_TYPES})",
-            field.dtype()
+            "column `{name}` has the type {}, which idmp never writes (it writes {TABLE_TYPES})",
+            type_name(field.dtype())
         )));
     }
     guarded(|| reader.finish())
@@ -652,8 +685,8 @@ pub fn check_parquet_types(path: &Path) -> Result<(), TableError> {
         .map_err(polars_error(path))?;
     match schema.iter().find(|(_, f)| !table_type(f.dtype())) {
         Some((name, field)) => Err(unsupported(format!(
-            "column `{name}` has the type {:?}, which idmp never writes (it writes {TABLE_TYPES})",
-            field.dtype()
+            "column `{name}` has the type {}, which idmp never writes (it writes {TABLE_TYPES})",
+            type_name(field.dtype())
         ))),
         None => Ok(()),
     }
