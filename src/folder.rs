@@ -15,9 +15,14 @@
 //!   one, and at worst a `.tmp-*` file that the next run removes.
 //! - **No links followed.** [`open_read`] opens with `O_NOFOLLOW`, and
 //!   [`Inventory`] counts a symbolic link as foreign whatever its name.
+//! - **Regular files only, bounded.** [`open_read`] and [`open_user_file`]
+//!   open non-blocking and refuse anything but a regular file (a FIFO, a
+//!   device, a /proc file: [`BadFile`]); [`read_bytes`] and
+//!   [`read_user_file`] read at most a limit.
 //! - **Own files only.** [`Inventory::scan`] splits a folder into files the
-//!   tool writes (by exact name or name pattern, regular files only) and
-//!   everything else; only the former are ever removed.
+//!   tool wrote (by the folder's record, [`Record`]: `run.json`'s `files`;
+//!   regular files only) and everything else; only the former are ever
+//!   removed.
 
 use std::fs::File;
 use std::io::{Read, Write};

@@ -669,6 +669,51 @@ fn row_12_threads_beyond_four_per_core_is_exit_2_naming_the_flag() {
     assert!(ran.seconds < 5.0, "took {} s", ran.seconds);
     assert!(!out.exists());
     quick(&["plan", s(&m), "--threads", "100000"]).refused(&["--threads"]);
+    // SIGTERM is honoured in every phase of a sweep within the limits:
+    // validation, the chunks, the final tables and plots (exit 4, then
+    // --resume finishes with the tables of an uninterrupted run).
+    let big = fig3d(dir.path(), "big", 1200, |m| {
+        m["sweep"]["random"] = json!([{
+            "parameter": "agents.P.start[1]", "name": "p_start_y", "uniform": [24, 26]
+        }]);
+    });
+    let clean = dir.path().join("clean");
+    let uninterrupted = idmp(&["run", s(&big), "--out", s(&clean), "--chunk-size", "600"]);
+    uninterrupted.ok();
+    let whole = uninterrupted.seconds;
+    let cores = std::thread::available_parallelism()
+        .map_or(1, |n| n.get())
+        .to_string();
+    for fraction in [0.05, 0.4, 0.9] {
+        let out = dir.path().join(format!("term-{fraction}"));
+        let child = Command::new(binary())
+            .args(["run", s(&big), "--out", s(&out), "--chunk-size", "600"])
+            .args(["--threads", &cores])
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
+        std::thread::sleep(Duration::from_secs_f64(whole * fraction));
+        let sent = Instant::now();
+        // SAFETY: signals the child this test started, by its pid.
+        unsafe { libc::kill(child.id() as i32, libc::SIGTERM) };
+        let output = child.wait_with_output().unwrap();
+        let message = String::from_utf8_lossy(&output.stderr).into_owned();
+        assert!(sent.elapsed() < Duration::from_secs(15), "{message}");
+        // Exit 4 (stopped), or 0 when the run had already finished.
+        assert!(matches!(output.status.code(), Some(0 | 4)), "{message}");
+        idmp(&[
+            "run",
+            s(&big),
+            "--out",
+            s(&out),
+            "--chunk-size",
+            "600",
+            "--resume",
+        ])
+        .ok();
+        same_tables(&out, &clean);
+    }
 }
 
 #[test]

@@ -35,8 +35,8 @@ pub use draws::{Draw, RandomAxis, SessionShift};
 pub use execute::{GRACEFUL, INTERRUPTED, SweepOptions, SweepResult, merge_shards, run_sweep};
 pub use path::Axis;
 pub use plan::{
-    GridAxis, MAX_CELLS, MAX_SESSIONS, MAX_TABLE_BYTES, Plan, SessionSpec, load_plan,
-    plan_from_text, plan_unvalidated,
+    GridAxis, MAX_CELLS, MAX_SESSIONS, MAX_TABLE_BYTES, MAX_UPFRONT_SESSIONS, Plan, SessionSpec,
+    load_plan, plan_from_text, plan_unvalidated,
 };
 pub use rerun::{rerun_session, simulate_session};
 pub use run_specs::{PlannedSessions, ShiftSource, run_specs};
