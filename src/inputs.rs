@@ -77,7 +77,7 @@ impl PartialEq for Inputs {
 
 impl Default for Inputs {
     fn default() -> Self {
-        Self::for_manifest(Path::new(""))
+        Self::direct()
     }
 }
 
@@ -109,20 +109,14 @@ impl Inputs {
         }))
     }
 
-    /// The inputs of a command that reads one recording directly
-    /// (`idmp fit FILE`): `file` as given.
-    pub fn for_file(file: &Path) -> Self {
+    /// The inputs of a command that reads recordings directly (`idmp fit
+    /// FILE`): paths as given.
+    pub fn direct() -> Self {
         Self(Arc::new(Shared {
             manifest: PathBuf::new(),
             folder: None,
             read: Mutex::new(Vec::new()),
         }))
-        .with_base(file)
-    }
-
-    fn with_base(self, file: &Path) -> Self {
-        let _ = self.recording(file);
-        self
     }
 
     /// True when files resolve to a run folder's copies.

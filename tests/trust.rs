@@ -358,7 +358,6 @@ fn row_02_merge_and_shard_resume_of_a_relative_recording_use_the_copies() {
     // manifest.json points is never read.
     std::fs::create_dir_all(shards[0].join("demos")).unwrap();
     std::fs::write(shards[0].join("demos/reach.csv"), reach_csv(30.0)).unwrap();
-    std::fs::remove_dir_all(shards[0].join("demos")).unwrap();
     let merged = dir.path().join("merged");
     idmp(&["merge", "--out", s(&merged), s(&shards[0]), s(&shards[1])]).ok();
     same_tables(&merged, &clean);
@@ -399,7 +398,7 @@ fn row_03_fit_into_a_users_folder_or_a_run_folder_follows_the_folder_rules() {
     let before = listing(&finished);
     quick(&["fit", s(&recording), "--out", s(&finished)]).refused(&["already holds a run"]);
     assert_eq!(listing(&finished), before);
-    // A locked folder: a sweep holding its lock (killed? no: running).
+    // A fresh folder: fitted, recorded.
     let fresh = dir.path().join("fit");
     let fitted = quick(&["fit", s(&recording), "--out", s(&fresh)]);
     fitted.ok();

@@ -391,7 +391,7 @@ impl Cli {
                     ))
                     .into());
                 }
-                let inputs = idmp::inputs::Inputs::for_file(&file);
+                let inputs = idmp::inputs::Inputs::direct();
                 let demonstration = inputs.recording(&file)?;
                 demonstration.require_rows(idmp::sim::fit::minimum_rows(
                     &idmp::sim::Parameters::default(),

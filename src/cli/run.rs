@@ -113,7 +113,7 @@ pub fn sweep(
         if matches!(e, RunError::Interrupted { .. } | RunError::Commit { .. })
             || matches!(
                 e,
-                RunError::Io { .. } | RunError::Table(_) | RunError::Plot(_) | RunError::Folder(_)
+                RunError::Io { .. } | RunError::Table(_) | RunError::Plot(_)
             ) && committed()
         {
             let shard = options
