@@ -126,7 +126,7 @@ pub fn read_recording_bytes(path: &Path) -> Result<Vec<u8>, DemonstrationError> 
             line: None,
             reason: if crate::folder::is_bad_file(&e) {
                 format!(
-                    "{e}; give a CSV or parquet recording (columns x, y, z and optionally time_s)"
+                    "{e}; give a CSV or parquet recording (columns x, y, z and optionally time_s) as a file"
                 )
             } else {
                 format!(

@@ -94,7 +94,7 @@ impl Checksum {
 pub fn advice(error: &std::io::Error) -> &'static str {
     use std::io::ErrorKind as K;
     if is_bad_file(error) {
-        return "replace it with the regular file idmp expects there, or choose another path";
+        return "remove it or replace it with the regular file idmp expects there (a copy, not a pipe, device or link), or choose another path";
     }
     match error.kind() {
         K::StorageFull | K::QuotaExceeded => {
@@ -264,6 +264,36 @@ impl Parent {
         Ok(unsafe { File::from_raw_fd(fd) })
     }
 
+    /// Refuses an existing entry `name` of this folder that is not a
+    /// regular file (a link is left to `O_NOFOLLOW`), without opening it.
+    fn require_regular_entry(&self) -> std::io::Result<()> {
+        // SAFETY: a valid fd, a NUL-terminated name and a zeroed stat buffer.
+        let mut st: libc::stat = unsafe { std::mem::zeroed() };
+        let found = unsafe {
+            libc::fstatat(
+                self.raw(),
+                self.name.as_ptr(),
+                &mut st,
+                libc::AT_SYMLINK_NOFOLLOW,
+            )
+        };
+        if found != 0 {
+            return Ok(()); // Missing: the open says so.
+        }
+        let kind = match st.st_mode & libc::S_IFMT {
+            libc::S_IFREG | libc::S_IFLNK => return Ok(()),
+            libc::S_IFIFO => "a FIFO (named pipe)",
+            libc::S_IFCHR => "a character device",
+            libc::S_IFBLK => "a block device",
+            libc::S_IFSOCK => "a socket",
+            libc::S_IFDIR => "a folder",
+            _ => "not a regular file",
+        };
+        Err(bad_file(format!(
+            "is {kind}, not a regular file (idmp reads regular files only)"
+        )))
+    }
+
     fn sync(&self) -> std::io::Result<()> {
         // SAFETY: a valid fd.
         cvt(unsafe { libc::fsync(self.raw()) }).map(|_| ())
@@ -275,8 +305,10 @@ impl Parent {
 pub fn open_read(path: &Path) -> std::io::Result<File> {
     fault(Stage::Read, path)?;
     let parent = Parent::of(path)?;
-    // Non-blocking: a FIFO planted at one of idmp's names cannot hang the
-    // open; fstat then refuses anything but a regular file.
+    // Checked before the open (a device is never opened), then opened
+    // non-blocking (a FIFO swapped in meanwhile cannot hang the open), then
+    // checked again on the handle.
+    parent.require_regular_entry()?;
     let file = parent.open(&parent.name, libc::O_RDONLY | libc::O_NONBLOCK)?;
     require_regular(&file)?;
     Ok(file)
@@ -334,7 +366,7 @@ fn require_regular(file: &File) -> std::io::Result<()> {
     let meta = file.metadata()?;
     if !meta.is_file() {
         return Err(bad_file(format!(
-            "is {}, not a regular file; idmp reads regular files only: put the file itself there",
+            "is {}, not a regular file (idmp reads regular files only)",
             kind_name(&meta)
         )));
     }
@@ -346,7 +378,7 @@ fn require_regular(file: &File) -> std::io::Result<()> {
         let kind = fs.f_type as i64;
         if kind == PROC_SUPER_MAGIC || kind == SYSFS_MAGIC {
             return Err(bad_file(
-                "is a file of /proc or /sys, not a regular file on disk; copy what you need into a file first"
+                "is a file of /proc or /sys, not a regular file on disk (idmp reads regular files only)"
                     .into(),
             ));
         }
@@ -363,7 +395,7 @@ pub fn open_user_file(path: &Path) -> std::io::Result<File> {
     let meta = std::fs::metadata(path)?;
     if !meta.is_file() {
         return Err(bad_file(format!(
-            "is {}, not a regular file; idmp reads regular files only",
+            "is {}, not a regular file (idmp reads regular files only)",
             kind_name(&meta)
         )));
     }
@@ -684,6 +716,19 @@ impl FolderLock {
         };
         create_folder(dir).map_err(io(dir))?;
         let path = dir.join(LOCK_FILE);
+        // Anything but a regular file there is refused before it is opened.
+        if let Ok(meta) = std::fs::symlink_metadata(&path)
+            && !meta.is_file()
+            && !meta.is_symlink()
+        {
+            return Err(LockError::Io {
+                path,
+                source: bad_file(format!(
+                    "is {}, not idmp's lock file (a regular file)",
+                    kind_name(&meta)
+                )),
+            });
+        }
         let mut file = std::fs::OpenOptions::new()
             .read(true)
             .write(true)

@@ -53,6 +53,8 @@ impl Ran {
         for word in words {
             assert!(message.contains(word), "wanted {word:?} in: {message}");
         }
+        // Shown with `cargo test --test trust -- --nocapture`.
+        eprintln!("[exit 2 in {:.2} s] {}", self.seconds, message.trim());
     }
     fn ok(&self) {
         assert!(!self.timed_out, "blocked until killed: {}", self.stderr());

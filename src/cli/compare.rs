@@ -32,9 +32,14 @@ fn complete(dir: &Path) -> Result<(std::path::PathBuf, Vec<String>)> {
     }
     let files = idmp::run::verify_outputs(dir).map_err(|e| {
         BadFlag(format!(
-            "{} is not a complete, verified run folder: {}",
+            "{} is not a complete, verified run folder: {}; {}",
             dir.display(),
-            e.reason
+            e.reason,
+            if e.recorded {
+                "rebuild it (a sweep: idmp run MANIFEST --out DIR --resume; a single run or a merge: rerun it with --force), then compare"
+            } else {
+                "give the --out of a finished `idmp run` or `idmp merge` (finish an interrupted sweep with --resume first)"
+            }
         ))
     })?;
     let tables: Vec<String> = files

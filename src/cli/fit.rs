@@ -56,7 +56,14 @@ pub fn run(
         );
     }
     let out = &idmp::run::resolve_out(out)?;
-    let _lock = idmp::run::prepare_out_dir(out, force, idmp::run::FIT_FILES)?;
+    let _lock =
+        idmp::run::prepare_out_dir(out, force, idmp::run::FIT_FILES).map_err(|e| match e {
+            RunError::Exists(dir) => RunError::Folder(format!(
+                "{} already holds a run or a fit; pass --force to replace it (idmp removes only its own files), or choose another --out",
+                dir.display()
+            )),
+            other => other,
+        })?;
     let description = serde_json::json!({
         "fit": demonstration.file.display().to_string(),
         "kernels": kernels.len(),

@@ -703,7 +703,20 @@ pub fn check_strict_json(file: &Path, text: &str) -> Result<(), ManifestError> {
         .deserialize(&mut deserializer)
         .and_then(|()| deserializer.end());
     result.map_err(|e| {
-        let reason = e.to_string();
+        let mut reason = e.to_string();
+        // "… at line L column C" moved next to the key it locates.
+        if let Some(at) = reason.rfind(" at line ")
+            && let Some(rest) = reason.strip_prefix("duplicate key `")
+            && let Some(end) = rest.find('`')
+        {
+            let position = reason[at..].to_string();
+            let key_end = "duplicate key `".len() + end + 1;
+            reason = format!(
+                "{}{position}{}",
+                &reason[..key_end],
+                &reason[key_end..at]
+            );
+        }
         let field = reason
             .strip_prefix("duplicate key `")
             .and_then(|r| r.split('`').next())
