@@ -646,6 +646,37 @@ fn row_10_plan_of_many_obstacles_or_a_huge_random_sweep_is_quick() {
         said.contains("validated") && said.contains("of the 10000000"),
         "{said}"
     );
+    // 2,500 cells x 64 combinations of six random axes' extremes: the
+    // stability pre-check makes at most 10,000 checks, spread over them.
+    let m = fig3d(dir.path(), "wide", 2, |m| {
+        let values = |from: f64, step: f64| -> Vec<f64> {
+            (0..50).map(|i| from + step * i as f64).collect()
+        };
+        m["sweep"]["grid"] = json!([
+            { "parameter": "agents.*.learning_rate", "values": values(0.01, 0.01) },
+            { "parameter": "parameters.spring_constant", "values": values(0.5, 0.01) }
+        ]);
+        let mut random: Vec<Value> = ["agents.P.mass", "agents.Q.mass"]
+            .iter()
+            .map(|p| json!({ "parameter": p, "uniform": [0.9, 1.1] }))
+            .collect();
+        for (agent, i) in [("P", 0), ("P", 2), ("Q", 0), ("Q", 2)] {
+            random.push(json!({
+                "parameter": format!("agents.{agent}.start[{i}]"),
+                "name": format!("{agent}_start_{i}"),
+                "uniform": [-1, 1]
+            }));
+        }
+        m["sweep"]["random"] = json!(random);
+    });
+    let planned = run_in(None, &[], &["plan", s(&m)], Duration::from_secs(90));
+    planned.ok();
+    assert!(planned.seconds < 30.0, "took {} s", planned.seconds);
+    assert!(
+        planned.stdout().contains("10000 checked"),
+        "{}",
+        planned.stdout()
+    );
 }
 
 #[test]

@@ -87,11 +87,15 @@ pub fn check_experiment(
 
 /// Most combinations of random-axis extremes checked per cell.
 const MAX_COMBINATIONS: usize = 64;
+/// Most checks of a plan in all (each validates an experiment and solves
+/// two eigenvalue problems), so that `idmp plan` stays within seconds.
+pub const MAX_CHECKS: usize = 10_000;
 
 impl Plan {
     /// The pre-check of every grid cell, and, with random axes, of every
     /// combination of their extremes (a uniform's ends, a normal's mean ±
-    /// 3 sd, each of a choice's values; at most 64 per cell). Cost: one
+    /// 3 sd, each of a choice's values; at most 64 per cell, and at most
+    /// [`MAX_CHECKS`] in all, spread over the combinations). Cost: one
     /// 12×12 and one 12×12 sampled eigenvalue problem per check.
     pub fn stability(&self) -> Result<Vec<CellStability>, ManifestError> {
         let extremes: Vec<Vec<Value>> = self
@@ -118,6 +122,15 @@ impl Plan {
                     })
                 })
                 .take(MAX_COMBINATIONS)
+                .collect();
+        }
+        // At most MAX_CHECKS in all: on a large grid, fewer combinations per
+        // cell, spread evenly over them (the first and the last kept).
+        let keep = (MAX_CHECKS / self.cell_count().max(1)).max(1);
+        if combinations.len() > keep {
+            let last = combinations.len() - 1;
+            combinations = (0..keep)
+                .map(|j| combinations[if keep == 1 { 0 } else { j * last / (keep - 1) }].clone())
                 .collect();
         }
         // Cells in parallel (a large grid is checked at every `idmp run`).
