@@ -174,6 +174,32 @@ fn fig3d(dir: &Path, name: &str, replicates: usize, edit: impl FnOnce(&mut Value
     path
 }
 
+/// fig3d over a 50 x 50 grid (μ, k) with six uniform random axes (64
+/// combinations of extremes per cell), 2 replicates.
+fn wide(dir: &Path) -> PathBuf {
+    fig3d(dir, "wide", 2, |m| {
+        let values = |from: f64, step: f64| -> Vec<f64> {
+            (0..50).map(|i| from + step * i as f64).collect()
+        };
+        m["sweep"]["grid"] = json!([
+            { "parameter": "agents.*.learning_rate", "values": values(0.01, 0.01) },
+            { "parameter": "parameters.spring_constant", "values": values(0.5, 0.01) }
+        ]);
+        let mut random: Vec<Value> = ["agents.P.mass", "agents.Q.mass"]
+            .iter()
+            .map(|p| json!({ "parameter": p, "uniform": [0.9, 1.1] }))
+            .collect();
+        for (agent, i) in [("P", 0), ("P", 2), ("Q", 0), ("Q", 2)] {
+            random.push(json!({
+                "parameter": format!("agents.{agent}.start[{i}]"),
+                "name": format!("{agent}_start_{i}"),
+                "uniform": [-1, 1]
+            }));
+        }
+        m["sweep"]["random"] = json!(random);
+    })
+}
+
 /// A single-experiment manifest (fig2) edited by `edit`.
 fn single(dir: &Path, name: &str, edit: impl FnOnce(&mut Value)) -> PathBuf {
     let text = std::fs::read_to_string(repo("experiments/fig2.json")).unwrap();
@@ -648,27 +674,7 @@ fn row_10_plan_of_many_obstacles_or_a_huge_random_sweep_is_quick() {
     );
     // 2,500 cells x 64 combinations of six random axes' extremes: the
     // stability pre-check makes at most 10,000 checks, spread over them.
-    let m = fig3d(dir.path(), "wide", 2, |m| {
-        let values = |from: f64, step: f64| -> Vec<f64> {
-            (0..50).map(|i| from + step * i as f64).collect()
-        };
-        m["sweep"]["grid"] = json!([
-            { "parameter": "agents.*.learning_rate", "values": values(0.01, 0.01) },
-            { "parameter": "parameters.spring_constant", "values": values(0.5, 0.01) }
-        ]);
-        let mut random: Vec<Value> = ["agents.P.mass", "agents.Q.mass"]
-            .iter()
-            .map(|p| json!({ "parameter": p, "uniform": [0.9, 1.1] }))
-            .collect();
-        for (agent, i) in [("P", 0), ("P", 2), ("Q", 0), ("Q", 2)] {
-            random.push(json!({
-                "parameter": format!("agents.{agent}.start[{i}]"),
-                "name": format!("{agent}_start_{i}"),
-                "uniform": [-1, 1]
-            }));
-        }
-        m["sweep"]["random"] = json!(random);
-    });
+    let m = wide(dir.path());
     let planned = run_in(None, &[], &["plan", s(&m)], Duration::from_secs(90));
     planned.ok();
     assert!(planned.seconds < 30.0, "took {} s", planned.seconds);
@@ -701,6 +707,33 @@ fn row_12_threads_beyond_four_per_core_is_exit_2_naming_the_flag() {
     assert!(ran.seconds < 5.0, "took {} s", ran.seconds);
     assert!(!out.exists());
     quick(&["plan", s(&m), "--threads", "100000"]).refused(&["--threads"]);
+    // SIGTERM during `plan`'s stability pre-check of a large grid (0.2.0
+    // went on for minutes).
+    let wide = wide(dir.path());
+    let child = Command::new(binary())
+        .args(["plan", s(&wide)])
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(Duration::from_secs(4));
+    let sent = Instant::now();
+    // SAFETY: signals the child this test started, by its pid.
+    unsafe { libc::kill(child.id() as i32, libc::SIGTERM) };
+    let mut child = child;
+    while child.try_wait().unwrap().is_none() && sent.elapsed() < Duration::from_secs(10) {
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let stopped = child.try_wait().unwrap();
+    if stopped.is_none() {
+        let _ = child.kill();
+    }
+    let _ = child.wait();
+    assert!(
+        matches!(stopped.map(|s| s.code()), Some(Some(0 | 4))),
+        "plan went on {:.1} s after SIGTERM",
+        sent.elapsed().as_secs_f64()
+    );
     // SIGTERM is honoured in every phase of a sweep within the limits:
     // validation, the chunks, the final tables and plots (exit 4, then
     // --resume finishes with the tables of an uninterrupted run).

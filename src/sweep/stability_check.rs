@@ -137,6 +137,14 @@ impl Plan {
         let per_cell = (0..self.cell_count())
             .into_par_iter()
             .map(|cell| -> Result<Vec<CellStability>, ManifestError> {
+                // Ctrl-C or SIGTERM stops the pre-check too.
+                if super::execute::INTERRUPTED.load(std::sync::atomic::Ordering::Relaxed) {
+                    return Err(ManifestError {
+                        file: self.file.clone(),
+                        field: "sweep".into(),
+                        reason: "interrupted during the stability pre-check".into(),
+                    });
+                }
                 if self.random.is_empty() {
                     return Ok(vec![check_experiment(
                         cell,
