@@ -280,6 +280,8 @@ fn row_01_edited_recording_between_kill_and_resume_is_refused() {
     // The recording is edited between the kill and the resume.
     let edited = reach_csv(12.0);
     std::fs::write(dir.path().join("demos/reach.csv"), &edited).unwrap();
+    let ledger = std::fs::read(out.join("parts/ledger.jsonl")).unwrap();
+    let parts = listing(&out.join("parts"));
     let resumed = idmp(&[&args[..], &["--resume"]].concat());
     resumed.refused(&[
         "demos/reach.csv",
@@ -288,6 +290,12 @@ fn row_01_edited_recording_between_kill_and_resume_is_refused() {
         "--resume",
     ]);
     assert!(!out.join("sessions.parquet").exists());
+    // Nothing committed is lost by the refusal.
+    assert_eq!(
+        std::fs::read(out.join("parts/ledger.jsonl")).unwrap(),
+        ledger
+    );
+    assert_eq!(listing(&out.join("parts")), parts);
     // The folder resumes from its own copy, and equals a clean run of the
     // original recording.
     let from_copy = out.join("manifest.json");
