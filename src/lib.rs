@@ -40,6 +40,7 @@ pub mod bench;
 pub mod demonstration;
 pub mod diagnostics;
 pub mod folder;
+pub mod inputs;
 pub mod jitter;
 pub mod manifest;
 pub mod plots;

@@ -199,13 +199,17 @@ pub fn check_experiment(
 
 /// Most combinations of random-axis extremes checked per cell.
 const MAX_COMBINATIONS: usize = 64;
+/// Most checks of a plan in all (each validates an experiment and solves
+/// two eigenvalue problems), so that `idmp plan` stays within seconds.
+pub const MAX_CHECKS: usize = 10_000;
 
 impl Plan {
     /// The pre-check of every grid cell, and, with random axes, of every
     /// combination of their extremes (a uniform's ends, a normal's mean ±
-    /// 3 sd, each of a choice's values; at most 64 per cell), each with its
-    /// learning probe (the first [`MAX_PROBES`] checks). Cost: one 12×12 and
-    /// one 12×12 sampled eigenvalue problem per check, and up to
+    /// 3 sd, each of a choice's values; at most 64 per cell, and at most
+    /// [`MAX_CHECKS`] in all, spread over the combinations), each with its
+    /// learning probe (at most [`MAX_PROBES`], spread evenly). Cost: one
+    /// 12×12 and one 12×12 sampled eigenvalue problem per check, and up to
     /// [`PROBE_TRIALS`] + 1 trials per probe.
     pub fn stability(&self) -> Result<Vec<CellStability>, ManifestError> {
         let extremes: Vec<Vec<Value>> = self
@@ -234,6 +238,15 @@ impl Plan {
                 .take(MAX_COMBINATIONS)
                 .collect();
         }
+        // At most MAX_CHECKS in all: on a large grid, fewer combinations per
+        // cell, spread evenly over them (the first and the last kept).
+        let keep = (MAX_CHECKS / self.cell_count().max(1)).max(1);
+        if combinations.len() > keep {
+            let last = combinations.len() - 1;
+            combinations = (0..keep)
+                .map(|j| combinations[if keep == 1 { 0 } else { j * last / (keep - 1) }].clone())
+                .collect();
+        }
         // Probes spread evenly over at most MAX_PROBES checks.
         let checks = self.cell_count() * combinations.len().max(1);
         let stride = checks.div_ceil(MAX_PROBES).max(1);
@@ -241,6 +254,14 @@ impl Plan {
         let per_cell = (0..self.cell_count())
             .into_par_iter()
             .map(|cell| -> Result<Vec<CellStability>, ManifestError> {
+                // Ctrl-C or SIGTERM stops the pre-check too.
+                if super::execute::INTERRUPTED.load(std::sync::atomic::Ordering::Relaxed) {
+                    return Err(ManifestError {
+                        file: self.file.clone(),
+                        field: "sweep".into(),
+                        reason: "interrupted during the stability pre-check".into(),
+                    });
+                }
                 let probed = |description: String, experiment: &Experiment, k: usize| {
                     let mut check = check_experiment(cell, description, experiment);
                     if k.is_multiple_of(stride) {
