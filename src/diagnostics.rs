@@ -1,5 +1,5 @@
 //! Why learning could not happen, said where a person looks (docs/model.md
-//! §12): findings about a learning agent's sessions (it never could
+//! §13): findings about a learning agent's sessions (it never could
 //! learn, or it converged without fewer touches or less force) and about
 //! a scenario's geometry (thresholds comparable to the movement, an
 //! obstacle in sight from the start). Pure: typed evidence in, typed
@@ -30,47 +30,63 @@ pub struct AgentEvidence {
     pub learning_sessions: u64,
     /// … of which converged.
     pub converged: u64,
-    /// … of which never changed ρ.
+    /// … of which diverged before converging.
+    pub diverged: u64,
+    /// … of which completed a learning trial.
+    pub with_learning_trial: u64,
+    /// … of those, the sessions that never changed ρ.
     pub weights_unchanged: u64,
     /// Mean share of its learning trials' samples with η = 0.
     pub inhibited_share: Option<f64>,
     /// Mean share of its learning trials' samples with D ≠ 0.
     pub displacement_share: Option<f64>,
-    /// Mean touch samples before and after learning (paired sessions).
-    pub touches: Option<(f64, f64)>,
+    /// Largest raw |y − y_p| of its learning trials, cm.
+    pub max_abs_displacement: Option<f64>,
+    /// Mean touch samples of the pair (both agents) before and after
+    /// learning (paired sessions).
+    pub pair_touches: Option<(f64, f64)>,
     /// Mean peak force before and after learning (paired sessions), N.
     pub peak_force: Option<(f64, f64)>,
+    /// Lower end of the 95 % interval of the paired change of the peak
+    /// force (sweeps), N.
+    pub peak_force_change_low: Option<f64>,
+    /// Whether the partner can learn.
+    pub partner_learns: bool,
 }
 
 impl AgentEvidence {
     /// The evidence of agent `j` in one session of `scenario`.
     pub fn of_session(j: usize, scenario: &Scenario, outcome: &SessionOutcome) -> Self {
-        let samples = scenario.parameters.trial_samples as f64;
-        let learning: Vec<_> = outcome.trials.iter().skip(1).map(|t| t.agents[j]).collect();
-        let share = |count: &dyn Fn(&crate::sim::AgentTrialSummary) -> u32| {
-            (!learning.is_empty()).then(|| {
-                learning.iter().map(|t| f64::from(count(t))).sum::<f64>()
-                    / (learning.len() as f64 * samples)
-            })
-        };
+        let samples = scenario.parameters.trial_samples;
+        let learning = || outcome.trials.iter().skip(1).map(|t| &t.agents[j]);
         let paired = outcome.control().zip(outcome.final_trial());
         let status = outcome.status(j);
         let can = status != AgentStatus::NotLearning;
+        let with_trial = can && outcome.trials.len() > 1;
+        let pair = |t: &crate::sim::TrialRecord| {
+            t.agents
+                .iter()
+                .map(|a| f64::from(a.touch_samples))
+                .sum::<f64>()
+        };
         Self {
             agent: j,
             cell: String::new(),
             learning_sessions: u64::from(can),
             converged: u64::from(status == AgentStatus::Converged),
-            weights_unchanged: u64::from(can && !outcome.weights_changed(j)),
-            inhibited_share: share(&|t| t.inhibited_samples),
-            displacement_share: share(&|t| t.displacement_samples),
-            touches: paired.map(|(c, f)| {
-                (
-                    f64::from(c.agents[j].touch_samples),
-                    f64::from(f.agents[j].touch_samples),
-                )
+            diverged: u64::from(status == AgentStatus::Diverged),
+            with_learning_trial: u64::from(with_trial),
+            weights_unchanged: u64::from(with_trial && !outcome.weights_changed(j)),
+            inhibited_share: crate::sim::sample_share(learning(), samples, |t| t.inhibited_samples),
+            displacement_share: crate::sim::sample_share(learning(), samples, |t| {
+                t.displacement_samples
             }),
+            max_abs_displacement: learning().map(|t| t.max_abs_displacement).reduce(f64::max),
+            pair_touches: paired.map(|(c, f)| (pair(c), pair(f))),
             peak_force: paired.map(|(c, f)| (c.agents[j].peak_force, f.agents[j].peak_force)),
+            peak_force_change_low: None,
+            partner_learns: (0..AGENT_NAMES.len())
+                .any(|k| k != j && outcome.status(k) != AgentStatus::NotLearning),
         }
     }
 }
@@ -78,18 +94,23 @@ impl AgentEvidence {
 /// Why an agent that should learn did not, or did to no effect.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Cause {
+    /// Most of its sessions diverged (this share) before it converged.
+    Diverged(f64),
     /// η = 0 (its own avoidance keeps ‖u^A‖ ≥ ε) in this share of its
     /// learning samples: neither F nor D reaches the Hebbian rule.
     Inhibited(f64),
-    /// D (Eq. 15) was never nonzero: |y − y_p| never exceeded Θ_D while
-    /// the agent was not inhibited.
-    NoDisplacement,
+    /// It was displaced beyond Θ_D, but only while inhibited (η = 0 in this
+    /// share of its learning samples): D stayed 0.
+    DisplacedOnlyWhileInhibited(f64),
+    /// |y − y_p| never exceeded Θ_D (the largest, cm): D stayed 0.
+    NoDisplacement(f64),
     /// ρ never moved, for another reason (μ·D·F stayed 0).
     WeightsNeverChanged,
-    /// It converged (its weights stopped changing), but its touches did
-    /// not fall (before, after).
+    /// It converged (its weights stopped changing), but the pair's touches
+    /// did not fall (before, after).
     TouchesDidNotFall(f64, f64),
-    /// It converged, but the peak force did not fall (before, after; N).
+    /// It converged, but the peak force did not fall by 5 % (before,
+    /// after; N).
     ForceDidNotFall(f64, f64),
 }
 
@@ -116,18 +137,26 @@ impl Finding {
             format!(" at {}", self.cell)
         };
         let what = match &self.cause {
+            Cause::Diverged(share) => format!(
+                "{who} could not learn{place}: {:.0} % of its sessions diverged before it converged",
+                share * 100.0
+            ),
             Cause::Inhibited(share) => format!(
                 "{who} could not learn{place}: it is inhibited (eta = 0) in {:.0} % of its learning samples, so neither its force sensor nor its displacement reaches the Hebbian rule",
                 share * 100.0
             ),
-            Cause::NoDisplacement => format!(
-                "{who} could not learn{place}: its displacement D was never nonzero (|y - y_p| never exceeded the displacement threshold while it was not inhibited)"
+            Cause::DisplacedOnlyWhileInhibited(share) => format!(
+                "{who} could not learn{place}: it was displaced beyond the displacement threshold only while inhibited (eta = 0 in {:.0} % of its learning samples), so its displacement D stayed 0",
+                share * 100.0
+            ),
+            Cause::NoDisplacement(largest) => format!(
+                "{who} could not learn{place}: |y - y_p| never exceeded the displacement threshold (at most {largest:.3} cm), so its displacement D stayed 0"
             ),
             Cause::WeightsNeverChanged => format!(
                 "{who} could not learn{place}: its interaction weights never changed (mu * D * F stayed 0)"
             ),
             Cause::TouchesDidNotFall(before, after) => format!(
-                "{who} converged{place} but its touches did not fall ({before:.1} -> {after:.1} touch samples per session)"
+                "{who} converged{place} but the pair's touches did not fall ({before:.1} -> {after:.1} touch samples per session)"
             ),
             Cause::ForceDidNotFall(before, after) => format!(
                 "{who} converged{place} but the peak force did not fall ({before:.3} -> {after:.3} N)"
@@ -149,57 +178,85 @@ pub fn diagnose(evidence: &AgentEvidence, scenario: &Scenario) -> Vec<Finding> {
         advice,
     };
     let mut findings = Vec::new();
-    if evidence.learning_sessions == 0 {
+    let sessions = evidence.learning_sessions;
+    if sessions == 0 {
         return findings;
     }
-    let never = evidence.weights_unchanged == evidence.learning_sessions;
-    let inhibited = evidence.inhibited_share.filter(|s| *s >= INHIBITED_LIMIT);
-    if let Some(share) = inhibited {
+    let diverged = evidence.diverged as f64 / sessions as f64;
+    if diverged >= 0.5 {
         findings.push(finding(
-            Cause::Inhibited(share),
+            Cause::Diverged(diverged),
             format!(
-                "an obstacle stays within its vision threshold (parameters.vision_threshold = {} cm) or its avoidance filter stays above parameters.inhibition_epsilon = {:e}: lower the vision threshold to a fraction of the movement (docs/model.md, scaling to a human-scale movement), move the obstacle, or lower agents.{who}.gamma_vision",
-                p.vision_threshold, p.inhibition_epsilon
+                "the coupled pair is unstable here: lower parameters.spring_constant (now {} N/cm; `idmp stability` gives the bound) or agents.{who}.learning_rate",
+                p.spring_constant
             ),
         ));
-    } else if evidence.displacement_share == Some(0.0) {
-        findings.push(finding(
-            Cause::NoDisplacement,
-            format!(
-                "lower parameters.displacement_threshold (now {} cm) below the displacement the spring causes, or check agents.{who}.learns",
-                p.displacement_threshold
-            ),
-        ));
-    } else if never {
-        findings.push(finding(
-            Cause::WeightsNeverChanged,
-            format!("raise agents.{who}.learning_rate, or check that the spring is stretched"),
-        ));
+        return findings;
     }
-    if !never && evidence.converged > 0 && inhibited.is_none() {
-        if let Some((before, after)) = evidence.touches
-            && before > 0.0
-            && after >= before
-        {
+    let never = evidence.with_learning_trial > 0
+        && evidence.weights_unchanged == evidence.with_learning_trial;
+    let inhibited = evidence.inhibited_share.unwrap_or(0.0);
+    let vision_advice = format!(
+        "an obstacle stays within its vision threshold (parameters.vision_threshold = {} cm) or its avoidance filter stays above parameters.inhibition_epsilon = {:e}: lower the vision threshold to a fraction of the movement (docs/model.md, scaling to a human-scale movement), move the obstacle, or lower agents.{who}.gamma_vision",
+        p.vision_threshold, p.inhibition_epsilon
+    );
+    if never {
+        if inhibited >= INHIBITED_LIMIT {
+            findings.push(finding(Cause::Inhibited(inhibited), vision_advice));
+        } else if evidence.displacement_share == Some(0.0) {
+            match evidence.max_abs_displacement {
+                Some(largest) if largest <= p.displacement_threshold => findings.push(finding(
+                    Cause::NoDisplacement(largest),
+                    format!(
+                        "lower parameters.displacement_threshold (now {} cm) below the displacement the spring causes, or check agents.{who}.learns",
+                        p.displacement_threshold
+                    ),
+                )),
+                _ => findings.push(finding(
+                    Cause::DisplacedOnlyWhileInhibited(inhibited),
+                    vision_advice,
+                )),
+            }
+        } else {
             findings.push(finding(
-                Cause::TouchesDidNotFall(before, after),
-                format!(
-                    "learning did not take it off the obstacle: check agents.{who}.gamma_touch and gamma_vision against the obstacle's size, and parameters.touch_threshold (now {} cm)",
-                    p.touch_threshold
-                ),
+                Cause::WeightsNeverChanged,
+                format!("raise agents.{who}.learning_rate, or check that the spring is stretched"),
             ));
         }
-        if let Some((before, after)) = evidence.peak_force
-            && before > 0.0
-            && after > before * (1.0 - FORCE_FALL)
-        {
-            findings.push(finding(
-                Cause::ForceDidNotFall(before, after),
+        return findings;
+    }
+    if evidence.converged == 0 {
+        return findings;
+    }
+    if let Some((before, after)) = evidence.pair_touches
+        && before > 0.0
+        && after >= before
+    {
+        findings.push(finding(
+            Cause::TouchesDidNotFall(before, after),
+            format!(
+                "learning did not take the pair off its obstacles: check agents.{who}.gamma_touch and gamma_vision against the obstacles' sizes, and parameters.touch_threshold (now {} cm)",
+                p.touch_threshold
+            ),
+        ));
+    }
+    if let Some((before, after)) = evidence.peak_force {
+        // A sweep: the paired change's interval excludes a fall of 5 %; a
+        // single session: it fell by less.
+        let unfallen = match evidence.peak_force_change_low {
+            Some(low) => low > -FORCE_FALL * before,
+            None => after > before * (1.0 - FORCE_FALL),
+        };
+        if before > 0.0 && unfallen {
+            let advice = if evidence.partner_learns {
                 format!(
                     "the partner's push was not learned: raise agents.{who}.learning_rate, or lower parameters.displacement_threshold (now {} cm)",
                     p.displacement_threshold
-                ),
-            ));
+                )
+            } else {
+                "its partner cannot learn (a master, rigid or replayed), so the force the partner's own path causes stays: let the partner learn if both should adapt".to_string()
+            };
+            findings.push(finding(Cause::ForceDidNotFall(before, after), advice));
         }
     }
     findings

@@ -93,6 +93,7 @@ struct Step {
     at_risk: u64,
     events: u64,
     censored: u64,
+    before: f64,
     survival: f64,
     greenwood: f64,
 }
@@ -115,6 +116,7 @@ fn kaplan_meier(observations: &[(i64, bool)]) -> Vec<Step> {
             let at_risk = observations.iter().filter(|o| o.0 >= time).count() as u64;
             let events = observations.iter().filter(|o| o.0 == time && o.1).count() as u64;
             let censored = observations.iter().filter(|o| o.0 == time && !o.1).count() as u64;
+            let before = survival;
             if events > 0 {
                 survival *= 1.0 - events as f64 / at_risk as f64;
                 if at_risk > events {
@@ -126,6 +128,7 @@ fn kaplan_meier(observations: &[(i64, bool)]) -> Vec<Step> {
                 at_risk,
                 events,
                 censored,
+                before,
                 survival,
                 greenwood,
             }
@@ -140,9 +143,16 @@ fn survival_at(steps: &[Step], t: i64) -> f64 {
         .map_or(1.0, |s| s.survival)
 }
 
-/// The log(−log) band of Ŝ at a step.
+/// The log(−log) band of Ŝ at a step; where all at risk converge at once,
+/// [0, Ŝ before · (1 − 0.025^(1/n))] (Clopper–Pearson of none left).
 fn band(step: &Step) -> (f64, f64) {
     let s = step.survival;
+    if s == 0.0 && step.events == step.at_risk {
+        return (
+            0.0,
+            step.before * (1.0 - 0.025f64.powf(1.0 / step.at_risk as f64)),
+        );
+    }
     if s <= 0.0 || s >= 1.0 {
         return (s, s);
     }
@@ -312,6 +322,20 @@ fn every_summary_column_equals_an_independent_computation_from_sessions() {
         .collect();
     let inhibited = floats(&sessions, "inhibited_share_learning");
     let displaced = floats(&sessions, "displacement_share_learning");
+    let max_displacement = floats(&sessions, "max_abs_displacement_learning");
+    // censored_at is trials_run − window (5) for every censored row.
+    let (statuses, censoring) = (
+        strings(&sessions, "status"),
+        floats(&sessions, "censored_at"),
+    );
+    for (r, run) in floats(&sessions, "trials_run").iter().enumerate() {
+        let censored = matches!(statuses[r].as_deref(), Some("not_converged" | "diverged"));
+        assert_eq!(
+            censoring[r],
+            censored.then(|| run.unwrap() - 5.0),
+            "row {r}"
+        );
+    }
     let force = [
         floats(&sessions, "peak_force_control"),
         floats(&sessions, "peak_force_final"),
@@ -469,12 +493,19 @@ fn every_summary_column_equals_an_independent_computation_from_sessions() {
             .sum();
         let n0 = observations.iter().filter(|o| o.0 >= 0).count();
         // Nothing at risk (every session diverged before the criterion
-        // could be met): no estimate.
+        // could be met), or no session followed to τ − 1 (Ŝ unknown
+        // beyond the last censoring): no estimate.
+        let followed = steps
+            .last()
+            .is_some_and(|st| st.survival == 0.0 || st.time >= t_max - 1);
         assert!(
-            close(s("restricted_mean")[row], (n0 > 0).then_some(mean)),
+            close(
+                s("restricted_mean")[row],
+                (n0 > 0 && followed).then_some(mean)
+            ),
             "row {row}"
         );
-        if n0 >= 2 {
+        if n0 >= 2 && followed {
             let (lo, hi) = if variance > 0.0 {
                 let se = (variance * n0 as f64 / (n0 as f64 - 1.0)).sqrt();
                 let half = t_quantile(0.95, n0 as f64 - 1.0) * se;
@@ -521,24 +552,54 @@ fn every_summary_column_equals_an_independent_computation_from_sessions() {
             );
             assert!(hi > lo, "never 0 wide");
             converged_estimates[row] = Some(values.clone());
-            // Bootstrap-t by the documented recipe, resamples as recorded.
-            let resamples = s("converged_bootstrap_resamples")[row];
+            // Bootstrap-t by the documented recipe: max(2000, ⌈(4·se/0.02)²⌉)
+            // resamples, at most 200,000, none below 10 values.
             if !equal {
-                let resamples = resamples.unwrap() as usize;
                 let se = sd / (values.len() as f64).sqrt();
-                assert_eq!(
-                    resamples,
-                    ((4.0 * se / 0.02f64).powi(2).ceil() as usize).max(2000)
-                );
+                let resamples = ((4.0 * se / 0.02f64).powi(2).ceil() as usize).clamp(2000, 200_000);
                 let cell = (row / 2) as u64;
                 let j = u64::from(s_agent[row].as_deref() == Some("Q"));
-                let expected = bootstrap_t(&values, plan.seed, 2 * cell + j, resamples);
+                let expected = (values.len() >= 10)
+                    .then(|| bootstrap_t(&values, plan.seed, 2 * cell + j, resamples))
+                    .flatten();
                 assert_eq!(
                     (
                         s("converged_bootstrap_low")[row],
                         s("converged_bootstrap_high")[row]
                     ),
                     (expected.map(|e| e.0), expected.map(|e| e.1)),
+                    "row {row}"
+                );
+                assert_eq!(
+                    s("converged_bootstrap_resamples")[row],
+                    expected.map(|_| resamples as f64)
+                );
+                // The restricted counts' bootstrap: the same when nothing is
+                // censored; min(T, τ) on its own stream when only the cap
+                // censors; none with earlier censoring.
+                let censored: Vec<&(i64, bool)> = observations.iter().filter(|o| !o.1).collect();
+                let restricted = if censored.is_empty() {
+                    expected
+                } else if censored.iter().all(|o| o.0 == t_max) {
+                    let mut all = values.clone();
+                    all.extend(censored.iter().map(|_| tau));
+                    let (m, sd) = mean_sd(&all);
+                    let _ = m;
+                    let se = sd / (all.len() as f64).sqrt();
+                    let resamples =
+                        ((4.0 * se / 0.02f64).powi(2).ceil() as usize).clamp(2000, 200_000);
+                    (all.len() >= 10)
+                        .then(|| bootstrap_t(&all, plan.seed, (1 << 32) + 2 * cell + j, resamples))
+                        .flatten()
+                } else {
+                    None
+                };
+                assert_eq!(
+                    (
+                        s("restricted_mean_bootstrap_low")[row],
+                        s("restricted_mean_bootstrap_high")[row]
+                    ),
+                    (restricted.map(|e| e.0), restricted.map(|e| e.1)),
                     "row {row}"
                 );
             }
@@ -566,11 +627,21 @@ fn every_summary_column_equals_an_independent_computation_from_sessions() {
             assert!(close(s("mode_share_low")[row], Some(low)));
             assert!(close(s("mode_share_high")[row], Some(high)));
         }
-        // Why learning could not happen.
+        // Why learning could not happen, over the learning sessions that
+        // completed a learning trial.
+        let with_trial: Vec<usize> = learning
+            .iter()
+            .copied()
+            .filter(|&r| inhibited[r].is_some())
+            .collect();
+        assert_eq!(
+            s("n_with_learning_trial")[row],
+            Some(with_trial.len() as f64)
+        );
         assert_eq!(
             s("n_weights_unchanged")[row],
             Some(
-                learning
+                with_trial
                     .iter()
                     .filter(|&&r| changed[r] == Some(false))
                     .count() as f64
@@ -580,10 +651,15 @@ fn every_summary_column_equals_an_independent_computation_from_sessions() {
             ("mean_inhibited_share_learning", &inhibited),
             ("mean_displacement_share_learning", &displaced),
         ] {
-            let v: Vec<f64> = learning.iter().filter_map(|&r| values[r]).collect();
+            let v: Vec<f64> = with_trial.iter().filter_map(|&r| values[r]).collect();
             let mean = (!v.is_empty()).then(|| v.iter().sum::<f64>() / v.len() as f64);
             assert!(close(s(column)[row], mean), "{column} row {row}");
         }
+        let largest = with_trial
+            .iter()
+            .filter_map(|&r| max_displacement[r])
+            .reduce(f64::max);
+        assert_eq!(s("max_abs_displacement_learning")[row], largest);
     }
     // Šidák over every row with such an interval.
     let level =
@@ -951,13 +1027,14 @@ fn the_40_cm_replay_scenario_flags_q_and_the_scaled_one_learns() {
             String::from_utf8_lossy(&output.stdout),
             String::from_utf8_lossy(&output.stderr)
         );
+        let distance = box_distance_from_q_start(&out);
         for words in [
-            "Q could not learn",
-            "inhibited (eta = 0) in 100 %",
-            "parameters.vision_threshold = 20 cm",
-            "obstacles[0] is 16.9 cm from Q's start",
+            "Q could not learn".to_string(),
+            "inhibited (eta = 0) in 100 %".to_string(),
+            "parameters.vision_threshold = 20 cm".to_string(),
+            format!("obstacles[0] is {distance:.1} cm from Q's start"),
         ] {
-            assert!(text.contains(words), "`{words}` in:\n{text}");
+            assert!(text.contains(&words), "`{words}` in:\n{text}");
         }
     }
     let sessions = read_parquet(&out.join("sessions.parquet")).unwrap();
@@ -1004,6 +1081,32 @@ fn the_40_cm_replay_scenario_flags_q_and_the_scaled_one_learns() {
     );
     assert!(after < 0.5 * before, "{before} -> {after}");
     assert!(floats(&sessions, "inhibited_share_learning")[q].unwrap() < 0.95);
+}
+
+/// The distance from Q's start (0, −25, 0) to the box's surface, from the
+/// box that `obstacles.parquet` records (|max(|p − c| − h, 0)|), once the
+/// run has written it.
+fn box_distance_from_q_start(out: &Path) -> f64 {
+    let manifest = manifest("replay_reach_40cm");
+    let start: Vec<f64> = serde_json::from_value(manifest["agents"]["Q"]["start"].clone()).unwrap();
+    let experiment = idmp::manifest::experiment_from_text(
+        &repository().join("experiments/replay_reach_40cm.json"),
+        &manifest.to_string(),
+    )
+    .unwrap();
+    let _ = out;
+    let obstacle = &experiment.scenario.obstacles[0];
+    let idmp::sim::Shape::Cuboid { half_sizes } = obstacle.shape else {
+        panic!("the scenario's obstacle is a box");
+    };
+    (0..3)
+        .map(|i| {
+            ((start[i] - obstacle.centre[i]).abs() - half_sizes[i])
+                .max(0.0)
+                .powi(2)
+        })
+        .sum::<f64>()
+        .sqrt()
 }
 
 /// `human_reach_40cm.csv` is what its formula writes (experiments/demos/README.md).
@@ -1056,4 +1159,265 @@ fn the_bootstrap_streams_share_no_numbers_with_the_session_draws() {
         first(rng)
     };
     assert_eq!(old, draws[0], "the old seed was session 0's");
+}
+
+/// fig3d with the given grid and replicates.
+fn fig3d_with(grid: Value, replicates: Value) -> Value {
+    let mut m = manifest("fig3d");
+    m["sweep"]["grid"] = grid;
+    m["sweep"]["replicates"] = replicates;
+    m
+}
+
+/// Regression (issue 21 review): an agent that met the criterion in a
+/// session that diverged later was `diverged` and censored at its trials
+/// run minus the window, throwing a known count away. It keeps `converged`
+/// and its count; only an agent that had not converged is `diverged`.
+#[test]
+fn regression_an_agent_that_converged_before_its_session_diverged_keeps_its_count() {
+    let m = fig3d_with(
+        json!([
+            { "parameter": "agents.P.learning_rate", "name": "mu_p", "values": [0.02, 0.05, 0.1] },
+            { "parameter": "agents.Q.learning_rate", "name": "mu_q", "values": [0.8, 1.6, 3.2] },
+            { "parameter": "parameters.spring_constant", "name": "k", "values": [1.05, 1.1, 1.15, 1.2] },
+        ]),
+        json!(10),
+    );
+    let dir = tempfile::tempdir().unwrap();
+    let out = run(&plan(&m), &dir.path().join("late"));
+    let sessions = read_parquet(&out.join("sessions.parquet")).unwrap();
+    let (status, ttl, diverged) = (
+        strings(&sessions, "status"),
+        floats(&sessions, "trials_to_learn"),
+        floats(&sessions, "diverged_trial"),
+    );
+    let mut late = 0;
+    for r in 0..sessions.height() {
+        if status[r].as_deref() == Some("diverged") {
+            assert_eq!(ttl[r], None, "row {r}");
+        }
+        if diverged[r].is_some() && ttl[r].is_some() {
+            assert_eq!(status[r].as_deref(), Some("converged"), "row {r}");
+            assert!(ttl[r].unwrap() < diverged[r].unwrap(), "row {r}");
+            late += 1;
+        }
+    }
+    assert!(
+        late > 0,
+        "an agent that converged before its session diverged"
+    );
+}
+
+/// Regression (issue 21 review): with every learning session censored
+/// before τ (all diverged early), Ŝ is unknown up to τ, yet the restricted
+/// mean read 95.0 [70.4, 95.0]. It is null, with a note, and the
+/// diagnostics say the sessions diverged instead of "raise learning_rate".
+/// k = 1.25 diverges in the first learning trial (censored at −5, at risk
+/// at no time); the unit tests of `stats::survival` cover a censoring later
+/// but before τ.
+#[test]
+fn regression_no_restricted_mean_where_no_session_was_followed_to_tau() {
+    let m = fig3d_with(
+        json!([
+            { "parameter": "agents.*.learning_rate", "name": "mu", "values": [0.2] },
+            { "parameter": "parameters.spring_constant", "name": "k", "values": [1.25] },
+        ]),
+        json!(8),
+    );
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("diverging.json");
+    std::fs::write(&path, m.to_string()).unwrap();
+    let out = dir.path().join("out");
+    let output = idmp(&[
+        "run",
+        path.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(output.status.success());
+    let summary = read_parquet(&out.join("summary.parquet")).unwrap();
+    let sessions = read_parquet(&out.join("sessions.parquet")).unwrap();
+    let censored = floats(&sessions, "censored_at");
+    assert!(
+        censored.iter().all(|c| c.is_some_and(|c| c < 24.0)),
+        "every session censored before τ − 1 = 94: {censored:?}"
+    );
+    for r in 0..summary.height() {
+        assert_eq!(floats(&summary, "restricted_mean")[r], None, "row {r}");
+        assert!(
+            strings(&summary, "note")[r]
+                .as_deref()
+                .is_some_and(|n| n.contains("followed too short")),
+            "row {r}"
+        );
+    }
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(stderr.contains("diverged before it converged"), "{stderr}");
+    assert!(!stderr.contains("raise agents.P.learning_rate"), "{stderr}");
+}
+
+/// Regression (issue 21 review): a plan without any random input runs
+/// identical sessions; adaptive replicates ran them to `max`. They stop
+/// after the first round (`exact`), and shares are exact too.
+#[test]
+fn regression_a_draw_free_adaptive_plan_stops_after_its_first_round() {
+    let mut m = manifest("fig2");
+    m["sweep"] = json!({
+        "grid": [{ "parameter": "agents.*.learning_rate", "name": "mu", "values": [0.4, 0.0001] }],
+        "replicates": { "min": 3, "max": 60, "ci_half_width": 0.5 }
+    });
+    m["traces"] = json!(false);
+    let plan = plan(&m);
+    assert!(plan.deterministic());
+    let dir = tempfile::tempdir().unwrap();
+    let out = run(&plan, &dir.path().join("exact"));
+    let summary = read_parquet(&out.join("summary.parquet")).unwrap();
+    assert!(floats(&summary, "n").iter().all(|n| *n == Some(3.0)));
+    assert!(
+        strings(&summary, "adaptive_stop")
+            .iter()
+            .all(|s| s.as_deref() == Some("exact"))
+    );
+    let (share, low) = (
+        floats(&summary, "converged_fraction"),
+        floats(&summary, "converged_fraction_low"),
+    );
+    assert_eq!(share, low, "exact shares");
+}
+
+/// Regression (issue 21 review): a relative target of a restricted mean of
+/// 0 (an agent that always converges at 0) allowed a width of 0 and could
+/// never be met. It is relative to at least one trial.
+#[test]
+fn regression_a_relative_target_of_a_zero_mean_can_be_met() {
+    let mut m = manifest("replay_reach_40cm");
+    m["traces"] = json!(false);
+    m["jitter"] = json!({ "start": 0.5, "goal": 0.5 });
+    m["sweep"] = json!({ "replicates": { "min": 20, "max": 1000, "ci_relative": 0.25 } });
+    let dir = tempfile::tempdir().unwrap();
+    let out = run(&plan(&m), &dir.path().join("zero"));
+    let summary = read_parquet(&out.join("summary.parquet")).unwrap();
+    let agent = strings(&summary, "agent");
+    let q = agent
+        .iter()
+        .position(|a| a.as_deref() == Some("Q"))
+        .unwrap();
+    assert_eq!(floats(&summary, "restricted_mean")[q], Some(0.0));
+    assert_eq!(floats(&summary, "target_half_width")[q], Some(0.25));
+    assert_eq!(
+        strings(&summary, "adaptive_stop")[q].as_deref(),
+        Some("target")
+    );
+    assert!(floats(&summary, "n")[q].unwrap() < 1000.0);
+}
+
+/// An agent with μ > 0 but no learned coordinate cannot learn either.
+#[test]
+fn an_agent_without_a_learned_coordinate_is_not_learning() {
+    let mut m = manifest("fig2");
+    m["agents"]["Q"]["learns"] = json!([]);
+    let experiment = idmp::manifest::experiment_from_text(
+        &repository().join("experiments/fig2.json"),
+        &m.to_string(),
+    )
+    .unwrap();
+    assert!(
+        experiment.scenario.agents[1]
+            .learning_rate
+            .iter()
+            .any(|m| *m > 0.0)
+    );
+    let outcome = idmp::sim::run_session(&experiment.scenario, |_| Default::default(), &mut ());
+    assert_eq!(outcome.status(1), idmp::sim::AgentStatus::NotLearning);
+    assert_eq!(outcome.status(0), idmp::sim::AgentStatus::Converged);
+}
+
+/// The survival figure draws, per cell and learning agent, the steps of
+/// survival.parquet, and marks each censoring.
+#[test]
+fn the_survival_figure_draws_survival_parquet() {
+    let mut m = manifest("fig3d");
+    m["sweep"]["replicates"] = json!(30);
+    m["max_learning_trials"] = json!(30);
+    let dir = tempfile::tempdir().unwrap();
+    let out = run(&plan(&m), &dir.path().join("curves"));
+    let survival = read_parquet(&out.join("survival.parquet")).unwrap();
+    let figure = idmp::plots::survival_figure(&out, "t").unwrap();
+    let (cell, trial, still, censored) = (
+        floats(&survival, "cell"),
+        floats(&survival, "trial"),
+        floats(&survival, "still_learning"),
+        floats(&survival, "censored"),
+    );
+    let agent = strings(&survival, "agent");
+    for (c, panel) in figure.panels.iter().filter(|p| !p.is_blank()).enumerate() {
+        for name in ["P", "Q"] {
+            let rows: Vec<usize> = (0..survival.height())
+                .filter(|&r| cell[r] == Some(c as f64) && agent[r].as_deref() == Some(name))
+                .collect();
+            let curve = panel.series(name).expect(name);
+            // Each step: flat to its trial, then down to its value.
+            for &r in &rows {
+                let (t, s) = (trial[r].unwrap(), still[r].unwrap());
+                assert!(curve.points.contains(&(t, s)), "cell {c} {name} at {t}");
+            }
+            assert_eq!(
+                curve.points.len(),
+                1 + 2 * rows.len(),
+                "ends at the last step"
+            );
+        }
+        let marks = rows_with_censoring(&cell, &censored, c);
+        assert_eq!(
+            panel.series("censored").map_or(0, |s| s.points.len()),
+            marks,
+            "cell {c}"
+        );
+    }
+}
+
+fn rows_with_censoring(cell: &[Option<f64>], censored: &[Option<f64>], c: usize) -> usize {
+    (0..cell.len())
+        .filter(|&r| cell[r] == Some(c as f64) && censored[r].unwrap_or(0.0) > 0.0)
+        .count()
+}
+
+/// The shipped paper manifests run without a diagnostic warning, but for
+/// fig2's master/slave, where the slave's peak force stays because its
+/// master does not learn (the paper's Fig. 2C), which the warning says.
+#[test]
+fn the_paper_manifests_warn_only_where_a_master_does_not_learn() {
+    let dir = tempfile::tempdir().unwrap();
+    for name in [
+        "fig1",
+        "fig2",
+        "fig2_master_slave",
+        "fig3",
+        "fig4_human_robot",
+        "fig5_robot_robot",
+        "fig3d",
+    ] {
+        let path = repository().join(format!("experiments/{name}.json"));
+        let out = dir.path().join(name);
+        let output = idmp(&[
+            "run",
+            path.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        assert!(output.status.success(), "{name}");
+        let stderr = String::from_utf8_lossy(&output.stderr);
+        let warnings: Vec<&str> = stderr.lines().filter(|l| l.contains("warning")).collect();
+        if name == "fig2_master_slave" {
+            assert_eq!(warnings.len(), 1, "{warnings:?}");
+            assert!(
+                warnings[0].contains("Q converged but the peak force did not fall")
+                    && warnings[0].contains("its partner cannot learn"),
+                "{}",
+                warnings[0]
+            );
+        } else {
+            assert!(warnings.is_empty(), "{name}: {warnings:?}");
+        }
+    }
 }

@@ -176,12 +176,9 @@ pub fn run(plan: &Plan, threads: usize) -> Result<()> {
     // What the geometry and the probe sessions say about learning (probes
     // cut short say nothing about convergence).
     let mut warnings = super::report::geometry_lines(plan);
-    for (spec, outcome) in specs.iter().zip(&outcomes).filter(|_| !cut) {
-        for line in super::report::session_findings(&spec.experiment.scenario, outcome) {
-            if !warnings.contains(&line) {
-                warnings.push(line);
-            }
-        }
+    if !cut {
+        let probed: Vec<_> = specs.iter().zip(&outcomes).collect();
+        warnings.extend(super::report::probe_findings(plan, &probed));
     }
     for line in &warnings {
         println!("warning: {line}");

@@ -316,11 +316,38 @@ pub fn sweep_findings(plan: &Plan, summary: &DataFrame) -> Result<Vec<String>> {
 
 /// The diagnostics of a single session.
 pub fn session_findings(scenario: &Scenario, outcome: &SessionOutcome) -> Vec<String> {
-    let findings: Vec<Finding> = (0..AGENT_NAMES.len())
+    grouped(&findings_of(scenario, outcome, ""), 1)
+}
+
+/// The findings of one session, placed at `cell` (a label, or empty).
+pub fn findings_of(scenario: &Scenario, outcome: &SessionOutcome, cell: &str) -> Vec<Finding> {
+    (0..AGENT_NAMES.len())
         .filter(|&j| outcome.status(j) != AgentStatus::NotLearning)
-        .flat_map(|j| diagnose(&AgentEvidence::of_session(j, scenario, outcome), scenario))
+        .flat_map(|j| {
+            let mut evidence = AgentEvidence::of_session(j, scenario, outcome);
+            evidence.cell = cell.to_string();
+            diagnose(&evidence, scenario)
+        })
+        .collect()
+}
+
+/// The findings of `plan`'s probe sessions, each placed at its cell,
+/// grouped as a sweep's are.
+pub fn probe_findings(
+    plan: &Plan,
+    probes: &[(&idmp::sweep::SessionSpec, &SessionOutcome)],
+) -> Vec<String> {
+    let findings: Vec<Finding> = probes
+        .iter()
+        .flat_map(|(spec, outcome)| {
+            findings_of(
+                &spec.experiment.scenario,
+                outcome,
+                &plan.cell_label(spec.cell),
+            )
+        })
         .collect();
-    grouped(&findings, 1)
+    grouped(&findings, plan.cell_count())
 }
 
 /// Findings as lines: each (agent, kind of cause) once, with the number of

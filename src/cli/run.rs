@@ -162,7 +162,7 @@ pub fn sweep(
             .column(idmp::tables::columns::ADAPTIVE_STOP)?
             .str()?
             .iter()
-            .step_by(2)
+            .step_by(idmp::sim::AGENTS)
             .map(|s| s.unwrap_or("").to_string())
             .collect();
         let count =

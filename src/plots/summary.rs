@@ -654,6 +654,12 @@ pub fn distributions_figure(run_dir: &Path, title: &str) -> Result<Figure, PlotE
     let half = 0.13;
     let mut boxes = Vec::new();
     let mut lost = Vec::new();
+    let idle: Vec<&str> = AGENT_NAMES
+        .iter()
+        .enumerate()
+        .filter(|(j, _)| (0..rows).all(|r| agent[r] != *j || n[r] <= not_learning[r]))
+        .map(|(_, name)| *name)
+        .collect();
     for j in 0..2 {
         let mut outline = Series::line(AGENT_NAMES[j], PALETTE[j], Dash::Solid, Vec::new());
         let mut middle = Series::line("", PALETTE[j], Dash::Solid, Vec::new());
@@ -708,7 +714,14 @@ pub fn distributions_figure(run_dir: &Path, title: &str) -> Result<Figure, PlotE
             y: Axis::fit("learning trials", y_values.into_iter(), 1.0),
             series: boxes,
             markings: Vec::new(),
-            note: "converged sessions only: biased\nlow where sessions are censored\n(see the share below);\nbox: q1 to q3, bar: median,\nwhiskers: min and max".into(),
+            note: format!(
+                "converged sessions only: biased\nlow where sessions are censored\n(see the share below);\nbox: q1 to q3, bar: median,\nwhiskers: min and max{}",
+                if idle.is_empty() {
+                    String::new()
+                } else {
+                    format!("\nnot learning, not shown: {}", idle.join(", "))
+                }
+            ),
         },
         Panel {
             title: "Share of the learning sessions that did not converge (capped or diverged)"

@@ -13,19 +13,15 @@ use crate::tables::columns;
 const MAX_CELLS: usize = 16;
 
 /// A step function through `(time, value)` steps from (0, 1): flat until
-/// each time, then down to its value; flat to `end` after the last.
-fn steps(points: &[(f64, f64)], end: f64) -> Vec<(f64, f64)> {
+/// each time, then down to its value; it ends at the last step (nothing is
+/// known after the last observed time).
+fn steps(points: &[(f64, f64)]) -> Vec<(f64, f64)> {
     let mut out = vec![(0.0, 1.0)];
     let mut level = 1.0;
     for &(t, v) in points {
         out.push((t, level));
         out.push((t, v));
         level = v;
-    }
-    if let Some(&(t, _)) = points.last()
-        && end > t
-    {
-        out.push((end, level));
     }
     out
 }
@@ -90,7 +86,6 @@ pub fn survival_figure(run_dir: &Path, title: &str) -> Result<Figure, PlotError>
                         .iter()
                         .map(|&r| (trial[r], values[r]))
                         .collect::<Vec<_>>(),
-                    end,
                 )
             };
             let dash = if j == 0 { Dash::Solid } else { Dash::Dashed };
@@ -111,6 +106,11 @@ pub fn survival_figure(run_dir: &Path, title: &str) -> Result<Figure, PlotError>
             s.marker = Marker::Cross;
             series.push(s);
         }
+        let idle: Vec<&str> = AGENT_NAMES
+            .iter()
+            .copied()
+            .filter(|name| !rows.iter().any(|&r| agent[r] == *name))
+            .collect();
         let first = rows.first().copied().unwrap_or(0);
         let label: Vec<String> = axes
             .iter()
@@ -127,7 +127,14 @@ pub fn survival_figure(run_dir: &Path, title: &str) -> Result<Figure, PlotError>
             y: Axis::fraction("still learning"),
             series,
             markings: Vec::new(),
-            note: "Kaplan–Meier; dotted:\npointwise 95 % band".into(),
+            note: if idle.is_empty() {
+                "Kaplan–Meier; dotted:\npointwise 95 % band".into()
+            } else {
+                format!(
+                    "Kaplan–Meier; dotted:\npointwise 95 % band;\nnot learning, not shown: {}",
+                    idle.join(", ")
+                )
+            },
         });
     }
     if panels.is_empty() {

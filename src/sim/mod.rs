@@ -23,11 +23,11 @@ pub use kernel::{
     coupled_step,
 };
 pub use params::{
-    AGENT_NAMES, AgentKind, AgentSpec, Bump, COORDINATE_NAMES, DIMENSIONS, Kernels, Obstacle,
-    Parameters, Scenario, Shape, Vector3, weights_from_bumps,
+    AGENT_NAMES, AGENTS, AgentKind, AgentSpec, Bump, COORDINATE_NAMES, DIMENSIONS, Kernels,
+    Obstacle, Parameters, PerAgent, Scenario, Shape, Vector3, agent_index, weights_from_bumps,
 };
 pub use session::{
     AgentStatus, AgentTrialSummary, ConvergenceTracker, Divergence, Repeated, SampleObserver,
     SessionOutcome, SessionProgress, SessionSource, StopReason, TrialRecord, TrialShift,
-    TrialShifts, run_session, trial_setup,
+    TrialShifts, run_session, sample_share, trial_setup,
 };

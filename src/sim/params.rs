@@ -4,8 +4,19 @@
 /// Number of spatial coordinates (x, y, z).
 pub const DIMENSIONS: usize = 3;
 
+/// Number of agents: the paper's two, P and Q.
+pub const AGENTS: usize = 2;
+
+/// One value per agent, P (index 0) then Q (index 1).
+pub type PerAgent<T> = [T; AGENTS];
+
 /// The two agents of the paper, P (index 0) and Q (index 1).
-pub const AGENT_NAMES: [&str; 2] = ["P", "Q"];
+pub const AGENT_NAMES: PerAgent<&str> = ["P", "Q"];
+
+/// The index of the agent named `name` (P or Q).
+pub fn agent_index(name: &str) -> Option<usize> {
+    AGENT_NAMES.iter().position(|a| *a == name)
+}
 
 /// Names of the coordinates, in index order.
 pub const COORDINATE_NAMES: [&str; DIMENSIONS] = ["x", "y", "z"];

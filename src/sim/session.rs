@@ -45,6 +45,21 @@ pub struct AgentTrialSummary {
     pub interaction_weight: Vector3,
 }
 
+/// The share of `samples` per trial over `trials` in which `count` holds
+/// (None without trials).
+pub fn sample_share<'a>(
+    trials: impl Iterator<Item = &'a AgentTrialSummary>,
+    samples: usize,
+    count: impl Fn(&AgentTrialSummary) -> u32,
+) -> Option<f64> {
+    let (mut hits, mut trial_count) = (0u64, 0u64);
+    for t in trials {
+        hits += u64::from(count(t));
+        trial_count += 1;
+    }
+    (trial_count > 0 && samples > 0).then(|| hits as f64 / (trial_count * samples as u64) as f64)
+}
+
 /// One finished trial.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct TrialRecord {
@@ -183,14 +198,16 @@ impl SessionOutcome {
 
     /// Status of agent `j`: `NotLearning` for an agent that cannot learn
     /// (whatever the session did: a diverged session's divergence is in
-    /// [`SessionOutcome::stop`]), else from the stop reason and its count.
+    /// [`SessionOutcome::stop`]); `Converged` once it met the criterion, also
+    /// in a session that diverged later (its count is known, docs/model.md
+    /// §4); else `Diverged` or `NotConverged` from the stop reason.
     pub fn status(&self, j: usize) -> AgentStatus {
         if !self.can_learn[j] {
             return AgentStatus::NotLearning;
         }
         match (self.stop, self.trials_to_learn[j]) {
-            (StopReason::Diverged(_), _) => AgentStatus::Diverged,
             (_, Some(_)) => AgentStatus::Converged,
+            (StopReason::Diverged(_), None) => AgentStatus::Diverged,
             (_, None) => AgentStatus::NotConverged,
         }
     }

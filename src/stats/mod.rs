@@ -2,13 +2,25 @@
 //! finite values, its mean, standard deviation, Student-t and bootstrap-t
 //! intervals; the bound that holds when every value is equal; shares with
 //! Clopper–Pearson intervals; Šidák levels; and in [`survival`] the
-//! censoring-aware statistics of trials-to-learn. docs/model.md §11 lists
+//! censoring-aware statistics of trials-to-learn. docs/model.md §12 lists
 //! each interval's measured coverage.
 
+pub mod bootstrap;
 pub mod survival;
 
-use rand::Rng;
-use statrs::distribution::{ContinuousCDF, StudentsT};
+use statrs::distribution::{ContinuousCDF, Normal, StudentsT};
+
+/// The two-sided standard normal quantile of `level` (1.96 at 0.95).
+pub fn normal_quantile(level: f64) -> f64 {
+    Normal::standard().inverse_cdf((1.0 + level) / 2.0)
+}
+
+/// The two-sided Student-t quantile of `level` with `df` degrees of freedom.
+pub fn t_quantile(level: f64, df: f64) -> f64 {
+    StudentsT::new(0.0, 1.0, df)
+        .map(|d| d.inverse_cdf((1.0 + level) / 2.0))
+        .unwrap_or(f64::NAN)
+}
 
 /// How an interval was obtained (the summary's `*_method` columns).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -111,7 +123,7 @@ impl MeanEstimate {
                 standard_error,
                 df,
             } => {
-                let half = survival::t_quantile(level, df) * standard_error;
+                let half = t_quantile(level, df) * standard_error;
                 Interval {
                     low: mean - half,
                     high: mean + half,
@@ -233,6 +245,9 @@ impl Counts {
     }
 }
 
+/// Relative spread below which values count as equal ([`Moments::all_equal`]).
+pub const EQUAL_TOLERANCE: f64 = 1e-9;
+
 /// Streaming count, mean, variance (Welford), minimum and maximum of
 /// finite values: O(1) memory whatever the number of sessions.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -277,9 +292,13 @@ impl Moments {
         (self.n > 1).then(|| (self.m2 / (self.n - 1) as f64).max(0.0).sqrt())
     }
 
-    /// Whether every value is the same (None when empty).
+    /// Whether every value is the same, up to rounding: their range is
+    /// within [`EQUAL_TOLERANCE`] of the largest magnitude (values that a
+    /// translation of the whole movement changes only in their last bits,
+    /// such as a jittered pair's peak force; None when empty).
     pub fn all_equal(&self) -> Option<bool> {
-        (self.n > 0).then_some(self.min == self.max)
+        let scale = self.min.abs().max(self.max.abs());
+        (self.n > 0).then_some(self.max - self.min <= EQUAL_TOLERANCE * scale)
     }
 
     /// The estimate of their mean ([`MeanEstimate::of_values`]).
@@ -288,7 +307,7 @@ impl Moments {
             self.n as usize,
             self.mean,
             self.standard_deviation().unwrap_or(0.0),
-            self.min == self.max,
+            self.all_equal() == Some(true),
             range,
             deterministic,
         )
@@ -385,98 +404,13 @@ impl Sample {
     /// Cost: O(n).
     pub fn t_half_width(&self, level: f64) -> f64 {
         let n = self.values.len() as f64;
-        let t = StudentsT::new(0.0, 1.0, n - 1.0)
-            .map(|d| d.inverse_cdf((1.0 + level) / 2.0))
-            .unwrap_or(f64::NAN);
-        t * self.standard_deviation() / n.sqrt()
+        t_quantile(level, n - 1.0) * self.standard_deviation() / n.sqrt()
     }
 
     /// Whether every value is the same.
     pub fn all_equal(&self) -> bool {
         self.values.iter().all(|v| *v == self.values[0])
     }
-
-    /// The `level` interval of the mean: Student-t, or, when every value is
-    /// equal, [`all_equal_bound`] over `range` (None without a range: no
-    /// interval that holds can be given). Cost: O(n).
-    pub fn mean_interval(&self, level: f64, range: Option<(f64, f64)>) -> Option<Interval> {
-        if self.all_equal() {
-            let (low, high) = all_equal_bound(self.values[0], self.len(), range?, level);
-            return Some(Interval {
-                low,
-                high,
-                method: IntervalMethod::AllEqualBound,
-            });
-        }
-        let (low, high) = self.t_interval(level);
-        Some(Interval {
-            low,
-            high,
-            method: IntervalMethod::StudentT,
-        })
-    }
-
-    /// Bootstrap-t (studentised) interval of the mean at `level` from
-    /// `resamples` resamples drawn from `rng`: with t* = (m* − m)/(s*/√n)
-    /// of each resample, [m − t*₍₁₋α/₂₎·s/√n, m − t*₍α/₂₎·s/√n]. None when
-    /// an end is not finite (too many resamples without spread, as with
-    /// nearly all values equal). Cost: O(resamples · n) time,
-    /// O(resamples) memory.
-    pub fn bootstrap_t_interval(
-        &self,
-        level: f64,
-        resamples: usize,
-        rng: &mut impl Rng,
-    ) -> Option<(f64, f64)> {
-        let n = self.values.len();
-        let mean = self.mean();
-        // Centred values keep the sums of squares exact enough.
-        let centred: Vec<f64> = self.values.iter().map(|v| v - mean).collect();
-        let nf = n as f64;
-        let mut t: Vec<f64> = (0..resamples.max(1))
-            .map(|_| {
-                let (mut sum, mut squares) = (0.0, 0.0);
-                for _ in 0..n {
-                    // One 64-bit draw per pick, scaled to 0..n (Lemire's
-                    // multiply-shift; its bias, below n/2^64, is nil here).
-                    let pick = ((u128::from(rng.next_u64()) * n as u128) >> 64) as usize;
-                    let v = centred[pick];
-                    sum += v;
-                    squares += v * v;
-                }
-                let shift = sum / nf;
-                let variance = ((squares - nf * shift * shift) / (nf - 1.0)).max(0.0);
-                let se = (variance / nf).sqrt();
-                if se > 0.0 {
-                    shift / se
-                } else if shift == 0.0 {
-                    0.0
-                } else {
-                    shift.signum() * f64::INFINITY
-                }
-            })
-            .collect();
-        t.sort_by(f64::total_cmp);
-        let tail = (1.0 - level) / 2.0;
-        let se = self.standard_deviation() / nf.sqrt();
-        let low = mean - quantile(&t, 1.0 - tail) * se;
-        let high = mean - quantile(&t, tail) * se;
-        (low.is_finite() && high.is_finite()).then_some((low, high))
-    }
-}
-
-/// The most frequent of `values` (the smallest of equally frequent ones)
-/// and how often it occurs; None when empty. Cost: O(n log n).
-pub fn mode(values: &[f64]) -> Option<(f64, u64)> {
-    let mut sorted = values.to_vec();
-    sorted.sort_by(f64::total_cmp);
-    let mut best: Option<(f64, u64)> = None;
-    for run in sorted.chunk_by(|a, b| a == b) {
-        if best.is_none_or(|(_, count)| run.len() as u64 > count) {
-            best = Some((run[0], run.len() as u64));
-        }
-    }
-    best
 }
 
 /// Clopper–Pearson ("exact") two-sided interval at `level` of a binomial
@@ -575,38 +509,6 @@ mod tests {
     }
 
     #[test]
-    fn mode_is_the_most_frequent_value_and_the_smaller_of_a_tie() {
-        assert_eq!(mode(&[3.0, 1.0, 3.0, 2.0]), Some((3.0, 2)));
-        assert_eq!(mode(&[2.0, 1.0, 1.0, 2.0]), Some((1.0, 2)));
-        assert_eq!(mode(&[5.0; 4]), Some((5.0, 4)));
-        assert_eq!(mode(&[]), None);
-    }
-
-    #[test]
-    fn bootstrap_t_is_seeded_and_contains_the_mean_of_a_symmetric_sample() {
-        use rand::SeedableRng;
-        let rng = || rand_chacha::ChaCha8Rng::seed_from_u64(7);
-        let varied = Sample::new((0..50).map(f64::from).collect()).unwrap();
-        let (low, high) = varied.bootstrap_t_interval(0.95, 2000, &mut rng()).unwrap();
-        assert!(low < varied.mean() && varied.mean() < high);
-        assert_eq!(
-            Some((low, high)),
-            varied.bootstrap_t_interval(0.95, 2000, &mut rng()),
-            "seeded"
-        );
-        // A symmetric sample: about as wide as the t interval (within 10 %).
-        let (t_low, t_high) = varied.t_interval(0.95);
-        assert!(((high - low) / (t_high - t_low) - 1.0).abs() < 0.1);
-        // All equal: every resample has no spread, t* = 0, the interval is
-        // the point; the summary uses [`all_equal_bound`] there instead.
-        let constant = Sample::new(vec![4.0; 10]).unwrap();
-        assert_eq!(
-            constant.bootstrap_t_interval(0.95, 100, &mut rng()),
-            Some((4.0, 4.0))
-        );
-    }
-
-    #[test]
     fn all_equal_bound_is_the_range_weighted_by_the_largest_share_of_other_values() {
         // 100 equal values: other values have a share ≤ 1 − 0.05^(1/100).
         let q = 1.0 - 0.05f64.powf(0.01);
@@ -616,11 +518,29 @@ mod tests {
         // The share bound holds with probability exactly 1 − level at q:
         // (1 − q)^n = 0.05.
         assert!(((1.0 - q).powi(100) - 0.05).abs() < 1e-12);
-        let s = Sample::new(vec![1.0; 100]).unwrap();
-        let interval = s.mean_interval(0.95, Some((0.0, 95.0))).unwrap();
+        let e = MeanEstimate::of_values(100, 1.0, 0.0, true, Some((0.0, 95.0)), false).unwrap();
+        let interval = e.interval(0.95);
         assert_eq!(interval.method, IntervalMethod::AllEqualBound);
         assert_eq!((interval.low, interval.high), (low, high));
-        assert!(s.mean_interval(0.95, None).is_none());
+        assert!(MeanEstimate::of_values(100, 1.0, 0.0, true, None, false).is_none());
+        assert_eq!(
+            MeanEstimate::of_values(100, 1.0, 0.0, true, None, true)
+                .unwrap()
+                .interval(0.95)
+                .method,
+            IntervalMethod::Exact
+        );
+    }
+
+    #[test]
+    fn values_equal_but_for_rounding_are_all_equal() {
+        let mut m = Moments::default();
+        for v in [0.674883, 0.674883 + 1e-14, 0.674883 - 2e-14] {
+            m.push(v);
+        }
+        assert_eq!(m.all_equal(), Some(true));
+        m.push(0.675);
+        assert_eq!(m.all_equal(), Some(false));
     }
 
     #[test]

@@ -1,4 +1,4 @@
-//! Trials-to-learn as a right-censored time (docs/model.md §11): the
+//! Trials-to-learn as a right-censored time (docs/model.md §12): the
 //! Kaplan–Meier estimate of the share of sessions still learning, its
 //! median with a Brookmeyer–Crowley interval, and the restricted mean.
 //!
@@ -10,7 +10,7 @@
 //! their censoring time (events there come first, as usual), so two caps
 //! give the same curve up to the smaller cap's censoring point.
 
-use statrs::distribution::{ContinuousCDF, Normal, StudentsT};
+use super::{Counts, normal_quantile};
 
 /// One session's time: an event (converged at `time`) or censored (its
 /// count is larger than `time`). A negative censoring time (a session that
@@ -35,6 +35,8 @@ pub struct Step {
     pub events: u64,
     /// Sessions censored at this time.
     pub censored: u64,
+    /// Ŝ just before this time.
+    pub before: f64,
     /// Ŝ just after this time: the share still learning.
     pub survival: f64,
     /// Greenwood's sum Σ d/(n(n − d)) up to this time.
@@ -50,33 +52,34 @@ pub struct KaplanMeier {
     pub n: u64,
 }
 
-/// The two-sided standard normal quantile of `level` (1.96 at 0.95).
-pub fn normal_quantile(level: f64) -> f64 {
-    Normal::standard().inverse_cdf((1.0 + level) / 2.0)
-}
-
-/// The two-sided Student-t quantile of `level` with `df` degrees of freedom.
-pub fn t_quantile(level: f64, df: f64) -> f64 {
-    StudentsT::new(0.0, 1.0, df)
-        .map(|d| d.inverse_cdf((1.0 + level) / 2.0))
-        .unwrap_or(f64::NAN)
-}
-
 impl KaplanMeier {
-    /// The estimate from `observations`. Cost: O(n log n).
-    pub fn new(observations: &[Observation]) -> Self {
-        let mut sorted: Vec<Observation> = observations.to_vec();
-        sorted.sort_by_key(|o| o.time);
-        let mut at_risk = sorted.iter().filter(|o| o.time >= 0).count() as u64;
-        let mut steps = Vec::new();
-        let (mut survival, mut greenwood) = (1.0, 0.0);
-        for group in sorted.chunk_by(|a, b| a.time == b.time) {
-            let time = group[0].time;
-            if time < 0 {
-                continue;
+    /// The estimate from histograms of the converged counts (`events`) and
+    /// the censoring times (`censored`). Cost: O(distinct times).
+    pub fn from_counts(events: &Counts, censored: &Counts) -> Self {
+        let n = events.len() + censored.len();
+        let mut times: Vec<(i64, u64, u64)> = Vec::new();
+        for (counts, is_event) in [(events, true), (censored, false)] {
+            for (time, count) in counts.iter() {
+                match times.iter_mut().find(|t| t.0 == time) {
+                    Some(t) if is_event => t.1 += count,
+                    Some(t) => t.2 += count,
+                    None if is_event => times.push((time, count, 0)),
+                    None => times.push((time, 0, count)),
+                }
             }
-            let events = group.iter().filter(|o| o.event).count() as u64;
-            let censored = group.len() as u64 - events;
+        }
+        times.sort_by_key(|t| t.0);
+        Self::from_steps(times, n)
+    }
+
+    /// The estimate from (time, events, censored) in increasing time; `n`
+    /// counts the observations at negative times too.
+    fn from_steps(times: Vec<(i64, u64, u64)>, n: u64) -> Self {
+        let mut at_risk: u64 = times.iter().filter(|t| t.0 >= 0).map(|t| t.1 + t.2).sum();
+        let mut steps = Vec::with_capacity(times.len());
+        let (mut survival, mut greenwood) = (1.0, 0.0);
+        for (time, events, censored) in times.into_iter().filter(|t| t.0 >= 0) {
+            let before = survival;
             if events > 0 {
                 survival *= 1.0 - events as f64 / at_risk as f64;
                 if at_risk > events {
@@ -88,15 +91,27 @@ impl KaplanMeier {
                 at_risk,
                 events,
                 censored,
+                before,
                 survival,
                 greenwood,
             });
-            at_risk -= group.len() as u64;
+            at_risk -= events + censored;
         }
-        Self {
-            steps,
-            n: observations.len() as u64,
-        }
+        Self { steps, n }
+    }
+
+    /// The estimate from `observations`. Cost: O(n log n).
+    pub fn new(observations: &[Observation]) -> Self {
+        let mut sorted: Vec<Observation> = observations.to_vec();
+        sorted.sort_by_key(|o| o.time);
+        let times = sorted
+            .chunk_by(|a, b| a.time == b.time)
+            .map(|group| {
+                let events = group.iter().filter(|o| o.event).count() as u64;
+                (group[0].time, events, group.len() as u64 - events)
+            })
+            .collect();
+        Self::from_steps(times, observations.len() as u64)
     }
 
     /// Ŝ(t): the share of sessions whose count is larger than `t`.
@@ -109,11 +124,18 @@ impl KaplanMeier {
 
     /// The pointwise `level` interval of Ŝ after step `k`, from Greenwood's
     /// variance on the log(−log) scale (Kalbfleisch–Prentice), which stays
-    /// inside [0, 1]: Ŝ^exp(±z·√G / |log Ŝ|). [1, 1] before the first event,
-    /// [0, 0] once Ŝ = 0.
+    /// inside [0, 1]: Ŝ^exp(±z·√G / |log Ŝ|). [1, 1] before the first event.
+    /// Where every session at risk converges at once (Ŝ falls to 0 and
+    /// Greenwood's variance is undefined), the upper end is Ŝ before the step
+    /// times the Clopper–Pearson bound of 0 of n at risk still learning,
+    /// 1 − ((1 − level)/2)^(1/n): never a 0-wide [0, 0] from few sessions.
     pub fn band(&self, k: usize, level: f64) -> (f64, f64) {
         let step = &self.steps[k];
         let s = step.survival;
+        if s <= 0.0 && step.events == step.at_risk {
+            let none_left = 1.0 - ((1.0 - level) / 2.0).powf(1.0 / step.at_risk as f64);
+            return (0.0, step.before * none_left);
+        }
         if s >= 1.0 || s <= 0.0 {
             return (s, s);
         }
@@ -189,6 +211,16 @@ impl KaplanMeier {
         self.steps.first().map_or(0, |s| s.at_risk)
     }
 
+    /// Whether Ŝ(t) is known for every t < `horizon`: some session was
+    /// followed to τ − 1 or later, or Ŝ reached 0 before (nothing is known
+    /// beyond the last observed time of a censored session).
+    pub fn known_before(&self, horizon: i64) -> bool {
+        match self.steps.last() {
+            None => horizon <= 0,
+            Some(last) => last.survival <= 0.0 || last.time >= horizon - 1,
+        }
+    }
+
     /// The estimate of the restricted mean to `horizon` (τ), for its
     /// intervals at any level: Student-t with n₀ − 1 degrees of freedom on
     /// the variance of [`KaplanMeier::restricted_mean`] times n₀/(n₀ − 1)
@@ -196,7 +228,8 @@ impl KaplanMeier {
     /// exactly the t interval of the mean of min(T, τ); with no spread
     /// (every min(T, τ) equal) the bound of [`crate::stats::all_equal_bound`]
     /// over [0, τ], or the exact value when `deterministic`. None with
-    /// fewer than 2 sessions at risk.
+    /// fewer than 2 sessions at risk, or when no session was followed far
+    /// enough ([`KaplanMeier::known_before`]).
     pub fn restricted_mean_estimate(
         &self,
         horizon: i64,
@@ -204,7 +237,7 @@ impl KaplanMeier {
     ) -> Option<crate::stats::MeanEstimate> {
         use crate::stats::MeanEstimate;
         let n0 = self.at_risk_at_start();
-        if n0 < 2 {
+        if n0 < 2 || !self.known_before(horizon) {
             return None;
         }
         let (mean, variance) = self.restricted_mean(horizon);
@@ -296,6 +329,60 @@ mod tests {
         let step = km.steps[0];
         let variance = step.survival.powi(2) * step.greenwood;
         assert!((variance - 0.7 * 0.3 / 10.0).abs() < 1e-15);
+    }
+
+    #[test]
+    fn a_median_from_a_few_equal_counts_is_not_known_to_a_point() {
+        // Three sessions, all at 1: Ŝ falls from 1 to 0 at once. Up to
+        // 1 − 0.025^(1/3) = 71 % of sessions could still be learning after
+        // trial 1, so the median's upper end is not reached.
+        let km = KaplanMeier::new(&events(&[1, 1, 1]));
+        assert_eq!(km.median(), Some(1));
+        assert_eq!(km.median_interval(0.95), (Some(1), None));
+        let band = km.band(0, 0.95);
+        assert!((band.1 - (1.0 - 0.025f64.powf(1.0 / 3.0))).abs() < 1e-15);
+        // 100 equal: at most 3.6 % still learning, so the median is 1.
+        let km = KaplanMeier::new(&events(&[1; 100]));
+        assert_eq!(km.median_interval(0.95), (Some(1), Some(1)));
+    }
+
+    #[test]
+    fn no_restricted_mean_beyond_the_last_censoring() {
+        // Censored at 10 and 12 with τ = 25: Ŝ is unknown after 12.
+        let mut obs = events(&[3, 4]);
+        obs.extend([10, 12].map(|time| Observation { time, event: false }));
+        let km = KaplanMeier::new(&obs);
+        assert!(!km.known_before(25) && km.known_before(13));
+        assert_eq!(km.restricted_mean_estimate(25, false), None);
+        assert!(km.restricted_mean_estimate(13, false).is_some());
+        // Every session converged: Ŝ = 0 after the last, known to any τ.
+        assert!(KaplanMeier::new(&events(&[3, 4])).known_before(1000));
+    }
+
+    #[test]
+    fn histograms_give_the_same_estimate_as_the_observations() {
+        let mut events = Counts::default();
+        let mut censored = Counts::default();
+        let mut all = Vec::new();
+        for (t, e) in [
+            (3, true),
+            (5, false),
+            (3, true),
+            (-2, false),
+            (7, true),
+            (5, true),
+        ] {
+            if e {
+                events.push(t);
+            } else {
+                censored.push(t);
+            }
+            all.push(Observation { time: t, event: e });
+        }
+        assert_eq!(
+            KaplanMeier::from_counts(&events, &censored),
+            KaplanMeier::new(&all)
+        );
     }
 
     #[test]

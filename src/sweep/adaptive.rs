@@ -1,6 +1,6 @@
 //! Adaptive replicates: each grid cell runs rounds of sessions until the
 //! interval of the restricted mean trials-to-learn (censoring-aware,
-//! docs/model.md §11) of every learning agent is within the target, or the
+//! docs/model.md §12) of every learning agent is within the target, or the
 //! cell is futile (hardly any of its sessions converge), or it reaches
 //! `max` sessions.
 //!
@@ -14,7 +14,7 @@
 
 use polars::prelude::*;
 
-use crate::sim::AgentStatus;
+use crate::sim::{AgentStatus, PerAgent, agent_index};
 use crate::stats::survival::{KaplanMeier, Observation};
 use crate::stats::{MeanEstimate, clopper_pearson};
 use crate::tables::columns;
@@ -26,7 +26,7 @@ pub const ROUND_GROWTH: f64 = 1.5;
 /// `adaptive_high`): stopping when an interval is narrow enough makes it
 /// slightly optimistic, so the rule uses a level above 95 % whose
 /// measured coverage under this stopping rule is ≥ 95 % (docs/model.md
-/// §11 gives the measurement).
+/// §12 gives the measurement).
 pub const ADAPTIVE_LEVEL: f64 = 0.96;
 
 /// Default `futility`: a cell stops once the 95 % Clopper–Pearson upper
@@ -97,6 +97,9 @@ pub enum CellStop {
     Max,
     /// No agent of the cell learns: there is nothing to measure.
     NoLearningAgent,
+    /// The plan draws nothing: every session of the cell is the same, so
+    /// its first round says all there is.
+    Exact,
 }
 
 impl CellStop {
@@ -107,6 +110,7 @@ impl CellStop {
             Self::Futile => "futile",
             Self::Max => "max",
             Self::NoLearningAgent => "no_learning_agent",
+            Self::Exact => "exact",
         }
     }
 }
@@ -158,7 +162,9 @@ impl Adaptive {
         });
         let allowed = match self.target {
             Target::HalfWidth(h) => Some(h),
-            Target::Relative(r) => estimate.map(|e| r * MeanEstimate::mean(&e).abs()),
+            // Relative to at least one trial: a mean of 0 (an agent whose
+            // weights never change) could never be met otherwise.
+            Target::Relative(r) => estimate.map(|e| r * MeanEstimate::mean(&e).abs().max(1.0)),
         };
         let half_width = interval.map(|(low, high)| (high - low) / 2.0);
         let converged = observations.iter().filter(|o| o.event).count() as u64;
@@ -179,10 +185,12 @@ impl Adaptive {
 
     /// The verdict on a cell from each agent's censored times (None: the
     /// agent does not learn), or None while the cell must go on (and is
-    /// below `max`).
+    /// below `max`). Futility is judged before the target, so that a cell
+    /// that hardly ever converges is said to be futile even when its few
+    /// counts are precise.
     pub fn verdict(
         &self,
-        agents: [Option<&[Observation]>; 2],
+        agents: PerAgent<Option<&[Observation]>>,
         sessions: u64,
         horizon: i64,
         deterministic: bool,
@@ -194,10 +202,12 @@ impl Adaptive {
             .collect();
         if precisions.is_empty() {
             Some(CellStop::NoLearningAgent)
-        } else if precisions.iter().all(|p| p.met) {
-            Some(CellStop::Target)
+        } else if deterministic {
+            Some(CellStop::Exact)
         } else if precisions.iter().any(|p| p.futile) {
             Some(CellStop::Futile)
+        } else if precisions.iter().all(|p| p.met) {
+            Some(CellStop::Target)
         } else if sessions >= self.max {
             Some(CellStop::Max)
         } else {
@@ -217,7 +227,7 @@ pub struct CellResults {
     per_cell: u64,
     horizons: Vec<i64>,
     deterministic: bool,
-    cells: Vec<Vec<Option<[AgentResult; 2]>>>,
+    cells: Vec<Vec<Option<PerAgent<AgentResult>>>>,
 }
 
 impl CellResults {
@@ -252,8 +262,12 @@ impl CellResults {
             if slots.len() <= k {
                 slots.resize(k + 1, None);
             }
-            let slot = slots[k].get_or_insert([None, None]);
-            let j = usize::from(agent.get(r) == Some("Q"));
+            let slot = slots[k].get_or_insert(Default::default());
+            let Some(j) = agent.get(r).and_then(agent_index) else {
+                return Err(PolarsError::ComputeError(
+                    format!("session {index}: unknown agent {:?}", agent.get(r)).into(),
+                ));
+            };
             slot[j] = match status.get(r).and_then(AgentStatus::parse) {
                 Some(AgentStatus::Converged) => {
                     trials.get(r).map(|time| Observation { time, event: true })
@@ -269,7 +283,7 @@ impl CellResults {
 
     /// Each agent's censored times among the first `end` sessions of
     /// `cell` (None for an agent none of whose sessions learns).
-    fn observations(&self, cell: usize, end: usize) -> [Option<Vec<Observation>>; 2] {
+    fn observations(&self, cell: usize, end: usize) -> PerAgent<Option<Vec<Observation>>> {
         std::array::from_fn(|j| {
             let seen: Vec<Observation> = self.cells[cell][..end]
                 .iter()
@@ -291,7 +305,7 @@ impl CellResults {
             }
             let agents = self.observations(cell, end);
             let verdict = rule.verdict(
-                [agents[0].as_deref(), agents[1].as_deref()],
+                std::array::from_fn(|j| agents[j].as_deref()),
                 end as u64,
                 self.horizons[cell],
                 self.deterministic,
@@ -342,7 +356,7 @@ mod tests {
     fn precision_is_the_restricted_means_interval_against_the_target() {
         // 1, 2, 3 below τ = 10: the mean of min(T, τ) = 2, sd 1: the t
         // interval at the rule's level, half = t(ADAPTIVE_LEVEL, 2)/√3.
-        let half = crate::stats::survival::t_quantile(ADAPTIVE_LEVEL, 2.0) / 3f64.sqrt();
+        let half = crate::stats::t_quantile(ADAPTIVE_LEVEL, 2.0) / 3f64.sqrt();
         let p = rule(2, 9).precision(&events(&[1, 2, 3]), 10, false);
         assert!((p.half_width().unwrap() - half).abs() < 1e-9);
         assert!(!p.met);

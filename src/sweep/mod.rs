@@ -49,8 +49,7 @@ pub use stability_check::{
 };
 pub use store::{FolderPlan, Shard, committed_chunks, read_folder_plan};
 pub use summary::{
-    BOOTSTRAP_PRECISION, BOOTSTRAP_PURPOSE, CellContext, GroupSummary, SessionRow,
-    SummaryAccumulator, bootstrap_resamples, evidence,
+    BOOTSTRAP_PURPOSE, CellContext, GroupSummary, LEVEL, SessionRow, SummaryAccumulator, evidence,
 };
 
 pub use crate::manifest::sweep::{

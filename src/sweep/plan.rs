@@ -822,7 +822,7 @@ impl Plan {
     }
 
     /// τ of `cell`: its trial cap minus its convergence window, the last
-    /// trial at which every session's count is known (docs/model.md §11).
+    /// trial at which every session's count is known (docs/model.md §12).
     pub fn horizon(&self, cell: usize) -> i64 {
         let s = &self.cell(cell).scenario;
         s.max_learning_trials as i64 - s.convergence_window as i64

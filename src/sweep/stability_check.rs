@@ -5,7 +5,7 @@
 //! eigenvalues by nalgebra) and FP1's own stability (Appendix A). The
 //! linearisation leaves out learning, which feeds F back through ρ (u^I,
 //! Eq. 17) and can destabilise a cell inside the bound; so each check also
-//! runs a short learning probe (docs/model.md §12).
+//! runs a short learning probe (docs/model.md §13).
 
 use rayon::prelude::*;
 use serde_json::Value;
@@ -54,7 +54,8 @@ pub enum Probe {
         sample: usize,
     },
     /// The median peak force of its learning trials exceeds the control
-    /// trial's: learning makes the pair push harder instead of less.
+    /// trial's by [`PROBE_GROWTH`]: learning makes the pair push harder
+    /// instead of less.
     ForceGrew {
         /// Peak force of the control trial, N.
         control: f64,
@@ -67,6 +68,10 @@ pub enum Probe {
 
 /// Learning trials of a probe (at most the cell's cap).
 pub const PROBE_TRIALS: usize = 10;
+/// A probe's force grew when the median peak force of its learning trials
+/// exceeds the control trial's by this factor (k = 1.15 at fig3d's α: 3.5;
+/// a converging cell: at most about 1.01).
+pub const PROBE_GROWTH: f64 = 1.25;
 /// Most probes one pre-check runs (spread evenly over the checks; the
 /// others have no probe, which `idmp plan` says).
 pub const MAX_PROBES: usize = 256;
@@ -141,7 +146,7 @@ pub fn probe_experiment(experiment: &Experiment) -> Probe {
     }
     learning.sort_by(f64::total_cmp);
     let median = crate::stats::quantile(&learning, 0.5);
-    if median > control {
+    if median > PROBE_GROWTH * control {
         Probe::ForceGrew {
             control,
             learning: median,

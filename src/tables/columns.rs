@@ -39,7 +39,7 @@ pub const TRIALS_TO_LEARN: &str = "trials_to_learn";
 pub const TRIALS_RUN: &str = "trials_run";
 /// Where a session that did not converge (or diverged) is right-censored:
 /// its count would be larger than this, `trials_run` minus the convergence
-/// window (null for converged and not_learning rows; docs/model.md §11).
+/// window (null for converged and not_learning rows; docs/model.md §12).
 pub const CENSORED_AT: &str = "censored_at";
 /// Peak spring force of the control trial.
 pub const PEAK_FORCE_CONTROL: &str = "peak_force_control";
@@ -65,6 +65,10 @@ pub const INHIBITED_SHARE_LEARNING: &str = "inhibited_share_learning";
 pub const DISPLACEMENT_SHARE_CONTROL: &str = "displacement_share_control";
 /// Share of the learning trials' samples with D ≠ 0 in some coordinate.
 pub const DISPLACEMENT_SHARE_LEARNING: &str = "displacement_share_learning";
+/// Largest raw |y − y_p| over the learning trials, cm (whether the dead zone
+/// Θ_D was ever exceeded, η aside; `sessions`); in `summary`, the largest
+/// over the learning sessions.
+pub const MAX_ABS_DISPLACEMENT_LEARNING: &str = "max_abs_displacement_learning";
 /// Trial in which the session diverged.
 pub const DIVERGED_TRIAL: &str = "diverged_trial";
 /// Sample at which the session diverged.
@@ -132,7 +136,7 @@ pub const HALF_SIZES: [&str; DIMENSIONS] = ["half_size_x", "half_size_y", "half_
 /// H of a cylinder, cm (null for other shapes).
 pub const HALF_HEIGHT: &str = "half_height";
 
-// `summary.parquet` (besides the grid axes and `agent`); docs/model.md §11.
+// `summary.parquet` (besides the grid axes and `agent`); docs/model.md §12.
 
 /// Sessions in the group.
 pub const N: &str = "n";
@@ -192,6 +196,11 @@ pub const CONVERGED_BOOTSTRAP_LOW: &str = "converged_bootstrap_low";
 pub const CONVERGED_BOOTSTRAP_HIGH: &str = "converged_bootstrap_high";
 /// Resamples that bootstrap took.
 pub const CONVERGED_BOOTSTRAP_RESAMPLES: &str = "converged_bootstrap_resamples";
+/// Lower end of the bootstrap-t 95 % interval of the restricted mean (when
+/// no session is censored before τ).
+pub const RESTRICTED_MEAN_BOOTSTRAP_LOW: &str = "restricted_mean_bootstrap_low";
+/// Upper end of the same interval.
+pub const RESTRICTED_MEAN_BOOTSTRAP_HIGH: &str = "restricted_mean_bootstrap_high";
 /// Smallest trials-to-learn given convergence.
 pub const CONVERGED_MIN: &str = "converged_min";
 /// First quartile given convergence (type-7 quantile).
@@ -226,7 +235,9 @@ pub const TARGET_HALF_WIDTH: &str = "target_half_width";
 pub const TARGET_MET: &str = "target_met";
 /// Why the cell stopped: target, futile, max or no_learning_agent.
 pub const ADAPTIVE_STOP: &str = "adaptive_stop";
-/// Learning sessions whose ρ never moved.
+/// Learning sessions that completed a learning trial.
+pub const N_WITH_LEARNING_TRIAL: &str = "n_with_learning_trial";
+/// Of those, the sessions whose ρ never moved.
 pub const N_WEIGHTS_UNCHANGED: &str = "n_weights_unchanged";
 /// Mean share of the learning trials' samples with η = 0.
 pub const MEAN_INHIBITED_SHARE_LEARNING: &str = "mean_inhibited_share_learning";
@@ -317,7 +328,7 @@ const CONVERGED: &str =
     "converged sessions (given convergence: biased low when sessions are censored)";
 const PAIRED: &str = "paired sessions: those that did not diverge (control and final trial both finished), the same for every outcome column";
 
-/// The sessions a summary column is computed over, as docs/model.md §11
+/// The sessions a summary column is computed over, as docs/model.md §12
 /// and the parquet metadata `idmp.populations` say; None for a column
 /// that is not a statistic.
 pub fn population(column: &str) -> Option<&'static str> {
@@ -332,10 +343,13 @@ pub fn population(column: &str) -> Option<&'static str> {
         | KM_MEDIAN
         | RESTRICTED_MEAN
         | RESTRICTED_MEAN_HALF_WIDTH
-        | RESTRICTED_MEAN_METHOD
-        | N_WEIGHTS_UNCHANGED => Some(LEARNING),
-        "restricted_mean_simultaneous" => Some(LEARNING),
-        MEAN_INHIBITED_SHARE_LEARNING | MEAN_DISPLACEMENT_SHARE_LEARNING => {
+        | RESTRICTED_MEAN_METHOD => Some(LEARNING),
+        "restricted_mean_simultaneous" | "restricted_mean_bootstrap" => Some(LEARNING),
+        MAX_ABS_DISPLACEMENT_LEARNING
+        | N_WITH_LEARNING_TRIAL
+        | N_WEIGHTS_UNCHANGED
+        | MEAN_INHIBITED_SHARE_LEARNING
+        | MEAN_DISPLACEMENT_SHARE_LEARNING => {
             Some("learning sessions that completed a learning trial")
         }
         ADAPTIVE_HALF_WIDTH | TARGET_HALF_WIDTH | "adaptive" => Some(LEARNING),
@@ -458,6 +472,7 @@ pub fn unit(column: &str) -> Option<&'static str> {
         | MEAN_PEAK_FORCE_FINAL
         | MEAN_PEAK_FORCE_CHANGE => Some("N"),
         MIN_OBSTACLE_DISTANCE
+        | MAX_ABS_DISPLACEMENT_LEARNING
         | MIN_OBSTACLE_DISTANCE_CONTROL
         | MIN_OBSTACLE_DISTANCE_FINAL
         | MAX_ABS_DISPLACEMENT
@@ -466,8 +481,18 @@ pub fn unit(column: &str) -> Option<&'static str> {
         | RMS_CM
         | MAX_CM => Some("cm"),
         TIME_S => Some("s"),
-        N | N_CONVERGED | N_NOT_CONVERGED | N_DIVERGED | N_NOT_LEARNING | N_WEIGHTS_UNCHANGED
-        | N_PAIRED | N_TOUCHED_CONTROL | AT_RISK | CONVERGED_HERE | CENSORED => Some("sessions"),
+        N
+        | N_CONVERGED
+        | N_NOT_CONVERGED
+        | N_DIVERGED
+        | N_NOT_LEARNING
+        | N_WEIGHTS_UNCHANGED
+        | N_WITH_LEARNING_TRIAL
+        | N_PAIRED
+        | N_TOUCHED_CONTROL
+        | AT_RISK
+        | CONVERGED_HERE
+        | CENSORED => Some("sessions"),
         CONVERGED_BOOTSTRAP_RESAMPLES => Some("resamples"),
         CONVERGED_FRACTION
         | MODE_SHARE
@@ -485,6 +510,7 @@ pub fn unit(column: &str) -> Option<&'static str> {
         | RESTRICTED_MEAN
         | RESTRICTED_MEAN_HALF_WIDTH
         | "restricted_mean_simultaneous"
+        | "restricted_mean_bootstrap"
         | CONVERGED_MEAN
         | CONVERGED_SD
         | "converged_ci"

@@ -10,9 +10,9 @@ use polars::prelude::*;
 
 use crate::sim::fit::Fit;
 use crate::sim::{
-    AGENT_NAMES, AgentKind, AgentSignals, AgentStatus, AgentTrialSummary, COORDINATE_NAMES,
-    CoupledState, DIMENSIONS, Kernels, Obstacle, SampleObserver, Scenario, SessionOutcome, Shape,
-    StopReason, TrialRecord, Vector3,
+    AGENT_NAMES, AgentKind, AgentSignals, AgentStatus, COORDINATE_NAMES, CoupledState, DIMENSIONS,
+    Kernels, Obstacle, SampleObserver, Scenario, SessionOutcome, Shape, StopReason, TrialRecord,
+    Vector3, sample_share,
 };
 use columns::xyz;
 
@@ -104,23 +104,9 @@ pub struct SessionRows {
     inhibited_share_learning: Vec<Option<f64>>,
     displacement_share_control: Vec<Option<f64>>,
     displacement_share_learning: Vec<Option<f64>>,
+    max_abs_displacement_learning: Vec<Option<f64>>,
     diverged_trial: Vec<Option<i64>>,
     diverged_sample: Vec<Option<i64>>,
-}
-
-/// The share of `samples` per trial over `trials` in which `count` holds
-/// (None without trials).
-fn sample_share<'a>(
-    trials: impl Iterator<Item = &'a AgentTrialSummary>,
-    samples: usize,
-    count: impl Fn(&AgentTrialSummary) -> u32,
-) -> Option<f64> {
-    let (mut hits, mut trial_count) = (0u64, 0u64);
-    for t in trials {
-        hits += u64::from(count(t));
-        trial_count += 1;
-    }
-    (trial_count > 0 && samples > 0).then(|| hits as f64 / (trial_count * samples as u64) as f64)
 }
 
 /// The minimum obstacle distance of a trial as a table holds it: null
@@ -156,7 +142,7 @@ impl SessionRows {
             self.status.push(status.as_str());
             self.trials_to_learn
                 .push(outcome.reported_trials_to_learn(j).map(|t| t as i64));
-            // Right-censored (docs/model.md §11): the count is larger than
+            // Right-censored (docs/model.md §12): the count is larger than
             // the last trial at which the criterion could still have been met.
             self.censored_at.push(match status {
                 AgentStatus::NotConverged | AgentStatus::Diverged => {
@@ -202,6 +188,8 @@ impl SessionRows {
                 .push(sample_share(learning(), samples, |t| {
                     t.displacement_samples
                 }));
+            self.max_abs_displacement_learning
+                .push(learning().map(|t| t.max_abs_displacement).reduce(f64::max));
             self.diverged_trial.push(divergence.map(|d| d.trial as i64));
             self.diverged_sample
                 .push(divergence.map(|d| d.sample as i64));
@@ -269,6 +257,10 @@ impl SessionRows {
             (
                 columns::DISPLACEMENT_SHARE_LEARNING,
                 &self.displacement_share_learning,
+            ),
+            (
+                columns::MAX_ABS_DISPLACEMENT_LEARNING,
+                &self.max_abs_displacement_learning,
             ),
         ] {
             columns.push(Column::new(name.into(), values));

@@ -1,0 +1,156 @@
+//! Bootstrap-t (studentised) intervals of a mean, with as many resamples as
+//! the printed digits need (docs/model.md §12). No I/O; the caller gives
+//! the random stream.
+
+use rand::Rng;
+
+use super::quantile;
+
+/// The Monte Carlo standard deviation, in trials, that each bound is
+/// computed to (the summary prints bounds to 0.1 trial; a test measures the
+/// spread over seeds).
+pub const PRECISION: f64 = 0.02;
+/// Fewest resamples.
+pub const MIN_RESAMPLES: usize = 2000;
+/// Most resamples; beyond, the bounds' Monte Carlo noise is reported.
+pub const MAX_RESAMPLES: usize = 200_000;
+/// Fewest values a bootstrap-t is computed for: below, too many resamples
+/// have no spread (t* infinite) for its tails to mean anything.
+pub const MIN_VALUES: usize = 10;
+/// Most draws (resamples × values) one bootstrap may take.
+pub const MAX_DRAWS: u64 = 200_000_000;
+/// The Monte Carlo standard deviation of a bootstrap-t bound is about
+/// `SPREAD`·se/√resamples (2.7 for normal data, more for skewed; 4 is
+/// conservative).
+const SPREAD: f64 = 4.0;
+
+/// How a bootstrap-t is to be run, or why it is not.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Plan {
+    /// With this many resamples, whose bounds carry about `noise` trials of
+    /// Monte Carlo standard deviation (≤ [`PRECISION`] unless capped).
+    Run {
+        /// Resamples.
+        resamples: usize,
+        /// Expected Monte Carlo standard deviation of each bound.
+        noise: f64,
+    },
+    /// Fewer than [`MIN_VALUES`] values.
+    TooFew,
+    /// More than [`MAX_DRAWS`] draws (at such n the t interval is as good).
+    TooMany,
+}
+
+impl Plan {
+    /// The plan for the mean of `n` values with standard error
+    /// `standard_error`.
+    pub fn new(standard_error: f64, n: usize) -> Self {
+        if n < MIN_VALUES {
+            return Self::TooFew;
+        }
+        let wanted = (SPREAD * standard_error / PRECISION).powi(2).ceil();
+        let resamples = (wanted.min(MAX_RESAMPLES as f64) as usize).max(MIN_RESAMPLES);
+        if (resamples as u64).saturating_mul(n as u64) > MAX_DRAWS {
+            return Self::TooMany;
+        }
+        Self::Run {
+            resamples,
+            noise: SPREAD * standard_error / (resamples as f64).sqrt(),
+        }
+    }
+}
+
+/// Bootstrap-t interval of the mean of `values` at `level` from
+/// `resamples` resamples drawn from `rng`: with t* = (m* − m)/(s*/√n) per
+/// resample, [m − t*₍₁₋α/₂₎·s/√n, m − t*₍α/₂₎·s/√n]. Each pick is one 64-bit
+/// draw scaled to 0…n−1 by multiply-shift (⌊u·n/2⁶⁴⌋; its bias, below
+/// n/2⁶⁴, is nil here). None when an end is not finite (resamples without
+/// spread). Cost: O(resamples · n) time, O(resamples) memory.
+pub fn interval(
+    values: &[f64],
+    level: f64,
+    resamples: usize,
+    rng: &mut impl Rng,
+) -> Option<(f64, f64)> {
+    let n = values.len();
+    if n < 2 {
+        return None;
+    }
+    let nf = n as f64;
+    let mean = values.iter().sum::<f64>() / nf;
+    // Centred values keep the sums of squares exact enough.
+    let centred: Vec<f64> = values.iter().map(|v| v - mean).collect();
+    let mut t: Vec<f64> = (0..resamples.max(1))
+        .map(|_| {
+            let (mut sum, mut squares) = (0.0, 0.0);
+            for _ in 0..n {
+                let pick = ((u128::from(rng.next_u64()) * n as u128) >> 64) as usize;
+                let v = centred[pick];
+                sum += v;
+                squares += v * v;
+            }
+            let shift = sum / nf;
+            let variance = ((squares - nf * shift * shift) / (nf - 1.0)).max(0.0);
+            let se = (variance / nf).sqrt();
+            if se > 0.0 {
+                shift / se
+            } else if shift == 0.0 {
+                0.0
+            } else {
+                shift.signum() * f64::INFINITY
+            }
+        })
+        .collect();
+    t.sort_by(f64::total_cmp);
+    let tail = (1.0 - level) / 2.0;
+    let sd = (centred.iter().map(|v| v * v).sum::<f64>() / (nf - 1.0)).sqrt();
+    let se = sd / nf.sqrt();
+    let low = mean - quantile(&t, 1.0 - tail) * se;
+    let high = mean - quantile(&t, tail) * se;
+    (low.is_finite() && high.is_finite()).then_some((low, high))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::SeedableRng;
+
+    #[test]
+    fn seeded_and_about_as_wide_as_t_for_a_symmetric_sample() {
+        let rng = || rand_chacha::ChaCha8Rng::seed_from_u64(7);
+        let values: Vec<f64> = (0..50).map(f64::from).collect();
+        let (low, high) = interval(&values, 0.95, 2000, &mut rng()).unwrap();
+        let mean = 24.5;
+        assert!(low < mean && mean < high);
+        assert_eq!(Some((low, high)), interval(&values, 0.95, 2000, &mut rng()));
+        let sample = super::super::Sample::new(values).unwrap();
+        let (t_low, t_high) = sample.t_interval(0.95);
+        assert!(((high - low) / (t_high - t_low) - 1.0).abs() < 0.1);
+        // All equal: no resample has spread, t* = 0, the point.
+        assert_eq!(
+            interval(&[4.0; 10], 0.95, 100, &mut rng()),
+            Some((4.0, 4.0))
+        );
+    }
+
+    #[test]
+    fn resamples_follow_the_precision_and_stop_at_the_limits() {
+        // se 1.43: ⌈(4·1.43/0.02)²⌉ = 286² ≈ 81,796 resamples, noise 0.02.
+        match Plan::new(1.43, 100) {
+            Plan::Run { resamples, noise } => {
+                assert!((81_796..=81_797).contains(&resamples), "{resamples}");
+                assert!((noise - PRECISION).abs() < 1e-4);
+            }
+            other => panic!("{other:?}"),
+        }
+        assert_eq!(Plan::new(1.0, 9), Plan::TooFew);
+        match Plan::new(10.0, 20) {
+            Plan::Run { resamples, noise } => {
+                assert_eq!(resamples, MAX_RESAMPLES);
+                assert!(noise > PRECISION);
+            }
+            other => panic!("{other:?}"),
+        }
+        assert_eq!(Plan::new(0.01, 10_000_000), Plan::TooMany);
+    }
+}
