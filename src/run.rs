@@ -131,8 +131,18 @@ pub const SINGLE_RUN_FILES: &[&str] = &[
     "manifest.json",
     "run.json",
     "learning.png",
+    "learning.svg",
+    "learning.caption.txt",
     "trajectories.png",
+    "trajectories.svg",
+    "trajectories.caption.txt",
     "signals.png",
+    "signals.svg",
+    "signals.caption.txt",
+    "paper.png",
+    "paper.svg",
+    "paper.caption.txt",
+    "animation.gif",
 ];
 /// Files a sweep writes at the top of its folder (besides `parts/`).
 pub const SWEEP_FILES: &[&str] = &[
@@ -146,10 +156,19 @@ pub const SWEEP_FILES: &[&str] = &[
     "run.json",
     "plan.json",
     "ledger.jsonl",
-    "summary.png",
-    "distributions.png",
     "survival.parquet",
+    "summary.png",
+    "summary.svg",
+    "summary.caption.txt",
+    "distributions.png",
+    "distributions.svg",
+    "distributions.caption.txt",
     "survival.png",
+    "survival.svg",
+    "survival.caption.txt",
+    "curves.png",
+    "curves.svg",
+    "curves.caption.txt",
 ];
 /// Files a merge writes.
 pub const MERGED_FILES: &[&str] = &[
@@ -161,13 +180,29 @@ pub const MERGED_FILES: &[&str] = &[
     "fits.parquet",
     "manifest.json",
     "run.json",
-    "summary.png",
-    "distributions.png",
     "survival.parquet",
+    "summary.png",
+    "summary.svg",
+    "summary.caption.txt",
+    "distributions.png",
+    "distributions.svg",
+    "distributions.caption.txt",
     "survival.png",
+    "survival.svg",
+    "survival.caption.txt",
+    "curves.png",
+    "curves.svg",
+    "curves.caption.txt",
 ];
 /// Files `idmp fit` writes.
-pub const FIT_FILES: &[&str] = &["weights.parquet", "fits.parquet", "fit.png", "run.json"];
+pub const FIT_FILES: &[&str] = &[
+    "weights.parquet",
+    "fits.parquet",
+    "fit.png",
+    "fit.svg",
+    "fit.caption.txt",
+    "run.json",
+];
 
 impl Provenance {
     /// Provenance of a run of `manifest_text`, now.
@@ -475,8 +510,10 @@ pub fn verify_outputs_but(
                 "summary.parquet",
                 "survival.parquet",
                 "summary.png",
+                "summary.svg",
                 "distributions.png",
                 "survival.png",
+                "curves.png",
                 "plan.json",
                 "ledger.jsonl",
             ]
@@ -731,12 +768,23 @@ pub fn write_run_folder(out_dir: &Path, run: RunFolder<'_>) -> Result<Vec<PathBu
         .inputs
         .write_copies(out_dir)
         .map_err(io_error(out_dir))?;
+    // The figures draw the touch radius Θ_T around each obstacle.
+    let mut obstacle_metadata = metadata.to_vec();
+    obstacle_metadata.push((
+        crate::plots::TOUCH_THRESHOLD_KEY.into(),
+        experiment.scenario.parameters.touch_threshold.to_string(),
+    ));
     let mut write = |name: &str, frame: PolarsResult<DataFrame>| -> Result<(), RunError> {
         let path = out_dir.join(name);
         let mut frame = frame.map_err(|source| TableError::Polars {
             path: path.display().to_string(),
             source,
         })?;
+        let metadata = if name == "obstacles.parquet" {
+            &obstacle_metadata[..]
+        } else {
+            metadata
+        };
         write_parquet(&path, &mut frame, metadata)?;
         files.push(path);
         Ok(())
@@ -809,9 +857,34 @@ pub fn refresh_outputs(dir: &Path, files: &[PathBuf]) -> Result<(), RunError> {
         let checksum = Checksum::of_file(file).map_err(io_error(file))?;
         info["outputs"][name] = serde_json::to_value(checksum).unwrap_or_default();
     }
+    let names: Vec<String> = info["outputs"]
+        .as_object()
+        .map(|o| o.keys().cloned().collect())
+        .unwrap_or_default();
+    info["captions"] = captions(dir, names.iter().map(String::as_str))?;
     let text = serde_json::to_string_pretty(&info).unwrap_or_default() + "\n";
     write_bytes_atomic(&path, text.as_bytes()).map_err(io_error(&path))?;
     Ok(())
+}
+
+/// Each figure's caption (`<figure>.caption.txt` among `outputs`) by
+/// figure name, for `run.json`.
+fn captions<'a>(
+    dir: &Path,
+    outputs: impl Iterator<Item = &'a str>,
+) -> Result<serde_json::Value, RunError> {
+    let mut captions = serde_json::Map::new();
+    for name in outputs {
+        if let Some(figure) = name.strip_suffix(".caption.txt") {
+            let path = dir.join(name);
+            let bytes = crate::folder::read_bytes(&path).map_err(io_error(&path))?;
+            captions.insert(
+                figure.to_string(),
+                String::from_utf8_lossy(&bytes).trim_end().into(),
+            );
+        }
+    }
+    Ok(captions.into())
 }
 
 /// Writes `run.json` (crate
@@ -844,6 +917,7 @@ pub fn write_run_files(
     info["inputs"] = serde_json::to_value(&provenance.inputs).unwrap_or_default();
     if let Some(outputs) = outputs {
         info["outputs"] = serde_json::to_value(outputs).unwrap_or_default();
+        info["captions"] = captions(out_dir, outputs.keys().map(String::as_str))?;
     }
     let text = serde_json::to_string_pretty(&info).unwrap_or_default() + "\n";
     // The record first: every file written after it is in it.

@@ -1,19 +1,49 @@
-//! The figures' data: each figure is built from a run folder's tables by a
-//! function that returns its panels and series (`idmp::plots::*_figure`),
-//! and these tests check that data against the tables, not the pixels.
+//! The figures: every file of every shipped manifest at print size (PNG
+//! at 300 dpi, SVG text ≥ 7 pt), and the figures' data (built from a run
+//! folder's tables by `idmp::plots::*_figure`) checked against the tables
+//! and the parameters, not the pixels.
 
+use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::process::Command;
+use std::sync::OnceLock;
 
-use idmp::plots::chart::{Dash, Figure, Marker, Panel};
+use idmp::plots::figure::{CellMark, Figure, Marker, Panel, PanelKind, Role, Series};
+use idmp::plots::style::{AGENT_COLOUR, Rgb, tint};
 use idmp::tables::read_parquet;
 use polars::prelude::*;
 
+fn repository() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+fn idmp(args: &[&str]) {
+    let output = Command::new(env!("CARGO_BIN_EXE_idmp"))
+        .args(args)
+        .output()
+        .unwrap();
+    assert!(
+        output.status.success(),
+        "idmp {args:?}: {}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+}
+
+/// `name`'s manifest, edited, run into `dir/name`.
 fn run(name: &str, dir: &Path, edit: impl FnOnce(&mut serde_json::Value)) -> PathBuf {
-    let source = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join(format!("experiments/{name}.json"));
+    let source = repository().join(format!("experiments/{name}.json"));
     let mut manifest: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(source).unwrap()).unwrap();
     edit(&mut manifest);
+    // Demonstrations are found beside the manifest: a copy of demos/.
+    let demos = dir.join("demos");
+    if !demos.exists() {
+        std::fs::create_dir_all(&demos).unwrap();
+        for entry in std::fs::read_dir(repository().join("experiments/demos")).unwrap() {
+            let entry = entry.unwrap();
+            std::fs::copy(entry.path(), demos.join(entry.file_name())).unwrap();
+        }
+    }
     let path = dir.join(format!("{name}.json"));
     std::fs::write(&path, manifest.to_string()).unwrap();
     let out = dir.join(name);
@@ -28,10 +58,54 @@ fn run(name: &str, dir: &Path, edit: impl FnOnce(&mut serde_json::Value)) -> Pat
         .unwrap();
     assert!(
         output.status.success(),
-        "{}",
+        "{name}: {}",
         String::from_utf8_lossy(&output.stderr)
     );
     out
+}
+
+/// Every shipped manifest run once for this test binary, and `idmp fit`
+/// of the shipped reach: (name, folder).
+fn shipped() -> &'static (tempfile::TempDir, Vec<(String, PathBuf)>) {
+    static RUNS: OnceLock<(tempfile::TempDir, Vec<(String, PathBuf)>)> = OnceLock::new();
+    RUNS.get_or_init(|| {
+        let dir = tempfile::tempdir().unwrap();
+        let mut names: Vec<String> = std::fs::read_dir(repository().join("experiments"))
+            .unwrap()
+            .filter_map(|e| {
+                let name = e.unwrap().file_name().to_string_lossy().into_owned();
+                name.strip_suffix(".json")
+                    .filter(|n| !n.starts_with('.'))
+                    .map(str::to_string)
+            })
+            .collect();
+        names.sort();
+        let mut runs: Vec<(String, PathBuf)> = names
+            .iter()
+            .map(|name| (name.clone(), run(name, dir.path(), |_| {})))
+            .collect();
+        let fit = dir.path().join("fit");
+        idmp(&[
+            "fit",
+            repository()
+                .join("experiments/demos/reach.csv")
+                .to_str()
+                .unwrap(),
+            "--out",
+            fit.to_str().unwrap(),
+        ]);
+        runs.push(("fit".into(), fit));
+        (dir, runs)
+    })
+}
+
+fn run_of(name: &str) -> &'static Path {
+    &shipped()
+        .1
+        .iter()
+        .find(|(n, _)| n == name)
+        .unwrap_or_else(|| panic!("no shipped run {name}"))
+        .1
 }
 
 fn floats(frame: &DataFrame, name: &str) -> Vec<f64> {
@@ -47,30 +121,56 @@ fn floats(frame: &DataFrame, name: &str) -> Vec<f64> {
         .collect()
 }
 
+fn strings(frame: &DataFrame, name: &str) -> Vec<String> {
+    frame
+        .column(name)
+        .unwrap()
+        .str()
+        .unwrap()
+        .iter()
+        .map(|v| v.unwrap_or("").to_string())
+        .collect()
+}
+
+/// The single runs' figures of a folder, as data.
+fn single_figures(out: &Path) -> Vec<Figure> {
+    let mut figures = vec![idmp::plots::learning_figure(out, "t").unwrap()];
+    if out.join("traces.parquet").exists() {
+        figures.push(idmp::plots::trajectories_figure(out, "t").unwrap());
+        figures.push(idmp::plots::signals_figure(out, "t", None).unwrap());
+        figures.push(idmp::plots::paper_figure(out, "t").unwrap());
+    }
+    figures
+}
+
 /// Every point of every series lies inside its panel's axes, and labels
-/// within a panel are distinct, so no two legend entries look alike.
+/// within a panel are distinct.
 fn assert_well_formed(figure: &Figure) {
-    assert_eq!(figure.panels.len(), figure.grid.0 * figure.grid.1);
-    for panel in &figure.panels {
-        for series in &panel.series {
-            for &(x, y) in series
-                .points
-                .iter()
-                .filter(|p| p.0.is_finite() && p.1.is_finite())
-            {
-                assert!(
-                    panel.x.contains(x) && panel.y.contains(y),
-                    "{}: {} ({x}, {y}) outside",
-                    panel.title,
-                    series.label
-                );
-            }
-            for &(x, low, high) in &series.error_bars {
-                assert!(
-                    panel.x.contains(x) && panel.y.contains(low) && panel.y.contains(high),
-                    "{}: error bar",
-                    panel.title
-                );
+    for panel in figure.panels() {
+        if matches!(panel.kind, PanelKind::Chart) {
+            for series in &panel.series {
+                for &(x, y) in series
+                    .points
+                    .iter()
+                    .filter(|p| p.0.is_finite() && p.1.is_finite())
+                {
+                    assert!(
+                        panel.x.contains(x) && panel.y.contains(y),
+                        "{}: {}: {} ({x}, {y}) outside {:?} × {:?}",
+                        figure.name,
+                        panel.title,
+                        series.label,
+                        panel.x.range,
+                        panel.y.range
+                    );
+                }
+                for &(x, low, high) in &series.error_bars {
+                    assert!(
+                        panel.x.contains(x) && panel.y.contains(low) && panel.y.contains(high),
+                        "{}: error bar",
+                        panel.title
+                    );
+                }
             }
         }
         let labels = panel.labels();
@@ -78,239 +178,752 @@ fn assert_well_formed(figure: &Figure) {
         distinct.sort();
         distinct.dedup();
         assert_eq!(distinct.len(), labels.len(), "{}: {labels:?}", panel.title);
-        let mut ticks: Vec<&String> = panel
-            .x
-            .ticks
-            .iter()
-            .chain(&panel.y.ticks)
-            .map(|t| &t.1)
-            .collect();
-        let n = ticks.len();
-        ticks.dedup();
-        assert_eq!(ticks.len(), n, "{}: repeated tick labels", panel.title);
     }
+    let mut letters: Vec<&str> = figure
+        .panels()
+        .map(|p| p.letter.as_str())
+        .filter(|l| !l.is_empty())
+        .collect();
+    let n = letters.len();
+    letters.sort();
+    letters.dedup();
+    assert_eq!(letters.len(), n, "{}: a panel letter twice", figure.name);
 }
 
-fn panel<'a>(figure: &'a Figure, title: &str) -> &'a Panel {
-    figure
-        .panels
-        .iter()
-        .find(|p| p.title.contains(title))
-        .unwrap_or_else(|| panic!("no panel {title}"))
+/// 7 pt at 300 dpi, in pixels: the smallest SVG font-size allowed.
+const MIN_FONT_PX: f64 = 7.0 / 72.0 * 300.0;
+
+#[test]
+fn every_figure_of_every_shipped_manifest_prints_at_300_dpi_with_7_pt_text() {
+    let mut smallest = f64::INFINITY;
+    let mut checked = 0;
+    for (name, out) in &shipped().1 {
+        let run_json: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(out.join("run.json")).unwrap()).unwrap();
+        let mut figures = 0;
+        for entry in std::fs::read_dir(out).unwrap() {
+            let path = entry.unwrap().path();
+            let file = path.file_name().unwrap().to_string_lossy().into_owned();
+            let Some(stem) = file.strip_suffix(".png") else {
+                continue;
+            };
+            figures += 1;
+            // The PNG says 300 dpi (pHYs 11811 px/m) and is a print width wide.
+            let decoder =
+                png::Decoder::new(std::io::BufReader::new(std::fs::File::open(&path).unwrap()));
+            let reader = decoder.read_info().unwrap();
+            let info = reader.info();
+            let dims = info.pixel_dims.expect("pHYs");
+            assert_eq!((dims.xppu, dims.yppu), (11_811, 11_811), "{name}/{file}");
+            assert_eq!(dims.unit, png::Unit::Meter, "{name}/{file}");
+            assert!(
+                [1004, 2055].contains(&info.width),
+                "{name}/{file}: {} px is no print width",
+                info.width
+            );
+            // The SVG twin: the same pixel size, no text under 7 pt.
+            let svg = std::fs::read_to_string(out.join(format!("{stem}.svg"))).unwrap();
+            assert!(
+                svg.contains(&format!(
+                    "width=\"{}\" height=\"{}\"",
+                    info.width, info.height
+                )),
+                "{name}/{stem}.svg is not {}×{}",
+                info.width,
+                info.height
+            );
+            let sizes: Vec<f64> = svg
+                .split("font-size=\"")
+                .skip(1)
+                .map(|rest| rest.split('"').next().unwrap().parse().unwrap())
+                .collect();
+            assert!(!sizes.is_empty(), "{name}/{stem}.svg has no text");
+            for size in &sizes {
+                assert!(
+                    *size >= MIN_FONT_PX,
+                    "{name}/{stem}.svg: font-size {size} < 7 pt"
+                );
+                smallest = smallest.min(*size);
+            }
+            // The caption beside it and in run.json.
+            let caption = std::fs::read_to_string(out.join(format!("{stem}.caption.txt"))).unwrap();
+            assert!(caption.contains("300 dpi"), "{name}/{stem}.caption.txt");
+            assert_eq!(
+                run_json["captions"][stem].as_str().map(str::trim_end),
+                Some(caption.trim_end()),
+                "{name}: run.json's caption of {stem}"
+            );
+            checked += 1;
+        }
+        assert!(figures >= 1, "{name} drew no figure");
+    }
+    assert!(checked >= 40, "{checked} figures");
+    eprintln!(
+        "{checked} figures; smallest text {smallest:.2} px = {:.2} pt at 300 dpi",
+        smallest / 300.0 * 72.0
+    );
 }
 
 #[test]
-fn learning_figure_says_p_equals_q_once_and_fits_a_constant_force() {
+fn every_figure_of_every_shipped_manifest_is_well_formed() {
+    for (name, out) in &shipped().1 {
+        if name == "fit" {
+            continue;
+        }
+        let figures = if out.join("summary.parquet").exists() {
+            vec![
+                idmp::plots::summary_figure(out, "t").unwrap(),
+                idmp::plots::distributions_figure(out, "t").unwrap(),
+                idmp::plots::survival_figure(out, "t").unwrap(),
+                idmp::plots::curves_figure(out, "t").unwrap(),
+            ]
+        } else {
+            single_figures(out)
+        };
+        for figure in &figures {
+            assert_well_formed(figure);
+            assert!(
+                figure.title_lines() <= 2,
+                "{name}/{}: {}",
+                figure.name,
+                figure.title
+            );
+            // No legend runs past its row.
+            for (r, row) in figure.rows.iter().enumerate() {
+                for (panel, w) in row.panels.iter().zip(figure.panel_widths(r)) {
+                    assert!(
+                        panel.legend_height(w) <= row.height + 1e-9,
+                        "{name}/{}: {}",
+                        figure.name,
+                        panel.title
+                    );
+                }
+            }
+        }
+    }
+}
+
+/// Whether `colour` is `base` or a lighter tint of it.
+fn is_tint_of(colour: Rgb, base: Rgb) -> bool {
+    (0..=100).any(|k| {
+        let t = tint(base, k as f64 / 100.0);
+        let d = |a: u8, b: u8| (a as i32 - b as i32).abs();
+        d(t.0, colour.0) <= 2 && d(t.1, colour.1) <= 2 && d(t.2, colour.2) <= 2
+    })
+}
+
+/// The agent a legend label names, if it names one ("P", "P, y", "Q start").
+fn agent_of(label: &str) -> Option<usize> {
+    ["P", "Q"].iter().position(|a| {
+        label == *a || label.starts_with(&format!("{a},")) || label.starts_with(&format!("{a} "))
+    })
+}
+
+#[test]
+fn each_agent_has_one_colour_in_every_figure_of_a_run() {
+    let mut seen = 0;
+    for name in [
+        "fig1",
+        "fig2",
+        "fig3",
+        "fig4_human_robot",
+        "fig5_robot_robot",
+        "fig3d",
+    ] {
+        let out = run_of(name);
+        let figures = if name == "fig3d" {
+            vec![
+                idmp::plots::summary_figure(out, "t").unwrap(),
+                idmp::plots::survival_figure(out, "t").unwrap(),
+                idmp::plots::distributions_figure(out, "t").unwrap(),
+            ]
+        } else {
+            single_figures(out)
+        };
+        for figure in &figures {
+            for panel in figure.panels() {
+                for series in &panel.series {
+                    let Some(j) = agent_of(&series.label) else {
+                        continue;
+                    };
+                    seen += 1;
+                    assert!(
+                        is_tint_of(series.colour, AGENT_COLOUR[j]),
+                        "{name}/{}: {}: {:?} is not {}'s colour",
+                        figure.name,
+                        panel.title,
+                        series.colour,
+                        series.label
+                    );
+                }
+            }
+        }
+    }
+    assert!(seen > 50, "{seen} agent series");
+    assert_ne!(AGENT_COLOUR[0], AGENT_COLOUR[1]);
+    assert!(!is_tint_of(AGENT_COLOUR[1], AGENT_COLOUR[0]));
+}
+
+/// The path panels of a single run's figures.
+fn path_panels(figures: &[Figure]) -> Vec<(&str, &Panel)> {
+    figures
+        .iter()
+        .flat_map(|f| f.panels().map(move |p| (f.name.as_str(), p)))
+        .filter(|(_, p)| p.title.contains("paths in"))
+        .collect()
+}
+
+#[test]
+fn every_path_panel_holds_both_agents_with_their_start_and_end() {
+    for name in [
+        "fig1",
+        "fig2",
+        "fig3",
+        "fig4_human_robot",
+        "fig5_robot_robot",
+        "demo_fit",
+    ] {
+        let out = run_of(name);
+        let figures = single_figures(out);
+        let traces = read_parquet(&out.join("traces.parquet")).unwrap();
+        let (trial, agent) = (floats(&traces, "trial"), strings(&traces, "agent"));
+        let position: Vec<Vec<f64>> = ["x", "y", "z"]
+            .iter()
+            .map(|c| floats(&traces, &format!("position_{c}")))
+            .collect();
+        let panels = path_panels(&figures);
+        assert!(panels.len() >= 2, "{name}: {} path panels", panels.len());
+        for (figure, panel) in panels {
+            let three_d = matches!(panel.kind, PanelKind::Chart3d { .. });
+            // The view: x against y or z.
+            let axis = if panel.title.contains("x–z") { 2 } else { 1 };
+            for (j, a) in ["P", "Q"].iter().enumerate() {
+                let drawn = |s: &&Series| {
+                    s.colour == AGENT_COLOUR[j] && (!s.points.is_empty() || !s.points3.is_empty())
+                };
+                assert!(
+                    panel.series.iter().filter(drawn).count() >= 2,
+                    "{name}/{figure}: {}: {a} missing",
+                    panel.title
+                );
+                let rows: Vec<usize> = (0..traces.height()).filter(|&r| agent[r] == *a).collect();
+                let first = rows.iter().copied().find(|&r| trial[r] == 0.0).unwrap();
+                let last_trial = rows.iter().map(|&r| trial[r]).fold(0.0, f64::max);
+                let last = rows
+                    .iter()
+                    .copied()
+                    .rfind(|&r| trial[r] == last_trial)
+                    .unwrap();
+                let mark = |marker: Marker| {
+                    panel
+                        .series
+                        .iter()
+                        .find(|s| s.marker == marker && s.colour == AGENT_COLOUR[j])
+                        .unwrap_or_else(|| {
+                            panic!("{name}/{figure}: {}: no {marker:?} of {a}", panel.title)
+                        })
+                };
+                let (start, end) = (mark(Marker::Ring), mark(Marker::Dot));
+                if three_d {
+                    let p = |r: usize| [position[0][r], position[1][r], position[2][r]];
+                    assert_eq!(start.points3, vec![p(first)]);
+                    if !figure.contains("paper") || name != "fig4_human_robot" {
+                        assert_eq!(end.points3, vec![p(last)]);
+                    }
+                } else {
+                    assert_eq!(
+                        start.points,
+                        vec![(position[0][first], position[axis][first])]
+                    );
+                    // Fig. 4's B ends at T5, not the last trial.
+                    if !(figure == "paper" && name == "fig4_human_robot") {
+                        assert_eq!(end.points, vec![(position[0][last], position[axis][last])]);
+                    }
+                }
+            }
+            // A map is at true aspect, or says its stretch.
+            if !three_d {
+                let stretch = panel.aspect.expect("a map");
+                assert!(stretch >= 1.0 && stretch.fract() == 0.0);
+                assert_eq!(
+                    stretch > 1.0,
+                    panel.y.label.contains(&format!("×{stretch}"))
+                );
+            }
+        }
+    }
+}
+
+/// Distance from `p` to an obstacle's silhouette in the view `axes`:
+/// a point's, a circle's, or an axis-aligned rectangle's.
+fn distance_to(
+    p: (f64, f64),
+    centre: [f64; 3],
+    shape: &str,
+    size: [f64; 4],
+    axes: (usize, usize),
+) -> f64 {
+    let d = (p.0 - centre[axes.0], p.1 - centre[axes.1]);
+    let rect = |h: (f64, f64)| {
+        ((d.0.abs() - h.0).max(0.0).powi(2) + (d.1.abs() - h.1).max(0.0).powi(2)).sqrt()
+    };
+    let [radius, hx, hy, hz] = size;
+    let half = [hx, hy, hz];
+    match shape {
+        "point" => (d.0 * d.0 + d.1 * d.1).sqrt(),
+        "sphere" => (d.0 * d.0 + d.1 * d.1).sqrt() - radius,
+        "box" => rect((half[axes.0], half[axes.1])),
+        "cylinder" if axes == (0, 1) => (d.0 * d.0 + d.1 * d.1).sqrt() - radius,
+        "cylinder" => rect((radius, size[3])),
+        other => panic!("shape {other}"),
+    }
+}
+
+#[test]
+fn the_touch_radius_drawn_is_theta_t_around_every_obstacle_shape() {
     let dir = tempfile::tempdir().unwrap();
-    let out = run("fig2_master_slave", dir.path(), |_| {});
-    let figure = idmp::plots::learning_figure(&out, "t").unwrap();
-    assert_well_formed(&figure);
+    for (name, theta) in [("fig2", 3.5), ("fig5_robot_robot", 4.25), ("fig3", 6.0)] {
+        let out = run(name, dir.path(), |m| {
+            m["parameters"]["touch_threshold"] = theta.into();
+            m["figure"]["animation"] = false.into();
+        });
+        let obstacles = read_parquet(&out.join("obstacles.parquet")).unwrap();
+        let shape = strings(&obstacles, "shape");
+        let centre: Vec<Vec<f64>> = ["x", "y", "z"]
+            .iter()
+            .map(|c| floats(&obstacles, c))
+            .collect();
+        let radius = floats(&obstacles, "radius");
+        let half: Vec<Vec<f64>> = ["half_size_x", "half_size_y", "half_size_z"]
+            .iter()
+            .map(|c| floats(&obstacles, c))
+            .collect();
+        let half_height = floats(&obstacles, "half_height");
+        let figure = idmp::plots::trajectories_figure(&out, "t").unwrap();
+        for panel in figure.panels() {
+            let axes = if panel.title.contains("x–z") {
+                (0, 2)
+            } else {
+                (0, 1)
+            };
+            let rings = panel.outlines(Role::TouchRadius);
+            assert_eq!(rings.len(), obstacles.height(), "{name}: {}", panel.title);
+            for (r, ring) in rings.iter().enumerate() {
+                let c = [centre[0][r], centre[1][r], centre[2][r]];
+                let size = [
+                    radius[r],
+                    half[0][r],
+                    half[1][r],
+                    if shape[r] == "cylinder" {
+                        half_height[r]
+                    } else {
+                        half[2][r]
+                    },
+                ];
+                for &p in ring.iter() {
+                    let d = distance_to(p, c, &shape[r], size, axes);
+                    assert!(
+                        (d - theta).abs() < 1e-9,
+                        "{name}: {} obstacle {r} ({}): a point {d} cm off, not Θ_T = {theta}",
+                        panel.title,
+                        shape[r]
+                    );
+                }
+            }
+            // Every shaped obstacle's surface is drawn too.
+            let surfaces = panel.outlines(Role::Obstacle).len();
+            assert_eq!(surfaces, shape.iter().filter(|s| *s != "point").count());
+        }
+    }
+}
+
+#[test]
+fn heat_map_cells_equal_summary_parquet() {
+    let out = run_of("spring_x_mu");
+    let figure = idmp::plots::summary_figure(out, "t").unwrap();
+    let summary = read_parquet(&out.join("summary.parquet")).unwrap();
+    let (mu, k) = (floats(&summary, "mu"), floats(&summary, "k"));
+    let agent = strings(&summary, "agent");
+    let (n, converged, diverged, not_learning) = (
+        floats(&summary, "n"),
+        floats(&summary, "n_converged"),
+        floats(&summary, "n_diverged"),
+        floats(&summary, "n_not_learning"),
+    );
+    let restricted = floats(&summary, "restricted_mean");
+    let share = floats(&summary, "converged_fraction");
+    let change = floats(&summary, "mean_peak_force_change");
+    let short = idmp::plots::figure::short_number;
+    let mut cells = 0;
+    for panel in figure.panels() {
+        let Some(heat) = panel.heat_map() else {
+            continue;
+        };
+        let j = if panel.title.starts_with("Q") {
+            "Q"
+        } else {
+            "P"
+        };
+        for r in (0..summary.height()).filter(|&r| agent[r] == j) {
+            let x = heat
+                .x_labels
+                .iter()
+                .position(|l| *l == short(mu[r]))
+                .unwrap();
+            let y = heat
+                .y_labels
+                .iter()
+                .position(|l| *l == short(k[r]))
+                .unwrap();
+            let (value, mark) = (heat.values[y][x], heat.marks[y][x]);
+            let expected_mark = if diverged[r] > 0.0 && diverged[r] >= n[r] - not_learning[r] {
+                Some(CellMark::Diverged)
+            } else if converged[r] == 0.0 {
+                Some(CellMark::NoneConverged)
+            } else {
+                None
+            };
+            if panel.title.contains("trials to learn") {
+                match expected_mark {
+                    None => assert_eq!(value, Some(restricted[r]), "mu {} k {}", mu[r], k[r]),
+                    Some(m) => {
+                        assert_eq!((value, mark), (None, Some(m)), "mu {} k {}", mu[r], k[r])
+                    }
+                }
+            } else if panel.title.contains("converged share") {
+                assert_eq!(value, Some(share[r]));
+            } else {
+                assert!(panel.title.contains("force change"), "{}", panel.title);
+                if change[r].is_finite() {
+                    assert_eq!(value, Some(change[r]));
+                } else {
+                    assert_eq!(value, None);
+                    assert_eq!(mark, expected_mark);
+                }
+            }
+            cells += 1;
+        }
+    }
+    assert!(cells >= 16 * 3, "{cells} cells checked");
+    // Both marks occur in this grid (k = 1.15 diverges at μ = 0.8).
+    let marks: Vec<CellMark> = figure
+        .panels()
+        .filter_map(|p| p.heat_map())
+        .flat_map(|h| h.marks.iter().flatten().flatten().copied())
+        .collect();
+    assert!(marks.contains(&CellMark::Diverged) && marks.contains(&CellMark::NoneConverged));
+}
+
+#[test]
+fn the_animation_has_one_frame_per_step_and_decodes() {
+    for name in ["fig2", "fig3"] {
+        let out = run_of(name);
+        let traces = idmp::plots::Traces::read(out).unwrap();
+        let scene = idmp::plots::Scene::read(out, &traces).unwrap();
+        let plan = idmp::plots::animation_plan(&traces, &scene).unwrap();
+        let path = out.join("animation.gif");
+        let bytes = std::fs::metadata(&path).unwrap().len();
+        assert!(bytes < 5_000_000, "{name}: {bytes} bytes");
+        let mut options = gif::DecodeOptions::new();
+        options.set_color_output(gif::ColorOutput::Indexed);
+        let mut decoder = options
+            .read_info(std::fs::File::open(&path).unwrap())
+            .unwrap();
+        assert_eq!((decoder.width() as u32, decoder.height() as u32), plan.size);
+        let mut frames = 0;
+        while let Some(frame) = decoder.read_next_frame().unwrap() {
+            assert!(frame.left as u32 + frame.width as u32 <= plan.size.0);
+            assert!(frame.top as u32 + frame.height as u32 <= plan.size.1);
+            frames += 1;
+        }
+        // The background, then one frame per drawn step.
+        assert_eq!(frames, 1 + plan.steps.len(), "{name}");
+        let trials: Vec<usize> = plan.steps.iter().map(|s| s.0).collect();
+        assert_eq!(trials.first(), Some(&0));
+        assert_eq!(trials.last(), Some(&(traces.trials() - 1)));
+    }
+    // Off with the manifest's flag and with `idmp plot --no-animation`.
+    let dir = tempfile::tempdir().unwrap();
+    let out = run("fig1", dir.path(), |m| {
+        m["figure"]["animation"] = false.into()
+    });
+    assert!(!out.join("animation.gif").exists());
+    let copy = dir.path().join("again");
+    let out = run("fig1", &copy, |_| {});
+    std::fs::remove_file(out.join("animation.gif")).unwrap();
+    idmp(&["plot", out.to_str().unwrap(), "--no-animation"]);
+    assert!(!out.join("animation.gif").exists());
+    idmp(&["plot", out.to_str().unwrap()]);
+    assert!(out.join("animation.gif").exists());
+}
+
+// Regression: fig3's signals drew an F_x spike to ±0.0005 N where the data
+// never leaves ±2.4e-10 N (a mitred join of a thick line turning back).
+#[test]
+fn no_drawn_point_lies_outside_the_datas_range() {
+    let out = run_of("fig3");
+    for figure in [
+        idmp::plots::signals_figure(out, "t", None).unwrap(),
+        idmp::plots::paper_figure(out, "t").unwrap(),
+    ] {
+        for panel in figure.panels().filter(|p| p.kind == PanelKind::Chart) {
+            for series in panel.series.iter().filter(|s| s.points.len() > 2) {
+                // Pixels as a 1000 × 400 plot of the panel's ranges.
+                let (x, y) = (&panel.x.range, &panel.y.range);
+                let pixels: Vec<(f64, f64)> = series
+                    .points
+                    .iter()
+                    .map(|p| {
+                        (
+                            (p.0 - x.start) / (x.end - x.start) * 1000.0,
+                            400.0 - (p.1 - y.start) / (y.end - y.start) * 400.0,
+                        )
+                    })
+                    .collect();
+                let finite: Vec<f64> = pixels
+                    .iter()
+                    .map(|p| p.1)
+                    .filter(|v| v.is_finite())
+                    .collect();
+                let (low, high) = finite
+                    .iter()
+                    .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), v| {
+                        (l.min(*v), h.max(*v))
+                    });
+                for piece in idmp::plots::render::line_pieces(&pixels, 0.75) {
+                    for p in &piece {
+                        assert!(
+                            (p.1 as f64) >= low.floor() && (p.1 as f64) <= high.ceil(),
+                            "{}: {}: {} drawn at {p:?} outside {low}..{high}",
+                            figure.name,
+                            panel.title,
+                            series.label
+                        );
+                    }
+                    // No join turns back (a thick line's mitre would reach
+                    // past the data there).
+                    for w in piece.windows(3) {
+                        let (a, b, c) = (w[0], w[1], w[2]);
+                        let dot = (b.0 - a.0) * (c.0 - b.0) + (b.1 - a.1) * (c.1 - b.1);
+                        assert!(
+                            dot >= 0,
+                            "{}: {}: turns back at {b:?}",
+                            figure.name,
+                            panel.title
+                        );
+                    }
+                }
+            }
+        }
+    }
+    // And the F_x of fig3 stays within what the table holds.
+    let traces = read_parquet(&out.join("traces.parquet")).unwrap();
+    let fx = floats(&traces, "force_x");
+    let largest = fx.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    let signals = idmp::plots::signals_figure(out, "t", None).unwrap();
+    for panel in signals
+        .panels()
+        .filter(|p| p.title.contains("Force sensor"))
+    {
+        if let Some(series) = panel.series("x") {
+            assert!(series.values(1).iter().all(|v| v.abs() <= largest));
+        }
+    }
+}
+
+#[test]
+fn learning_figure_draws_the_pairs_force_once_and_the_trial_each_agent_learned() {
+    let out = run_of("fig2");
+    let figure = idmp::plots::learning_figure(out, "t").unwrap();
     let trials = read_parquet(&out.join("trials.parquet")).unwrap();
-    let force = panel(&figure, "Peak spring force");
-    // The pair's force is one series, its points the table's.
-    assert_eq!(force.labels(), ["P = Q"]);
+    let sessions = read_parquet(&out.join("sessions.parquet")).unwrap();
+    let force = figure.panel("A").unwrap();
+    assert_eq!(force.labels(), ["pair (one spring)"]);
     let peak = floats(&trials, "peak_force");
     let p_rows: Vec<f64> = peak.iter().step_by(2).copied().collect();
     let drawn: Vec<f64> = force.series[0].points.iter().map(|p| p.1).collect();
     assert_eq!(drawn, p_rows);
-    // A force constant to 1e-5 N is not drawn as a fall: the axis spans ≥ 0.05 N.
+    // A force constant to 1e-5 N would not be drawn as a fall.
     assert!(force.y.range.end - force.y.range.start >= 0.05);
-    // ρ: P and Q told apart by colour.
-    let rho = panel(&figure, "Interaction weight");
-    let (p, q) = (rho.series("P: ρ_y").unwrap(), rho.series("Q: ρ_y").unwrap());
-    assert_ne!(p.colour, q.colour);
-    assert!(rho.note.contains("ρ_x, ρ_z stay 0"), "{}", rho.note);
-    // Touch: counts from 0 with integer ticks.
-    let touch = panel(&figure, "touching");
-    assert!(touch.y.ticks.iter().all(|t| t.0.fract() == 0.0));
+    // A line at the trial each agent converged.
+    let learned = floats(&sessions, "trials_to_learn");
+    for t in learned.iter().filter(|t| t.is_finite()) {
+        assert!(
+            force
+                .markings
+                .iter()
+                .any(|m| m.x == *t && m.text.contains("learned"))
+        );
+    }
+    // Θ_T on the distance panel.
+    let distance = figure.panel("D").unwrap();
+    assert!(distance.labels().iter().any(|l| l.starts_with("Θₜ = 5")));
 }
 
 #[test]
-fn signals_figure_shows_the_chosen_trials_with_numbered_boundaries() {
-    let dir = tempfile::tempdir().unwrap();
-    let out = run("fig3", dir.path(), |_| {});
+fn signals_show_the_chosen_trials_with_breaks_where_trials_are_left_out() {
+    let out = run_of("fig3");
     let traces = read_parquet(&out.join("traces.parquet")).unwrap();
     let trials = floats(&traces, "trial").into_iter().fold(0.0, f64::max) as usize + 1;
     let selection = idmp::plots::TrialSelection::parse("0-1,last").unwrap();
-    let figure = idmp::plots::signals_figure(&out, "t", Some(&selection)).unwrap();
-    assert_well_formed(&figure);
-    let expected = [0, 1, trials - 1];
-    let texts: Vec<String> = figure.panels[0]
+    let figure = idmp::plots::signals_figure(out, "t", Some(&selection)).unwrap();
+    let panel = figure.panels().find(|p| !p.markings.is_empty()).unwrap();
+    let texts: Vec<(String, bool)> = panel
         .markings
         .iter()
-        .map(|m| m.text.clone())
+        .map(|m| (m.text.clone(), m.gap))
         .collect();
     assert_eq!(
         texts,
         [
-            "control".to_string(),
-            "trial 1".into(),
-            format!("trial {}", trials - 1)
+            ("T0".to_string(), false),
+            ("T1".into(), false),
+            (format!("T{}", trials - 1), true)
         ]
     );
-    // Each panel holds the samples of exactly those trials, per coordinate
-    // not identically 0; the others are named in the note.
+    // Ticks at whole trials (5 s).
+    for t in &panel.x.ticks {
+        assert_eq!(t.0 % 5.0, 0.0, "{t:?}");
+    }
+    // Each series holds the samples of exactly those trials.
     let samples = floats(&traces, "trial")
         .iter()
-        .filter(|t| expected.contains(&(**t as usize)))
+        .filter(|t| [0, 1, trials - 1].contains(&(**t as usize)))
         .count()
         / 2;
-    for p in &figure.panels {
+    for p in figure
+        .panels()
+        .filter(|p| p.kind == PanelKind::Chart && !p.title.contains("Touch"))
+    {
         for s in &p.series {
             assert_eq!(
                 s.points.iter().filter(|q| q.0.is_finite()).count(),
                 samples,
-                "{} {}",
-                p.title,
+                "{}",
+                p.title
+            );
+        }
+    }
+}
+
+#[test]
+fn a_rigid_partner_gets_no_empty_panels() {
+    let out = run_of("fig4_human_robot");
+    let paper = idmp::plots::paper_figure(out, "t").unwrap();
+    // Fig. 4: the learning robot's D, F, ρ, uᴵ in the paper's order.
+    let order: Vec<&str> = ["A1", "A2", "A3", "A4"]
+        .iter()
+        .map(|l| paper.panel(l).unwrap().title.as_str())
+        .collect();
+    for (title, symbol) in order
+        .iter()
+        .zip(["Displacement", "Force", "weight ρ", "output uᴵ"])
+    {
+        assert!(title.starts_with("Q") && title.contains(symbol), "{title}");
+    }
+    for panel in paper.panels() {
+        assert!(
+            !panel.series.is_empty() || panel.kind == PanelKind::Text,
+            "{}: empty",
+            panel.title
+        );
+        for s in panel.series.iter().filter(|s| !s.points.is_empty()) {
+            assert!(
+                s.values(1).iter().any(|v| v.abs() > 1e-9) || panel.title.contains("paths"),
+                "{}: {} stays 0",
+                panel.title,
                 s.label
             );
         }
-        let named = p.note.split(" stay").next().unwrap_or("");
-        let zero = named
-            .split([',', ' '])
-            .filter(|w| ["x", "y", "z"].contains(w))
-            .count();
-        assert_eq!(p.series.len() + zero, 3, "{}: {}", p.title, p.note);
-        let dashes: Vec<Dash> = p.series.iter().map(|s| s.dash).collect();
-        let mut distinct = dashes.clone();
-        distinct.dedup();
-        assert_eq!(
-            distinct.len(),
-            dashes.len(),
-            "coordinates differ in dash too"
-        );
     }
-    // By default a long run shows the control, four learning and the last two trials.
-    assert_eq!(
-        idmp::plots::TrialSelection::default_for(100),
-        [0, 1, 2, 3, 4, 98, 99]
-    );
+    assert!(paper.panel("B").unwrap().title.contains("paths"));
 }
 
 #[test]
-fn trajectories_figure_fits_each_agent_and_names_every_path() {
+fn summary_lines_flag_cells_off_the_axis_dodge_their_bars_and_drop_constant_panels() {
     let dir = tempfile::tempdir().unwrap();
-    let out = run("fig1", dir.path(), |_| {});
-    let figure = idmp::plots::trajectories_figure(&out, "t").unwrap();
-    assert_well_formed(&figure);
-    let traces = read_parquet(&out.join("traces.parquet")).unwrap();
-    let last = floats(&traces, "trial").into_iter().fold(0.0, f64::max);
-    for (j, name) in ["P", "Q"].iter().enumerate() {
-        let p = &figure.panels[j];
-        assert!(p.title.starts_with(name));
-        assert_eq!(
-            p.labels()[..3],
-            [
-                "planned y_p (control trial)",
-                "control (trial 0)",
-                &format!("after learning (trial {last})")
-            ]
-        );
-        let colours: Vec<_> = p.series[..3].iter().map(|s| s.colour).collect();
-        assert!(
-            colours[0] != colours[1] && colours[1] != colours[2],
-            "each path its own colour"
-        );
-        assert_eq!(p.series[0].dash, Dash::Dashed);
-        // The y axis spans this agent's paths, not the 50 cm between the agents.
-        assert!(p.y.range.end - p.y.range.start < 20.0, "{:?}", p.y.range);
-    }
-}
-
-#[test]
-fn summary_figure_marks_partial_cells_and_ticks_at_the_grid() {
-    let dir = tempfile::tempdir().unwrap();
-    // fig3d × a stiff spring where some sessions diverge.
+    // fig3d × a stiff spring where some sessions diverge: three axes' worth
+    // of lines (μ, k, and a second k value), one axis on x.
     let out = run("fig3d", dir.path(), |m| {
         m["sweep"]["replicates"] = 6.into();
         m["sweep"]["grid"][0]["values"] = serde_json::json!([0.05, 0.2]);
-        m["sweep"]["grid"]
-            .as_array_mut()
-            .unwrap()
-            .push(serde_json::json!({ "parameter": "parameters.spring_constant", "name": "k", "values": [0.95, 1.3] }));
+        m["sweep"]["grid"].as_array_mut().unwrap().push(
+            serde_json::json!({ "parameter": "parameters.spring_constant", "name": "k", "values": [0.95, 1.3] }),
+        );
+        m["sweep"]["grid"].as_array_mut().unwrap().push(
+            serde_json::json!({ "parameter": "parameters.filter", "name": "a", "values": [0.3] }),
+        );
     });
     let figure = idmp::plots::summary_figure(&out, "t").unwrap();
     assert_well_formed(&figure);
     let summary = read_parquet(&out.join("summary.parquet")).unwrap();
-    let trials = &figure.panels[0];
-    // Ticks at the grid values, log as the manifest asks, μ as a symbol.
+    let trials = figure.panel("A").unwrap();
     let ticks: Vec<f64> = trials.x.ticks.iter().map(|t| t.0).collect();
     assert_eq!(ticks, [0.05, 0.2]);
-    assert!(trials.x.log && figure.panels.iter().all(|p| p.x.log));
+    assert!(trials.x.log);
     assert_eq!(trials.x.label, "μ [1/(sample²·N²)]");
-    // One line per agent and k, labelled; one without a converged cell is
-    // named in the note instead of silently vanishing.
-    for label in ["P, k = 0.95", "Q, k = 0.95", "P, k = 1.3", "Q, k = 1.3"] {
-        assert!(
-            trials.series(label).is_some() || trials.note.contains(label),
-            "{label}: {:?} / {}",
-            trials.labels(),
-            trials.note
-        );
-    }
-    // The restricted mean of each learning row, a ring where fewer than
-    // half converged (no median), a cross where none did (then it is τ).
-    let (n, converged) = (floats(&summary, "n"), floats(&summary, "n_converged"));
-    let (restricted, median) = (
-        floats(&summary, "restricted_mean"),
-        floats(&summary, "km_median"),
+    // None converged: a flag at its x, no point; diverged sessions: a flag too.
+    let (mu, converged, diverged) = (
+        floats(&summary, "mu"),
+        floats(&summary, "n_converged"),
+        floats(&summary, "n_diverged"),
     );
-    let estimated = floats(&summary, "restricted_mean_low");
-    let none: Vec<usize> = (0..summary.height())
-        .filter(|&r| converged[r] == 0.0 && estimated[r].is_finite())
-        .collect();
-    let few = (0..summary.height())
-        .filter(|&r| converged[r] > 0.0 && median[r].is_nan())
-        .count();
-    assert!(
-        (0..summary.height()).any(|r| converged[r] < n[r]),
-        "the stiff spring makes some cells incomplete"
+    let flagged = |x: f64, kind: idmp::plots::figure::FlagKind| {
+        trials.flags.iter().any(|f| f.x == x && f.kind == kind)
+    };
+    let n_learning = floats(&summary, "n");
+    assert!((0..summary.height()).any(|r| converged[r] == 0.0 && n_learning[r] > 0.0));
+    for r in 0..summary.height() {
+        if converged[r] == 0.0 {
+            assert!(
+                flagged(mu[r], idmp::plots::figure::FlagKind::NoneConverged),
+                "row {r}"
+            );
+        } else if diverged[r] > 0.0 {
+            assert!(
+                flagged(mu[r], idmp::plots::figure::FlagKind::Diverged),
+                "row {r}"
+            );
+        }
+    }
+    // Every drawn mean has its interval; bars at one x are dodged apart.
+    for panel in figure.panels() {
+        let mut dodges: BTreeMap<i64, Vec<f64>> = BTreeMap::new();
+        for s in &panel.series {
+            let finite = s.points.iter().filter(|p| p.1.is_finite()).count();
+            if s.marker != Marker::None && !s.label.is_empty() && panel.title.contains("95 % CI") {
+                assert_eq!(s.error_bars.len(), finite, "{}: {}", panel.title, s.label);
+            }
+            for e in &s.error_bars {
+                dodges.entry((e.0 * 1e6) as i64).or_default().push(s.dodge);
+            }
+        }
+        for (x, d) in dodges {
+            let mut distinct = d.clone();
+            distinct.sort_by(f64::total_cmp);
+            distinct.dedup();
+            assert_eq!(
+                distinct.len(),
+                d.len(),
+                "{}: bars at {x} overlap",
+                panel.title
+            );
+        }
+    }
+    // A converged share of 1 everywhere is said, not drawn.
+    let fig3d = run_of("fig3d");
+    let plain = idmp::plots::summary_figure(fig3d, "t").unwrap();
+    let share = floats(
+        &read_parquet(&fig3d.join("summary.parquet")).unwrap(),
+        "converged_fraction",
     );
-    // A row without an interval is named, not drawn.
-    for r in (0..summary.height()).filter(|&r| !estimated[r].is_finite()) {
-        assert!(
-            trials.note.contains("no estimate"),
-            "row {r}: {}",
-            trials.note
-        );
+    if share.iter().all(|s| *s == 1.0) {
+        assert!(plain.titled("Converged share").is_none());
+        assert!(plain.caption.contains("converged share = 1 in every cell"));
     }
-    let rings: usize = trials
-        .series
-        .iter()
-        .filter(|s| s.marker == Marker::Ring && s.label.is_empty())
-        .map(|s| s.points.len())
-        .sum();
-    assert_eq!(rings, few);
-    let crosses = trials
-        .series("none converged (= τ)")
-        .map_or(Vec::new(), |s| s.points.clone());
-    assert_eq!(crosses.len(), none.len());
-    for (point, &r) in crosses.iter().zip(&none) {
-        assert_eq!(point.1, restricted[r], "at its restricted mean, τ");
-        assert_eq!(point.1, floats(&summary, "restricted_to")[r]);
-    }
-    // Every drawn mean has its interval.
-    for series in trials.series.iter().filter(|s| s.marker == Marker::Dot) {
-        let finite = series.points.iter().filter(|p| p.1.is_finite()).count();
-        assert_eq!(series.error_bars.len(), finite, "{}", series.label);
-    }
-    // No target: no adaptive panel.
-    assert_eq!(figure.panels.len(), 4);
-    // The converged share on [0, 1], never above.
-    let fraction = panel(&figure, "Converged share");
-    assert!(fraction.y.ticks.iter().all(|t| (0.0..=1.0).contains(&t.0)));
-    // Force: P = Q said once per k.
-    let force = panel(&figure, "Peak spring force");
-    assert!(
-        force.labels().iter().all(|l| l.starts_with("P = Q")),
-        "{:?}",
-        force.labels()
-    );
-    // Touches: per agent, before and after.
-    let touches = panel(&figure, "Touch samples");
-    for label in ["P control, k = 0.95", "Q after learning, k = 0.95"] {
-        assert!(touches.series(label).is_some(), "{:?}", touches.labels());
-    }
+    // The paired force change, with 0 drawn.
+    let change = plain.titled("after − before").unwrap();
+    assert_eq!(change.outlines(Role::Reference).len(), 1);
 }
 
 #[test]
@@ -325,15 +938,8 @@ fn summary_figure_shows_the_sessions_each_adaptive_cell_used() {
     assert_well_formed(&figure);
     let summary = read_parquet(&out.join("summary.parquet")).unwrap();
     let (mu, n) = (floats(&summary, "mu"), floats(&summary, "n"));
-    let stop: Vec<String> = summary
-        .column("adaptive_stop")
-        .unwrap()
-        .str()
-        .unwrap()
-        .iter()
-        .map(|s| s.unwrap_or("").to_string())
-        .collect();
-    let used = panel(&figure, "sessions each cell used");
+    let stop = strings(&summary, "adaptive_stop");
+    let used = figure.titled("sessions each cell used").unwrap();
     let p_rows: Vec<usize> = (0..summary.height()).step_by(2).collect();
     let expected: Vec<(f64, f64)> = p_rows.iter().map(|&r| (mu[r], n[r])).collect();
     assert_eq!(used.series("sessions used").unwrap().points, expected);
@@ -347,47 +953,41 @@ fn summary_figure_shows_the_sessions_each_adaptive_cell_used() {
         used.series("futile: hardly any converge").unwrap().points,
         futile
     );
-    let at_max = p_rows.iter().filter(|&&r| stop[r] == "max").count();
-    assert_eq!(
-        used.series("at max, target not met")
-            .map_or(0, |s| s.points.len()),
-        at_max
-    );
 }
 
 #[test]
 fn distributions_figure_draws_each_cells_quartiles_and_its_lost_share() {
-    let dir = tempfile::tempdir().unwrap();
-    let out = run("obstacle_position", dir.path(), |m| {
-        m["sweep"]["replicates"] = 4.into();
-    });
-    let figure = idmp::plots::distributions_figure(&out, "t").unwrap();
-    assert_well_formed(&figure);
+    let out = run_of("obstacle_position");
+    let figure = idmp::plots::distributions_figure(out, "t").unwrap();
     let summary = read_parquet(&out.join("summary.parquet")).unwrap();
     let (q1, q3, median) = (
         floats(&summary, "converged_q1"),
         floats(&summary, "converged_q3"),
         floats(&summary, "converged_median"),
     );
-    let (n, converged) = (floats(&summary, "n"), floats(&summary, "n_converged"));
-    let boxes = &figure.panels[0];
-    let lost = &figure.panels[1];
-    assert!(boxes.title.contains("given convergence"), "{}", boxes.title);
-    assert_eq!(
-        boxes.x.ticks.len(),
-        summary.height() / 2,
-        "one tick per cell"
+    let (n, converged, not_learning) = (
+        floats(&summary, "n"),
+        floats(&summary, "n_converged"),
+        floats(&summary, "n_not_learning"),
     );
+    let (boxes, lost) = (figure.panel("A").unwrap(), figure.panel("B").unwrap());
     for (j, name) in ["P", "Q"].iter().enumerate() {
-        let rows: Vec<usize> = (0..summary.height()).filter(|r| r % 2 == j).collect();
-        // The share that did not converge, for every cell.
+        let rows: Vec<usize> = (0..summary.height())
+            .filter(|r| r % 2 == j && n[*r] > not_learning[*r])
+            .collect();
+        if rows.is_empty() {
+            assert!(lost.series(name).is_none());
+            continue;
+        }
         let share = lost.series(name).unwrap();
-        let expected: Vec<f64> = rows.iter().map(|&r| 1.0 - converged[r] / n[r]).collect();
+        let expected: Vec<f64> = rows
+            .iter()
+            .map(|&r| 1.0 - converged[r] / (n[r] - not_learning[r]))
+            .collect();
         assert_eq!(
             share.points.iter().map(|p| p.1).collect::<Vec<_>>(),
             expected
         );
-        // A box's corners at q1 and q3 for every cell with a converged session.
         let outline = boxes.series(name).unwrap();
         for &r in rows.iter().filter(|&&r| median[r].is_finite()) {
             let x = (r / 2) as f64 + if j == 0 { -0.2 } else { 0.2 };
@@ -403,4 +1003,56 @@ fn distributions_figure_draws_each_cells_quartiles_and_its_lost_share() {
             }
         }
     }
+}
+
+#[test]
+fn learning_curves_are_the_median_and_quartiles_of_the_sessions() {
+    let out = run_of("fig3d");
+    let figure = idmp::plots::curves_figure(out, "t").unwrap();
+    let trials = read_parquet(&out.join("trials.parquet")).unwrap();
+    let (mu, session, trial, peak) = (
+        floats(&trials, "mu"),
+        floats(&trials, "session"),
+        floats(&trials, "trial"),
+        floats(&trials, "peak_force"),
+    );
+    let agent = strings(&trials, "agent");
+    let first = figure.panels().next().unwrap();
+    assert_eq!(first.title, "μ = 0.05");
+    // The median after the control trial: over every session of the cell.
+    let mut control: Vec<f64> = (0..trials.height())
+        .filter(|&r| mu[r] == 0.05 && trial[r] == 0.0 && agent[r] == "P")
+        .map(|r| peak[r])
+        .collect();
+    control.sort_by(f64::total_cmp);
+    let m = control.len();
+    let median = if m % 2 == 1 {
+        control[m / 2]
+    } else {
+        0.5 * (control[m / 2 - 1] + control[m / 2])
+    };
+    assert_eq!(first.series("median").unwrap().points[0], (0.0, median));
+    let sessions: std::collections::BTreeSet<u64> = (0..trials.height())
+        .filter(|&r| mu[r] == 0.05)
+        .map(|r| session[r] as u64)
+        .collect();
+    assert!(figure.title.contains(&sessions.len().to_string()));
+}
+
+#[test]
+fn the_fit_figure_draws_the_residual_with_its_error() {
+    let out = run_of("fit");
+    let fits = read_parquet(&out.join("fits.parquet")).unwrap();
+    let caption = std::fs::read_to_string(out.join("fit.caption.txt")).unwrap();
+    assert!(caption.contains("RMS"), "{caption}");
+    assert!(fits.height() >= 1);
+    // The residual of a path against itself is 0.
+    let rows = vec![[0.0, 1.0, 2.0], [1.0, 2.0, 3.0]];
+    let (rms, max) = idmp::plots::fit::residual_error(&rows, &rows, 1);
+    assert_eq!((rms, max), (0.0, 0.0));
+    let shifted: Vec<[f64; 3]> = rows.iter().map(|r| [r[0], r[1] + 0.5, r[2]]).collect();
+    assert_eq!(
+        idmp::plots::fit::residual_error(&rows, &shifted, 1),
+        (0.5, 0.5)
+    );
 }

@@ -851,15 +851,13 @@ fn mu_zero_rigid_and_replay_agents_are_not_learning_and_absent_from_trials_to_le
         );
         // The summary figure draws no trials-to-learn line for it.
         let figure = idmp::plots::summary_figure(&out, name).unwrap();
+        let first = figure.panels().next().unwrap();
         assert!(
-            figure.panels[0]
-                .labels()
-                .iter()
-                .all(|l| !l.starts_with(idle)),
+            first.labels().iter().all(|l| !l.starts_with(idle)),
             "{name}: {:?}",
-            figure.panels[0].labels()
+            first.labels()
         );
-        assert!(figure.panels[0].note.contains("not learning"), "{name}");
+        assert!(figure.caption.contains("Not learning, not drawn"), "{name}");
     }
 }
 
@@ -1350,7 +1348,7 @@ fn the_survival_figure_draws_survival_parquet() {
         floats(&survival, "censored"),
     );
     let agent = strings(&survival, "agent");
-    for (c, panel) in figure.panels.iter().filter(|p| !p.is_blank()).enumerate() {
+    for (c, panel) in figure.panels().filter(|p| !p.is_blank()).enumerate() {
         for name in ["P", "Q"] {
             let rows: Vec<usize> = (0..survival.height())
                 .filter(|&r| cell[r] == Some(c as f64) && agent[r].as_deref() == Some(name))

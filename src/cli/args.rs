@@ -117,6 +117,10 @@ pub enum Command {
         /// last two).
         #[arg(long, value_name = "LIST")]
         trials: Option<String>,
+        /// Leave out animation.gif (as `"figure": {"animation": false}` in
+        /// the manifest does).
+        #[arg(long)]
+        no_animation: bool,
     },
     /// Fit DMP weights to a recorded path (CSV or parquet with columns x, y,
     /// z in cm and optionally time_s) and report the fit error.
@@ -356,8 +360,13 @@ impl Cli {
                 },
                 repeats: at_least_one("--repeats", repeats, "")?,
             },
-            Command::Plot { run_dir, trials } => Task::Plot {
+            Command::Plot {
                 run_dir,
+                trials,
+                no_animation,
+            } => Task::Plot {
+                run_dir,
+                no_animation,
                 trials: trials
                     .map(|t| {
                         descending_range(&t)

@@ -89,7 +89,7 @@ pub fn run(
     let samples = fit.coordinates[0].samples;
     let lone = lone_path(&parameters, kernels, start, goal, &fit.weights(), samples);
     let title = format!("idmp fit {}", demonstration.file.display());
-    files.push(idmp::plots::plot_fit(
+    files.extend(idmp::plots::plot_fit(
         &out.join("fit.png"),
         &title,
         &rows[..samples],

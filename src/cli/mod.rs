@@ -105,8 +105,10 @@ pub enum Task {
     Plot {
         /// The run folder.
         run_dir: PathBuf,
-        /// Trials for signals.png (None: the default selection).
+        /// Trials for signals.* (None: the default selection).
         trials: Option<idmp::plots::TrialSelection>,
+        /// Leave out animation.gif.
+        no_animation: bool,
     },
     /// `fit`: weights from a demonstration.
     Fit {
@@ -160,7 +162,17 @@ pub fn dispatch(task: Task) -> Result<()> {
             plan,
             repeats,
         } => bench::run(&experiment, &plan, repeats),
-        Task::Plot { run_dir, trials } => plot::run(&run_dir, trials.as_ref()),
+        Task::Plot {
+            run_dir,
+            trials,
+            no_animation,
+        } => plot::run(
+            &run_dir,
+            &idmp::plots::PlotOptions {
+                trials,
+                no_animation,
+            },
+        ),
         Task::Stability { input } => stability::run(&input),
         Task::Fit {
             demonstration,

@@ -8,7 +8,7 @@ use super::BadFlag;
 
 /// Redraws every plot of `run_dir` (locked while it does), and updates the
 /// checksums `run.json` records for them if it records outputs.
-pub fn run(run_dir: &Path, trials: Option<&idmp::plots::TrialSelection>) -> Result<()> {
+pub fn run(run_dir: &Path, options: &idmp::plots::PlotOptions) -> Result<()> {
     if !run_dir.is_dir() {
         return Err(BadFlag(format!(
             "{} is not a folder; give a run folder (the --out of `idmp run`)",
@@ -33,7 +33,7 @@ pub fn run(run_dir: &Path, trials: Option<&idmp::plots::TrialSelection>) -> Resu
         .file_name()
         .map(|n| n.to_string_lossy().into_owned())
         .unwrap_or_default();
-    let files = idmp::plots::plot_run(run_dir, &title, trials)?;
+    let files = idmp::plots::plot_run_with(run_dir, &title, options)?;
     idmp::run::refresh_outputs(run_dir, &files)?;
     for file in &files {
         println!("wrote {}", file.display());
@@ -44,7 +44,7 @@ pub fn run(run_dir: &Path, trials: Option<&idmp::plots::TrialSelection>) -> Resu
 /// The files of `run_dir` if it is a finished folder whose tables verify
 /// (its plots may be damaged or missing: they are redrawn).
 fn verified(run_dir: &Path) -> Result<Vec<std::path::PathBuf>> {
-    match idmp::run::verify_outputs_but(run_dir, |name| name.ends_with(".png")) {
+    match idmp::run::verify_outputs_but(run_dir, idmp::plots::is_figure_file) {
         Ok(files) => Ok(files),
         Err(incomplete) => {
             let recorded = incomplete.recorded;

@@ -469,6 +469,55 @@ pub struct RawExperiment {
     /// Present in sweep manifests: the axes to vary (see [`crate::sweep`]).
     #[serde(default)]
     pub sweep: Option<sweep::RawSweep>,
+    /// How the figures of a single run are laid out.
+    #[serde(default)]
+    pub figure: Option<RawFigure>,
+}
+
+/// The figures of a single run (docs/figures.md).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct RawFigure {
+    /// The paper figure `paper.*` is laid out as (default `auto`: Fig. 3's
+    /// when the paths vary in z, else Fig. 2's).
+    #[serde(default)]
+    pub layout: Option<FigureLayout>,
+    /// Draw `animation.gif` (default true; `idmp plot --no-animation`
+    /// leaves it out too).
+    #[serde(default)]
+    pub animation: Option<bool>,
+}
+
+/// A paper figure's layout for `paper.*` (Kulvicius et al. 2013).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
+#[serde(rename_all = "lowercase")]
+pub enum FigureLayout {
+    /// Fig. 3's when the paths vary in z, else Fig. 2's.
+    Auto,
+    /// Fig. 1: A1–A4 signals of Q (D, F, uᴵ, ρ), B trajectories.
+    Fig1,
+    /// Fig. 2: A1–A4 signals of both agents with Aₜ, B trajectories.
+    Fig2,
+    /// Fig. 3: A1–A3 signals of P, B1–B2 ρ of P and Q, C1 3-D, C2 x–y, C3 x–z.
+    Fig3,
+    /// Fig. 4: A1–A4 in the order D, F, ρ, uᴵ over T0–T5, B trajectories of T0–T5.
+    Fig4,
+    /// Fig. 5: B trajectories, C1–C4 of P and D1–D4 of Q (D, F, ρ, uᴵ).
+    Fig5,
+}
+
+impl FigureLayout {
+    /// Its name in a manifest.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Auto => "auto",
+            Self::Fig1 => "fig1",
+            Self::Fig2 => "fig2",
+            Self::Fig3 => "fig3",
+            Self::Fig4 => "fig4",
+            Self::Fig5 => "fig5",
+        }
+    }
 }
 
 /// Per-trial jitter, validated.

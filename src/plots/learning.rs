@@ -1,168 +1,218 @@
-//! `learning.png`: per-trial peak force, ρ and touch samples.
+//! `learning.*`: per trial of session 0, the pair's peak spring force, ρ
+//! of each learning agent, touch samples and the nearest obstacle.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
-use super::chart::{Axis, Dash, Figure, Marker, PALETTE, Panel, Series, render};
-use super::{PlotError, Table};
+use super::figure::{Axis, Dash, Figure, Marker, Marking, Panel, Role, Row, Series, Shape};
+use super::style::{self, AGENT_COLOUR, NEUTRAL, PrintWidth, symbol, tint};
+use super::{PlotError, RunInfo, Table};
 use crate::sim::{AGENT_NAMES, COORDINATE_NAMES};
 use crate::tables::columns;
 
-/// Line style of agent P and of agent Q.
-pub(super) const AGENT_DASH: [Dash; 2] = [Dash::Solid, Dash::Dashed];
-
-/// Series of P and Q for one quantity, said once as "P = Q" when the two
-/// are equal (the pair's spring force is).
-pub(super) fn pair_series(
-    name: &str,
-    colour: [(u8, u8, u8); 2],
-    points: [Vec<(f64, f64)>; 2],
-) -> Vec<Series> {
-    if points[0] == points[1] {
-        let mut series = Series::line(
-            format!("P = Q{name}"),
-            colour[0],
-            Dash::Solid,
-            points[0].clone(),
-        );
-        series.marker = Marker::Dot;
-        return vec![series];
-    }
-    points
-        .into_iter()
-        .enumerate()
-        .map(|(j, p)| {
-            let mut series = Series::line(
-                format!("{}{name}", AGENT_NAMES[j]),
-                colour[j],
-                AGENT_DASH[j],
-                p,
-            );
-            series.marker = Marker::Dot;
-            series
-        })
-        .collect()
-}
-
-/// The figure `learning.png` shows, from `trials.parquet` (session 0):
-/// peak spring force per trial, ρ after each trial per agent and learning
-/// coordinate, and touch samples per trial.
-pub fn learning_figure(run_dir: &Path, title: &str) -> Result<Figure, PlotError> {
+/// The figure `learning.*` shows, from `trials.parquet` (session 0) and
+/// `obstacles.parquet` (Θ_T): A the peak spring force per trial (the
+/// pair's: one spring acts on both), B ρ after each trial per learning
+/// agent and coordinate, C touch samples per trial, D the nearest
+/// obstacle's distance with Θ_T (when there are obstacles); a line at the
+/// trial each agent converged.
+pub(super) fn learning_figure_of(run_dir: &Path, info: &RunInfo) -> Result<Figure, PlotError> {
     let table = Table::read(&run_dir.join("trials.parquet"))?;
     let session = table.floats(columns::SESSION)?;
     let trial = table.floats(columns::TRIAL)?;
-    let agent = table.strings(columns::AGENT)?;
+    let agent = table.agents()?;
     let peak = table.floats(columns::PEAK_FORCE)?;
     let touch = table.floats(columns::TOUCH_SAMPLES)?;
+    let distance = table.floats(columns::MIN_OBSTACLE_DISTANCE)?;
     let rho = table.float_columns(columns::xyz(columns::RHO))?;
     let of = |j: usize, values: &[f64]| -> Vec<(f64, f64)> {
         (0..table.height())
-            .filter(|&r| session[r] == session[0] && agent[r] == AGENT_NAMES[j])
+            .filter(|&r| session[r] == session[0] && agent[r] == j)
             .map(|r| (trial[r], values[r]))
             .collect()
     };
     let trials = trial.iter().copied().fold(0.0, f64::max);
-    let x_axis = || {
-        Axis::fit(
-            "trial (0 = control)",
-            [0.0, trials.max(1.0)].into_iter(),
-            1.0,
-        )
-    };
-    let agent_colours = [PALETTE[0], PALETTE[1]];
-    let force = pair_series("", agent_colours, [of(0, &peak), of(1, &peak)]);
-    let force_values = force
-        .iter()
-        .flat_map(|s| s.points.iter().map(|p| p.1))
-        .chain([0.0]);
-    let mut rho_series = Vec::new();
-    let mut unchanged = Vec::new();
-    for (i, c) in COORDINATE_NAMES.iter().enumerate() {
-        let points = [of(0, &rho[i]), of(1, &rho[i])];
-        let zero = |p: &[(f64, f64)]| p.iter().all(|q| q.1 == 0.0);
-        match (zero(&points[0]), zero(&points[1])) {
-            (true, true) => unchanged.push(format!("ρ_{c}")),
-            _ => {
-                // Colour by agent, dash by coordinate (x solid, y dashed, z dotted).
-                let dash = [Dash::Solid, Dash::Dashed, Dash::Dotted][i];
-                for (j, p) in points.into_iter().enumerate() {
-                    let mut s = Series::line(
-                        format!("{}: ρ_{c}", AGENT_NAMES[j]),
-                        agent_colours[j],
-                        dash,
-                        p,
-                    );
-                    s.marker = Marker::Dot;
-                    rho_series.push(s);
-                }
-            }
+    let x_axis = |label: &str| Axis::fit(label, [0.0, trials.max(1.0)].into_iter(), 1.0);
+    // A line where each agent converged; agents converged together share it.
+    let mut markings: Vec<Marking> = Vec::new();
+    for (j, outcome) in info.outcome.iter().enumerate() {
+        let Some((status, Some(t))) = outcome.as_ref() else {
+            continue;
+        };
+        if status != "converged" {
+            continue;
+        }
+        let x = t.min(trials);
+        match markings.iter_mut().find(|m| m.x == x) {
+            Some(m) => m.text = "P, Q learned".to_string(),
+            None => markings.push(Marking {
+                x,
+                text: format!("{} learned", AGENT_NAMES[j]),
+                gap: false,
+            }),
         }
     }
-    let touch_series = pair_series("", agent_colours, [of(0, &touch), of(1, &touch)]);
+    let with_markings = |mut panel: Panel| {
+        panel.markings = markings.clone();
+        panel
+    };
+    // A: the pair's force, once when P's and Q's rows agree.
+    let (p, q) = (of(0, &peak), of(1, &peak));
+    let force = if p == q {
+        vec![Series::line("pair (one spring)", NEUTRAL, Dash::Solid, p).marker(Marker::Dot)]
+    } else {
+        vec![
+            Series::line("P", AGENT_COLOUR[0], Dash::Solid, p).marker(Marker::Dot),
+            Series::line("Q", AGENT_COLOUR[1], Dash::Solid, q).marker(Marker::Dot),
+        ]
+    };
+    let force_axis = Axis::fit(
+        format!("max ‖{}‖ [N]", symbol::F_S),
+        force.iter().flat_map(|s| s.values(1)).chain([0.0]),
+        0.05,
+    );
+    let a = with_markings(Panel::chart(
+        "Peak spring force per trial",
+        x_axis(""),
+        force_axis,
+        force,
+    ))
+    .letter("A");
+    // B: ρ per learning agent and coordinate.
+    let mut rho_series = Vec::new();
+    let mut idle = Vec::new();
+    for j in 0..2 {
+        let learned: Vec<usize> = (0..3)
+            .filter(|&i| of(j, &rho[i]).iter().any(|p| p.1 != 0.0))
+            .collect();
+        if learned.is_empty() {
+            idle.push(AGENT_NAMES[j]);
+        }
+        for (k, &i) in learned.iter().enumerate() {
+            rho_series.push(
+                Series::line(
+                    format!("{}, {}", AGENT_NAMES[j], COORDINATE_NAMES[i]),
+                    tint(AGENT_COLOUR[j], [0.0, 0.4, 0.65][k]),
+                    Dash::Solid,
+                    of(j, &rho[i]),
+                )
+                .marker(Marker::Dot),
+            );
+        }
+    }
+    let rho_axis = Axis::fit(
+        format!("{} [cm/(sample²·N)]", symbol::RHO),
+        rho_series.iter().flat_map(|s| s.values(1)).chain([0.0]),
+        1e-3,
+    );
+    let mut b = with_markings(Panel::chart(
+        "Interaction weight ρ after each trial (Eq. 18)",
+        x_axis(""),
+        rho_axis,
+        rho_series,
+    ))
+    .letter("B");
+    if !idle.is_empty() {
+        b.note = format!("{}: ρ stays 0", idle.join(", "));
+    }
+    // C: touches.
+    let touch_series: Vec<Series> = (0..2)
+        .map(|j| {
+            Series::line(AGENT_NAMES[j], AGENT_COLOUR[j], Dash::Solid, of(j, &touch))
+                .marker(Marker::Dot)
+        })
+        .collect();
     let touch_max = touch_series
         .iter()
-        .flat_map(|s| s.points.iter().map(|p| p.1))
+        .flat_map(|s| s.values(1))
         .fold(0.0, f64::max);
-    let panels = vec![
-        Panel {
-            title: "Peak spring force per trial".into(),
-            x: x_axis(),
-            y: Axis::fit("max ‖F^S‖ [N]", force_values, 0.05),
-            series: force.clone(),
-            markings: Vec::new(),
-            note: if force.len() == 1 {
-                "the spring acts on both\nagents alike: P = Q".into()
-            } else {
-                String::new()
-            },
-        },
-        Panel {
-            title: "Interaction weight ρ after each trial".into(),
-            x: x_axis(),
-            y: Axis::fit(
-                "ρ [cm/(sample²·N)]",
-                rho_series
-                    .iter()
-                    .flat_map(|s| s.points.iter().map(|p| p.1))
-                    .chain([0.0]),
-                1e-3,
-            ),
-            series: rho_series,
-            markings: Vec::new(),
-            note: if unchanged.is_empty() {
-                String::new()
-            } else {
-                format!(
-                    "{} stay 0 (no learning\non that coordinate)",
-                    unchanged.join(", ")
+    let mut c = with_markings(Panel::chart(
+        format!("Samples touching an obstacle ({} = 1)", symbol::A_T),
+        x_axis("trial (T0: control)"),
+        Axis::counts("samples", touch_max),
+        touch_series,
+    ))
+    .letter("C");
+    if touch_max == 0.0 {
+        c.note = "no trial touches an obstacle".into();
+    }
+    let mut panels = vec![a, b, c];
+    // D: the nearest obstacle, with Θ_T.
+    let has_obstacles = distance.iter().any(|d| d.is_finite());
+    if has_obstacles {
+        let theta = super::trajectories::Scene::touch_threshold_of(run_dir);
+        let series: Vec<Series> = (0..2)
+            .map(|j| {
+                Series::line(
+                    AGENT_NAMES[j],
+                    AGENT_COLOUR[j],
+                    Dash::Solid,
+                    of(j, &distance),
                 )
-            },
-        },
-        Panel {
-            title: "Samples touching an obstacle (A_T = 1)".into(),
-            x: x_axis(),
-            y: Axis::counts("touch samples", touch_max),
-            series: touch_series,
-            markings: Vec::new(),
-            note: if touch_max == 0.0 {
-                "no trial touches\nan obstacle".into()
-            } else {
-                String::new()
-            },
-        },
-    ];
+                .marker(Marker::Dot)
+            })
+            .collect();
+        let values: Vec<f64> = series
+            .iter()
+            .flat_map(|s| s.values(1))
+            .chain(theta)
+            .chain([0.0])
+            .collect();
+        let mut d = with_markings(Panel::chart(
+            "Nearest obstacle's distance per trial",
+            x_axis("trial (T0: control)"),
+            Axis::fit("min distance [cm]", values.into_iter(), 1.0),
+            series,
+        ))
+        .letter("D");
+        if let Some(theta) = theta {
+            let ends = d.x.range.clone();
+            d.shapes.push(Shape::Outline {
+                role: Role::Reference,
+                points: vec![(ends.start, theta), (ends.end, theta)],
+                colour: NEUTRAL,
+                dash: Dash::Solid,
+                width: style::THIN_PT,
+                fill: None,
+            });
+            d.series.push(Series::key(
+                format!(
+                    "{} = {} cm",
+                    symbol::THETA_T,
+                    super::figure::short_number(theta)
+                ),
+                NEUTRAL,
+                Dash::Solid,
+                style::THIN_PT,
+                Marker::None,
+            ));
+        }
+        panels.push(d);
+    }
+    let mut rows = Vec::new();
+    let mut panels = panels.into_iter();
+    while let Some(first) = panels.next() {
+        let mut row = vec![first];
+        row.extend(panels.next());
+        rows.push(Row::of(5.0, row));
+    }
     Ok(Figure {
-        title: title.to_string(),
-        size: (1700, 480),
-        grid: (1, 3),
-        panels,
+        name: super::LEARNING.into(),
+        title: info.title(),
+        caption: format!(
+            "{}\n\nPer trial of session 0 (T0: the control trial). A: peak spring force ‖{}‖ (Eq. 8), the pair's (grey; one spring acts on both agents alike). B: interaction weight ρ (Eq. 18) after each trial per learning agent and coordinate (a further coordinate is a lighter shade of its agent's colour). C: samples with {} = 1 (Eq. 12). D: the nearest obstacle's distance with the touch radius {}. Dashed vertical lines: the trial each agent converged (weights unchanged for the convergence window).",
+            info.caption(),
+            symbol::F_S,
+            symbol::A_T,
+            symbol::THETA_T
+        ),
+        width: PrintWidth::TwoColumns,
+        rows,
     }
     .tidy())
 }
 
-/// `learning.png` from `trials.parquet` ([`learning_figure`]).
-pub fn plot_learning(run_dir: &Path, title: &str) -> Result<PathBuf, PlotError> {
-    render(
-        &learning_figure(run_dir, title)?,
-        &run_dir.join("learning.png"),
-    )
+/// The figure `learning.*` shows of the folder `run_dir` (`title` names it when its manifest
+/// does not).
+pub fn learning_figure(run_dir: &Path, title: &str) -> Result<Figure, PlotError> {
+    learning_figure_of(run_dir, &RunInfo::read(run_dir, title))
 }

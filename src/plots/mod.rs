@@ -1,27 +1,46 @@
-//! PNG plots drawn from the tables of a run folder (never from the
-//! simulation), with an embedded font so text renders on a bare machine.
+//! Figures drawn from the tables of a run folder (never from the
+//! simulation), at print size: every figure is a PNG at 300 dpi (its
+//! resolution in the pHYs chunk), an SVG of the same pixel size and a
+//! caption file beside them, with an embedded font (DejaVu Sans) so text
+//! renders on a bare machine. docs/figures.md documents the one encoding.
 //!
-//! One file per figure: `learning.rs` (`learning.png`), `trajectories.rs`
-//! (`trajectories.png`), `signals.rs` (`signals.png`) and `summary.rs`
-//! (`summary.png` of a sweep); `fit.rs` draws `idmp fit`'s `fit.png` from
-//! the paths the fit has in hand. Each builds a [`chart::Figure`] (the
-//! data, which tests check) and [`chart::render`] draws it. This file holds
-//! what they share (font, table access, PNG output) and [`plot_run`].
+//! Each figure is built as data ([`figure::Figure`]: rows of lettered
+//! panels, which tests check against the tables) and drawn by
+//! [`render::write_figure`]. A single run draws [`LEARNING`],
+//! [`TRAJECTORIES`], [`SIGNALS`], the paper's layout [`PAPER`] and the
+//! animation [`ANIMATION`]; a sweep [`SUMMARY`], [`DISTRIBUTIONS`],
+//! [`SURVIVAL`] and [`CURVES`]; `idmp fit` draws [`FIT`].
 
-pub mod chart;
-mod fit;
+pub mod animation;
+mod curves;
+pub mod figure;
+pub mod fit;
 mod learning;
+mod paper;
+pub mod render;
 mod signals;
+pub mod style;
 mod summary;
 mod survival;
 mod trajectories;
 
-pub use fit::plot_fit;
-pub use learning::{learning_figure, plot_learning};
-pub use signals::{TrialSelection, plot_signals, signals_figure};
-pub use summary::{distributions_figure, plot_sweep, summary_figure};
+pub use animation::{AnimationPlan, animation_plan, write as write_animation};
+pub use curves::curves_figure;
+pub use fit::{fit_figure, plot_fit};
+pub use learning::learning_figure;
+pub use paper::Layout;
+pub use signals::Signal;
+pub use signals::{TrialSelection, signals_figure};
+pub use summary::{distributions_figure, summary_figure};
 pub use survival::survival_figure;
-pub use trajectories::{plot_trajectories, trajectories_figure};
+pub use trajectories::{Scene, TOUCH_THRESHOLD_KEY, trajectories_figure};
+
+/// [`paper::figure`] of a run folder.
+pub fn paper_figure(run_dir: &Path, title: &str) -> Result<figure::Figure, PlotError> {
+    let traces = Traces::read(run_dir)?;
+    let scene = Scene::read(run_dir, &traces)?;
+    paper::figure(&traces, &scene, &RunInfo::read(run_dir, title))
+}
 
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
@@ -29,12 +48,93 @@ use std::sync::OnceLock;
 use plotters::prelude::*;
 use polars::prelude::*;
 
-use crate::sim::DIMENSIONS;
-use crate::tables::read_parquet;
+use crate::sim::{AGENT_NAMES, DIMENSIONS};
+use crate::tables::{columns, read_parquet};
 
 /// DejaVu Sans (see `assets/DejaVuSans-LICENSE.txt`), embedded.
 const FONT: &[u8] = include_bytes!("../../assets/DejaVuSans.ttf");
-const FAMILY: &str = "sans-serif";
+/// DejaVu Sans Bold, for panel letters.
+const FONT_BOLD: &[u8] = include_bytes!("../../assets/DejaVuSans-Bold.ttf");
+/// The font family every text is drawn in.
+pub(crate) const FAMILY: &str = "sans-serif";
+/// The bold face, registered as its own family.
+pub(crate) const BOLD: &str = "sans-serif-bold";
+
+/// `learning.*`: per trial, the pair's peak force, ρ, touches, distances.
+pub const LEARNING: &str = "learning";
+/// `trajectories.*`: both agents' paths of every trial in one frame.
+pub const TRAJECTORIES: &str = "trajectories";
+/// `signals.*`: D, F, uᴵ, ρ and Aₜ over selected trials laid end to end.
+pub const SIGNALS: &str = "signals";
+/// `paper.*`: the run in its paper figure's layout ([`Layout`]).
+pub const PAPER: &str = "paper";
+/// `summary.*` of a sweep: trials to learn, converged share, outcomes.
+pub const SUMMARY: &str = "summary";
+/// `distributions.*` of a sweep: trials to learn given convergence.
+pub const DISTRIBUTIONS: &str = "distributions";
+/// `survival.*` of a sweep: the share still learning (Kaplan–Meier).
+pub const SURVIVAL: &str = "survival";
+/// `curves.*` of a sweep: per-trial learning curves across sessions.
+pub const CURVES: &str = "curves";
+/// `fit.*` of `idmp fit`: demonstration, lone DMP and residual.
+pub const FIT: &str = "fit";
+/// The animation of a single run with traces.
+pub const ANIMATION: &str = "animation.gif";
+
+/// Extensions of a figure's three files: PNG, SVG and caption.
+pub const FIGURE_EXTENSIONS: [&str; 3] = ["png", "svg", "caption.txt"];
+
+/// Every file a single run's figures may write ([`LEARNING`],
+/// [`TRAJECTORIES`], [`SIGNALS`], [`PAPER`], [`ANIMATION`]).
+pub const SINGLE_RUN_FIGURE_FILES: &[&str] = &[
+    "learning.png",
+    "learning.svg",
+    "learning.caption.txt",
+    "trajectories.png",
+    "trajectories.svg",
+    "trajectories.caption.txt",
+    "signals.png",
+    "signals.svg",
+    "signals.caption.txt",
+    "paper.png",
+    "paper.svg",
+    "paper.caption.txt",
+    "animation.gif",
+];
+/// Every file a sweep's (or a merge's) figures write.
+pub const SWEEP_FIGURE_FILES: &[&str] = &[
+    "summary.png",
+    "summary.svg",
+    "summary.caption.txt",
+    "distributions.png",
+    "distributions.svg",
+    "distributions.caption.txt",
+    "survival.png",
+    "survival.svg",
+    "survival.caption.txt",
+    "curves.png",
+    "curves.svg",
+    "curves.caption.txt",
+];
+/// Every file `idmp fit`'s figure writes.
+pub const FIT_FIGURE_FILES: &[&str] = &["fit.png", "fit.svg", "fit.caption.txt"];
+
+/// The three files of figure `name`.
+pub fn figure_files(name: &str) -> [String; 3] {
+    FIGURE_EXTENSIONS.map(|e| format!("{name}.{e}"))
+}
+
+/// True for a file name a figure writes (redrawn by `idmp plot`, so not
+/// needed to verify a folder's tables).
+pub fn is_figure_file(name: &str) -> bool {
+    SINGLE_RUN_FIGURE_FILES
+        .iter()
+        .chain(SWEEP_FIGURE_FILES)
+        .chain(FIT_FIGURE_FILES)
+        .any(|f| *f == name)
+        // Files of idmp 0.2 and 0.3.0-pre, replaced by these.
+        || name.ends_with(".png")
+}
 
 /// Errors while drawing.
 #[derive(Debug, thiserror::Error)]
@@ -45,7 +145,7 @@ pub enum PlotError {
     /// plotters failed.
     #[error("{path}: drawing failed: {reason}")]
     Draw {
-        /// The PNG being drawn.
+        /// The file being drawn.
         path: PathBuf,
         /// What went wrong.
         reason: String,
@@ -54,7 +154,10 @@ pub enum PlotError {
 
 fn register_font() -> Result<(), PlotError> {
     static REGISTERED: OnceLock<bool> = OnceLock::new();
-    let ok = *REGISTERED.get_or_init(|| register_font_bytes().is_ok());
+    let ok = *REGISTERED.get_or_init(|| {
+        plotters::style::register_font(FAMILY, FontStyle::Normal, FONT).is_ok()
+            && plotters::style::register_font(BOLD, FontStyle::Normal, FONT_BOLD).is_ok()
+    });
     if ok {
         Ok(())
     } else {
@@ -62,10 +165,6 @@ fn register_font() -> Result<(), PlotError> {
             "the embedded font could not be loaded".into(),
         ))
     }
-}
-
-fn register_font_bytes() -> Result<(), ()> {
-    plotters::style::register_font(FAMILY, FontStyle::Normal, FONT).map_err(|_| ())
 }
 
 fn draw_error(path: &Path) -> impl Fn(String) -> PlotError + '_ {
@@ -89,6 +188,22 @@ impl Table {
             frame,
             path: path.to_path_buf(),
         })
+    }
+
+    /// Reads only the columns `names` of `path` that it has (a large
+    /// trials table is read in part).
+    pub fn read_columns(path: &Path, names: &[&str]) -> Result<Self, PlotError> {
+        let frame = crate::tables::read_parquet_columns(path, names)
+            .map_err(|e| PlotError::Table(e.to_string()))?;
+        Ok(Self {
+            frame,
+            path: path.to_path_buf(),
+        })
+    }
+
+    /// Whether it has column `name`.
+    pub fn has(&self, name: &str) -> bool {
+        self.frame.column(name).is_ok()
     }
 
     fn column(&self, name: &str) -> Result<&Column, PlotError> {
@@ -140,69 +255,332 @@ impl Table {
         Ok(values.iter().map(|v| v.map(str::to_string)).collect())
     }
 
+    /// A grid column's values as text (numbers shortened), whatever its type.
+    pub fn texts(&self, name: &str) -> Result<Vec<String>, PlotError> {
+        match self.floats(name) {
+            Ok(v) => Ok(v.iter().map(|f| figure::short_number(*f)).collect()),
+            Err(_) => self.strings(name),
+        }
+    }
+
+    /// Agent column as indices into [`AGENT_NAMES`].
+    pub fn agents(&self) -> Result<Vec<usize>, PlotError> {
+        self.strings(columns::AGENT)?
+            .iter()
+            .map(|a| {
+                crate::sim::agent_index(a).ok_or_else(|| {
+                    PlotError::Table(format!(
+                        "{}: agent `{a}` is neither of {AGENT_NAMES:?}",
+                        self.path.display()
+                    ))
+                })
+            })
+            .collect()
+    }
+
     /// Number of rows.
     pub fn height(&self) -> usize {
         self.frame.height()
     }
 }
 
-/// Writes RGB `pixels` of `size` to `path` as a PNG, atomically.
-fn save_png(path: &Path, pixels: &[u8], size: (u32, u32)) -> Result<(), PlotError> {
-    use image::ImageEncoder;
-    crate::folder::write_atomic(path, |writer| {
-        image::codecs::png::PngEncoder::new(writer)
-            .write_image(pixels, size.0, size.1, image::ColorType::Rgb8)
-            .map_err(|e| match e {
-                image::ImageError::IoError(io) => io,
-                other => std::io::Error::other(other.to_string()),
-            })
-    })
-    .map(|_| ())
-    .map_err(|e| draw_error(path)(format!("{e}; {}", crate::folder::advice(&e))))
+/// What the figures of a single run say about it, from its folder's
+/// `manifest.json`, `run.json` and `sessions.parquet`: its name and
+/// description, the layout asked for, each agent's learning rate and
+/// learned coordinates, and its outcome.
+#[derive(Clone, Debug, Default)]
+pub struct RunInfo {
+    /// The manifest's name (with ", session N" for a re-run sweep session).
+    pub name: String,
+    /// The manifest's description.
+    pub description: String,
+    /// `figure.layout` of the manifest, if given.
+    pub layout: Option<Layout>,
+    /// `figure.animation` of the manifest (default true).
+    pub animation: bool,
+    /// μ per agent, if the agent learns.
+    pub learning_rate: [Option<f64>; 2],
+    /// The coordinates each agent learns.
+    pub learns: [Vec<usize>; 2],
+    /// Per agent: status and trials to learn of session 0.
+    pub outcome: [Option<(String, Option<f64>)>; 2],
 }
 
-/// Redraws every plot a run folder's tables allow: `summary.png` for a
-/// sweep (`summary.parquet`), else `learning.png`, plus `trajectories.png`
-/// and `signals.png` (of `trials`, or the default selection) when
-/// `traces.parquet` exists. The title is the manifest's name and
-/// description (`manifest.json` of the folder), else `title`.
+impl RunInfo {
+    /// Reads what the folder holds; missing parts stay empty.
+    pub fn read(run_dir: &Path, fallback_name: &str) -> Self {
+        let mut info = Self {
+            name: fallback_name.to_string(),
+            animation: true,
+            ..Self::default()
+        };
+        let manifest: Option<serde_json::Value> =
+            crate::folder::open_read(&run_dir.join("manifest.json"))
+                .ok()
+                .and_then(|f| serde_json::from_reader(f).ok());
+        if let Some(manifest) = &manifest {
+            if let Some(name) = manifest.get("name").and_then(|n| n.as_str()) {
+                info.name = name.to_string();
+            }
+            info.description = manifest
+                .get("description")
+                .and_then(|d| d.as_str())
+                .unwrap_or("")
+                .to_string();
+            info.layout = manifest
+                .pointer("/figure/layout")
+                .and_then(|l| serde_json::from_value(l.clone()).ok());
+            info.animation = manifest
+                .pointer("/figure/animation")
+                .and_then(|a| a.as_bool())
+                .unwrap_or(true);
+            for (j, name) in AGENT_NAMES.iter().enumerate() {
+                let agent = manifest.pointer(&format!("/agents/{name}"));
+                let learns: Vec<usize> = agent
+                    .and_then(|a| a.get("learns"))
+                    .and_then(|l| l.as_array())
+                    .map(|l| {
+                        l.iter()
+                            .filter_map(|c| c.as_str())
+                            .filter_map(|c| {
+                                crate::sim::COORDINATE_NAMES.iter().position(|n| *n == c)
+                            })
+                            .collect()
+                    })
+                    .unwrap_or_default();
+                if !learns.is_empty() {
+                    info.learning_rate[j] = agent
+                        .and_then(|a| a.get("learning_rate"))
+                        .and_then(|m| m.as_f64());
+                }
+                info.learns[j] = learns;
+            }
+        }
+        let session = crate::folder::open_read(&run_dir.join("run.json"))
+            .ok()
+            .and_then(|f| serde_json::from_reader::<_, serde_json::Value>(f).ok())
+            .and_then(|run| run.get("session").and_then(|s| s.as_u64()));
+        if let Some(n) = session {
+            info.name = format!("{}, session {n}", info.name);
+        }
+        if let Ok(sessions) = Table::read(&run_dir.join("sessions.parquet"))
+            && let (Ok(agent), Ok(status), Ok(trials)) = (
+                sessions.agents(),
+                sessions.strings(columns::STATUS),
+                sessions.floats(columns::TRIALS_TO_LEARN),
+            )
+        {
+            for r in 0..sessions.height() {
+                let j = agent[r];
+                if info.outcome[j].is_none() {
+                    let t = trials[r];
+                    info.outcome[j] = Some((status[r].clone(), t.is_finite().then_some(t)));
+                }
+            }
+        }
+        info
+    }
+
+    /// A short title: the name, μ, and how each learning agent did
+    /// ("fig2 · μ = 0.4 · learned in P 16, Q 17 trials").
+    pub fn title(&self) -> String {
+        let mut parts = vec![self.name.clone()];
+        let rates: Vec<f64> = self.learning_rate.iter().flatten().copied().collect();
+        match rates.as_slice() {
+            [] => {}
+            [one] => parts.push(format!(
+                "{} = {}",
+                style::symbol::MU,
+                figure::short_number(*one)
+            )),
+            [a, b] if a == b => parts.push(format!(
+                "{} = {}",
+                style::symbol::MU,
+                figure::short_number(*a)
+            )),
+            _ => parts.push(
+                AGENT_NAMES
+                    .iter()
+                    .zip(&self.learning_rate)
+                    .filter_map(|(n, m)| {
+                        m.map(|m| format!("{}{n} = {}", style::symbol::MU, figure::short_number(m)))
+                    })
+                    .collect::<Vec<_>>()
+                    .join(", "),
+            ),
+        }
+        let outcome: Vec<String> = AGENT_NAMES
+            .iter()
+            .enumerate()
+            .filter(|(j, _)| self.learning_rate[*j].is_some() || !self.learns[*j].is_empty())
+            .filter_map(|(j, n)| {
+                let (status, trials) = self.outcome[j].as_ref()?;
+                Some(match (status.as_str(), trials) {
+                    ("converged", Some(t)) => format!(
+                        "{n} learned in {} trial{}",
+                        figure::short_number(*t),
+                        if *t == 1.0 { "" } else { "s" }
+                    ),
+                    ("diverged", _) => format!("{n} diverged"),
+                    ("not_learning", _) => format!("{n} cannot learn"),
+                    _ => format!("{n} did not converge"),
+                })
+            })
+            .collect();
+        if !outcome.is_empty() {
+            parts.push(outcome.join(", "));
+        }
+        parts.join(" · ")
+    }
+
+    /// The caption's first paragraph: name and description.
+    pub fn caption(&self) -> String {
+        if self.description.is_empty() {
+            self.name.clone()
+        } else {
+            format!("{}: {}", self.name, self.description)
+        }
+    }
+
+    /// Whether agent `j` learns at all.
+    pub fn learns(&self, j: usize) -> bool {
+        !self.learns[j].is_empty()
+    }
+}
+
+/// What `idmp plot` and a run draw besides the defaults.
+#[derive(Clone, Debug, Default)]
+pub struct PlotOptions {
+    /// Trials `signals.*` shows (None: [`TrialSelection::default_for`]).
+    pub trials: Option<TrialSelection>,
+    /// Leave out `animation.gif`.
+    pub no_animation: bool,
+}
+
+/// Redraws every figure a run folder's tables allow: a sweep's
+/// ([`plot_sweep`]) when it holds `summary.parquet`, else `learning.*`,
+/// and with `traces.parquet` also `trajectories.*`, `signals.*`,
+/// `paper.*` and `animation.gif`. Returns every file written.
 pub fn plot_run(
     run_dir: &Path,
     title: &str,
     trials: Option<&TrialSelection>,
 ) -> Result<Vec<PathBuf>, PlotError> {
-    let title = manifest_title(run_dir).unwrap_or_else(|| title.to_string());
+    plot_run_with(
+        run_dir,
+        title,
+        &PlotOptions {
+            trials: trials.cloned(),
+            no_animation: false,
+        },
+    )
+}
+
+/// [`plot_run`] with [`PlotOptions`].
+pub fn plot_run_with(
+    run_dir: &Path,
+    title: &str,
+    options: &PlotOptions,
+) -> Result<Vec<PathBuf>, PlotError> {
     if run_dir.join("summary.parquet").exists() {
-        return plot_sweep(run_dir, &title);
+        return plot_sweep(run_dir, title);
     }
-    let mut written = vec![plot_learning(run_dir, &title)?];
+    let info = RunInfo::read(run_dir, title);
+    let mut written =
+        render::write_figure(&learning::learning_figure_of(run_dir, &info)?, run_dir)?;
     if run_dir.join("traces.parquet").exists() {
-        written.push(plot_trajectories(run_dir, &title)?);
-        written.push(plot_signals(run_dir, &title, trials)?);
+        let traces = Traces::read(run_dir)?;
+        let scene = trajectories::Scene::read(run_dir, &traces)?;
+        written.extend(render::write_figure(
+            &trajectories::figure(&traces, &scene, &info)?,
+            run_dir,
+        )?);
+        written.extend(render::write_figure(
+            &signals::figure(&traces, &info, options.trials.as_ref())?,
+            run_dir,
+        )?);
+        written.extend(render::write_figure(
+            &paper::figure(&traces, &scene, &info)?,
+            run_dir,
+        )?);
+        if info.animation && !options.no_animation {
+            written.push(animation::write(run_dir, &traces, &scene, &info)?);
+        }
     }
     Ok(written)
 }
 
-/// "name: description" of the folder's `manifest.json`, the description cut
-/// to 90 characters.
-pub(crate) fn manifest_title(run_dir: &Path) -> Option<String> {
-    let file = crate::folder::open_read(&run_dir.join("manifest.json")).ok()?;
-    let manifest: serde_json::Value = serde_json::from_reader(file).ok()?;
-    let mut name = manifest.get("name")?.as_str()?.to_string();
-    // A sweep session re-run (`idmp run --session N`) says which session.
-    let session = crate::folder::open_read(&run_dir.join("run.json"))
-        .ok()
-        .and_then(|f| serde_json::from_reader::<_, serde_json::Value>(f).ok())
-        .and_then(|run| run.get("session").and_then(|s| s.as_u64()));
-    if let Some(n) = session {
-        name = format!("{name}, session {n}");
+/// A sweep's figures from `summary.parquet`, `survival.parquet` and
+/// `trials.parquet`: `summary.*`, `distributions.*`, `survival.*`,
+/// `curves.*`. Returns every file written.
+pub fn plot_sweep(run_dir: &Path, title: &str) -> Result<Vec<PathBuf>, PlotError> {
+    let info = RunInfo::read(run_dir, title);
+    let mut written = Vec::new();
+    for figure in [
+        summary::summary_figure_of(run_dir, &info)?,
+        summary::distributions_figure_of(run_dir, &info)?,
+        survival::survival_figure_of(run_dir, &info)?,
+        curves::curves_figure_of(run_dir, &info)?,
+    ] {
+        written.extend(render::write_figure(&figure, run_dir)?);
     }
-    Some(match manifest.get("description").and_then(|d| d.as_str()) {
-        Some(d) if !d.is_empty() => {
-            let cut: String = d.chars().take(90).collect();
-            let more = if d.chars().count() > 90 { "…" } else { "" };
-            format!("{name}: {cut}{more}")
+    Ok(written)
+}
+
+/// `traces.parquet` of a single run, indexed by agent and trial.
+pub struct Traces {
+    table: Table,
+    /// Rows of each agent and trial, in sample order.
+    rows: [Vec<Vec<usize>>; 2],
+    /// Samples per trial.
+    pub samples: usize,
+}
+
+impl Traces {
+    /// Reads `traces.parquet` of `run_dir`.
+    pub fn read(run_dir: &Path) -> Result<Self, PlotError> {
+        let table = Table::read(&run_dir.join("traces.parquet"))?;
+        let trial = table.floats(columns::TRIAL)?;
+        let sample = table.floats(columns::SAMPLE)?;
+        let agent = table.agents()?;
+        let trials = trial.iter().copied().fold(-1.0, f64::max) + 1.0;
+        let trials = trials.max(0.0) as usize;
+        let mut rows: [Vec<Vec<usize>>; 2] = [vec![Vec::new(); trials], vec![Vec::new(); trials]];
+        for r in 0..table.height() {
+            if trial[r] >= 0.0 {
+                rows[agent[r]][trial[r] as usize].push(r);
+            }
         }
-        _ => name,
-    })
+        for agent_rows in &mut rows {
+            for trial_rows in agent_rows.iter_mut() {
+                trial_rows.sort_by(|a, b| sample[*a].total_cmp(&sample[*b]));
+            }
+        }
+        let samples = sample.iter().copied().fold(-1.0, f64::max) + 1.0;
+        Ok(Self {
+            table,
+            rows,
+            samples: samples.max(0.0) as usize,
+        })
+    }
+
+    /// Trials recorded.
+    pub fn trials(&self) -> usize {
+        self.rows[0].len()
+    }
+
+    /// Rows of agent `j` in trial `t`.
+    pub fn rows(&self, j: usize, t: usize) -> &[usize] {
+        self.rows[j].get(t).map_or(&[], Vec::as_slice)
+    }
+
+    /// The three columns of vector quantity `prefix` (e.g. `position`).
+    pub fn xyz(&self, prefix: &str) -> Result<[Vec<f64>; DIMENSIONS], PlotError> {
+        self.table.float_columns(columns::xyz(prefix))
+    }
+
+    /// A scalar column.
+    pub fn column(&self, name: &str) -> Result<Vec<f64>, PlotError> {
+        self.table.floats(name)
+    }
 }

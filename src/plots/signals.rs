@@ -1,17 +1,17 @@
-//! `signals.png`: D, F, u^I and ρ over selected trials laid end to end.
+//! `signals.*`: D, F, uᴵ and ρ (rows) of each agent over selected trials
+//! laid end to end, trial boundaries at whole trials with a break mark
+//! where trials are left out, and the touch signal Aₜ as a strip; and the
+//! signal panels the paper layouts reuse.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
-use super::chart::{Axis, Dash, Figure, Marking, PALETTE, Panel, Series, render};
-use super::{PlotError, Table};
+use super::figure::{Axis, Dash, Figure, Marking, Panel, PanelKind, Row, Series};
+use super::style::{self, AGENT_COLOUR, COORDINATE_COLOUR, PrintWidth, symbol, tint};
+use super::{PlotError, RunInfo, Traces};
 use crate::sim::{AGENT_NAMES, COORDINATE_NAMES};
 use crate::tables::{SAMPLE_SECONDS, columns};
 
-/// Line style of coordinates x, y, z (colour and dash both differ, so a
-/// line under another still shows).
-const COORDINATE_DASH: [Dash; 3] = [Dash::Solid, Dash::Dashed, Dash::Dotted];
-
-/// Which trials `signals.png` shows: a list of ranges, `last` for the final
+/// Which trials `signals.*` shows: a list of ranges, `last` for the final
 /// trial (e.g. `0-4,last`, or `0,10-12`).
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct TrialSelection(Vec<(Bound, Bound)>);
@@ -100,162 +100,414 @@ impl TrialSelection {
     }
 }
 
-/// The figure `signals.png` shows, from `traces.parquet`: D, F, u^I and ρ
-/// (rows) of P and Q (columns) over the chosen trials laid end to end, each
-/// trial 5 s wide with a dashed boundary and its number; one line per
-/// coordinate (x solid, y dashed, z dotted), coordinates that stay 0 named
-/// in the panel's note.
+/// A signal of the traces, with its equation and unit.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Signal {
+    /// Displacement D, Eq. (15).
+    Displacement,
+    /// Force sensor F, Eq. (16).
+    Force,
+    /// Interaction output uᴵ, Eq. (17).
+    Interaction,
+    /// Interaction weight ρ, Eq. (18).
+    Weight,
+}
+
+impl Signal {
+    /// Every signal in the order of the generic figure.
+    pub const ALL: [Signal; 4] = [
+        Signal::Displacement,
+        Signal::Force,
+        Signal::Interaction,
+        Signal::Weight,
+    ];
+
+    fn column(self) -> &'static str {
+        match self {
+            Self::Displacement => columns::DISPLACEMENT,
+            Self::Force => columns::FORCE,
+            Self::Interaction => columns::INTERACTION,
+            Self::Weight => columns::RHO,
+        }
+    }
+
+    /// Symbol as in the paper.
+    pub fn symbol(self) -> &'static str {
+        match self {
+            Self::Displacement => symbol::D,
+            Self::Force => symbol::F,
+            Self::Interaction => symbol::U_I,
+            Self::Weight => symbol::RHO,
+        }
+    }
+
+    /// Panel title: name and equation.
+    pub fn title(self) -> &'static str {
+        match self {
+            Self::Displacement => "Displacement D (Eq. 15)",
+            Self::Force => "Force sensor F (Eq. 16)",
+            Self::Interaction => "Interaction output uᴵ (Eq. 17)",
+            Self::Weight => "Interaction weight ρ (Eq. 18)",
+        }
+    }
+
+    fn unit(self) -> &'static str {
+        match self {
+            Self::Displacement => "cm",
+            Self::Force => "N",
+            Self::Interaction => "cm/sample²",
+            Self::Weight => "cm/(sample²·N)",
+        }
+    }
+
+    /// Smallest y span drawn (a change in the last digits is not a signal).
+    fn min_span(self) -> f64 {
+        match self {
+            Self::Displacement => 0.5,
+            Self::Force => 0.05,
+            Self::Interaction | Self::Weight => 1e-3,
+        }
+    }
+}
+
+/// Largest |value| that counts as a signal staying 0.
+pub const ZERO: f64 = 1e-9;
+
+/// The trials shown and where each starts on the time axis.
+pub struct Timeline {
+    /// The trials, in order.
+    pub trials: Vec<usize>,
+    /// Seconds per trial.
+    pub trial_seconds: f64,
+}
+
+impl Timeline {
+    /// `chosen` trials of `traces`.
+    pub fn new(traces: &Traces, chosen: Vec<usize>) -> Self {
+        Self {
+            trials: chosen,
+            trial_seconds: traces.samples as f64 * SAMPLE_SECONDS,
+        }
+    }
+
+    /// The time axis: ticks at whole trials (every k-th when many).
+    pub fn axis(&self, label: &str) -> Axis {
+        let total = self.trials.len() as f64 * self.trial_seconds;
+        let every = self.trials.len().div_ceil(8).max(1);
+        let mut axis = Axis::linear(label, 0.0..total);
+        axis.ticks = (0..=self.trials.len())
+            .step_by(every)
+            .map(|k| {
+                let t = k as f64 * self.trial_seconds;
+                (t, super::figure::short_number(t))
+            })
+            .collect();
+        axis
+    }
+
+    /// Boundary lines, "T0" for the control trial, break marks where
+    /// trials are left out.
+    pub fn markings(&self) -> Vec<Marking> {
+        self.trials
+            .iter()
+            .enumerate()
+            .map(|(k, &t)| Marking {
+                x: k as f64 * self.trial_seconds,
+                text: format!("T{t}"),
+                gap: k > 0 && self.trials[k - 1] + 1 != t,
+            })
+            .collect()
+    }
+
+    /// The x label.
+    pub fn label(&self) -> String {
+        if self.trials.windows(2).any(|w| w[1] != w[0] + 1) {
+            "time over the trials shown [s]; a break mark: trials left out".into()
+        } else {
+            "time [s]".into()
+        }
+    }
+
+    /// (time, value) of agent `j`'s `values` over the trials, NaN between
+    /// trials.
+    fn points(&self, traces: &Traces, j: usize, values: &[f64]) -> Vec<(f64, f64)> {
+        let mut points = Vec::new();
+        for (k, &t) in self.trials.iter().enumerate() {
+            if k > 0 {
+                points.push((f64::NAN, f64::NAN));
+            }
+            let start = k as f64 * self.trial_seconds;
+            for (n, &r) in traces.rows(j, t).iter().enumerate() {
+                points.push((start + n as f64 * SAMPLE_SECONDS, values[r]));
+            }
+        }
+        points
+    }
+}
+
+/// The coordinates of `signal` of agent `j` that leave 0 over the trials.
+pub fn active_coordinates(
+    traces: &Traces,
+    timeline: &Timeline,
+    j: usize,
+    signal: Signal,
+) -> Result<Vec<usize>, PlotError> {
+    let values = traces.xyz(signal.column())?;
+    Ok((0..3)
+        .filter(|&i| {
+            timeline
+                .trials
+                .iter()
+                .flat_map(|&t| traces.rows(j, t))
+                .any(|&r| values[i][r].abs() > ZERO)
+        })
+        .collect())
+}
+
+/// A panel of `signal` for `agents` over the timeline, or None when the
+/// signal stays 0 for all of them. One agent: its colour for one
+/// coordinate, the coordinate colours for several. Several agents: each
+/// its colour, a further coordinate a lighter shade of it.
+pub fn signal_panel(
+    traces: &Traces,
+    timeline: &Timeline,
+    agents: &[usize],
+    signal: Signal,
+    x_label: &str,
+) -> Result<Option<Panel>, PlotError> {
+    let values = traces.xyz(signal.column())?;
+    let mut series = Vec::new();
+    let mut zero = Vec::new();
+    for &j in agents {
+        let active = active_coordinates(traces, timeline, j, signal)?;
+        for i in 0..3 {
+            if !active.contains(&i) {
+                zero.push(COORDINATE_NAMES[i].to_string());
+                continue;
+            }
+            let (colour, label) = if agents.len() == 1 {
+                let colour = if active.len() == 1 {
+                    AGENT_COLOUR[j]
+                } else {
+                    COORDINATE_COLOUR[i]
+                };
+                (colour, COORDINATE_NAMES[i].to_string())
+            } else {
+                let k = active.iter().position(|a| *a == i).unwrap_or(0);
+                (
+                    tint(AGENT_COLOUR[j], [0.0, 0.4, 0.65][k]),
+                    format!("{}, {}", AGENT_NAMES[j], COORDINATE_NAMES[i]),
+                )
+            };
+            series.push(Series::line(
+                label,
+                colour,
+                Dash::Solid,
+                timeline.points(traces, j, &values[i]),
+            ));
+        }
+    }
+    if series.is_empty() {
+        return Ok(None);
+    }
+    let names: Vec<&str> = agents.iter().map(|&j| AGENT_NAMES[j]).collect();
+    let y = Axis::fit(
+        format!("{} [{}]", signal.symbol(), signal.unit()),
+        series.iter().flat_map(|s| s.values(1)).chain([0.0]),
+        signal.min_span(),
+    );
+    let mut panel = Panel::chart(
+        format!("{}: {}", names.join(" and "), signal.title()),
+        timeline.axis(x_label),
+        y,
+        series,
+    );
+    panel.markings = timeline.markings();
+    if agents.len() == 1 && !zero.is_empty() {
+        zero.dedup();
+        panel.note = format!(
+            "{} stay{} 0",
+            zero.join(", "),
+            if zero.len() == 1 { "s" } else { "" }
+        );
+    }
+    Ok(Some(panel))
+}
+
+/// The touch signal Aₜ (Eq. 12) of `agents` as a strip: a bar at the
+/// agent's row wherever it touches; None when no agent touches.
+pub fn touch_strip(
+    traces: &Traces,
+    timeline: &Timeline,
+    agents: &[usize],
+    x_label: &str,
+) -> Result<Option<Panel>, PlotError> {
+    let touch = traces.column(columns::TOUCH)?;
+    let mut series = Vec::new();
+    for (level, &j) in agents.iter().enumerate() {
+        let points: Vec<(f64, f64)> = timeline
+            .points(traces, j, &touch)
+            .into_iter()
+            .map(|(t, v)| {
+                if v > 0.5 {
+                    (t, level as f64)
+                } else {
+                    (f64::NAN, f64::NAN)
+                }
+            })
+            .collect();
+        if points.iter().any(|p| p.1.is_finite()) {
+            series.push(
+                Series::line(AGENT_NAMES[j], AGENT_COLOUR[j], Dash::Solid, points)
+                    .width(style::THICK_PT * 2.0),
+            );
+        }
+    }
+    if series.is_empty() {
+        return Ok(None);
+    }
+    let mut y = Axis::linear("", -0.6..(agents.len() as f64 - 0.4));
+    y.ticks = agents
+        .iter()
+        .enumerate()
+        .map(|(k, &j)| (k as f64, AGENT_NAMES[j].to_string()))
+        .collect();
+    let mut panel = Panel::chart(
+        format!("Touch {} = 1 (Eq. 12)", symbol::A_T),
+        timeline.axis(x_label),
+        y,
+        series,
+    );
+    panel.markings = timeline.markings();
+    Ok(Some(panel))
+}
+
+/// A panel holding only text (where a signal stays 0, say so in its place).
+pub fn text_panel(text: impl Into<String>) -> Panel {
+    let mut panel = Panel::chart(
+        "",
+        Axis::linear("", 0.0..1.0),
+        Axis::linear("", 0.0..1.0),
+        Vec::new(),
+    );
+    panel.kind = PanelKind::Text;
+    panel.note = text.into();
+    panel
+}
+
+/// The figure `signals.*` shows: D, F, uᴵ, ρ (rows) of P and Q (columns)
+/// over the chosen trials laid end to end, and Aₜ of both below. A
+/// signal that stays 0 is said in its place; an agent whose every signal
+/// stays 0 (a rigid or replayed partner) gets no column.
+pub fn figure(
+    traces: &Traces,
+    info: &RunInfo,
+    selection: Option<&TrialSelection>,
+) -> Result<Figure, PlotError> {
+    let trials = traces.trials();
+    let chosen = match selection {
+        Some(s) => s.trials(trials),
+        None => TrialSelection::default_for(trials),
+    };
+    if chosen.is_empty() {
+        return Err(PlotError::Table(format!(
+            "the selected trials are not in this run (it has trials 0 to {})",
+            trials as i64 - 1
+        )));
+    }
+    let timeline = Timeline::new(traces, chosen);
+    let label = timeline.label();
+    let mut grid: Vec<Vec<Option<Panel>>> = Vec::new();
+    for (k, signal) in Signal::ALL.iter().enumerate() {
+        let x_label = if k + 1 == Signal::ALL.len() {
+            label.as_str()
+        } else {
+            ""
+        };
+        let mut row = Vec::new();
+        for j in 0..2 {
+            row.push(signal_panel(traces, &timeline, &[j], *signal, x_label)?);
+        }
+        grid.push(row);
+    }
+    let shown: Vec<usize> = (0..2)
+        .filter(|&j| grid.iter().any(|row| row[j].is_some()))
+        .collect();
+    let mut rows = Vec::new();
+    for (k, row) in grid.into_iter().enumerate() {
+        if row.iter().all(Option::is_none) {
+            continue;
+        }
+        let panels = shown
+            .iter()
+            .map(|&j| {
+                row[j].clone().unwrap_or_else(|| {
+                    text_panel(format!(
+                        "{}: {} stays 0 over these trials",
+                        AGENT_NAMES[j],
+                        Signal::ALL[k].symbol()
+                    ))
+                })
+            })
+            .collect();
+        rows.push(Row::of(3.6, panels));
+    }
+    if let Some(strip) = touch_strip(traces, &timeline, &[0, 1], &label)? {
+        rows.push(Row::of(2.3, vec![strip]));
+    }
+    let idle: Vec<&str> = (0..2)
+        .filter(|j| !shown.contains(j))
+        .map(|j| AGENT_NAMES[j])
+        .collect();
+    let mut caption = format!(
+        "{}\n\nSignals of trials {} laid end to end (T0: the control trial), {} s each; a break mark (two strokes) on the time axis: trials left out there. Colour: the agent (P blue, Q vermillion) where a panel shows one coordinate; x bluish green, y reddish purple, z black where it shows several.",
+        info.caption(),
+        timeline
+            .trials
+            .iter()
+            .map(|t| t.to_string())
+            .collect::<Vec<_>>()
+            .join(", "),
+        super::figure::short_number(timeline.trial_seconds),
+    );
+    if !idle.is_empty() {
+        caption.push_str(&format!(
+            " Not shown: {} (every signal stays 0: a rigid or replayed partner, or an agent that does not learn).",
+            idle.join(", ")
+        ));
+    }
+    let rows = if rows.is_empty() {
+        vec![Row::of(
+            2.0,
+            vec![text_panel("every signal stays 0 for both agents")],
+        )]
+    } else {
+        rows
+    };
+    Ok(Figure {
+        name: super::SIGNALS.into(),
+        title: info.title(),
+        caption,
+        width: if shown.len() == 2 {
+            PrintWidth::TwoColumns
+        } else {
+            PrintWidth::OneColumn
+        },
+        rows,
+    }
+    .tidy())
+}
+
+/// [`figure`] of a run folder.
 pub fn signals_figure(
     run_dir: &Path,
     title: &str,
     selection: Option<&TrialSelection>,
 ) -> Result<Figure, PlotError> {
-    let table = Table::read(&run_dir.join("traces.parquet"))?;
-    let trial = table.floats(columns::TRIAL)?;
-    let sample = table.floats(columns::SAMPLE)?;
-    let agent = table.strings(columns::AGENT)?;
-    let samples_per_trial = sample.iter().copied().fold(0.0, f64::max) + 1.0;
-    let trials = trial.iter().copied().fold(-1.0, f64::max) as i64 + 1;
-    let chosen = match selection {
-        Some(s) => s.trials(trials.max(0) as usize),
-        None => TrialSelection::default_for(trials.max(0) as usize),
-    };
-    if chosen.is_empty() {
-        return Err(PlotError::Table(format!(
-            "{}: the selected trials are not in this run (it has trials 0..{})",
-            run_dir.display(),
-            trials - 1
-        )));
-    }
-    let slot = |t: f64| chosen.iter().position(|c| *c as f64 == t);
-    let trial_seconds = samples_per_trial * SAMPLE_SECONDS;
-    let time =
-        |r: usize| slot(trial[r]).map(|k| k as f64 * trial_seconds + sample[r] * SAMPLE_SECONDS);
-    let markings: Vec<Marking> = chosen
-        .iter()
-        .enumerate()
-        .map(|(k, t)| Marking {
-            x: k as f64 * trial_seconds,
-            text: if *t == 0 {
-                "control".into()
-            } else {
-                format!("trial {t}")
-            },
-        })
-        .collect();
-    let signals = [
-        (
-            columns::DISPLACEMENT,
-            "Displacement D (Eq. 15)",
-            "D [cm]",
-            0.5,
-        ),
-        (columns::FORCE, "Force sensor F (Eq. 16)", "F [N]", 0.05),
-        (
-            columns::INTERACTION,
-            "Interaction output uᴵ (Eq. 17)",
-            "uᴵ [cm/sample²]",
-            1e-3,
-        ),
-        (
-            columns::RHO,
-            "Interaction weight ρ (Eq. 18)",
-            "ρ [cm/(sample²·N)]",
-            1e-3,
-        ),
-    ];
-    let total = chosen.len() as f64 * trial_seconds;
-    let gaps = chosen.windows(2).any(|w| w[1] != w[0] + 1);
-    let x_label = if gaps {
-        "time within the trials shown [s]; trials left out between the dashed lines"
-    } else {
-        "time within the trials shown [s]"
-    };
-    let mut panels = Vec::new();
-    for (row, (column, caption, unit, min_span)) in signals.iter().enumerate() {
-        let values = table.float_columns(columns::xyz(column))?;
-        for name in AGENT_NAMES.iter() {
-            let rows: Vec<(usize, f64)> = (0..table.height())
-                .filter(|&r| agent[r] == *name)
-                .filter_map(|r| time(r).map(|t| (r, t)))
-                .collect();
-            let mut series = Vec::new();
-            let mut zero = Vec::new();
-            for (i, c) in COORDINATE_NAMES.iter().enumerate() {
-                // A NaN at each trial's start breaks the line between trials.
-                let mut points = Vec::with_capacity(rows.len() + chosen.len());
-                for (k, &(r, t)) in rows.iter().enumerate() {
-                    if k > 0 && trial[rows[k - 1].0] != trial[r] {
-                        points.push((f64::NAN, f64::NAN));
-                    }
-                    points.push((t, values[i][r]));
-                }
-                if points.iter().all(|p| !p.1.is_finite() || p.1 == 0.0) {
-                    zero.push(*c);
-                } else {
-                    let mut s = Series::line(*c, PALETTE[2 + i], COORDINATE_DASH[i], points);
-                    s.width = 1 + u32::from(i == 0);
-                    series.push(s);
-                }
-            }
-            let y = Axis::fit(
-                *unit,
-                series
-                    .iter()
-                    .flat_map(|s| s.points.iter().map(|p| p.1))
-                    .chain([0.0]),
-                *min_span,
-            );
-            panels.push(Panel {
-                title: format!("{name}: {caption}"),
-                x: Axis::linear(
-                    if row + 1 == signals.len() {
-                        x_label
-                    } else {
-                        ""
-                    },
-                    0.0..total,
-                ),
-                y,
-                series,
-                markings: markings.clone(),
-                note: match zero.len() {
-                    0 => String::new(),
-                    3 => "x, y and z stay 0".into(),
-                    _ => format!(
-                        "{} stay{} 0",
-                        zero.join(", "),
-                        if zero.len() == 1 { "s" } else { "" }
-                    ),
-                },
-            });
-        }
-    }
-    Ok(Figure {
-        title: format!(
-            "{title}: signals of trials {}",
-            chosen
-                .iter()
-                .map(|t| t.to_string())
-                .collect::<Vec<_>>()
-                .join(", ")
-        ),
-        size: (1800, 1300),
-        grid: (signals.len(), 2),
-        panels,
-    }
-    .tidy())
-}
-
-/// `signals.png` from `traces.parquet` ([`signals_figure`]).
-pub fn plot_signals(
-    run_dir: &Path,
-    title: &str,
-    selection: Option<&TrialSelection>,
-) -> Result<PathBuf, PlotError> {
-    render(
-        &signals_figure(run_dir, title, selection)?,
-        &run_dir.join("signals.png"),
+    figure(
+        &Traces::read(run_dir)?,
+        &RunInfo::read(run_dir, title),
+        selection,
     )
 }
 

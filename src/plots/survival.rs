@@ -1,16 +1,18 @@
-//! `survival.png` of a sweep: per grid cell, the share of learning
-//! sessions still learning against the trial (Kaplan–Meier, from
-//! `survival.parquet`), with the censored sessions marked.
+//! `survival.*` of a sweep: per grid cell, the share of learning sessions
+//! still learning against the trial (Kaplan–Meier, from
+//! `survival.parquet`), its pointwise 95 % band, and the censored sessions
+//! marked.
 
 use std::path::Path;
 
-use super::chart::{Axis, Dash, Figure, Marker, PALETTE, Panel, Series};
-use super::{PlotError, Table};
+use super::figure::{Axis, Dash, Figure, Marker, Panel, Role, Row, Series, Shape};
+use super::style::{self, AGENT_COLOUR, NEUTRAL, PrintWidth, axis_symbol, tint};
+use super::{PlotError, RunInfo, Table};
 use crate::sim::AGENT_NAMES;
 use crate::tables::columns;
 
 /// Most cells drawn; a larger grid shows its first cells and says so.
-const MAX_CELLS: usize = 16;
+pub const MAX_CELLS: usize = 16;
 
 /// A step function through `(time, value)` steps from (0, 1): flat until
 /// each time, then down to its value; it ends at the last step (nothing is
@@ -26,13 +28,11 @@ fn steps(points: &[(f64, f64)]) -> Vec<(f64, f64)> {
     out
 }
 
-/// The figure `survival.png` shows: one panel per grid cell (at most 16),
-/// each with, per learning agent, the Kaplan–Meier share of its sessions
-/// still learning after each trial (solid for P, dashed for Q, the
-/// pointwise 95 % band dotted), and a cross where sessions were censored
-/// (they had not converged by then: the cap minus the window, or earlier
-/// for a diverged session).
-pub fn survival_figure(run_dir: &Path, title: &str) -> Result<Figure, PlotError> {
+/// The figure `survival.*` shows: one panel per grid cell (at most
+/// [`MAX_CELLS`]), with, per learning agent, the Kaplan–Meier share of its
+/// sessions still learning after each trial (its colour), the pointwise
+/// 95 % band (a lighter fill) and a cross where sessions were censored.
+pub(super) fn survival_figure_of(run_dir: &Path, info: &RunInfo) -> Result<Figure, PlotError> {
     let path = run_dir.join("survival.parquet");
     let table = Table::read(&path)?;
     let metadata =
@@ -43,7 +43,7 @@ pub fn survival_figure(run_dir: &Path, title: &str) -> Result<Figure, PlotError>
         .and_then(|(_, v)| serde_json::from_str(v).ok())
         .unwrap_or_default();
     let cell = table.floats(columns::CELL)?;
-    let agent = table.strings(columns::AGENT)?;
+    let agent = table.agents()?;
     let trial = table.floats(columns::TRIAL)?;
     let censored = table.floats(columns::CENSORED)?;
     let still = table.floats(columns::STILL_LEARNING)?;
@@ -53,30 +53,22 @@ pub fn survival_figure(run_dir: &Path, title: &str) -> Result<Figure, PlotError>
     );
     let describe: Vec<Vec<String>> = axes
         .iter()
-        .map(|name| {
-            table
-                .floats(name)
-                .map(|v| v.iter().map(|f| super::chart::short_number(*f)).collect())
-                .or_else(|_| table.strings(name))
-        })
+        .map(|name| table.texts(name))
         .collect::<Result<_, _>>()?;
     let mut cells: Vec<usize> = cell.iter().map(|c| *c as usize).collect();
     cells.dedup();
     let end = trial.iter().copied().fold(0.0, f64::max);
     let shown: Vec<usize> = cells.iter().copied().take(MAX_CELLS).collect();
     let mut panels = Vec::new();
-    for &c in &shown {
+    for (k, &c) in shown.iter().enumerate() {
         let rows: Vec<usize> = (0..table.height())
             .filter(|&r| cell[r] as usize == c)
             .collect();
         let mut series = Vec::new();
+        let mut shapes = Vec::new();
         let mut marks = Vec::new();
-        for (j, name) in AGENT_NAMES.iter().enumerate() {
-            let mine: Vec<usize> = rows
-                .iter()
-                .copied()
-                .filter(|&r| agent[r] == *name)
-                .collect();
+        for j in 0..2 {
+            let mine: Vec<usize> = rows.iter().copied().filter(|&r| agent[r] == j).collect();
             if mine.is_empty() {
                 continue;
             }
@@ -88,13 +80,27 @@ pub fn survival_figure(run_dir: &Path, title: &str) -> Result<Figure, PlotError>
                         .collect::<Vec<_>>(),
                 )
             };
-            let dash = if j == 0 { Dash::Solid } else { Dash::Dashed };
-            series.push(Series::line(*name, PALETTE[j], dash, curve(&still)));
-            for band in [&low, &high] {
-                let mut s = Series::line("", PALETTE[j], Dash::Dotted, curve(band));
-                s.width = 1;
-                series.push(s);
+            let (lower, upper) = (curve(&low), curve(&high));
+            let mut band: Vec<(f64, f64)> = upper.clone();
+            band.extend(lower.iter().rev());
+            band.retain(|p| p.0.is_finite() && p.1.is_finite());
+            if band.len() > 2 {
+                band.push(band[0]);
+                shapes.push(Shape::Outline {
+                    role: Role::Band,
+                    points: band,
+                    colour: tint(AGENT_COLOUR[j], 0.6),
+                    dash: Dash::None,
+                    width: style::THIN_PT,
+                    fill: Some(tint(AGENT_COLOUR[j], 0.8)),
+                });
             }
+            series.push(Series::line(
+                AGENT_NAMES[j],
+                AGENT_COLOUR[j],
+                Dash::Solid,
+                curve(&still),
+            ));
             marks.extend(
                 mine.iter()
                     .filter(|&&r| censored[r] > 0.0)
@@ -102,76 +108,88 @@ pub fn survival_figure(run_dir: &Path, title: &str) -> Result<Figure, PlotError>
             );
         }
         if !marks.is_empty() {
-            let mut s = Series::line("censored", (80, 80, 80), Dash::None, marks);
-            s.marker = Marker::Cross;
-            series.push(s);
+            series.push(Series::markers("censored", NEUTRAL, Marker::Cross, marks));
         }
-        let idle: Vec<&str> = AGENT_NAMES
-            .iter()
-            .copied()
-            .filter(|name| !rows.iter().any(|&r| agent[r] == *name))
-            .collect();
         let first = rows.first().copied().unwrap_or(0);
         let label: Vec<String> = axes
             .iter()
             .zip(&describe)
-            .map(|(a, v)| format!("{a} = {}", v[first]))
+            .map(|(a, v)| format!("{} = {}", axis_symbol(a), v[first]))
             .collect();
-        panels.push(Panel {
-            title: if label.is_empty() {
-                "Share still learning".into()
+        let mut panel = Panel::chart(
+            if label.is_empty() {
+                "all sessions".into()
             } else {
                 label.join(", ")
             },
-            x: Axis::linear("learning trial", 0.0..(end.max(1.0) * 1.03)),
-            y: Axis::fraction("still learning"),
+            Axis::linear("learning trial", 0.0..(end.max(1.0) * 1.03)),
+            Axis::fraction(if k % 4 == 0 { "still learning" } else { "" }),
             series,
-            markings: Vec::new(),
-            note: if idle.is_empty() {
-                "Kaplan–Meier; dotted:\npointwise 95 % band".into()
-            } else {
-                format!(
-                    "Kaplan–Meier; dotted:\npointwise 95 % band;\nnot learning, not shown: {}",
-                    idle.join(", ")
-                )
-            },
-        });
+        );
+        panel.shapes = shapes;
+        if k > 0 {
+            // One legend, in the first panel.
+            panel.legend_share = 0.0;
+        }
+        panels.push(panel);
     }
-    if panels.is_empty() {
-        panels.push(Panel {
-            title: "Share still learning".into(),
-            x: Axis::linear("learning trial", 0.0..1.0),
-            y: Axis::fraction("still learning"),
-            series: Vec::new(),
-            markings: Vec::new(),
-            note: "no agent of this sweep learns".into(),
-        });
+    let idle: Vec<&str> = (0..2)
+        .filter(|&j| !agent.contains(&j))
+        .map(|j| AGENT_NAMES[j])
+        .collect();
+    let mut caption = format!(
+        "{}\n\nPer grid cell, the Kaplan–Meier share of the learning sessions still learning (not yet converged) after each learning trial, per agent (P blue, Q vermillion), with its pointwise 95 % band (lighter fill); crosses: trials at which sessions were censored (they had not converged by the cap minus the window, or diverged). A curve ends at the last trial observed.",
+        info.caption()
+    );
+    if !idle.is_empty() {
+        caption.push_str(&format!(" Not learning, not drawn: {}.", idle.join(", ")));
     }
     if cells.len() > shown.len() {
-        let last = panels.len() - 1;
-        panels[last].note.push_str(&format!(
-            "\nfirst {} of {} cells shown",
+        caption.push_str(&format!(
+            " The first {} of {} cells are drawn.",
             shown.len(),
             cells.len()
         ));
     }
-    let columns = (panels.len() as f64).sqrt().ceil().clamp(1.0, 4.0) as usize;
-    let rows = panels.len().div_ceil(columns);
-    while panels.len() < rows * columns {
-        panels.push(Panel {
-            title: String::new(),
-            x: Axis::linear("", 0.0..1.0),
-            y: Axis::fraction(""),
-            series: Vec::new(),
-            markings: Vec::new(),
-            note: String::new(),
-        });
+    if panels.is_empty() {
+        panels.push(super::signals::text_panel("no agent of this sweep learns"));
+    }
+    let per_row = panels.len().clamp(1, 4);
+    let mut rows = Vec::new();
+    let mut it = panels.into_iter().peekable();
+    while it.peek().is_some() {
+        let mut row: Vec<Panel> = it.by_ref().take(per_row).collect();
+        // The first panel carries the legend: keep panel widths aligned.
+        let weights: Vec<f64> = row
+            .iter()
+            .map(|p| {
+                if p.has_legend() && p.legend_share > 0.0 {
+                    1.0 / (1.0 - p.legend_share)
+                } else {
+                    1.0
+                }
+            })
+            .collect();
+        while row.len() < per_row {
+            row.push(super::signals::text_panel(""));
+        }
+        let mut r = Row::of(4.2, row);
+        r.weights = weights;
+        r.weights.resize(per_row, 1.0);
+        rows.push(r);
     }
     Ok(Figure {
-        title: title.to_string(),
-        size: (720 * columns as u32, 380 * rows as u32 + 60),
-        grid: (rows, columns),
-        panels,
+        name: super::SURVIVAL.into(),
+        title: format!("{} · share still learning", info.name),
+        caption,
+        width: PrintWidth::TwoColumns,
+        rows,
     }
     .tidy())
+}
+
+/// The figure `survival.*` shows of the folder `run_dir` (`title` names it when its manifest
+/// does not).
+pub fn survival_figure(run_dir: &Path, title: &str) -> Result<Figure, PlotError> {
+    survival_figure_of(run_dir, &RunInfo::read(run_dir, title))
 }

@@ -394,9 +394,21 @@ const NOT_OF_A_SWEEP: &[&str] = &[
     "traces.parquet",
     "demonstrations.parquet",
     "learning.png",
+    "learning.svg",
+    "learning.caption.txt",
     "trajectories.png",
+    "trajectories.svg",
+    "trajectories.caption.txt",
     "signals.png",
+    "signals.svg",
+    "signals.caption.txt",
+    "paper.png",
+    "paper.svg",
+    "paper.caption.txt",
     "fit.png",
+    "fit.svg",
+    "fit.caption.txt",
+    "animation.gif",
 ];
 
 fn remove_not_of_a_sweep(dir: &Path, inventory: &crate::folder::Inventory) -> Result<(), RunError> {

@@ -640,6 +640,28 @@ pub fn read_parquet(path: &Path) -> Result<DataFrame, TableError> {
     parquet_from(path, crate::folder::open_read(path))
 }
 
+/// Reads the columns `names` of a run folder's parquet file that it has
+/// (the others are not decoded: a large table is read in part).
+pub fn read_parquet_columns(path: &Path, names: &[&str]) -> Result<DataFrame, TableError> {
+    let file = crate::folder::open_read(path).map_err(|source| TableError::Io {
+        path: path.display().to_string(),
+        source,
+    })?;
+    let mut reader = ParquetReader::new(file);
+    let schema = guarded(|| reader.schema())
+        .map_err(|reason| TableError::Unsupported {
+            path: path.display().to_string(),
+            reason,
+        })?
+        .map_err(polars_error(path))?;
+    let present: Vec<String> = names
+        .iter()
+        .filter(|n| schema.get(n).is_some())
+        .map(|n| n.to_string())
+        .collect();
+    decode_checked(path, reader.with_columns(Some(present)))
+}
+
 /// Reads a parquet file the user points to (links followed).
 pub fn read_user_parquet(path: &Path) -> Result<DataFrame, TableError> {
     parquet_from(path, File::open(path))

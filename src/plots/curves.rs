@@ -1,0 +1,321 @@
+//! `curves.*` of a sweep: per grid cell, the learning curve across
+//! sessions (the paper's per-trial view, over many sessions): the median
+//! and interquartile band of the peak spring force, and of touch samples
+//! when sessions touch, after each trial.
+
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use super::figure::{Axis, Dash, Figure, Panel, Role, Row, Series, Shape, short_number};
+use super::style::{self, NEUTRAL, PrintWidth, axis_symbol, symbol, tint};
+use super::{PlotError, RunInfo, Table};
+use crate::tables::columns;
+
+/// Sessions per cell a curve is drawn from (the first by index).
+pub const SESSIONS_PER_CELL: usize = 2_000;
+/// Most cells drawn.
+pub const MAX_CELLS: usize = 12;
+
+/// (trial, the pair's peak force, touch samples of both agents).
+type TrialRow = (usize, f64, f64);
+
+/// The q-quantile of sorted `values` (linear between order statistics).
+fn quantile(sorted: &[f64], q: f64) -> f64 {
+    if sorted.is_empty() {
+        return f64::NAN;
+    }
+    let h = (sorted.len() - 1) as f64 * q;
+    let (lo, hi) = (h.floor() as usize, h.ceil() as usize);
+    sorted[lo] + (sorted[hi] - sorted[lo]) * (h - lo as f64)
+}
+
+/// Per trial 0..=`last`: (q1, median, q3) of the sessions' values, a
+/// session that stopped before a trial carrying its last value forward
+/// (it no longer changes: converged or capped).
+pub fn learning_curve(sessions: &[Vec<(usize, f64)>], last: usize) -> Vec<(f64, f64, f64)> {
+    (0..=last)
+        .map(|t| {
+            let mut values: Vec<f64> = sessions
+                .iter()
+                .filter_map(|s| {
+                    s.iter()
+                        .take_while(|(trial, _)| *trial <= t)
+                        .last()
+                        .map(|(_, v)| *v)
+                })
+                .filter(|v| v.is_finite())
+                .collect();
+            values.sort_by(f64::total_cmp);
+            (
+                quantile(&values, 0.25),
+                quantile(&values, 0.5),
+                quantile(&values, 0.75),
+            )
+        })
+        .collect()
+}
+
+/// The figure `curves.*` shows: per grid cell (at most [`MAX_CELLS`]), the
+/// median (line) and interquartile band (fill) over its first
+/// [`SESSIONS_PER_CELL`] sessions of the pair's peak spring force after
+/// each trial; below, touch samples the same way when any session touches.
+pub(super) fn curves_figure_of(run_dir: &Path, info: &RunInfo) -> Result<Figure, PlotError> {
+    let summary = super::summary::SweepTable::read(run_dir)?;
+    let axes = summary.axes.clone();
+    let mut wanted: Vec<&str> = vec![
+        columns::SESSION,
+        columns::TRIAL,
+        columns::AGENT,
+        columns::PEAK_FORCE,
+        columns::TOUCH_SAMPLES,
+    ];
+    wanted.extend(axes.iter().map(String::as_str));
+    let table = Table::read_columns(&run_dir.join("trials.parquet"), &wanted)?;
+    let session = table.floats(columns::SESSION)?;
+    let trial = table.floats(columns::TRIAL)?;
+    let agent = table.agents()?;
+    let peak = table.floats(columns::PEAK_FORCE)?;
+    let touch = table.floats(columns::TOUCH_SAMPLES)?;
+    let values: Vec<Vec<String>> = axes
+        .iter()
+        .map(|a| table.texts(a))
+        .collect::<Result<_, _>>()?;
+    // Cells in first-seen order; per cell, per session (P's rows: the
+    // force is the pair's, touches summed over both agents).
+    let mut order: Vec<String> = Vec::new();
+    let cell_of: Vec<usize> = (0..table.height())
+        .map(|r| {
+            let key = values
+                .iter()
+                .zip(&axes)
+                .map(|(v, a)| format!("{} = {}", axis_symbol(a), v[r]))
+                .collect::<Vec<_>>()
+                .join(", ");
+            match order.iter().position(|k| *k == key) {
+                Some(k) => k,
+                None => {
+                    order.push(key);
+                    order.len() - 1
+                }
+            }
+        })
+        .collect();
+    // The first sessions (by index) of each cell drawn.
+    let mut chosen: BTreeMap<usize, std::collections::BTreeSet<u64>> = BTreeMap::new();
+    for r in 0..table.height() {
+        if cell_of[r] < MAX_CELLS {
+            chosen
+                .entry(cell_of[r])
+                .or_default()
+                .insert(session[r] as u64);
+        }
+    }
+    for ids in chosen.values_mut() {
+        while ids.len() > SESSIONS_PER_CELL {
+            ids.pop_last();
+        }
+    }
+    let mut by_cell: BTreeMap<usize, BTreeMap<u64, Vec<TrialRow>>> = BTreeMap::new();
+    for r in 0..table.height() {
+        let (cell, id) = (cell_of[r], session[r] as u64);
+        if !trial[r].is_finite() || !chosen.get(&cell).is_some_and(|ids| ids.contains(&id)) {
+            continue;
+        }
+        let rows = by_cell.entry(cell).or_default().entry(id).or_default();
+        let t = trial[r] as usize;
+        match rows.iter_mut().find(|(tt, _, _)| *tt == t) {
+            Some(row) => {
+                if agent[r] == 0 {
+                    row.1 = peak[r];
+                }
+                row.2 += touch[r];
+            }
+            None => rows.push((t, if agent[r] == 0 { peak[r] } else { f64::NAN }, touch[r])),
+        }
+    }
+    let any_touch = touch.iter().any(|t| *t > 0.0);
+    let last = trial.iter().copied().fold(0.0, f64::max) as usize;
+    let mut force_panels = Vec::new();
+    let mut touch_panels = Vec::new();
+    let mut used = Vec::new();
+    for (&cell, sessions) in &by_cell {
+        let series_of = |k: usize| -> Vec<Vec<(usize, f64)>> {
+            sessions
+                .values()
+                .map(|rows| {
+                    let mut s: Vec<(usize, f64)> = rows
+                        .iter()
+                        .map(|r| (r.0, if k == 0 { r.1 } else { r.2 }))
+                        .collect();
+                    s.sort_by_key(|p| p.0);
+                    s
+                })
+                .collect()
+        };
+        used.push(sessions.len());
+        for (k, panels) in [(0, &mut force_panels), (1, &mut touch_panels)] {
+            if k == 1 && !any_touch {
+                continue;
+            }
+            let curve = learning_curve(&series_of(k), last);
+            let median: Vec<(f64, f64)> = curve
+                .iter()
+                .enumerate()
+                .map(|(t, c)| (t as f64, c.1))
+                .collect();
+            let mut band: Vec<(f64, f64)> = curve
+                .iter()
+                .enumerate()
+                .map(|(t, c)| (t as f64, c.2))
+                .collect();
+            band.extend(curve.iter().enumerate().rev().map(|(t, c)| (t as f64, c.0)));
+            band.retain(|p| p.1.is_finite());
+            let first = panels.is_empty();
+            let mut shapes = Vec::new();
+            if band.len() > 2 {
+                band.push(band[0]);
+                shapes.push(Shape::Outline {
+                    role: Role::Band,
+                    points: band.clone(),
+                    colour: tint(NEUTRAL, 0.6),
+                    dash: Dash::None,
+                    width: style::THIN_PT,
+                    fill: Some(tint(NEUTRAL, 0.75)),
+                });
+            }
+            let values: Vec<f64> = band
+                .iter()
+                .map(|p| p.1)
+                .chain(median.iter().map(|p| p.1))
+                .chain([0.0])
+                .collect();
+            let (label, min_span) = if k == 0 {
+                (format!("max ‖{}‖ [N]", symbol::F_S), 0.05)
+            } else {
+                ("touch samples".to_string(), 1.0)
+            };
+            let mut series = vec![Series::line("median", NEUTRAL, Dash::Solid, median)];
+            if first {
+                series.push(Series::key(
+                    "IQR",
+                    tint(NEUTRAL, 0.75),
+                    Dash::Solid,
+                    style::THICK_PT * 3.0,
+                    super::figure::Marker::None,
+                ));
+            }
+            let mut panel = Panel::chart(
+                order[cell].clone(),
+                Axis::fit(
+                    "trial (T0: control)",
+                    [0.0, last.max(1) as f64].into_iter(),
+                    1.0,
+                ),
+                Axis::fit(
+                    if panels.len() % 4 == 0 {
+                        label.as_str()
+                    } else {
+                        ""
+                    },
+                    values.into_iter(),
+                    min_span,
+                ),
+                series,
+            );
+            panel.shapes = shapes;
+            if !first {
+                panel.legend_share = 0.0;
+            }
+            panels.push(panel);
+        }
+    }
+    let mut caption = format!(
+        "{}\n\nLearning curves across sessions: per grid cell, the median (line) and interquartile range (IQR, band) over its first {} sessions (by index) of the pair's peak spring force ‖{}‖ after each trial (T0: the control trial){}. A session that stopped (converged, or reached the cap) carries its last value forward; a diverged one's non-finite values are left out.",
+        info.caption(),
+        used.iter()
+            .copied()
+            .max()
+            .unwrap_or(0)
+            .min(SESSIONS_PER_CELL),
+        symbol::F_S,
+        if any_touch {
+            ", and below the samples either agent touched an obstacle"
+        } else {
+            ""
+        },
+    );
+    if order.len() > MAX_CELLS {
+        caption.push_str(&format!(
+            " The first {MAX_CELLS} of {} cells are drawn.",
+            order.len()
+        ));
+    }
+    let mut rows = Vec::new();
+    for panels in [force_panels, touch_panels] {
+        let per_row = panels.len().clamp(1, 4);
+        let mut it = panels.into_iter().peekable();
+        while it.peek().is_some() {
+            let mut row: Vec<Panel> = it.by_ref().take(per_row).collect();
+            let weights: Vec<f64> = row
+                .iter()
+                .map(|p| {
+                    if p.legend_share > 0.0 && p.has_legend() {
+                        1.0 / (1.0 - p.legend_share)
+                    } else {
+                        1.0
+                    }
+                })
+                .chain(std::iter::repeat(1.0))
+                .take(per_row)
+                .collect();
+            while row.len() < per_row {
+                row.push(super::signals::text_panel(""));
+            }
+            let mut r = Row::of(4.2, row);
+            r.weights = weights;
+            rows.push(r);
+        }
+    }
+    if rows.is_empty() {
+        rows.push(Row::of(
+            2.0,
+            vec![super::signals::text_panel("no trials recorded")],
+        ));
+    }
+    Ok(Figure {
+        name: super::CURVES.into(),
+        title: format!(
+            "{} · learning curves, {} sessions per cell",
+            info.name,
+            short_number(used.iter().copied().max().unwrap_or(0) as f64)
+        ),
+        caption,
+        width: PrintWidth::TwoColumns,
+        rows,
+    }
+    .tidy())
+}
+
+/// The figure `curves.*` shows of the folder `run_dir` (`title` names it when its manifest
+/// does not).
+pub fn curves_figure(run_dir: &Path, title: &str) -> Result<Figure, PlotError> {
+    curves_figure_of(run_dir, &RunInfo::read(run_dir, title))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_stopped_session_carries_its_last_value_forward() {
+        // Two sessions: one stops after trial 1 at 2.0, one goes on.
+        let sessions = vec![vec![(0, 4.0), (1, 2.0)], vec![(0, 6.0), (1, 3.0), (2, 1.0)]];
+        let curve = learning_curve(&sessions, 2);
+        assert_eq!(curve[0].1, 5.0);
+        assert_eq!(curve[1].1, 2.5);
+        // Trial 2: 2.0 carried, 1.0 measured.
+        assert_eq!(curve[2].1, 1.5);
+        assert_eq!(curve[2].0, 1.25);
+        assert_eq!(curve[2].2, 1.75);
+    }
+}
