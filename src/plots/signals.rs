@@ -222,7 +222,7 @@ impl Timeline {
     /// The x label.
     pub fn label(&self) -> String {
         if self.trials.windows(2).any(|w| w[1] != w[0] + 1) {
-            "time over the trials shown [s]; a break mark: trials left out".into()
+            "time over the trials shown [s]".into()
         } else {
             "time [s]".into()
         }
