@@ -65,9 +65,9 @@ const COLUMN_HELP: &str = "a demonstration needs exactly the columns x, y, z (cm
 /// Most data rows a recording may have (a 1 kHz recording of 83 min).
 pub const MAX_RECORDING_ROWS: usize = 5_000_000;
 /// Most samples of 5 ms a recording may resample to: the longest trial
-/// (`crate::manifest::MAX_TRIAL_SAMPLES`) and two more, as no fit or replay
+/// (`crate::sim::MAX_TRIAL_SAMPLES`) and two more, as no fit or replay
 /// uses more.
-pub const MAX_RESAMPLED_ROWS: usize = crate::manifest::MAX_TRIAL_SAMPLES + 2;
+pub const MAX_RESAMPLED_ROWS: usize = crate::sim::MAX_TRIAL_SAMPLES + 2;
 /// Largest |coordinate| a recording may hold, cm (10 km).
 pub const MAX_RECORDED_CM: f64 = 1e6;
 

@@ -14,31 +14,7 @@ use std::sync::{Arc, Mutex};
 use crate::demonstration::{Demonstration, DemonstrationError, parse_demonstration};
 use crate::folder::Checksum;
 
-/// The folder of input copies inside a run folder.
-pub const INPUTS_DIR: &str = "inputs";
-
-/// One input file as a run folder records it.
-#[derive(Clone, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
-pub struct InputRecord {
-    /// The path as the manifest writes it.
-    pub file: String,
-    /// Its copy in the run folder, relative to it (`inputs/<name>`).
-    pub copy: String,
-    /// Length in bytes.
-    pub bytes: u64,
-    /// BLAKE3 hash, hex.
-    pub blake3: String,
-}
-
-impl InputRecord {
-    /// Its length and hash.
-    pub fn checksum(&self) -> Checksum {
-        Checksum {
-            bytes: self.bytes,
-            blake3: self.blake3.clone(),
-        }
-    }
-}
+pub use crate::run_folder::{INPUTS_DIR, InputRecord};
 
 /// A file read for a manifest.
 struct Entry {

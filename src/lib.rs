@@ -2,52 +2,97 @@
 //! (Kulvicius et al., 2013, "Interaction learning for dynamic movement
 //! primitives used in cooperative robotic tasks").
 //!
-//! - [`sim`]: the pure simulation core (Eqs. 1–18, docs/model.md §§1–4),
-//!   one kernel written over the lane count L;
-//! - [`bench`]: the measurements behind `idmp bench`;
-//! - [`stability`]: Appendix A closed forms and their numerical check;
-//! - [`demonstration`]: recorded paths (CSV, parquet) read and resampled;
-//! - [`folder`]: a run folder's lock, atomic writes, checksums, own files;
-//! - [`manifest`]: JSON manifests validated into experiments;
-//! - [`jitter`]: seeded per-trial start and goal shifts (outside the core);
-//! - [`runner`]: the one entry point for running sessions (lanes, threads);
-//! - [`run`]: runs an experiment into tables;
-//! - [`sweep`]: sweep manifests, plans and the parallel executor;
-//! - [`stats`]: sample statistics, confidence intervals, censored times;
-//! - [`diagnostics`]: why an agent could not learn, or learned to no effect;
-//! - [`tables`]: the tidy parquet tables;
-//! - [`plots`]: PNG plots drawn from those tables.
+//! # The engine as a library
 //!
-//! Appendix A in one line: with the goals as far apart as the spring's rest
-//! length (a = d), FP1 puts each agent exactly on its goal.
+//! Load a manifest as a [`Study`] (a single [`Experiment`], or a sweep's
+//! [`Plan`]), run it in memory and read its tables as polars frames:
 //!
 //! ```
-//! use idmp::stability::{StabilityInput, StabilityReport};
-//! let input = StabilityInput {
-//!     alpha: 0.75,
-//!     beta: 0.75 / 4.0,
-//!     spring_constant: 0.95,
-//!     rest_length: 50.0,
-//!     goal_separation: 50.0,
-//!     mass: 1.0,
-//! };
-//! let report = StabilityReport::new(input);
-//! assert!((report.fp1 - 25.0).abs() < 1e-12);
-//! assert!((report.beta_critical_xz - 0.75 / 4.0).abs() < 1e-12);
+//! use idmp::{Study, SweepOptions, Table};
+//!
+//! let manifest = r#"{
+//!     "name": "tiny",
+//!     "max_learning_trials": 30,
+//!     "agents": {
+//!         "P": { "start": [0, 25, 0], "goal": [100, 25, 0], "learning_rate": 0.5 },
+//!         "Q": { "start": [0, -25, 0], "goal": [100, -25, 0], "learning_rate": 0.5 }
+//!     },
+//!     "sweep": { "replicates": 2, "grid": [
+//!         { "parameter": "agents.*.learning_rate", "name": "mu", "values": [0.25, 0.5] }
+//!     ] }
+//! }"#;
+//! let study = Study::from_text("tiny.json", manifest)?;
+//! let tables = study.run_in_memory(&SweepOptions::default())?;
+//! let sessions = tables.get(Table::Sessions).expect("a sweep has sessions");
+//! assert_eq!(sessions.height(), 2 * 2 * 2); // cells × replicates × agents
+//! let summary = tables.get(Table::Summary).expect("and a summary");
+//! assert_eq!(summary.height(), 2 * 2); // cells × agents
+//! # Ok::<(), idmp::Error>(())
 //! ```
+//!
+//! [`Study::run`] writes a run folder instead (the command line's `idmp
+//! run`); a sweep's [`SweepOptions`] carry a [`Cancel`] token and a
+//! [`SweepEvents`] observer for progress and messages, and the engine
+//! prints nothing. Tables go through a [`TableSink`]: [`ParquetSink`]
+//! writes a run folder's files, [`MemorySink`] keeps frames.
+//!
+//! # Features
+//!
+//! - `plots` (default): the PNG plots (plotters); without it the
+//!   simulation, sweeps and tables build without plotters.
+//! - `cli` (default): the `idmp` command line.
+//! - `fault-injection`: the storage tests' fault hooks in a release build
+//!   (debug builds always have them).
+//!
+//! # Layers
+//!
+//! The modules below the facade are public for the command line and the
+//! tests, and hidden from these docs: `sim` (the pure model), `runner`,
+//! `manifest`, `sweep`, `run`, `run_folder` (what a run folder holds) and
+//! `folder` (its file-system primitives), `tables`, `plots`, `stats`,
+//! `stability`, `diagnostics`, `demonstration`, `inputs`, `jitter`,
+//! `bench`. Their structure is described in the README's "Layout".
 
+#![deny(missing_docs)]
+
+mod facade;
+
+pub use facade::{Error, Study, Tables};
+pub use manifest::{Experiment, ManifestError};
+pub use run::RunError;
+pub use sweep::{Cancel, Plan, Silent, SweepError, SweepEvents, SweepOptions, SweepResult};
+pub use tables::{MemorySink, ParquetSink, Table, TableError, TableSink};
+
+#[doc(hidden)]
 pub mod bench;
+#[doc(hidden)]
 pub mod demonstration;
+#[doc(hidden)]
 pub mod diagnostics;
+#[doc(hidden)]
 pub mod folder;
+#[doc(hidden)]
 pub mod inputs;
+#[doc(hidden)]
 pub mod jitter;
+#[doc(hidden)]
 pub mod manifest;
+#[cfg(feature = "plots")]
+#[doc(hidden)]
 pub mod plots;
+#[doc(hidden)]
 pub mod run;
+#[doc(hidden)]
+pub mod run_folder;
+#[doc(hidden)]
 pub mod runner;
+#[doc(hidden)]
 pub mod sim;
+#[doc(hidden)]
 pub mod stability;
+#[doc(hidden)]
 pub mod stats;
+#[doc(hidden)]
 pub mod sweep;
+#[doc(hidden)]
 pub mod tables;

@@ -13,8 +13,11 @@ fn main() -> ExitCode {
     // SAFETY: restoring the default disposition of SIGPIPE at start-up,
     // before any thread exists.
     unsafe { libc::signal(libc::SIGPIPE, libc::SIG_DFL) };
-    cli::install_interrupt_handler();
-    match cli::args::Cli::parse().validate().and_then(cli::dispatch) {
+    let interrupt = cli::install_interrupt_handler();
+    match cli::args::Cli::parse()
+        .validate()
+        .and_then(|task| cli::dispatch(task, &interrupt))
+    {
         Ok(()) => ExitCode::SUCCESS,
         Err(error) => {
             // The chain, each cause once (a message often quotes its cause).
@@ -26,7 +29,7 @@ fn main() -> ExitCode {
                 }
             }
             eprintln!("error: {message}");
-            ExitCode::from(cli::exit_code(&error))
+            ExitCode::from(cli::exit_code(&error, &interrupt))
         }
     }
 }

@@ -285,10 +285,10 @@ impl Cli {
                             threads,
                             force,
                             resume,
-                            block_size: chunk_size
+                            chunk_size: chunk_size
                                 .map(|c| at_least_one("--chunk-size", c, ""))
                                 .transpose()?
-                                .unwrap_or(SweepOptions::default().block_size),
+                                .unwrap_or(idmp::sweep::DEFAULT_CHUNK_SIZE),
                             folder_chunk_size: chunk_size.is_none(),
                             shard,
                             ..SweepOptions::default()

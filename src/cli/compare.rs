@@ -30,7 +30,7 @@ fn complete(dir: &Path) -> Result<(std::path::PathBuf, Vec<String>)> {
         ))
         .into());
     }
-    let files = idmp::run::verify_outputs(dir).map_err(|e| {
+    let files = idmp::run_folder::verify_outputs(dir).map_err(|e| {
         BadFlag(format!(
             "{} is not a complete, verified run folder: {}; {}",
             dir.display(),

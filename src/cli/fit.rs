@@ -6,10 +6,10 @@ use std::path::Path;
 use anyhow::Result;
 
 use idmp::demonstration::Demonstration;
-use idmp::run::{Provenance, RunError};
+use idmp::run_folder::{FolderError, Provenance, RunKind};
 use idmp::sim::fit::{fit_demonstration, lone_path};
 use idmp::sim::{COORDINATE_NAMES, Kernels, Parameters};
-use idmp::tables::write_fit_tables;
+use idmp::tables::{ParquetSink, TableSink, write_fit_tables};
 
 use super::BadFlag;
 
@@ -55,15 +55,8 @@ pub fn run(
             weights.join(", ")
         );
     }
-    let out = &idmp::run::resolve_out(out)?;
-    let _lock =
-        idmp::run::prepare_out_dir(out, force, idmp::run::FIT_FILES).map_err(|e| match e {
-            RunError::Exists(dir) => RunError::Folder(format!(
-                "{} already holds a run or a fit; pass --force to replace it (idmp removes only its own files), or choose another --out",
-                dir.display()
-            )),
-            other => other,
-        })?;
+    let out = &idmp::run_folder::resolve_out(out)?;
+    let _lock = idmp::run_folder::prepare_out_dir(out, force, RunKind::Fit)?;
     let description = serde_json::json!({
         "fit": demonstration.file.display().to_string(),
         "kernels": kernels.len(),
@@ -71,8 +64,7 @@ pub fn run(
         "lambda": lambda,
     })
     .to_string();
-    let provenance =
-        Provenance::new(&description).recording(inputs.records(), idmp::run::FIT_FILES);
+    let provenance = Provenance::new(&description).recording(inputs.records(), RunKind::Fit);
     let metadata = provenance.key_values();
     let name = format!(
         "fit-{}",
@@ -80,12 +72,13 @@ pub fn run(
             .map(|n| n.to_string_lossy().into_owned())
             .unwrap_or_default()
     );
-    idmp::run::write_intent(out, &demonstration.file, &description, &name, &provenance)?;
-    let mut files = inputs.write_copies(out).map_err(|source| RunError::Io {
-        path: out.join(idmp::inputs::INPUTS_DIR),
-        source,
-    })?;
-    files.extend(write_fit_tables(out, kernels, &[("P", &fit)], &metadata)?);
+    idmp::run_folder::write_intent(out, &demonstration.file, &description, &name, &provenance)?;
+    let mut files = inputs
+        .write_copies(out)
+        .map_err(FolderError::io(out.join(idmp::run_folder::INPUTS_DIR)))?;
+    let mut sink = ParquetSink::new(out);
+    write_fit_tables(&mut sink, kernels, &[("P", &fit)], &metadata)?;
+    files.extend(sink.files());
     let samples = fit.coordinates[0].samples;
     let lone = lone_path(&parameters, kernels, start, goal, &fit.weights(), samples);
     let title = format!("idmp fit {}", demonstration.file.display());
@@ -95,7 +88,7 @@ pub fn run(
         &rows[..samples],
         &lone,
     )?);
-    files.push(idmp::run::finish_folder(
+    files.push(idmp::run_folder::finish_folder(
         out,
         &files,
         &demonstration.file,

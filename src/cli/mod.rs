@@ -8,6 +8,7 @@ mod fit;
 mod merge;
 mod plan;
 mod plot;
+mod progress;
 mod report;
 mod run;
 mod schema;
@@ -19,7 +20,7 @@ use anyhow::Result;
 
 use idmp::manifest::Experiment;
 use idmp::stability::StabilityInput;
-use idmp::sweep::{Plan, SweepOptions};
+use idmp::sweep::{Cancel, Plan, SweepOptions};
 
 use args::ManifestFile;
 
@@ -130,8 +131,9 @@ pub enum Task {
     },
 }
 
-/// Runs `task` in the module of its command.
-pub fn dispatch(task: Task) -> Result<()> {
+/// Runs `task` in the module of its command; `interrupt` is the signal
+/// handler's state, which a sweep watches.
+pub fn dispatch(task: Task, interrupt: &Interrupt) -> Result<()> {
     match task {
         Task::Experiment {
             file,
@@ -144,7 +146,7 @@ pub fn dispatch(task: Task) -> Result<()> {
             plan,
             out,
             options,
-        } => run::sweep(&file, &plan, &out, &options),
+        } => run::sweep(&file, &plan, &out, &options, interrupt),
         Task::Session {
             plan,
             index,
@@ -193,11 +195,14 @@ pub struct BadFlag(pub String);
 #[error("{0}")]
 pub struct Different(pub String);
 
-/// The process exit code for `error`.
-pub fn exit_code(error: &anyhow::Error) -> u8 {
+/// The process exit code for `error` (exit 4 once a sweep was stopped by
+/// Ctrl-C or SIGTERM).
+pub fn exit_code(error: &anyhow::Error, interrupt: &Interrupt) -> u8 {
     use idmp::folder::LockError;
     use idmp::run::RunError;
-    if idmp::sweep::INTERRUPTED.load(std::sync::atomic::Ordering::SeqCst) {
+    use idmp::run_folder::FolderError;
+    use idmp::sweep::SweepError;
+    if interrupt.cancel.is_cancelled() {
         return EXIT_INTERRUPTED;
     }
     if error.downcast_ref::<Different>().is_some() {
@@ -222,12 +227,6 @@ pub fn exit_code(error: &anyhow::Error) -> u8 {
                 e.downcast_ref::<idmp::tables::TableError>(),
                 Some(idmp::tables::TableError::Unsupported { .. })
             )
-            || matches!(
-                e.downcast_ref::<RunError>(),
-                Some(RunError::Table(
-                    idmp::tables::TableError::Unsupported { .. }
-                ))
-            )
     };
     let mut source: Option<&(dyn std::error::Error + 'static)> = Some(error.as_ref());
     while let Some(e) = source {
@@ -236,34 +235,80 @@ pub fn exit_code(error: &anyhow::Error) -> u8 {
         }
         source = e.source();
     }
+    let folder = |e: &FolderError| {
+        if e.is_bad_input() {
+            EXIT_BAD_INPUT
+        } else {
+            EXIT_RUN_FAILED
+        }
+    };
+    if let Some(e) = error.downcast_ref::<FolderError>() {
+        return folder(e);
+    }
+    if let Some(LockError::Busy { .. } | LockError::Io { .. }) = error.downcast_ref::<LockError>() {
+        return EXIT_BAD_INPUT;
+    }
     match error.downcast_ref::<RunError>() {
-        Some(RunError::Interrupted { .. }) => EXIT_INTERRUPTED,
+        Some(RunError::Folder(e)) => return folder(e),
+        Some(RunError::Manifest(_) | RunError::NoSession { .. }) => return EXIT_BAD_INPUT,
+        Some(_) => return EXIT_RUN_FAILED,
+        None => {}
+    }
+    match error.downcast_ref::<SweepError>() {
         Some(
-            RunError::Manifest(_)
-            | RunError::NoSession { .. }
-            | RunError::Exists(_)
-            | RunError::Folder(_)
-            | RunError::Foreign { .. }
-            | RunError::Lock(LockError::Busy { .. } | LockError::Io { .. }),
+            SweepError::Interrupted { .. }
+            | SweepError::InterruptedAssembling
+            | SweepError::PlanningInterrupted,
+        ) => EXIT_INTERRUPTED,
+        Some(SweepError::Folder(e)) => folder(e),
+        Some(SweepError::Store(idmp::sweep::StoreError::Folder(e))) => folder(e),
+        Some(SweepError::Store(idmp::sweep::StoreError::Table(_))) => EXIT_RUN_FAILED,
+        Some(
+            SweepError::Store(_)
+            | SweepError::Manifest(_)
+            | SweepError::CellsWithoutResults { .. }
+            | SweepError::CellUnfinished { .. },
         ) => EXIT_BAD_INPUT,
         Some(_) => EXIT_RUN_FAILED,
         None => EXIT_RUN_FAILED,
     }
 }
 
+/// The signal handler's state: the cancel token every sweep of this
+/// process watches, and whether the work running now stops gracefully.
+#[derive(Clone, Default)]
+pub struct Interrupt {
+    /// Cancelled by the first Ctrl-C or SIGTERM during graceful work.
+    pub cancel: Cancel,
+    graceful: std::sync::Arc<std::sync::atomic::AtomicBool>,
+}
+
+impl Interrupt {
+    /// Marks the work from now on as graceful (a sweep: it stops after
+    /// committing what is in flight) or not (anything else stops at once).
+    pub fn set_graceful(&self, graceful: bool) {
+        self.graceful
+            .store(graceful, std::sync::atomic::Ordering::SeqCst);
+    }
+}
+
 /// Ctrl-C and SIGTERM (Slurm preemption) stop a sweep after its chunks in
-/// flight are committed; a second Ctrl-C quits at once.
-pub fn install_interrupt_handler() {
-    let _ = ctrlc::set_handler(|| {
-        // Only a sweep (and its planning) stops gracefully; anything else
-        // (a single run writes atomically) stops at once.
-        let graceful = idmp::sweep::GRACEFUL.load(std::sync::atomic::Ordering::SeqCst);
-        if idmp::sweep::INTERRUPTED.swap(true, std::sync::atomic::Ordering::SeqCst) || !graceful {
+/// flight are committed; a second Ctrl-C quits at once. Anything else (a
+/// single run writes atomically) stops at once.
+pub fn install_interrupt_handler() -> Interrupt {
+    let interrupt = Interrupt::default();
+    let handler = interrupt.clone();
+    let _ = ctrlc::set_handler(move || {
+        let graceful = handler.graceful.load(std::sync::atomic::Ordering::SeqCst);
+        let again = handler.cancel.is_cancelled();
+        if again || !graceful {
             eprintln!("\n[idmp] interrupted");
             std::process::exit(i32::from(EXIT_INTERRUPTED));
         }
+        handler.cancel.cancel();
         eprintln!(
             "\n[idmp] interrupted: stopping after what is in flight (press Ctrl-C again to quit at once)"
         );
     });
+    interrupt
 }

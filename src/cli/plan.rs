@@ -88,7 +88,7 @@ pub fn run(plan: &Plan, threads: usize) -> Result<()> {
     }
     // The stability pre-check: the sampled system and FP1 of every cell,
     // and a short learning probe.
-    let checks = plan.stability()?;
+    let checks = plan.stability(&idmp::sweep::Cancel::new())?;
     let unstable: Vec<_> = checks.iter().filter(|c| c.unstable()).collect();
     let probed = checks.iter().filter(|c| c.probe.is_some()).count();
     let probes = if probed == checks.len() {

@@ -20,7 +20,8 @@ pub fn run(run_dir: &Path, trials: Option<&idmp::plots::TrialSelection>) -> Resu
     // Checked before the lock file is created (a folder that is not a
     // finished run gets nothing), then again under the lock.
     verified(run_dir)?;
-    let _lock = idmp::folder::FolderLock::acquire(run_dir).map_err(idmp::run::RunError::from)?;
+    let _lock =
+        idmp::folder::FolderLock::acquire(run_dir).map_err(idmp::run_folder::FolderError::from)?;
     let tables = verified(run_dir)?;
     for table in tables
         .iter()
@@ -34,7 +35,7 @@ pub fn run(run_dir: &Path, trials: Option<&idmp::plots::TrialSelection>) -> Resu
         .map(|n| n.to_string_lossy().into_owned())
         .unwrap_or_default();
     let files = idmp::plots::plot_run(run_dir, &title, trials)?;
-    idmp::run::refresh_outputs(run_dir, &files)?;
+    idmp::run_folder::refresh_outputs(run_dir, &files)?;
     for file in &files {
         println!("wrote {}", file.display());
     }
@@ -44,7 +45,7 @@ pub fn run(run_dir: &Path, trials: Option<&idmp::plots::TrialSelection>) -> Resu
 /// The files of `run_dir` if it is a finished folder whose tables verify
 /// (its plots may be damaged or missing: they are redrawn).
 fn verified(run_dir: &Path) -> Result<Vec<std::path::PathBuf>> {
-    match idmp::run::verify_outputs_but(run_dir, |name| name.ends_with(".png")) {
+    match idmp::run_folder::verify_outputs_but(run_dir, |name| name.ends_with(".png")) {
         Ok(files) => Ok(files),
         Err(incomplete) => {
             let recorded = incomplete.recorded;

@@ -6,8 +6,8 @@ use std::path::Path;
 use anyhow::Result;
 
 use idmp::manifest::Experiment;
-use idmp::run::{RunError, run_experiment};
-use idmp::sweep::{Plan, SweepOptions, rerun_session, run_sweep};
+use idmp::run::run_experiment;
+use idmp::sweep::{Plan, SweepError, SweepOptions, rerun_session, run_sweep};
 
 use super::args::ManifestFile;
 use super::report::{
@@ -81,6 +81,7 @@ pub fn sweep(
     plan: &Plan,
     out_dir: &Path,
     options: &SweepOptions,
+    interrupt: &super::Interrupt,
 ) -> Result<()> {
     let manifest = &file.path;
     match &plan.adaptive {
@@ -108,7 +109,7 @@ pub fn sweep(
     let checks = if plan.stability_policy == idmp::manifest::sweep::StabilityPolicy::Refuse {
         Vec::new()
     } else {
-        plan.stability()?
+        plan.stability(&idmp::sweep::Cancel::new())?
     };
     let unstable = checks.iter().filter(|c| c.unstable()).count();
     if unstable > 0 {
@@ -118,15 +119,31 @@ pub fn sweep(
             manifest.display()
         );
     }
-    let result = run_sweep(plan, out_dir, options).inspect_err(|e| {
+    // The sweep stops gracefully at Ctrl-C or SIGTERM, and reports its
+    // progress and messages on stderr.
+    let options = SweepOptions {
+        cancel: interrupt.cancel.clone(),
+        events: std::sync::Arc::new(super::progress::Events::default()),
+        ..options.clone()
+    };
+    interrupt.set_graceful(true);
+    let result = run_sweep(plan, out_dir, &options);
+    interrupt.set_graceful(false);
+    let result = result.inspect_err(|e| {
         // Whatever stopped the run once chunks were committed (a full disk
         // during the final tables or plots too), --resume finishes it.
         let committed = || !idmp::sweep::committed_chunks(out_dir).is_empty();
-        if matches!(e, RunError::Interrupted { .. } | RunError::Commit { .. })
-            || matches!(
-                e,
-                RunError::Io { .. } | RunError::Table(_) | RunError::Plot(_)
-            ) && committed()
+        if matches!(
+            e,
+            SweepError::Interrupted { .. }
+                | SweepError::InterruptedAssembling
+                | SweepError::Commit { .. }
+        ) || matches!(
+            e,
+            SweepError::Folder(idmp::run_folder::FolderError::Io { .. })
+                | SweepError::Table(_)
+                | SweepError::Plot(_)
+        ) && committed()
         {
             let shard = options
                 .shard

@@ -28,8 +28,7 @@ pub struct ManifestError {
     pub reason: String,
 }
 
-/// Largest trial length accepted, in samples (about 83 min at 200 Hz).
-pub const MAX_TRIAL_SAMPLES: usize = 1_000_000;
+pub use crate::sim::MAX_TRIAL_SAMPLES;
 /// Largest `traces.parquet` a single experiment may request, in rows
 /// (about 30 columns of 8 bytes each: some 10 GB uncompressed).
 pub const MAX_TRACE_ROWS: u64 = 40_000_000;

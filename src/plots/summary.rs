@@ -519,7 +519,7 @@ fn adaptive_panel(
     let most = n.iter().copied().fold(1.0, f64::max);
     let mut note = format!(
         "dot: every learning agent's\n{:.0} % half width within the target",
-        crate::sweep::ADAPTIVE_LEVEL * 100.0
+        crate::stats::ADAPTIVE_LEVEL * 100.0
     );
     if widest.is_finite() {
         note.push_str(&format!("\nwidest achieved / target: {widest:.2}"));

@@ -7,6 +7,9 @@ pub const DIMENSIONS: usize = 3;
 /// Number of agents: the paper's two, P and Q.
 pub const AGENTS: usize = 2;
 
+/// Largest trial length accepted, in samples (about 83 min at 200 Hz).
+pub const MAX_TRIAL_SAMPLES: usize = 1_000_000;
+
 /// One value per agent, P (index 0) then Q (index 1).
 pub type PerAgent<T> = [T; AGENTS];
 

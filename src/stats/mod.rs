@@ -5,6 +5,13 @@
 //! censoring-aware statistics of trials-to-learn. docs/model.md §12 lists
 //! each interval's measured coverage.
 
+/// Level of the interval the rule judges and reports (`adaptive_low`,
+/// `adaptive_high`): stopping when an interval is narrow enough makes it
+/// slightly optimistic, so the rule uses a level above 95 % whose
+/// measured coverage under this stopping rule is ≥ 95 % (docs/model.md
+/// §12 gives the measurement).
+pub const ADAPTIVE_LEVEL: f64 = 0.96;
+
 pub mod bootstrap;
 pub mod survival;
 

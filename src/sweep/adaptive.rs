@@ -22,12 +22,7 @@ use crate::tables::columns;
 /// The schedule's growth: a round takes a cell's total from n to ⌈1.5 n⌉.
 pub const ROUND_GROWTH: f64 = 1.5;
 
-/// Level of the interval the rule judges and reports (`adaptive_low`,
-/// `adaptive_high`): stopping when an interval is narrow enough makes it
-/// slightly optimistic, so the rule uses a level above 95 % whose
-/// measured coverage under this stopping rule is ≥ 95 % (docs/model.md
-/// §12 gives the measurement).
-pub const ADAPTIVE_LEVEL: f64 = 0.96;
+pub use crate::stats::ADAPTIVE_LEVEL;
 
 /// Default `futility`: a cell stops once the 95 % Clopper–Pearson upper
 /// bound of an agent's converged share is below 10 %.

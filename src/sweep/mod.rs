@@ -10,20 +10,34 @@
 //! - `run_specs`: a plan's sessions for the one entry point, [`crate::runner::Runner`];
 //! - `rerun`: one session of a plan re-run on its own, with traces, into a
 //!   single-run folder (`idmp run --session`);
-//! - `execute`: the chunked parallel executor, `run_sweep` and `merge_shards`;
-//! - `store`: the run folder's committed chunks, ledger, resume and merge;
-//! - `progress`: the progress display;
+//! - `options`: [`SweepOptions`], the [`Cancel`] token and the
+//!   [`SweepEvents`] observer;
+//! - `execute`: the chunked parallel executor, [`run_sweep`] (into a run
+//!   folder) and [`run_sweep_to`] (into any [`crate::tables::TableSink`]);
+//! - `frames`: a chunk's rows with the swept columns, the tables' metadata;
+//! - `assemble`: the final tables from the committed chunks;
+//! - `geometry`: which sessions each chunk holds (pure), `plan.json`;
+//! - `ledger`: the ledger of committed chunks and their verification;
+//! - `store`: the run folder's chunk store, resume;
+//! - `merge`: shard folders merged ([`merge_shards`]);
+//! - `error`: [`SweepError`] and [`StoreError`];
 //! - `adaptive`: adaptive replicates (rounds per cell until a precision);
 //! - `summary`: per-cell statistics.
 //!
 //! The raw `sweep` section as written is [`crate::manifest::sweep`].
 
 mod adaptive;
+mod assemble;
 mod draws;
+mod error;
 mod execute;
+mod frames;
+mod geometry;
+mod ledger;
+mod merge;
+mod options;
 mod path;
 mod plan;
-mod progress;
 mod rerun;
 mod run_specs;
 mod stability_check;
@@ -35,7 +49,11 @@ pub use adaptive::{
     ROUND_GROWTH, Target,
 };
 pub use draws::{Draw, RandomAxis, SessionShift};
-pub use execute::{GRACEFUL, INTERRUPTED, SweepOptions, SweepResult, merge_shards, run_sweep};
+pub use error::{StoreError, SweepError};
+pub use execute::{SweepResult, SweepTables, run_sweep, run_sweep_to};
+pub use geometry::{FolderPlan, Shard};
+pub use merge::merge_shards;
+pub use options::{Cancel, DEFAULT_CHUNK_SIZE, Silent, SweepEvents, SweepOptions};
 pub use path::Axis;
 pub use plan::{
     GridAxis, MAX_CELLS, MAX_SESSIONS, MAX_TABLE_BYTES, MAX_UPFRONT_SESSIONS, Plan, SessionSpec,
@@ -47,7 +65,7 @@ pub use stability_check::{
     CellStability, MAX_PROBES, PROBE_TRIALS, Probe, check_experiment, probe_experiment,
     stability_input,
 };
-pub use store::{FolderPlan, Shard, committed_chunks, read_folder_plan};
+pub use store::{committed_chunks, read_folder_plan};
 pub use summary::{
     BOOTSTRAP_PURPOSE, CellContext, GroupSummary, LEVEL, SessionRow, SummaryAccumulator, evidence,
 };

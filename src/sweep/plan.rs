@@ -256,8 +256,15 @@ pub fn load_plan(file: &Path) -> Result<Plan, ManifestError> {
 /// ([`Plan::validate_sessions`]).
 pub fn plan_from_text(file: &Path, text: &str) -> Result<Plan, ManifestError> {
     let plan = plan_unvalidated(file, text)?;
-    plan.validate_sessions()?;
-    Ok(plan)
+    match plan.validate_sessions(&super::Cancel::new()) {
+        Ok(()) => Ok(plan),
+        Err(super::SweepError::Manifest(e)) => Err(e),
+        Err(other) => Err(ManifestError {
+            file: file.to_path_buf(),
+            field: "sweep".into(),
+            reason: other.to_string(),
+        }),
+    }
 }
 
 /// Like [`plan_from_text`], but the sessions of random axes are not yet
@@ -462,7 +469,9 @@ pub fn plan_unvalidated(file: &Path, text: &str) -> Result<Plan, ManifestError> 
         })
         .collect::<Result<_, _>>()?;
     if plan.stability_policy == crate::manifest::sweep::StabilityPolicy::Refuse {
-        let checks = plan.stability()?;
+        // Planning has no cancel token: a caller stops it by stopping the
+        // process (the command line quits at once outside a sweep).
+        let checks = plan.stability(&super::Cancel::new())?;
         let unstable: Vec<_> = checks.iter().filter(|c| c.unstable()).collect();
         if let Some(first) = unstable.first() {
             return Err(check.error(
@@ -484,23 +493,20 @@ impl Plan {
     /// Validates every drawn session of the random axes (not its forcing
     /// table, which is built when it runs); with adaptive replicates, those
     /// of every cell's first round (the rest are validated as they run).
-    /// Ctrl-C or SIGTERM stops it. Cost: one validation per session; none
-    /// without random axes.
-    pub fn validate_sessions(&self) -> Result<(), ManifestError> {
+    /// `cancel` stops it ([`super::SweepError::PlanningInterrupted`]).
+    /// Cost: one validation per session; none without random axes.
+    pub fn validate_sessions(&self, cancel: &super::Cancel) -> Result<(), super::SweepError> {
         if self.random.is_empty() {
             return Ok(());
         }
-        let check = Checker {
-            file: &self.file,
-            inputs: &self.inputs,
-        };
-        super::execute::GRACEFUL.store(true, std::sync::atomic::Ordering::SeqCst);
         let sessions = self.upfront_sessions();
         sessions.into_par_iter().try_for_each(|i| {
-            if super::execute::INTERRUPTED.load(std::sync::atomic::Ordering::Relaxed) {
-                return Err(check.error("sweep", "planning interrupted"));
+            if cancel.is_cancelled() {
+                return Err(super::SweepError::PlanningInterrupted);
             }
-            self.session_experiment(i).map(|_| ())
+            self.session_experiment(i)
+                .map(|_| ())
+                .map_err(super::SweepError::from)
         })
     }
 
@@ -653,9 +659,10 @@ fn validate_value(
 
 impl Plan {
     /// Provenance of a run of this plan now, recording its inputs and the
-    /// files a sweep folder holds (`writes`).
-    pub fn provenance(&self, writes: &[&str]) -> crate::run::Provenance {
-        crate::run::Provenance::new(&self.manifest_text).recording(self.inputs.records(), writes)
+    /// files a folder of `kind` holds.
+    pub fn provenance(&self, kind: crate::run_folder::RunKind) -> crate::run_folder::Provenance {
+        crate::run_folder::Provenance::new(&self.manifest_text)
+            .recording(self.inputs.records(), kind)
     }
 
     /// Number of grid cells.

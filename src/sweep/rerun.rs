@@ -6,10 +6,11 @@
 
 use std::path::Path;
 
-use super::execute::{block_frames, sweep_metadata};
+use super::frames::{block_frames, sweep_metadata};
 use super::plan::{Plan, SessionSpec};
 use super::run_specs::PlannedSessions;
-use crate::run::{Provenance, RunError, RunFolder, RunSummary, prepare_out_dir, write_run_folder};
+use crate::run::{RunError, RunFolder, RunSummary, write_run_folder};
+use crate::run_folder::{Provenance, RunKind, prepare_out_dir, resolve_out, write_intent};
 use crate::runner::Runner;
 use crate::sim::SessionOutcome;
 use crate::tables::{TableError, TraceRecorder};
@@ -62,13 +63,13 @@ pub fn rerun_session(
             sessions: plan.sessions(),
         });
     }
-    let out_dir = &crate::run::resolve_out(out_dir)?;
-    let _lock = prepare_out_dir(out_dir, force, crate::run::SINGLE_RUN_FILES)?;
+    let out_dir = &resolve_out(out_dir)?;
+    let _lock = prepare_out_dir(out_dir, force, RunKind::Single)?;
     let provenance = Provenance::of_session(&plan.manifest_text, index)
-        .recording(plan.inputs.records(), crate::run::SINGLE_RUN_FILES);
+        .recording(plan.inputs.records(), RunKind::Single);
     let metadata = sweep_metadata(plan, &provenance);
     let name = format!("{}-session-{index}", plan.name);
-    crate::run::write_intent(out_dir, &plan.file, &plan.manifest_text, &name, &provenance)?;
+    write_intent(out_dir, &plan.file, &plan.manifest_text, &name, &provenance)?;
     let (spec, outcome, traces) = simulate_session(plan, index)?;
     let results = [(spec, outcome)];
     let (sessions, trials) = block_frames(plan, &results).map_err(|source| TableError::Polars {

@@ -216,7 +216,8 @@ impl Plan {
     /// learning probe (at most [`MAX_PROBES`], spread evenly). Cost: one
     /// 12×12 and one 12×12 sampled eigenvalue problem per check, and up to
     /// [`PROBE_TRIALS`] + 1 trials per probe.
-    pub fn stability(&self) -> Result<Vec<CellStability>, ManifestError> {
+    /// `cancel` stops it.
+    pub fn stability(&self, cancel: &super::Cancel) -> Result<Vec<CellStability>, ManifestError> {
         let extremes: Vec<Vec<Value>> = self
             .random
             .iter()
@@ -259,8 +260,8 @@ impl Plan {
         let per_cell = (0..self.cell_count())
             .into_par_iter()
             .map(|cell| -> Result<Vec<CellStability>, ManifestError> {
-                // Ctrl-C or SIGTERM stops the pre-check too.
-                if super::execute::INTERRUPTED.load(std::sync::atomic::Ordering::Relaxed) {
+                // The cancel token stops the pre-check too.
+                if cancel.is_cancelled() {
                     return Err(ManifestError {
                         file: self.file.clone(),
                         field: "sweep".into(),

@@ -4,28 +4,13 @@
 //! touched, nothing foreign removed, complete plan-time validation, and
 //! `compare` of complete folders only. Each test is named after the row of
 //! the table (or the weak case) it pins down.
-
+use super::common::{assert_same_tables, binary, idmp, run, s, stderr};
+use idmp::tables::read_parquet;
+use serde_json::{Value, json};
 use std::os::unix::process::ExitStatusExt;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant};
-
-use idmp::tables::read_parquet;
-use serde_json::{Value, json};
-
-/// The binary under test (`IDMP_BIN` runs these tests against another
-/// build, e.g. an older one, to see them fail there).
-fn binary() -> String {
-    std::env::var("IDMP_BIN").unwrap_or_else(|_| env!("CARGO_BIN_EXE_idmp").to_string())
-}
-
-fn idmp() -> Command {
-    Command::new(binary())
-}
-
-fn run(args: &[&str]) -> Output {
-    idmp().args(args).output().expect("run idmp")
-}
 
 fn run_with_fault(args: &[&str], fault: &str) -> Output {
     idmp()
@@ -33,10 +18,6 @@ fn run_with_fault(args: &[&str], fault: &str) -> Output {
         .env("IDMP_FAULT", fault)
         .output()
         .expect("run idmp")
-}
-
-fn stderr(output: &Output) -> String {
-    String::from_utf8_lossy(&output.stderr).into_owned()
 }
 
 /// fig3d with `replicates` per μ (5 cells), edited by `edit`, in `dir`.
@@ -48,27 +29,6 @@ fn manifest(dir: &Path, name: &str, replicates: usize, edit: impl FnOnce(&mut Va
     let path = dir.join(format!("{name}.json"));
     std::fs::write(&path, m.to_string()).unwrap();
     path
-}
-
-fn s(path: &Path) -> &str {
-    path.to_str().unwrap()
-}
-
-const TABLES: [&str; 3] = ["sessions.parquet", "trials.parquet", "summary.parquet"];
-
-fn assert_same_tables(a: &Path, b: &Path) {
-    for table in TABLES {
-        let (fa, fb) = (
-            read_parquet(&a.join(table)).unwrap(),
-            read_parquet(&b.join(table)).unwrap(),
-        );
-        assert!(
-            fa.equals_missing(&fb),
-            "{table} differs between {} and {}",
-            a.display(),
-            b.display()
-        );
-    }
 }
 
 fn ledger_chunks(dir: &Path) -> Vec<u64> {
@@ -86,9 +46,10 @@ fn ledger_chunks(dir: &Path) -> Vec<u64> {
 /// A finished folder holds every table and plot, verifies, has no parts/,
 /// and its ledger lists each of `chunks` chunks once.
 fn assert_finished(dir: &Path, chunks: u64) {
-    for file in TABLES
-        .iter()
-        .chain(&["summary.png", "manifest.json", "plan.json"])
+    for file in
+        super::common::SWEEP_TABLES
+            .iter()
+            .chain(&["summary.png", "manifest.json", "plan.json"])
     {
         let meta = std::fs::symlink_metadata(dir.join(file)).unwrap();
         assert!(
@@ -111,7 +72,7 @@ fn assert_finished(dir: &Path, chunks: u64) {
         temporaries.is_empty(),
         "temporary files left: {temporaries:?}"
     );
-    idmp::run::verify_outputs(dir).expect("complete and verified");
+    idmp::run_folder::verify_outputs(dir).expect("complete and verified");
     let mut listed = ledger_chunks(dir);
     listed.sort_unstable();
     assert_eq!(listed, (0..chunks).collect::<Vec<_>>(), "each chunk once");
@@ -488,7 +449,7 @@ fn row9_planted_links_are_never_written_through() {
     for (i, p) in outside.iter().enumerate() {
         assert_eq!(std::fs::read_to_string(p).unwrap(), format!("precious {i}"));
     }
-    for table in TABLES {
+    for table in super::common::SWEEP_TABLES {
         assert!(
             std::fs::symlink_metadata(out.join(table))
                 .unwrap()
@@ -547,7 +508,7 @@ fn row10_foreign_files_are_refused_and_kept() {
         std::fs::read_to_string(u.join(".tmp-mydata.csv")).unwrap(),
         "mine too"
     );
-    idmp::run::verify_outputs(&u).unwrap();
+    idmp::run_folder::verify_outputs(&u).unwrap();
 }
 
 /// Row 11: sessions of a random axis, each with its own forcing table, run
@@ -689,7 +650,7 @@ fn kill_at_every_step_of_assembly_and_plots_then_resume_finishes() {
             );
             kills += 1;
             assert!(
-                idmp::run::verify_outputs(&out).is_err(),
+                idmp::run_folder::verify_outputs(&out).is_err(),
                 "{when}:{file} is not complete"
             );
             let resumed = run(&[&args[..], &["--resume"]].concat());
@@ -863,7 +824,7 @@ fn weak_an_emptied_table_in_a_complete_folder_is_rebuilt_by_resume() {
     let clean = clean_run(dir.path(), &m, "16");
     let out = clean_run(dir.path(), &manifest(dir.path(), "copy", 20, |_| {}), "16");
     std::fs::write(out.join("summary.parquet"), b"").unwrap();
-    assert!(idmp::run::verify_outputs(&out).is_err());
+    assert!(idmp::run_folder::verify_outputs(&out).is_err());
     let resumed = run(&["run", s(&m), "--out", s(&out), "--resume"]);
     // The copy's manifest has another file name but the same content.
     assert!(resumed.status.success(), "{}", stderr(&resumed));
@@ -883,10 +844,10 @@ fn plot_keeps_a_complete_folder_verified() {
     let m = manifest(dir.path(), "m", 4, |_| {});
     let out = clean_run(dir.path(), &m, "16");
     std::fs::write(out.join("summary.png"), b"not a png").unwrap();
-    assert!(idmp::run::verify_outputs(&out).is_err());
+    assert!(idmp::run_folder::verify_outputs(&out).is_err());
     let plotted = run(&["plot", s(&out)]);
     assert!(plotted.status.success(), "{}", stderr(&plotted));
-    idmp::run::verify_outputs(&out).expect("verified after plot");
+    idmp::run_folder::verify_outputs(&out).expect("verified after plot");
     let missing = run(&["plot", s(&dir.path().join("nonexistent"))]);
     assert_eq!(missing.status.code(), Some(2));
     assert!(!dir.path().join("nonexistent").exists());
@@ -1117,7 +1078,7 @@ fn the_run_folder_swapped_for_a_link_mid_run_is_never_written_through() {
     assert_eq!(snapshot(&victim), before, "the link's target changed");
     // The run went on in its own (moved) folder.
     assert!(status.success());
-    idmp::run::verify_outputs(&dir.path().join("w.real")).unwrap();
+    idmp::run_folder::verify_outputs(&dir.path().join("w.real")).unwrap();
 }
 
 /// Second review: parts and their ledger line copied from a folder of
@@ -1225,7 +1186,7 @@ fn resume_with_force_starts_over_and_a_failed_merge_creates_nothing() {
     let out = unassembled(dir.path(), &m, "x", "16");
     let both = run(&["run", s(&m), "--out", s(&out), "--resume", "--force"]);
     assert!(both.status.success(), "{}", stderr(&both));
-    idmp::run::verify_outputs(&out).unwrap();
+    idmp::run_folder::verify_outputs(&out).unwrap();
     let r2 = dir.path().join("r2");
     let merge = run(&["merge", "--out", s(&r2), s(&out)]);
     assert_eq!(merge.status.code(), Some(2), "{}", stderr(&merge));

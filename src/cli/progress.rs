@@ -1,5 +1,7 @@
 //! Progress of a sweep on stderr: an indicatif bar on a terminal, a log
-//! line every few seconds elsewhere (batch jobs), and a final line.
+//! line every few seconds elsewhere (batch jobs), and a final line; the
+//! sweep's messages as `[idmp]` lines. The engine tells [`Events`] (its
+//! [`SweepEvents`] observer); only the command line prints.
 
 use std::io::IsTerminal;
 use std::sync::Mutex;
@@ -8,10 +10,11 @@ use std::time::{Duration, Instant};
 
 use indicatif::{ProgressBar, ProgressStyle};
 
-use crate::sim::{AgentStatus, SessionOutcome, StopReason};
+use idmp::sim::{AgentStatus, SessionOutcome, StopReason};
+use idmp::sweep::SweepEvents;
 
 /// Progress: a bar on a terminal, a log line every few seconds elsewhere.
-pub(super) struct Progress {
+struct Progress {
     total: u64,
     done: AtomicU64,
     not_converged: AtomicU64,
@@ -23,7 +26,7 @@ pub(super) struct Progress {
 }
 
 impl Progress {
-    pub(super) fn new(total: u64, enabled: bool) -> Self {
+    fn new(total: u64, enabled: bool) -> Self {
         let terminal = enabled && std::io::stderr().is_terminal();
         let bar = terminal.then(|| {
             let bar = ProgressBar::new(total);
@@ -48,7 +51,7 @@ impl Progress {
 
     /// Progress of one round of adaptive replicates: no final line (the
     /// executor says what each round did).
-    pub(super) fn round(total: u64, enabled: bool) -> Self {
+    fn round(total: u64, enabled: bool) -> Self {
         Self {
             final_line: false,
             ..Self::new(total, enabled)
@@ -74,9 +77,9 @@ impl Progress {
         )
     }
 
-    pub(super) fn record(&self, outcome: &SessionOutcome) {
+    fn record(&self, outcome: &SessionOutcome) {
         self.done.fetch_add(1, Ordering::Relaxed);
-        let statuses = [outcome.status(0), outcome.status(1)];
+        let statuses: [AgentStatus; idmp::sim::AGENTS] = std::array::from_fn(|a| outcome.status(a));
         if matches!(outcome.stop, StopReason::Diverged(_)) {
             self.diverged.fetch_add(1, Ordering::Relaxed);
         } else if statuses.contains(&AgentStatus::NotConverged) {
@@ -99,12 +102,53 @@ impl Progress {
         }
     }
 
-    pub(super) fn finish(&self) {
+    fn finish(&self) {
         if let Some(bar) = &self.bar {
             bar.finish_and_clear();
         }
         if self.final_line && (self.log.is_some() || self.bar.is_some()) {
             eprintln!("[idmp] done: {}", self.line());
         }
+    }
+}
+
+/// The command line's observer of a sweep: a [`Progress`] per wave (a
+/// round of adaptive replicates has no final line: the round's message
+/// says what it did) and every message on stderr.
+#[derive(Default)]
+pub struct Events {
+    wave: Mutex<Option<Progress>>,
+}
+
+impl SweepEvents for Events {
+    fn wave_started(&self, sessions: u64, round: bool) {
+        let progress = if round {
+            Progress::round(sessions, true)
+        } else {
+            Progress::new(sessions, true)
+        };
+        if let Ok(mut wave) = self.wave.lock() {
+            *wave = Some(progress);
+        }
+    }
+
+    fn session_finished(&self, outcome: &SessionOutcome) {
+        if let Ok(wave) = self.wave.lock()
+            && let Some(progress) = wave.as_ref()
+        {
+            progress.record(outcome);
+        }
+    }
+
+    fn wave_finished(&self) {
+        if let Ok(mut wave) = self.wave.lock()
+            && let Some(progress) = wave.take()
+        {
+            progress.finish();
+        }
+    }
+
+    fn message(&self, text: &str) {
+        eprintln!("[idmp] {text}");
     }
 }

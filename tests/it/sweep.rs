@@ -1,13 +1,11 @@
 //! The sweep engine: determinism, row counts, the summary against an
 //! independent computation, and validation of every sweep field.
-
-use std::path::{Path, PathBuf};
-
 use idmp::runner::Runner;
 use idmp::sweep::{Plan, SweepOptions, plan_from_text, run_specs, run_sweep};
 use idmp::tables::read_parquet;
 use polars::prelude::*;
 use serde_json::{Value, json};
+use std::path::{Path, PathBuf};
 
 fn fig3d() -> Value {
     let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("experiments/fig3d.json");
@@ -26,23 +24,22 @@ fn plan(manifest: &Value) -> Plan {
     plan_from_text(Path::new("sweep.json"), &manifest.to_string()).unwrap_or_else(|e| panic!("{e}"))
 }
 
-fn run(plan: &Plan, dir: &Path, threads: usize, block_size: usize) -> PathBuf {
-    run_on_lanes(plan, dir, threads, block_size, None)
+fn run(plan: &Plan, dir: &Path, threads: usize, chunk_size: usize) -> PathBuf {
+    run_on_lanes(plan, dir, threads, chunk_size, None)
 }
 
 fn run_on_lanes(
     plan: &Plan,
     dir: &Path,
     threads: usize,
-    block_size: usize,
+    chunk_size: usize,
     max_lanes: Option<usize>,
 ) -> PathBuf {
-    let out = dir.join(format!("t{threads}-b{block_size}-l{max_lanes:?}"));
+    let out = dir.join(format!("t{threads}-b{chunk_size}-l{max_lanes:?}"));
     let options = SweepOptions {
         threads: Some(threads),
         force: false,
-        block_size,
-        progress: false,
+        chunk_size,
         max_lanes,
         ..SweepOptions::default()
     };
@@ -387,7 +384,6 @@ fn sweep_folders_hold_each_cells_obstacles() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("op");
     let options = SweepOptions {
-        progress: false,
         ..SweepOptions::default()
     };
     run_sweep(&plan, &out, &options).unwrap();
@@ -532,7 +528,7 @@ fn the_stability_precheck_agrees_with_the_integrators_closed_form_bound() {
         1,
     );
     let plan = plan(&m);
-    let checks = plan.stability().unwrap();
+    let checks = plan.stability(&Default::default()).unwrap();
     assert_eq!(checks.len(), cells.len() * cells.len());
     for c in &checks {
         let (mass, k) = (c.input.mass, c.input.spring_constant);
@@ -555,7 +551,7 @@ fn cells_the_stability_precheck_flags_do_not_converge_and_refuse_makes_them_an_e
     let m = with_grid(axes, 4);
     let two_springs = plan(&m);
     let flagged: Vec<bool> = two_springs
-        .stability()
+        .stability(&Default::default())
         .unwrap()
         .iter()
         .map(|c| c.unstable())
@@ -592,7 +588,7 @@ fn cells_the_stability_precheck_flags_do_not_converge_and_refuse_makes_them_an_e
     let mut random = with_grid(json!([]), 2);
     random["sweep"]["random"] =
         json!([{ "parameter": "parameters.spring_constant", "name": "k", "uniform": [0.9, 1.3] }]);
-    let checks = plan(&random).stability().unwrap();
+    let checks = plan(&random).stability(&Default::default()).unwrap();
     let ks: Vec<(f64, bool)> = checks
         .iter()
         .map(|c| (c.input.spring_constant, c.unstable()))
@@ -612,7 +608,7 @@ fn the_learning_probe_flags_cells_inside_the_bound_whose_learning_does_not_settl
     ]);
     let m = with_grid(axes, 6);
     let plan = plan(&m);
-    let checks = plan.stability().unwrap();
+    let checks = plan.stability(&Default::default()).unwrap();
     let dir = tempfile::tempdir().unwrap();
     let out = run(&plan, dir.path(), 2, 1024);
     let summary = read_parquet(&out.join("summary.parquet")).unwrap();

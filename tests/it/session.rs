@@ -1,26 +1,12 @@
 //! `idmp run SWEEP --session N`: one session of a sweep re-run on its own,
 //! with traces and the single-run plots, whose tables equal the sweep's
 //! rows of that session, every column.
-
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-
+use super::common::{run as idmp, run_in as idmp_in};
+use idmp::tables::{read_parquet, read_parquet_metadata};
 use polars::prelude::*;
 use serde_json::Value;
-
-use idmp::tables::{read_parquet, read_parquet_metadata};
-
-fn idmp(args: &[&str]) -> Output {
-    idmp_in(Path::new(env!("CARGO_MANIFEST_DIR")), args)
-}
-
-fn idmp_in(dir: &Path, args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_idmp"))
-        .current_dir(dir)
-        .args(args)
-        .output()
-        .expect("run idmp")
-}
+use std::path::{Path, PathBuf};
+use std::process::Output;
 
 fn succeeded(output: &Output) {
     assert!(

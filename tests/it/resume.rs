@@ -1,15 +1,9 @@
 //! Nothing lost: SIGKILL at random moments and resume, Ctrl-C, a write
 //! failure, a foreign manifest, shards from the cluster environment.
-
+use super::common::{assert_same_tables, idmp, run};
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output, Stdio};
+use std::process::{Command, Stdio};
 use std::time::Duration;
-
-use idmp::tables::read_parquet;
-
-fn idmp() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_idmp"))
-}
 
 /// fig3d with `replicates` per μ, written to `dir`.
 fn write_manifest(dir: &Path, replicates: usize) -> PathBuf {
@@ -20,25 +14,6 @@ fn write_manifest(dir: &Path, replicates: usize) -> PathBuf {
     let path = dir.join(format!("fig3d-{replicates}.json"));
     std::fs::write(&path, m.to_string()).unwrap();
     path
-}
-
-fn run(args: &[&str]) -> Output {
-    idmp().args(args).output().expect("run idmp")
-}
-
-fn assert_same_tables(a: &Path, b: &Path) {
-    for table in ["sessions.parquet", "trials.parquet", "summary.parquet"] {
-        let (fa, fb) = (
-            read_parquet(&a.join(table)).unwrap(),
-            read_parquet(&b.join(table)).unwrap(),
-        );
-        assert!(
-            fa.equals_missing(&fb),
-            "{table} differs between {} and {}",
-            a.display(),
-            b.display()
-        );
-    }
 }
 
 /// Every chunk of every ledger line (a line may commit several: `chunk`

@@ -3,27 +3,14 @@
 //! kernels, resamples time stamps by linear interpolation, refuses bad files
 //! naming file and line, and feeds run folders end to end. Expected values
 //! come from the equations, never from the program's output.
-
-use std::f64::consts::PI;
-use std::path::{Path, PathBuf};
-use std::process::Command;
-
+use super::common::{repo, run as idmp};
 use idmp::demonstration::read_demonstration;
 use idmp::manifest::load_experiment;
 use idmp::sim::fit::{fit_demonstration, fit_kernels, lone_path};
 use idmp::sim::{Bump, Kernels, Parameters, Vector3, weights_from_bumps};
 use idmp::tables::read_parquet;
-
-fn idmp(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_idmp"))
-        .args(args)
-        .output()
-        .expect("run idmp")
-}
-
-fn repo(path: &str) -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join(path)
-}
+use std::f64::consts::PI;
+use std::path::{Path, PathBuf};
 
 /// Runs `idmp run manifest --out out` (it must succeed) and returns the
 /// omega column of the folder's weights.parquet.

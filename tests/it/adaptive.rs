@@ -3,13 +3,12 @@
 //! sweep's sessions, independently of the executor), its rows are the fixed
 //! sweep's rows of the sessions it used, and the tables do not depend on
 //! threads, chunk size, shards or an interrupted run resumed mid-round.
-
-use std::path::{Path, PathBuf};
-
+use super::common::assert_same_tables;
 use idmp::sweep::{Shard, SweepOptions, merge_shards, plan_from_text, run_sweep};
 use idmp::tables::read_parquet;
 use polars::prelude::*;
 use serde_json::{Value, json};
+use std::path::{Path, PathBuf};
 
 /// fig3d at `mus` with a 30-trial cap (so that μ = 0.002 never converges
 /// and μ = 0.2 sometimes does not) and `replicates`.
@@ -29,8 +28,7 @@ fn plan(m: &Value) -> idmp::sweep::Plan {
 fn options(threads: usize, chunk: usize) -> SweepOptions {
     SweepOptions {
         threads: Some(threads),
-        block_size: chunk,
-        progress: false,
+        chunk_size: chunk,
         ..SweepOptions::default()
     }
 }
@@ -50,21 +48,6 @@ fn column(frame: &DataFrame, name: &str) -> Vec<Option<f64>> {
         .unwrap()
         .iter()
         .collect()
-}
-
-fn assert_same_tables(a: &Path, b: &Path) {
-    for table in ["sessions.parquet", "trials.parquet", "summary.parquet"] {
-        let (fa, fb) = (
-            read_parquet(&a.join(table)).unwrap(),
-            read_parquet(&b.join(table)).unwrap(),
-        );
-        assert!(
-            fa.equals_missing(&fb),
-            "{table} differs between {} and {}",
-            a.display(),
-            b.display()
-        );
-    }
 }
 
 /// The schedule as the README states it: min, then max(n + 1, ⌈1.5 n⌉), up to max.
@@ -431,7 +414,7 @@ fn bad_adaptive_rules_name_their_field() {
     )
     .unwrap();
     for command in ["plan", "run"] {
-        let output = std::process::Command::new(env!("CARGO_BIN_EXE_idmp"))
+        let output = super::common::idmp()
             .args([command, file.to_str().unwrap()])
             .current_dir(dir.path())
             .output()

@@ -3,7 +3,6 @@
 //! and these tests check that data against the tables, not the pixels.
 
 use std::path::{Path, PathBuf};
-use std::process::Command;
 
 use idmp::plots::chart::{Dash, Figure, Marker, Panel};
 use idmp::tables::read_parquet;
@@ -17,7 +16,7 @@ fn run(name: &str, dir: &Path, edit: impl FnOnce(&mut serde_json::Value)) -> Pat
     let path = dir.join(format!("{name}.json"));
     std::fs::write(&path, manifest.to_string()).unwrap();
     let out = dir.join(name);
-    let output = Command::new(env!("CARGO_BIN_EXE_idmp"))
+    let output = super::common::idmp()
         .args([
             "run",
             path.to_str().unwrap(),

@@ -2,19 +2,14 @@
 //! identical, with `==`, for every lane width L, every lane position, every
 //! thread count and every order of the queue — with mixed trial lengths,
 //! mixed obstacle counts and diverging lanes in the same engine.
-
-use std::path::{Path, PathBuf};
-
+use super::common::repo as repository;
 use idmp::manifest::load_experiment;
 use idmp::run::run_experiment;
 use idmp::runner::{LaneWidth, Runner};
 use idmp::sim::{AgentSignals, CoupledState, SampleObserver, SessionOutcome, StopReason};
 use idmp::sweep::{Plan, PlannedSessions, SessionSpec, SweepOptions, load_plan, run_sweep};
 use idmp::tables::read_parquet;
-
-fn repository(path: &str) -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join(path)
-}
+use std::path::Path;
 
 fn specs(plan: &Plan) -> Vec<SessionSpec> {
     (0..plan.sessions())
@@ -243,7 +238,6 @@ fn sweep_tables_equal_the_committed_references() {
         let plan = load_plan(&repository(manifest)).unwrap();
         let out = dir.path().join(name);
         let options = SweepOptions {
-            progress: false,
             ..SweepOptions::default()
         };
         run_sweep(&plan, &out, &options).unwrap();
@@ -455,7 +449,7 @@ fn hardware_and_software_fma_write_equal_tables() {
         let mut outs = Vec::new();
         for software in [false, true] {
             let out = dir.path().join(format!("{k}-{software}"));
-            let mut command = std::process::Command::new(env!("CARGO_BIN_EXE_idmp"));
+            let mut command = super::common::idmp();
             command.args([
                 "run",
                 manifest.to_str().unwrap(),

@@ -1,19 +1,11 @@
 //! The `idmp` binary end to end: run folders, refusal to overwrite, and the
 //! stability command's numbers against the closed forms.
-
-use std::path::{Path, PathBuf};
-use std::process::Command;
-
+use super::common::run as idmp;
 use idmp::manifest::load_experiment;
 use idmp::run::simulate;
 use idmp::tables::{read_parquet, read_parquet_metadata};
-
-fn idmp(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_idmp"))
-        .args(args)
-        .output()
-        .expect("run idmp")
-}
+use std::path::{Path, PathBuf};
+use std::process::Command;
 
 fn manifest(name: &str) -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
@@ -202,7 +194,7 @@ fn chunk_size_threads_and_repeats_of_zero_are_refused() {
 /// Runs `idmp args` and gives up (failing) after 60 s, so a hang is a
 /// failure, not a stuck test.
 fn idmp_within_a_minute(args: &[&str]) -> std::process::Output {
-    let mut child = Command::new(env!("CARGO_BIN_EXE_idmp"))
+    let mut child = super::common::idmp()
         .args(args)
         .stdout(std::process::Stdio::piped())
         .stderr(std::process::Stdio::piped())
@@ -322,7 +314,7 @@ fn stability_of_the_sampled_system_agrees_with_the_simulation() {
 #[test]
 fn a_closed_stdout_is_a_normal_end() {
     use std::os::unix::process::ExitStatusExt;
-    let mut child = Command::new(env!("CARGO_BIN_EXE_idmp"))
+    let mut child = super::common::idmp()
         .args(["stability"])
         .stdout(std::process::Stdio::piped())
         .stderr(std::process::Stdio::piped())
@@ -386,7 +378,7 @@ fn wrote_n_files_counts_the_files_in_the_folder() {
 #[test]
 fn bench_defaults_work_from_any_folder() {
     let dir = tempfile::tempdir().unwrap();
-    let output = Command::new(env!("CARGO_BIN_EXE_idmp"))
+    let output = super::common::idmp()
         .args(["bench", "--repeats", "1"])
         .current_dir(dir.path())
         .output()
@@ -403,7 +395,7 @@ fn bench_defaults_work_from_any_folder() {
 #[test]
 fn ctrl_c_stops_a_command_that_is_not_a_sweep_at_once() {
     let dir = tempfile::tempdir().unwrap();
-    let child = Command::new(env!("CARGO_BIN_EXE_idmp"))
+    let child = super::common::idmp()
         .args(["bench", "--repeats", "50"])
         .current_dir(dir.path())
         .stdout(std::process::Stdio::null())

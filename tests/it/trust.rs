@@ -7,25 +7,12 @@
 //! another build, such as 0.2.0, to see them fail there); every child runs
 //! under a time limit and a 4 GiB address-space limit, so a build that
 //! blocks or allocates without bound fails the test instead of hanging it.
-
+use super::common::{binary, repo, s};
+use serde_json::{Value, json};
 use std::os::unix::process::CommandExt;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant};
-
-use serde_json::{Value, json};
-
-fn binary() -> String {
-    std::env::var("IDMP_BIN").unwrap_or_else(|_| env!("CARGO_BIN_EXE_idmp").to_string())
-}
-
-fn repo(path: &str) -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join(path)
-}
-
-fn s(path: &Path) -> &str {
-    path.to_str().unwrap()
-}
 
 /// A finished child: its output, how long it took, and whether it had to
 /// be killed at the time limit.

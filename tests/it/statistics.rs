@@ -3,17 +3,15 @@
 //! docs/model.md §12 names; censoring (two caps on the same sessions);
 //! agents that cannot learn; the per-session diagnostics against the
 //! traces; and the failing human-scale scenario's warnings.
-
-use std::collections::BTreeMap;
-use std::path::{Path, PathBuf};
-use std::process::Command;
-
+use super::common::run as idmp;
 use idmp::sweep::{Plan, SweepOptions, plan_from_text, run_sweep};
 use idmp::tables::read_parquet;
 use polars::prelude::*;
 use rand::{Rng, SeedableRng};
 use serde_json::{Value, json};
 use statrs::distribution::{ContinuousCDF, Normal, StudentsT};
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
 
 fn repository() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
@@ -32,7 +30,6 @@ fn plan(m: &Value) -> Plan {
 fn run(plan: &Plan, out: &Path) -> PathBuf {
     let options = SweepOptions {
         threads: Some(2),
-        progress: false,
         ..SweepOptions::default()
     };
     run_sweep(plan, out, &options).unwrap_or_else(|e| panic!("{e}"));
@@ -873,7 +870,7 @@ fn session_diagnostics_equal_the_traces_and_the_trials() {
     for name in ["fig2", "fig3", "human_scale_reach"] {
         let out = dir.path().join(name);
         let path = repository().join(format!("experiments/{name}.json"));
-        let status = Command::new(env!("CARGO_BIN_EXE_idmp"))
+        let status = super::common::idmp()
             .args([
                 "run",
                 path.to_str().unwrap(),
@@ -998,13 +995,6 @@ fn session_diagnostics_equal_the_traces_and_the_trials() {
             );
         }
     }
-}
-
-fn idmp(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_idmp"))
-        .args(args)
-        .output()
-        .unwrap()
 }
 
 /// The failing scenario of issue 21 (a replayed 40 cm human reach, a

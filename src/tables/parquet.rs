@@ -1,0 +1,271 @@
+//! Parquet files: one place for the writer's settings (zstd, the
+//! metadata with every column's unit), bounded reads that never follow a
+//! link inside a run folder, the column types idmp reads.
+
+use std::fs::File;
+use std::path::Path;
+
+use polars::prelude::*;
+
+use super::{AXES_KEY, TableError, UNITS_KEY, columns, polars_error};
+
+/// `metadata` plus [`UNITS_KEY`]: the unit of every column of `names`, from
+/// [`columns::unit`], or for an axis column named in `metadata`'s
+/// [`AXES_KEY`] from [`columns::parameter_unit`] of its field.
+pub fn with_units<'a>(
+    metadata: &[(String, String)],
+    names: impl IntoIterator<Item = &'a str>,
+) -> Vec<(String, String)> {
+    let axes: std::collections::BTreeMap<String, String> = metadata
+        .iter()
+        .find(|(key, _)| key == AXES_KEY)
+        .and_then(|(_, value)| serde_json::from_str(value).ok())
+        .unwrap_or_default();
+    let units: serde_json::Map<String, serde_json::Value> = names
+        .into_iter()
+        .map(|name| {
+            let unit = axes
+                .get(name)
+                .map(|path| columns::parameter_unit(path))
+                .or_else(|| columns::unit(name))
+                .unwrap_or("");
+            (name.to_string(), unit.into())
+        })
+        .collect();
+    let mut all = metadata.to_vec();
+    all.retain(|(key, _)| key != UNITS_KEY);
+    all.push((
+        UNITS_KEY.into(),
+        serde_json::Value::Object(units).to_string(),
+    ));
+    all
+}
+
+/// Writes `frame` to `path` (zstd) with `metadata` and the columns' units
+/// ([`with_units`]) as key-value pairs,
+/// atomically ([`crate::folder::write_atomic`]); returns its checksum.
+pub fn write_parquet(
+    path: &Path,
+    frame: &mut DataFrame,
+    metadata: &[(String, String)],
+) -> Result<crate::folder::Checksum, TableError> {
+    crate::folder::write_atomic(path, |writer| {
+        let names: Vec<String> = frame
+            .get_column_names()
+            .into_iter()
+            .map(|n| n.to_string())
+            .collect();
+        parquet_writer(writer, metadata, names.iter().map(String::as_str))
+            .finish(frame)
+            .map(|_| ())
+            .map_err(polars_io_error)
+    })
+    .map_err(|source| TableError::Io {
+        path: path.display().to_string(),
+        source,
+    })
+}
+
+/// Reads a parquet file of a run folder into a DataFrame (a symbolic link
+/// at `path` is refused, not followed).
+pub fn read_parquet(path: &Path) -> Result<DataFrame, TableError> {
+    parquet_from(path, crate::folder::open_read(path))
+}
+
+/// Reads a parquet file the user points to (links followed).
+pub fn read_user_parquet(path: &Path) -> Result<DataFrame, TableError> {
+    parquet_from(path, File::open(path))
+}
+
+fn parquet_from(path: &Path, file: std::io::Result<File>) -> Result<DataFrame, TableError> {
+    let file = file.map_err(|source| TableError::Io {
+        path: path.display().to_string(),
+        source,
+    })?;
+    decode_checked(path, ParquetReader::new(file))
+}
+
+/// Reads parquet bytes (already read and verified) named `path` in errors.
+pub fn parquet_from_bytes(path: &Path, bytes: Vec<u8>) -> Result<DataFrame, TableError> {
+    decode_checked(path, ParquetReader::new(std::io::Cursor::new(bytes)))
+}
+
+/// The column types idmp writes and reads back (integers, floats, bools,
+/// text, nulls).
+pub const TABLE_TYPES: &str =
+    "Int8..Int64, UInt8..UInt64, Float32, Float64, Boolean, String or Null";
+
+/// A short name of a column type for messages ("decimal(10, 2)", "map").
+pub fn type_name(dtype: &ArrowDataType) -> String {
+    use ArrowDataType as A;
+    match dtype {
+        A::Decimal(p, s) | A::Decimal32(p, s) | A::Decimal64(p, s) | A::Decimal256(p, s) => {
+            format!("decimal({p}, {s})")
+        }
+        A::Float16 => "float16".into(),
+        A::Map(..) => "map".into(),
+        // A parquet MAP is read as a list of {key, value} structs.
+        A::List(inner) | A::LargeList(inner)
+            if matches!(inner.dtype(), A::Struct(fields)
+                if fields.len() == 2 && fields[0].name == "key" && fields[1].name == "value") =>
+        {
+            "map".into()
+        }
+        A::List(_) | A::LargeList(_) | A::FixedSizeList(..) => "list".into(),
+        A::Struct(_) => "struct".into(),
+        A::Dictionary(..) => "dictionary".into(),
+        A::Binary | A::LargeBinary | A::BinaryView | A::FixedSizeBinary(_) => "binary".into(),
+        A::Boolean => "bool".into(),
+        A::Utf8 | A::LargeUtf8 | A::Utf8View => "text".into(),
+        other => {
+            let text = format!("{other:?}");
+            match text.char_indices().nth(40) {
+                Some((cut, _)) => format!("{}…", &text[..cut]),
+                None => text,
+            }
+            .to_lowercase()
+        }
+    }
+}
+
+/// True for the column types of [`TABLE_TYPES`].
+fn table_type(dtype: &ArrowDataType) -> bool {
+    use ArrowDataType as A;
+    matches!(
+        dtype,
+        A::Null
+            | A::Boolean
+            | A::Int8
+            | A::Int16
+            | A::Int32
+            | A::Int64
+            | A::UInt8
+            | A::UInt16
+            | A::UInt32
+            | A::UInt64
+            | A::Float32
+            | A::Float64
+            | A::Utf8
+            | A::LargeUtf8
+            | A::Utf8View
+    )
+}
+
+/// A panic inside polars (some column types it cannot convert panic)
+/// caught as an error message.
+pub(crate) fn guarded<T>(f: impl FnOnce() -> T) -> Result<T, String> {
+    std::panic::catch_unwind(std::panic::AssertUnwindSafe(f)).map_err(|panic| {
+        let what = panic
+            .downcast_ref::<&str>()
+            .map(|s| s.to_string())
+            .or_else(|| panic.downcast_ref::<String>().cloned())
+            .unwrap_or_else(|| "a panic".into());
+        format!("polars cannot decode this file ({what})")
+    })
+}
+
+/// The columns and their types of the parquet `bytes`, read from the
+/// file's metadata only (named `path` in errors).
+pub fn parquet_schema(path: &Path, bytes: &[u8]) -> Result<Vec<(String, ArrowDataType)>, String> {
+    let mut reader = ParquetReader::new(std::io::Cursor::new(bytes));
+    let schema = guarded(|| reader.schema())?.map_err(|e| format!("{}: {e}", path.display()))?;
+    Ok(schema
+        .iter()
+        .map(|(name, field)| (name.to_string(), field.dtype().clone()))
+        .collect())
+}
+
+/// Decodes a parquet file after checking from its metadata that every
+/// column has a type idmp reads ([`TABLE_TYPES`]): a table edited to hold
+/// a decimal, float16 or map column is an error naming the column, never
+/// a panic.
+fn decode_checked<R: polars::io::mmap::MmapBytesReader>(
+    path: &Path,
+    mut reader: ParquetReader<R>,
+) -> Result<DataFrame, TableError> {
+    let unsupported = |reason: String| TableError::Unsupported {
+        path: path.display().to_string(),
+        reason,
+    };
+    let schema = guarded(|| reader.schema())
+        .map_err(unsupported)?
+        .map_err(polars_error(path))?;
+    if let Some((name, field)) = schema.iter().find(|(_, f)| !table_type(f.dtype())) {
+        return Err(unsupported(format!(
+            "column `{name}` has the type {}, which idmp never writes (it writes {TABLE_TYPES})",
+            type_name(field.dtype())
+        )));
+    }
+    guarded(|| reader.finish())
+        .map_err(unsupported)?
+        .map_err(polars_error(path))
+}
+
+/// Checks from its metadata alone that every column of the parquet file
+/// at `path` (in a run folder: a link is refused) has a type idmp reads
+/// ([`TABLE_TYPES`]).
+pub fn check_parquet_types(path: &Path) -> Result<(), TableError> {
+    let file = crate::folder::open_read(path).map_err(|source| TableError::Io {
+        path: path.display().to_string(),
+        source,
+    })?;
+    let unsupported = |reason: String| TableError::Unsupported {
+        path: path.display().to_string(),
+        reason,
+    };
+    let mut reader = ParquetReader::new(file);
+    let schema = guarded(|| reader.schema())
+        .map_err(unsupported)?
+        .map_err(polars_error(path))?;
+    match schema.iter().find(|(_, f)| !table_type(f.dtype())) {
+        Some((name, field)) => Err(unsupported(format!(
+            "column `{name}` has the type {}, which idmp never writes (it writes {TABLE_TYPES})",
+            type_name(field.dtype())
+        ))),
+        None => Ok(()),
+    }
+}
+
+/// The key-value metadata of a parquet file.
+pub fn read_parquet_metadata(path: &Path) -> Result<Vec<(String, String)>, TableError> {
+    let file = crate::folder::open_read(path).map_err(|source| TableError::Io {
+        path: path.display().to_string(),
+        source,
+    })?;
+    let mut reader = ParquetReader::new(file);
+    let metadata = reader.get_metadata().map_err(polars_error(path))?;
+    Ok(metadata
+        .key_value_metadata()
+        .iter()
+        .flatten()
+        .map(|kv| (kv.key.clone(), kv.value.clone().unwrap_or_default()))
+        .collect())
+}
+
+/// The parquet writer of every table and part idmp writes: zstd, with
+/// `metadata` and the units of `names` ([`with_units`]).
+pub(crate) fn parquet_writer<'a, W: std::io::Write>(
+    writer: W,
+    metadata: &[(String, String)],
+    names: impl IntoIterator<Item = &'a str>,
+) -> ParquetWriter<W> {
+    ParquetWriter::new(writer)
+        .with_compression(ParquetCompression::Zstd(None))
+        .with_key_value_metadata(Some(KeyValueMetadata::from_static(with_units(
+            metadata, names,
+        ))))
+}
+
+/// The io::Error inside a polars error, kind kept (so the advice fits).
+pub fn polars_io_error(error: PolarsError) -> std::io::Error {
+    match error {
+        PolarsError::IO { error, msg } => {
+            let message = match msg {
+                Some(m) => format!("{error} ({m})"),
+                None => error.to_string(),
+            };
+            std::io::Error::new(error.kind(), message)
+        }
+        other => std::io::Error::other(other.to_string()),
+    }
+}

@@ -1,0 +1,130 @@
+//! The engine as a library: a sweep run without a folder gives the rows a
+//! run folder holds; the cancel token stops a sweep; the observer hears of
+//! it; library code prints nothing.
+
+use std::sync::Arc;
+use std::sync::atomic::{AtomicU64, Ordering};
+
+use idmp::sweep::{Cancel, SweepError, SweepEvents, SweepOptions, load_plan, run_sweep_to};
+use idmp::tables::{MemorySink, Table, read_parquet};
+use idmp::{Study, Tables};
+
+use super::common::{repo, sweep_into};
+
+/// A small fig3d: 2 cells × `replicates`.
+fn small_plan(dir: &std::path::Path, replicates: u64) -> idmp::sweep::Plan {
+    let mut m = super::common::shipped("fig3d");
+    m["sweep"]["replicates"] = replicates.into();
+    m["sweep"]["grid"][0]["values"] = serde_json::json!([0.1, 0.4]);
+    let path = dir.join("small.json");
+    std::fs::write(&path, m.to_string()).unwrap();
+    load_plan(&path).unwrap()
+}
+
+#[test]
+fn a_sweep_in_memory_has_the_rows_of_its_run_folder() {
+    let dir = tempfile::tempdir().unwrap();
+    let plan = small_plan(dir.path(), 6);
+    let options = SweepOptions {
+        chunk_size: 4,
+        ..SweepOptions::default()
+    };
+    let out = sweep_into(&plan, &dir.path().join("run"), &options);
+    let mut sink = MemorySink::new();
+    let tables = run_sweep_to(&plan, &mut sink, &options).unwrap();
+    assert_eq!(tables.sessions, plan.sessions());
+    for table in [
+        Table::Sessions,
+        Table::Trials,
+        Table::Summary,
+        Table::Survival,
+        Table::Obstacles,
+    ] {
+        let file = read_parquet(&out.join(format!("{}.parquet", table.name()))).unwrap();
+        let memory = sink.table(table).expect("written");
+        assert!(
+            memory.equals_missing(&file),
+            "{} differs:\n{memory}\n{file}",
+            table.name()
+        );
+    }
+}
+
+#[test]
+fn a_study_runs_in_memory_as_a_single_experiment_too() {
+    let study = Study::load(repo("experiments/fig2.json")).unwrap();
+    let tables: Tables = study.run_in_memory(&SweepOptions::default()).unwrap();
+    let sessions = tables.get(Table::Sessions).unwrap();
+    assert_eq!(sessions.height(), idmp::sim::AGENTS);
+    assert!(tables.get(Table::Trials).unwrap().height() > 0);
+    assert!(tables.get(Table::Summary).is_none());
+}
+
+#[derive(Default)]
+struct Counting {
+    sessions: AtomicU64,
+    waves: AtomicU64,
+    messages: std::sync::Mutex<Vec<String>>,
+    cancel_after: Option<(u64, Cancel)>,
+}
+
+impl SweepEvents for Counting {
+    fn wave_started(&self, _sessions: u64, _round: bool) {
+        self.waves.fetch_add(1, Ordering::SeqCst);
+    }
+    fn session_finished(&self, _outcome: &idmp::sim::SessionOutcome) {
+        let done = self.sessions.fetch_add(1, Ordering::SeqCst) + 1;
+        if let Some((after, cancel)) = &self.cancel_after
+            && done >= *after
+        {
+            cancel.cancel();
+        }
+    }
+    fn message(&self, text: &str) {
+        self.messages.lock().unwrap().push(text.to_string());
+    }
+}
+
+#[test]
+fn the_observer_hears_every_session_and_the_token_stops_the_sweep() {
+    let dir = tempfile::tempdir().unwrap();
+    let plan = small_plan(dir.path(), 20);
+    let events = Arc::new(Counting::default());
+    let options = SweepOptions {
+        chunk_size: 5,
+        events: events.clone(),
+        ..SweepOptions::default()
+    };
+    sweep_into(&plan, &dir.path().join("all"), &options);
+    assert_eq!(events.sessions.load(Ordering::SeqCst), plan.sessions());
+    assert_eq!(events.waves.load(Ordering::SeqCst), 1);
+    // Cancelled after the first chunk: it stops, committed chunks kept,
+    // and a later sweep in the same process with a new token is not
+    // stopped (no process-global flag).
+    let cancel = Cancel::new();
+    let stopping = Arc::new(Counting {
+        cancel_after: Some((5, cancel.clone())),
+        ..Counting::default()
+    });
+    let options = SweepOptions {
+        chunk_size: 5,
+        threads: Some(1),
+        cancel,
+        events: stopping.clone(),
+        ..SweepOptions::default()
+    };
+    let out = dir.path().join("stopped");
+    match idmp::sweep::run_sweep(&plan, &out, &options) {
+        Err(SweepError::Interrupted { committed, .. }) => {
+            assert!(committed >= 5 && committed < plan.sessions(), "{committed}")
+        }
+        other => panic!("expected Interrupted, got {other:?}"),
+    }
+    let resumed = SweepOptions {
+        chunk_size: 5,
+        resume: true,
+        ..SweepOptions::default()
+    };
+    sweep_into(&plan, &out, &resumed);
+    super::common::assert_same_tables(&out, &dir.path().join("all"));
+}
