@@ -29,7 +29,17 @@ struct Shared {
     /// The run folder whose `manifest.json` this is, and its record.
     folder: Option<(PathBuf, Vec<InputRecord>)>,
     read: Mutex<Vec<Entry>>,
+    /// Set once every file the manifest names is read: validation then
+    /// reads nothing.
+    sealed: std::sync::atomic::AtomicBool,
+    /// Fits of the recordings, by their exact inputs (at most
+    /// [`MAX_FITS_KEPT`]).
+    fits: Mutex<std::collections::HashMap<(PathBuf, String), crate::sim::fit::Fit>>,
 }
+
+/// Most fits kept per manifest (a sweep whose random axes change a fit's
+/// inputs in every session fits each session anew past this).
+pub const MAX_FITS_KEPT: usize = 1024;
 
 /// The input files of one manifest: resolved, read once, hashed, parsed.
 /// Cloning shares them.
@@ -82,6 +92,8 @@ impl Inputs {
             manifest: manifest.to_path_buf(),
             folder: folder_record(manifest),
             read: Mutex::new(Vec::new()),
+            sealed: Default::default(),
+            fits: Default::default(),
         }))
     }
 
@@ -92,6 +104,8 @@ impl Inputs {
             manifest: PathBuf::new(),
             folder: None,
             read: Mutex::new(Vec::new()),
+            sealed: Default::default(),
+            fits: Default::default(),
         }))
     }
 
@@ -128,9 +142,51 @@ impl Inputs {
         Ok((path, None))
     }
 
+    /// The inputs of the manifest `value` at `manifest`
+    /// ([`Inputs::for_manifest`]), every file it names read
+    /// ([`Inputs::read_all`]).
+    pub fn read_for(manifest: &Path, value: &serde_json::Value) -> Self {
+        let inputs = Self::for_manifest(manifest);
+        inputs.read_all(value);
+        inputs
+    }
+
+    /// Reads every file the manifest `value` names (an agent's
+    /// `demonstration.file` or `replay.file`, and every value of a sweep
+    /// axis whose parameter is such a file), once, then seals: validation
+    /// reads no file ([`crate::manifest::Recordings`]). A file that cannot
+    /// be read or parsed is kept as its error, reported where validation
+    /// meets it (naming the field).
+    pub fn read_all(&self, value: &serde_json::Value) {
+        for file in referenced_files(value) {
+            let _ = self.read(Path::new(&file));
+        }
+        self.0
+            .sealed
+            .store(true, std::sync::atomic::Ordering::SeqCst);
+    }
+
     /// The recording the manifest names `written` (a demonstration or
     /// replay file), read, hashed and parsed once.
     pub fn recording(&self, written: &Path) -> Result<Arc<Demonstration>, DemonstrationError> {
+        let text = written.display().to_string();
+        if let Ok(read) = self.0.read.lock()
+            && let Some(entry) = read.iter().find(|e| e.written == text)
+        {
+            return entry.parsed.clone();
+        }
+        if self.0.sealed.load(std::sync::atomic::Ordering::SeqCst) {
+            return Err(DemonstrationError {
+                file: written.to_path_buf(),
+                line: None,
+                reason: "was not among the files read before validation (a manifest's files are read once, before it is validated); name it in an agent's `demonstration` or `replay`, or among the values of a sweep axis of such a file".into(),
+            });
+        }
+        self.read(written)
+    }
+
+    /// Reads, hashes and parses `written` (once).
+    fn read(&self, written: &Path) -> Result<Arc<Demonstration>, DemonstrationError> {
         let text = written.display().to_string();
         if let Ok(read) = self.0.read.lock()
             && let Some(entry) = read.iter().find(|e| e.written == text)
@@ -272,4 +328,86 @@ pub fn first_change(found: &[InputRecord], now: &[InputRecord]) -> Option<String
                 f.file, f.blake3
             )
         })
+}
+
+impl Inputs {
+    /// The fit of the recording `written`, kept by its exact inputs (at
+    /// most [`MAX_FITS_KEPT`]), so that the cells and sessions of a sweep
+    /// that share a fit's inputs share the fit.
+    #[allow(clippy::too_many_arguments)]
+    pub fn fit(
+        &self,
+        written: &Path,
+        parameters: &crate::sim::Parameters,
+        kernels: &crate::sim::Kernels,
+        rows: &[crate::sim::Vector3],
+        start: crate::sim::Vector3,
+        goal: crate::sim::Vector3,
+        lambda: f64,
+    ) -> Result<crate::sim::fit::Fit, crate::sim::fit::FitError> {
+        // Every number the fit uses (Debug of an f64 round-trips exactly).
+        let key = (
+            written.to_path_buf(),
+            format!("{parameters:?} {kernels:?} {start:?} {goal:?} {lambda:?}"),
+        );
+        if let Ok(fits) = self.0.fits.lock()
+            && let Some(fit) = fits.get(&key)
+        {
+            return Ok(fit.clone());
+        }
+        let fit =
+            crate::sim::fit::fit_demonstration(parameters, kernels, rows, start, goal, lambda)?;
+        if let Ok(mut fits) = self.0.fits.lock()
+            && fits.len() < MAX_FITS_KEPT
+        {
+            fits.insert(key, fit.clone());
+        }
+        Ok(fit)
+    }
+}
+
+/// The recordings a manifest names: every agent's `demonstration.file`
+/// and `replay.file`, and every string value of a sweep axis whose
+/// parameter ends in `.file` (grid `values`, random `choice`).
+fn referenced_files(value: &serde_json::Value) -> Vec<String> {
+    let mut files = Vec::new();
+    if let Some(agents) = value.get("agents").and_then(|a| a.as_object()) {
+        for agent in agents.values() {
+            for key in ["demonstration", "replay"] {
+                if let Some(file) = agent
+                    .get(key)
+                    .and_then(|d| d.get("file"))
+                    .and_then(|f| f.as_str())
+                {
+                    files.push(file.to_string());
+                }
+            }
+        }
+    }
+    let sweep = value.get("sweep");
+    for section in ["grid", "random"] {
+        let axes = sweep
+            .and_then(|s| s.get(section))
+            .and_then(|a| a.as_array())
+            .map(Vec::as_slice)
+            .unwrap_or_default();
+        for axis in axes {
+            let names_a_file = axis
+                .get("parameter")
+                .and_then(|p| p.as_str())
+                .is_some_and(|p| p.ends_with(".file"));
+            if !names_a_file {
+                continue;
+            }
+            for key in ["values", "choice"] {
+                let values = axis
+                    .get(key)
+                    .and_then(|v| v.as_array())
+                    .map(Vec::as_slice)
+                    .unwrap_or_default();
+                files.extend(values.iter().filter_map(|v| v.as_str()).map(String::from));
+            }
+        }
+    }
+    files
 }

@@ -4,8 +4,8 @@
 
 use nalgebra::{Complex, DMatrix};
 
-use crate::sim::Vector3;
 use crate::sim::equations::{dmp_acceleration, spring_force};
+use crate::sim::{AGENTS, PerAgent, Vector3};
 
 /// The parameters of Appendix A: equal masses m, f = 0, r = g, goals on the
 /// y axis at ±a/2.
@@ -138,7 +138,7 @@ pub fn vector_field(input: &StabilityInput, state: &[f64]) -> Vec<f64> {
         position(1),
     );
     let mut rate = vec![0.0; 12];
-    for j in 0..2 {
+    for j in 0..AGENTS {
         let sign = if j == 0 { 1.0 } else { -1.0 };
         for i in 0..3 {
             let y = state[6 * j + i];
@@ -151,7 +151,7 @@ pub fn vector_field(input: &StabilityInput, state: &[f64]) -> Vec<f64> {
     rate
 }
 
-fn goals(input: &StabilityInput) -> [Vector3; 2] {
+fn goals(input: &StabilityInput) -> PerAgent<Vector3> {
     let half = input.goal_separation / 2.0;
     [[0.0, half, 0.0], [0.0, -half, 0.0]]
 }
@@ -215,7 +215,7 @@ pub fn eigenvalues(matrix: DMatrix<f64>) -> Vec<Complex<f64>> {
 pub fn sampled_step(input: &StabilityInput, state: &[f64]) -> Vec<f64> {
     let rate = vector_field(input, state);
     let mut next = state.to_vec();
-    for j in 0..2 {
+    for j in 0..AGENTS {
         for i in 0..3 {
             let (y, z) = crate::sim::equations::integrate(
                 state[6 * j + i],

@@ -4,7 +4,7 @@ use std::path::{Path, PathBuf};
 
 use super::chart::{Axis, Dash, Figure, Marker, PALETTE, Panel, Series, render};
 use super::{PlotError, Table};
-use crate::sim::{AGENT_NAMES, COORDINATE_NAMES};
+use crate::sim::{AGENT_NAMES, COORDINATE_NAMES, ShapeKind};
 use crate::tables::columns;
 
 fn any_nonzero(values: &[f64]) -> bool {
@@ -49,12 +49,12 @@ fn outlines(
     Ok((0..obstacles.height())
         .filter_map(|r| {
             let (cx, cy) = (centre[0][r], centre[axis][r]);
-            match shape[r].as_str() {
-                "sphere" => Some(circle(cx, cy, radius[r])),
-                "box" => Some(rectangle(cx, cy, half[0][r], half[axis][r])),
-                "cylinder" if axis == 1 => Some(circle(cx, cy, radius[r])),
-                "cylinder" => Some(rectangle(cx, cy, radius[r], half_height[r])),
-                _ => None,
+            match ShapeKind::from_name(&shape[r])? {
+                ShapeKind::Point => None,
+                ShapeKind::Sphere => Some(circle(cx, cy, radius[r])),
+                ShapeKind::Cuboid => Some(rectangle(cx, cy, half[0][r], half[axis][r])),
+                ShapeKind::Cylinder if axis == 1 => Some(circle(cx, cy, radius[r])),
+                ShapeKind::Cylinder => Some(rectangle(cx, cy, radius[r], half_height[r])),
             }
             .map(|points| (r, points))
         })

@@ -128,8 +128,8 @@ pub fn is_own_temporary(name: &str) -> bool {
     let Some(rest) = name.strip_prefix(TEMPORARY_PREFIX) else {
         return false;
     };
-    let mut pieces = rest.rsplitn(3, '.');
-    let (Some(n), Some(pid), Some(base)) = (pieces.next(), pieces.next(), pieces.next()) else {
+    let mut fields = rest.rsplitn(3, '.');
+    let (Some(n), Some(pid), Some(base)) = (fields.next(), fields.next(), fields.next()) else {
         return false;
     };
     let digits = |t: &str| !t.is_empty() && t.bytes().all(|b| b.is_ascii_digit());

@@ -2,7 +2,7 @@
 //! and the forcing term f, precomputed per session.
 
 use super::equations::{dmp_acceleration, goal_ramp, integrate, ramp_progress};
-use super::params::{AgentSpec, DIMENSIONS, Kernels, Parameters, Vector3};
+use super::params::{AgentSpec, DIMENSIONS, Kernels, Parameters, PerAgent, Vector3};
 
 /// σ(x)(1 − σ(x)) for the logistic σ, computed without overflow for any x
 /// (it equals `e^{−|x|}/(1 + e^{−|x|})²`, symmetric in x).
@@ -61,12 +61,12 @@ pub fn forcing_at(parameters: &Parameters, activations: &[f64], weights: &[f64],
 #[derive(Clone, Debug, PartialEq)]
 pub struct ForcingTable {
     /// f per sample, agent and coordinate.
-    pub values: Vec<[Vector3; 2]>,
+    pub values: Vec<PerAgent<Vector3>>,
 }
 
 impl ForcingTable {
     /// Builds the table for `agents` over `parameters.trial_samples` samples.
-    pub fn new(parameters: &Parameters, kernels: &Kernels, agents: &[AgentSpec; 2]) -> Self {
+    pub fn new(parameters: &Parameters, kernels: &Kernels, agents: &PerAgent<AgentSpec>) -> Self {
         let samples = parameters.trial_samples;
         let xi = canonical_phase(parameters, samples);
         let values = (0..samples)

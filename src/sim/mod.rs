@@ -24,8 +24,8 @@ pub use kernel::{
 };
 pub use params::{
     AGENT_NAMES, AGENTS, AgentKind, AgentSpec, Bump, COORDINATE_NAMES, DIMENSIONS, Kernels,
-    MAX_TRIAL_SAMPLES, Obstacle, Parameters, PerAgent, Scenario, Shape, Vector3, agent_index,
-    weights_from_bumps,
+    MAX_TRIAL_SAMPLES, Obstacle, Parameters, PerAgent, Scenario, Shape, ShapeKind, Vector3,
+    agent_index, weights_from_bumps,
 };
 pub use session::{
     AgentStatus, AgentTrialSummary, ConvergenceTracker, Divergence, Repeated, SampleObserver,

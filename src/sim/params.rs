@@ -236,6 +236,58 @@ pub enum Shape {
     },
 }
 
+/// Which shape an obstacle has, without its sizes: the one place a shape's
+/// name is kept (manifests, `obstacles.parquet`, plots).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum ShapeKind {
+    /// [`Shape::Point`].
+    Point,
+    /// [`Shape::Sphere`].
+    Sphere,
+    /// [`Shape::Cuboid`].
+    Cuboid,
+    /// [`Shape::Cylinder`].
+    Cylinder,
+}
+
+impl ShapeKind {
+    /// Every kind.
+    pub const ALL: [Self; 4] = [Self::Point, Self::Sphere, Self::Cuboid, Self::Cylinder];
+
+    /// Its name in manifests and tables.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Point => "point",
+            Self::Sphere => "sphere",
+            Self::Cuboid => "box",
+            Self::Cylinder => "cylinder",
+        }
+    }
+
+    /// The kind named `name`, if any.
+    pub fn from_name(name: &str) -> Option<Self> {
+        Self::ALL.into_iter().find(|k| k.name() == name)
+    }
+}
+
+impl Shape {
+    /// Its kind.
+    pub fn kind(&self) -> ShapeKind {
+        match self {
+            Self::Point => ShapeKind::Point,
+            Self::Sphere { .. } => ShapeKind::Sphere,
+            Self::Cuboid { .. } => ShapeKind::Cuboid,
+            Self::Cylinder { .. } => ShapeKind::Cylinder,
+        }
+    }
+
+    /// Its name in manifests and tables ("point", "sphere", "box",
+    /// "cylinder").
+    pub fn name(&self) -> &'static str {
+        self.kind().name()
+    }
+}
+
 /// An obstacle: where it is and its shape.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Obstacle {
@@ -307,7 +359,7 @@ pub struct Scenario {
     /// Kernels of Eq. (6).
     pub kernels: Kernels,
     /// Agents P and Q.
-    pub agents: [AgentSpec; 2],
+    pub agents: PerAgent<AgentSpec>,
     /// Obstacles. Every agent senses every obstacle; the nearest counts.
     pub obstacles: Vec<Obstacle>,
     /// Cap on the number of learning trials (the control trial not counted). docs/model.md: 100.

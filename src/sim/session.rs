@@ -8,16 +8,16 @@ use super::kernel::{
     AgentSignals, CoupledState, Engine, LaneObserver, LaneSignals, LaneState, LaneSummary,
     TrialSetup,
 };
-use super::params::{DIMENSIONS, Scenario, Vector3};
+use super::params::{AGENTS, DIMENSIONS, PerAgent, Scenario, Vector3};
 
 /// Shifts of start and goal applied to one trial, per agent (cm). The core
 /// draws nothing: the caller supplies them (docs/model.md §5 fig3d jitter).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct TrialShift {
     /// Added to each agent's start s.
-    pub start: [Vector3; 2],
+    pub start: PerAgent<Vector3>,
     /// Added to each agent's goal g.
-    pub goal: [Vector3; 2],
+    pub goal: PerAgent<Vector3>,
 }
 
 /// Per-trial figures of one agent, taken at steps 2–3 of each sample
@@ -66,7 +66,7 @@ pub struct TrialRecord {
     /// 0 is the control trial; 1, 2, … learn.
     pub trial: usize,
     /// P and Q.
-    pub agents: [AgentTrialSummary; 2],
+    pub agents: PerAgent<AgentTrialSummary>,
 }
 
 /// Where a trial's state first went non-finite.
@@ -185,9 +185,9 @@ pub struct SessionOutcome {
     /// Every completed trial, the control trial first.
     pub trials: Vec<TrialRecord>,
     /// Trials-to-learn per agent (None unless converged).
-    pub trials_to_learn: [Option<usize>; 2],
+    pub trials_to_learn: PerAgent<Option<usize>>,
     /// Whether each agent can learn at all ([`super::AgentSpec::can_learn`]).
-    pub can_learn: [bool; 2],
+    pub can_learn: PerAgent<bool>,
 }
 
 impl SessionOutcome {
@@ -267,17 +267,17 @@ pub fn trial_setup(scenario: &Scenario, shift: &TrialShift, learning: bool) -> T
 /// converged or `max_learning_trials` is reached.
 #[derive(Clone, Debug)]
 pub struct SessionProgress {
-    trackers: [ConvergenceTracker; 2],
+    trackers: PerAgent<ConvergenceTracker>,
     trials: Vec<TrialRecord>,
     max_learning_trials: usize,
-    can_learn: [bool; 2],
+    can_learn: PerAgent<bool>,
 }
 
 impl SessionProgress {
     /// A session of `scenario` before its control trial.
     pub fn new(scenario: &Scenario) -> Self {
         Self {
-            trackers: [ConvergenceTracker::new(scenario.convergence_window); 2],
+            trackers: [ConvergenceTracker::new(scenario.convergence_window); AGENTS],
             trials: Vec::with_capacity(32),
             max_learning_trials: scenario.max_learning_trials,
             can_learn: std::array::from_fn(|j| scenario.agents[j].can_learn()),
@@ -334,7 +334,7 @@ pub trait SampleObserver {
         sample: usize,
         before: &CoupledState,
         after: &CoupledState,
-        signals: &[AgentSignals; 2],
+        signals: &PerAgent<AgentSignals>,
     );
 }
 
@@ -348,7 +348,7 @@ impl SampleObserver for () {
         _: usize,
         _: &CoupledState,
         _: &CoupledState,
-        _: &[AgentSignals; 2],
+        _: &PerAgent<AgentSignals>,
     ) {
     }
 }
@@ -476,7 +476,7 @@ struct Slot<S> {
     shifts: S,
     setup: TrialSetup,
     /// ρ at the start of the current trial.
-    weights: [Vector3; 2],
+    weights: PerAgent<Vector3>,
     progress: SessionProgress,
 }
 
@@ -535,7 +535,7 @@ fn start<const L: usize, Src: SessionSource>(
     engine.load(l, scenario, source.forcing(index));
     let mut shifts = source.shifts(index);
     let setup = trial_setup(scenario, &shifts.shift(0), false);
-    let weights = [[0.0; DIMENSIONS]; 2];
+    let weights = [[0.0; DIMENSIONS]; AGENTS];
     engine.begin_trial(l, &setup, weights);
     Some(Slot {
         index,
@@ -607,7 +607,7 @@ fn first_non_finite(
     scenario: &Scenario,
     forcing: &ForcingTable,
     setup: &TrialSetup,
-    weights: [Vector3; 2],
+    weights: PerAgent<Vector3>,
 ) -> usize {
     struct FirstNonFinite(Option<usize>);
     impl LaneObserver<1> for FirstNonFinite {

@@ -17,7 +17,7 @@ use polars::prelude::*;
 use super::adaptive::{Adaptive, CellResults, CellState};
 use super::assemble::{Parts, assemble_folder, assemble_tables, needed_chunks};
 use super::error::SweepError;
-use super::frames::{block_frames, final_metadata, sweep_metadata};
+use super::frames::{chunk_frames, final_metadata, sweep_metadata};
 use super::geometry::{FOLDER_FORMAT, FolderPlan};
 use super::options::{SweepEvents, SweepOptions};
 use super::plan::{Plan, SessionSpec};
@@ -181,7 +181,7 @@ impl Waves {
             let mut frames = Vec::with_capacity(group.len());
             let mut sessions_run = 0;
             for (k, results) in group.iter().zip(results) {
-                let (sessions, trials) = block_frames(plan, &results).map_err(polars)?;
+                let (sessions, trials) = chunk_frames(plan, &results).map_err(polars)?;
                 if let Some(cells) = &mut self.cell_results {
                     cells.record(&sessions).map_err(polars)?;
                 }

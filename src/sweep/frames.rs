@@ -10,7 +10,7 @@ use crate::run_folder::Provenance;
 use crate::sim::{AGENTS, COORDINATE_NAMES, SessionOutcome};
 use crate::tables::{SessionRows, TrialRows, columns};
 
-/// The swept columns of one block: per grid axis, random axis and session
+/// The swept columns of one chunk: per grid axis, random axis and session
 /// shift coordinate, one value per row; `rows_per_session[k]` rows for the
 /// k-th session (agent rows are P then Q, as in the tables).
 fn swept_columns(
@@ -70,7 +70,7 @@ fn swept_columns(
 
 /// The rows of `sessions.parquet` and `trials.parquet` of `results` (in
 /// that order), with the swept columns: grid and random axes, session shift.
-pub(super) fn block_frames(
+pub(super) fn chunk_frames(
     plan: &Plan,
     results: &[(SessionSpec, SessionOutcome)],
 ) -> PolarsResult<(DataFrame, DataFrame)> {

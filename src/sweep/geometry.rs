@@ -96,7 +96,7 @@ impl FolderPlan {
     pub fn chunks(&self) -> u64 {
         match &self.rounds {
             None => self.sessions.div_ceil(self.chunk_size.max(1)),
-            Some(_) => self.cell_count() * self.pieces_per_cell(),
+            Some(_) => self.cell_count() * self.chunks_per_cell(),
         }
     }
 
@@ -104,13 +104,13 @@ impl FolderPlan {
     pub fn range(&self, k: u64) -> std::ops::Range<u64> {
         if self.rounds.is_some() {
             let per_cell = self.per_cell();
-            let pieces = self.pieces_per_cell();
-            if pieces == 0 || k >= self.chunks() {
+            let per_cell_chunks = self.chunks_per_cell();
+            if per_cell_chunks == 0 || k >= self.chunks() {
                 return self.sessions..self.sessions;
             }
-            let cell = k / pieces;
-            let (_, piece) = self.piece(k % pieces);
-            return cell * per_cell + piece.start..cell * per_cell + piece.end;
+            let cell = k / per_cell_chunks;
+            let (_, chunk) = self.cell_chunk(k % per_cell_chunks);
+            return cell * per_cell + chunk.start..cell * per_cell + chunk.end;
         }
         let start = k.saturating_mul(self.chunk_size).min(self.sessions);
         start
@@ -149,13 +149,13 @@ impl FolderPlan {
 
     /// The grid cell of chunk `k` (adaptive plans).
     pub fn cell_of(&self, k: u64) -> u64 {
-        k / self.pieces_per_cell().max(1)
+        k / self.chunks_per_cell().max(1)
     }
 
-    /// Each round of a cell (adaptive plans) as (its first piece, its
-    /// sessions within the cell); a round is cut into pieces of at most
+    /// Each round of a cell (adaptive plans) as (its first chunk, its
+    /// sessions within the cell); a round is cut into chunks of at most
     /// `chunk_size` sessions. Cost: O(rounds).
-    fn round_pieces(&self) -> impl Iterator<Item = (u64, std::ops::Range<u64>)> + '_ {
+    fn round_chunk_ranges(&self) -> impl Iterator<Item = (u64, std::ops::Range<u64>)> + '_ {
         let size = self.chunk_size.max(1);
         let mut start = 0;
         let mut first = 0;
@@ -169,17 +169,17 @@ impl FolderPlan {
     }
 
     /// Chunks per cell (adaptive plans).
-    fn pieces_per_cell(&self) -> u64 {
+    fn chunks_per_cell(&self) -> u64 {
         let size = self.chunk_size.max(1);
-        self.round_pieces()
+        self.round_chunk_ranges()
             .map(|(_, r)| (r.end - r.start).div_ceil(size))
             .sum()
     }
 
-    /// Piece `j` of a cell: its round and its sessions within the cell.
-    fn piece(&self, j: u64) -> (usize, std::ops::Range<u64>) {
+    /// Chunk `j` of a cell (counted within the cell): its round and its sessions within the cell.
+    fn cell_chunk(&self, j: u64) -> (usize, std::ops::Range<u64>) {
         let size = self.chunk_size.max(1);
-        for (round, (first, sessions)) in self.round_pieces().enumerate() {
+        for (round, (first, sessions)) in self.round_chunk_ranges().enumerate() {
             let count = (sessions.end - sessions.start).div_ceil(size);
             if j < first + count {
                 let start = sessions.start + (j - first) * size;
@@ -192,8 +192,8 @@ impl FolderPlan {
     /// The chunks of round `round` of `cell` (adaptive plans).
     pub fn round_chunks(&self, cell: u64, round: usize) -> Vec<u64> {
         let size = self.chunk_size.max(1);
-        let first = cell * self.pieces_per_cell();
-        self.round_pieces()
+        let first = cell * self.chunks_per_cell();
+        self.round_chunk_ranges()
             .nth(round)
             .map(|(start, sessions)| {
                 let count = (sessions.end - sessions.start).div_ceil(size);
@@ -333,7 +333,7 @@ mod tests {
     use super::*;
 
     /// Chunks of an adaptive folder, enumerated the slow way: per cell, per
-    /// round, pieces of at most `chunk_size`.
+    /// round, chunks of at most `chunk_size`.
     fn brute(plan: &FolderPlan, cells: u64, max: u64) -> Vec<(u64, usize, std::ops::Range<u64>)> {
         let mut chunks = Vec::new();
         for cell in 0..cells {
@@ -350,7 +350,7 @@ mod tests {
     }
 
     #[test]
-    fn adaptive_chunks_cover_every_cells_rounds_in_pieces() {
+    fn adaptive_chunks_cover_every_cells_rounds_in_chunks() {
         for chunk_size in [1, 3, 7, 64, 5000] {
             let rule = crate::sweep::Adaptive {
                 min: 5,

@@ -14,8 +14,8 @@ use super::frames::{final_metadata, sweep_metadata};
 use super::geometry::{FolderPlan, shard_flag};
 use super::ledger::verified_chunks;
 use super::options::Cancel;
-use super::plan::load_plan;
 use super::store::{ChunkStore, StoreParts, read_folder_plan};
+use super::validate::load_plan;
 use crate::folder::FolderLock;
 use crate::run_folder::{
     FolderError, InputRecord, RunKind, finish_folder, manifest_hash, prepare_out_dir, resolve_out,

@@ -3,7 +3,9 @@
 //! into a [`Plan`] before anything runs. A session's parameters and random
 //! numbers are a pure function of (manifest, session index).
 //!
-//! - `plan`: validation into a [`Plan`] of grid cells and sessions;
+//! - `plan`: a [`Plan`] of grid cells and sessions, each session derived
+//!   from it (pure in the plan and its index);
+//! - `validate`: a manifest validated into a plan;
 //! - `path`: field paths (`agents.*.start[1]`) and setting values at them;
 //! - `draws`: random axes and session shifts, drawn per session from the
 //!   master seed;
@@ -43,6 +45,7 @@ mod run_specs;
 mod stability_check;
 mod store;
 mod summary;
+mod validate;
 
 pub use adaptive::{
     ADAPTIVE_LEVEL, Adaptive, CellResults, CellState, CellStop, DEFAULT_FUTILITY, Precision,
@@ -57,7 +60,6 @@ pub use options::{Cancel, DEFAULT_CHUNK_SIZE, Silent, SweepEvents, SweepOptions}
 pub use path::Axis;
 pub use plan::{
     GridAxis, MAX_CELLS, MAX_SESSIONS, MAX_TABLE_BYTES, MAX_UPFRONT_SESSIONS, Plan, SessionSpec,
-    load_plan, plan_from_text, plan_unvalidated,
 };
 pub use rerun::{rerun_session, simulate_session};
 pub use run_specs::{PlannedSessions, ShiftSource, run_specs};
@@ -69,6 +71,7 @@ pub use store::{committed_chunks, read_folder_plan};
 pub use summary::{
     BOOTSTRAP_PURPOSE, CellContext, GroupSummary, LEVEL, SessionRow, SummaryAccumulator, evidence,
 };
+pub use validate::{load_plan, plan_from_text, plan_unvalidated};
 
 pub use crate::manifest::sweep::{
     RawAdaptive, RawGridAxis, RawNormal, RawPlotOptions, RawRandomAxis, RawRange, RawReplicates,

@@ -6,7 +6,7 @@
 
 use std::path::Path;
 
-use super::frames::{block_frames, sweep_metadata};
+use super::frames::{chunk_frames, sweep_metadata};
 use super::plan::{Plan, SessionSpec};
 use super::run_specs::PlannedSessions;
 use crate::run::{RunError, RunFolder, RunSummary, write_run_folder};
@@ -72,7 +72,7 @@ pub fn rerun_session(
     write_intent(out_dir, &plan.file, &plan.manifest_text, &name, &provenance)?;
     let (spec, outcome, traces) = simulate_session(plan, index)?;
     let results = [(spec, outcome)];
-    let (sessions, trials) = block_frames(plan, &results).map_err(|source| TableError::Polars {
+    let (sessions, trials) = chunk_frames(plan, &results).map_err(|source| TableError::Polars {
         path: out_dir.join("sessions.parquet").display().to_string(),
         source,
     })?;

@@ -4,6 +4,7 @@
 use super::plan::SessionSpec;
 use crate::jitter::ShiftGenerator;
 use crate::runner::Runner;
+use crate::sim::PerAgent;
 use crate::sim::{
     ForcingTable, Scenario, SessionOutcome, SessionSource, TrialShift, TrialShifts, Vector3,
 };
@@ -81,6 +82,6 @@ pub fn run_specs(specs: &[SessionSpec], master_seed: u64, runner: &Runner) -> Ve
     runner.run(&PlannedSessions { specs, master_seed })
 }
 
-fn add_pairs(a: [Vector3; 2], b: [Vector3; 2]) -> [Vector3; 2] {
+fn add_pairs(a: PerAgent<Vector3>, b: PerAgent<Vector3>) -> PerAgent<Vector3> {
     std::array::from_fn(|j| std::array::from_fn(|i| a[j][i] + b[j][i]))
 }

@@ -21,16 +21,16 @@ pub fn obstacle_frame(obstacles: &[Obstacle]) -> PolarsResult<DataFrame> {
     let mut half_height = Vec::new();
     for o in obstacles {
         push_vector(&mut centre, &o.centre);
-        let (name, r, h, hh) = match o.shape {
-            Shape::Point => ("point", None, None, None),
-            Shape::Sphere { radius } => ("sphere", Some(radius), None, None),
-            Shape::Cuboid { half_sizes } => ("box", None, Some(half_sizes), None),
+        let (r, h, hh) = match o.shape {
+            Shape::Point => (None, None, None),
+            Shape::Sphere { radius } => (Some(radius), None, None),
+            Shape::Cuboid { half_sizes } => (None, Some(half_sizes), None),
             Shape::Cylinder {
                 radius,
                 half_height,
-            } => ("cylinder", Some(radius), None, Some(half_height)),
+            } => (Some(radius), None, Some(half_height)),
         };
-        shape.push(name);
+        shape.push(o.shape.name());
         radius.push(r);
         for (i, column) in half_sizes.iter_mut().enumerate() {
             column.push(h.map(|h| h[i]));

@@ -8,6 +8,7 @@ use crate::sim::{
     AGENT_NAMES, AgentKind, AgentSignals, AgentStatus, CoupledState, DIMENSIONS, SampleObserver,
     Scenario, SessionOutcome, StopReason, TrialRecord, Vector3, sample_share,
 };
+use crate::sim::{AGENTS, PerAgent};
 
 fn vector_columns(prefix: &str, values: &[Vec<f64>; DIMENSIONS]) -> Vec<Column> {
     xyz(prefix)
@@ -331,9 +332,9 @@ impl SampleObserver for TraceRecorder {
         sample: usize,
         before: &CoupledState,
         after: &CoupledState,
-        signals: &[AgentSignals; 2],
+        signals: &PerAgent<AgentSignals>,
     ) {
-        for j in 0..2 {
+        for j in 0..AGENTS {
             let (b, a, s) = (&before.agents[j], &after.agents[j], &signals[j]);
             self.trial.push(trial as i64);
             self.sample.push(sample as i64);

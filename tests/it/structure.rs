@@ -27,14 +27,11 @@ const LONG_FILES: &[(&str, &str)] = &[
     // Being rewritten by the figure work (issue of the figures): split there.
     ("plots/chart.rs", "the figures' rewrite owns src/plots/"),
     ("plots/summary.rs", "the figures' rewrite owns src/plots/"),
-    ("manifest/mod.rs", "WIP: split next"),
-    ("sim/kernel.rs", "WIP: split next"),
-    ("sweep/plan.rs", "WIP: split next"),
 ];
 /// Functions left longer, with the reason.
 const LONG_FUNCTIONS: &[(&str, &str, &str)] = &[
     (
-        "sim/kernel.rs",
+        "sim/kernel/mod.rs",
         "step",
         "the coupled sample, one hot loop over the lanes",
     ),
@@ -42,7 +39,7 @@ const LONG_FUNCTIONS: &[(&str, &str, &str)] = &[
     ("cli/plan.rs", "run", "WIP"),
     ("cli/report.rs", "print_sweep_summary", "WIP"),
     ("cli/run.rs", "sweep", "WIP"),
-    ("manifest/mod.rs", "validate", "WIP"),
+    ("manifest/agent.rs", "validate", "WIP"),
     ("manifest/mod.rs", "validate_with", "WIP"),
     (
         "plots/chart.rs",
@@ -74,7 +71,6 @@ const LONG_FUNCTIONS: &[(&str, &str, &str)] = &[
         "trajectories_figure",
         "the figures' rewrite owns src/plots/",
     ),
-    ("sweep/plan.rs", "plan_unvalidated", "WIP"),
     ("sweep/summary/frame.rs", "summary_frame", "WIP"),
     ("tables/columns.rs", "unit", "WIP"),
 ];
