@@ -254,73 +254,9 @@ impl Cli {
                 shard,
                 chunk_size,
                 session,
-            } => {
-                let (file, content) = read_manifest(&manifest)?;
-                match (content, session) {
-                    (Manifest::Sweep(plan), Some(index)) => {
-                        session_task(&file, plan, index, out, force, resume, shard.is_some())?
-                    }
-                    (Manifest::Experiment(_), Some(index)) => {
-                        return Err(BadFlag(format!(
-                            "--session {index}: applies to sweep manifests (with a `sweep` section), and {} is a single experiment; run it without --session (it is its one session, with traces when it sets \"traces\": true)",
-                            manifest.display()
-                        ))
-                        .into());
-                    }
-                    (Manifest::Sweep(plan), None) => {
-                        let threads = threads
-                            .map(|t| threads_flag(t, "; leave it out for one per core"))
-                            .transpose()?;
-                        let shard = shard_from(shard.as_deref())?;
-                        let out = match out {
-                            Some(out) => out,
-                            None => default_out(PathBuf::from("results").join(match shard {
-                                Some(s) => {
-                                    format!("{}-shard-{}-of-{}", plan.name, s.index, s.count)
-                                }
-                                None => plan.name.clone(),
-                            }))?,
-                        };
-                        let options = SweepOptions {
-                            threads,
-                            force,
-                            resume,
-                            chunk_size: chunk_size
-                                .map(|c| at_least_one("--chunk-size", c, ""))
-                                .transpose()?
-                                .unwrap_or(idmp::sweep::DEFAULT_CHUNK_SIZE),
-                            folder_chunk_size: chunk_size.is_none(),
-                            shard,
-                            ..SweepOptions::default()
-                        };
-                        Task::Sweep {
-                            file,
-                            plan,
-                            out,
-                            options,
-                        }
-                    }
-                    (Manifest::Experiment(experiment), None) => {
-                        if resume || shard.is_some() {
-                            return Err(BadFlag(format!(
-                                "{}: --resume and --shard apply to sweep manifests (with a `sweep` section); a single experiment runs in well under a second",
-                                manifest.display()
-                            ))
-                            .into());
-                        }
-                        let out = match out {
-                            Some(out) => out,
-                            None => default_out(PathBuf::from("results").join(&experiment.name))?,
-                        };
-                        Task::Experiment {
-                            file,
-                            experiment,
-                            out,
-                            force,
-                        }
-                    }
-                }
-            }
+            } => run_task(
+                manifest, out, force, threads, resume, shard, chunk_size, session,
+            )?,
             Command::Merge { shards, out, force } => Task::Merge { shards, out, force },
             Command::Compare { a, b } => Task::Compare { a, b },
             Command::Plan { manifest, threads } => {
@@ -374,47 +310,7 @@ impl Cli {
                 lambda,
                 out,
                 force,
-            } => {
-                if !(1..=idmp::manifest::MAX_KERNELS).contains(&kernels) {
-                    return Err(BadFlag(format!(
-                        "--kernels {kernels}: must be between 1 and {}",
-                        idmp::manifest::MAX_KERNELS
-                    ))
-                    .into());
-                }
-                if let Some(w) = width.filter(|w| !(w.is_finite() && *w > 0.0)) {
-                    return Err(BadFlag(format!("--width {w}: must be a finite number > 0")).into());
-                }
-                if !(lambda.is_finite() && lambda >= 0.0) {
-                    return Err(BadFlag(format!(
-                        "--lambda {lambda}: must be a finite number >= 0"
-                    ))
-                    .into());
-                }
-                let inputs = idmp::inputs::Inputs::direct();
-                let demonstration = inputs.recording(&file)?;
-                demonstration.require_rows(idmp::sim::fit::minimum_rows(
-                    &idmp::sim::Parameters::default(),
-                ))?;
-                let out = match out {
-                    Some(out) => out,
-                    None => {
-                        let stem = file
-                            .file_stem()
-                            .map(|s| s.to_string_lossy().into_owned())
-                            .unwrap_or_else(|| "demonstration".into());
-                        default_out(PathBuf::from("results").join(format!("fit-{stem}")))?
-                    }
-                };
-                Task::Fit {
-                    demonstration: Box::new((*demonstration).clone()),
-                    inputs,
-                    kernels: idmp::sim::fit::fit_kernels(kernels, width),
-                    lambda,
-                    out,
-                    force,
-                }
-            }
+            } => fit_task(file, kernels, width, lambda, out, force)?,
             Command::Stability {
                 alpha,
                 beta,
@@ -555,4 +451,135 @@ fn shard_from(flag: Option<&str>) -> Result<Option<Shard>> {
         }
     }
     Ok(None)
+}
+
+/// `run`: a single experiment, a sweep, or one session of a sweep.
+#[allow(clippy::too_many_arguments)]
+fn run_task(
+    manifest: PathBuf,
+    out: Option<PathBuf>,
+    force: bool,
+    threads: Option<usize>,
+    resume: bool,
+    shard: Option<String>,
+    chunk_size: Option<usize>,
+    session: Option<u64>,
+) -> Result<Task> {
+    Ok({
+        let (file, content) = read_manifest(&manifest)?;
+        match (content, session) {
+            (Manifest::Sweep(plan), Some(index)) => {
+                session_task(&file, plan, index, out, force, resume, shard.is_some())?
+            }
+            (Manifest::Experiment(_), Some(index)) => {
+                return Err(BadFlag(format!(
+                "--session {index}: applies to sweep manifests (with a `sweep` section), and {} is a single experiment; run it without --session (it is its one session, with traces when it sets \"traces\": true)",
+                manifest.display()
+            ))
+            .into());
+            }
+            (Manifest::Sweep(plan), None) => {
+                let threads = threads
+                    .map(|t| threads_flag(t, "; leave it out for one per core"))
+                    .transpose()?;
+                let shard = shard_from(shard.as_deref())?;
+                let out = match out {
+                    Some(out) => out,
+                    None => default_out(PathBuf::from("results").join(match shard {
+                        Some(s) => {
+                            format!("{}-shard-{}-of-{}", plan.name, s.index, s.count)
+                        }
+                        None => plan.name.clone(),
+                    }))?,
+                };
+                let options = SweepOptions {
+                    threads,
+                    force,
+                    resume,
+                    chunk_size: chunk_size
+                        .map(|c| at_least_one("--chunk-size", c, ""))
+                        .transpose()?
+                        .unwrap_or(idmp::sweep::DEFAULT_CHUNK_SIZE),
+                    folder_chunk_size: chunk_size.is_none(),
+                    shard,
+                    ..SweepOptions::default()
+                };
+                Task::Sweep {
+                    file,
+                    plan,
+                    out,
+                    options,
+                }
+            }
+            (Manifest::Experiment(experiment), None) => {
+                if resume || shard.is_some() {
+                    return Err(BadFlag(format!(
+                    "{}: --resume and --shard apply to sweep manifests (with a `sweep` section); a single experiment runs in well under a second",
+                    manifest.display()
+                ))
+                .into());
+                }
+                let out = match out {
+                    Some(out) => out,
+                    None => default_out(PathBuf::from("results").join(&experiment.name))?,
+                };
+                Task::Experiment {
+                    file,
+                    experiment,
+                    out,
+                    force,
+                }
+            }
+        }
+    })
+}
+
+/// `fit`: the demonstration read, the kernels and λ checked.
+#[allow(clippy::too_many_arguments)]
+fn fit_task(
+    file: PathBuf,
+    kernels: usize,
+    width: Option<f64>,
+    lambda: f64,
+    out: Option<PathBuf>,
+    force: bool,
+) -> Result<Task> {
+    Ok({
+        if !(1..=idmp::manifest::MAX_KERNELS).contains(&kernels) {
+            return Err(BadFlag(format!(
+                "--kernels {kernels}: must be between 1 and {}",
+                idmp::manifest::MAX_KERNELS
+            ))
+            .into());
+        }
+        if let Some(w) = width.filter(|w| !(w.is_finite() && *w > 0.0)) {
+            return Err(BadFlag(format!("--width {w}: must be a finite number > 0")).into());
+        }
+        if !(lambda.is_finite() && lambda >= 0.0) {
+            return Err(BadFlag(format!("--lambda {lambda}: must be a finite number >= 0")).into());
+        }
+        let inputs = idmp::inputs::Inputs::direct();
+        let demonstration = inputs.recording(&file)?;
+        demonstration.require_rows(idmp::sim::fit::minimum_rows(
+            &idmp::sim::Parameters::default(),
+        ))?;
+        let out = match out {
+            Some(out) => out,
+            None => {
+                let stem = file
+                    .file_stem()
+                    .map(|s| s.to_string_lossy().into_owned())
+                    .unwrap_or_else(|| "demonstration".into());
+                default_out(PathBuf::from("results").join(format!("fit-{stem}")))?
+            }
+        };
+        Task::Fit {
+            demonstration: Box::new((*demonstration).clone()),
+            inputs,
+            kernels: idmp::sim::fit::fit_kernels(kernels, width),
+            lambda,
+            out,
+            force,
+        }
+    })
 }

@@ -7,123 +7,8 @@ use idmp::sweep::{Plan, run_specs};
 
 /// Prints `plan` and an estimate of its run time on `threads` threads.
 pub fn run(plan: &Plan, threads: usize) -> Result<()> {
-    match &plan.adaptive {
-        None => println!(
-            "{}: {} = {} x {}, master seed {}",
-            plan.name,
-            counted(plan.sessions(), "session"),
-            counted(plan.cell_count() as u64, "grid cell"),
-            counted(plan.replicates as u64, "replicate"),
-            plan.seed
-        ),
-        Some(rule) => {
-            let cells = plan.cell_count() as u64;
-            println!(
-                "{}: {} to {} = {} x {}..{} (adaptive replicates), master seed {}",
-                plan.name,
-                cells * rule.min,
-                counted(cells * rule.max, "session"),
-                counted(cells, "grid cell"),
-                rule.min,
-                rule.max,
-                plan.seed
-            );
-            let ends: Vec<String> = rule.round_ends().iter().map(u64::to_string).collect();
-            if rule.min == rule.max {
-                println!(
-                    "  rounds: one, of {} sessions per cell (min = max); the table says per cell whether it met {}",
-                    rule.min,
-                    target_phrase(rule)
-                );
-            } else {
-                println!(
-                    "  rounds: every cell runs {} sessions, then more (its total after each round: {}) while the {:.0} % interval of a learning agent's restricted mean trials-to-learn (censoring-aware) is wider than {}, unless an agent's converged share is below {} (futile); session k of cell c is session c x {} + k",
-                    rule.min,
-                    ends.join(", "),
-                    idmp::sweep::ADAPTIVE_LEVEL * 100.0,
-                    target_phrase(rule),
-                    rule.futility,
-                    rule.max
-                );
-            }
-        }
-    }
-    for g in &plan.grid {
-        let values: Vec<String> = g
-            .values
-            .iter()
-            .map(|v| abbreviated(&v.to_string()))
-            .collect();
-        println!(
-            "  grid   {} ({}): {} values: {}",
-            g.axis.name,
-            g.axis.parameter,
-            g.values.len(),
-            values.join(", ")
-        );
-    }
-    for r in &plan.random {
-        println!(
-            "  random {} ({}): {}",
-            r.axis.name, r.axis.parameter, r.draw
-        );
-    }
-    let sure = plan.sure_sessions();
-    if sure > 0 {
-        let checked = plan.upfront_sessions().len() as u64;
-        println!(
-            "  validated {checked} of the {sure} sessions drawn for the random axes{}",
-            if checked < sure {
-                " (a sample spread over the plan; every session is validated again when it runs)"
-            } else {
-                ""
-            }
-        );
-    }
-    if let Some(s) = plan.session_shift {
-        println!(
-            "  session shift: start ±{} cm, goal ±{} cm, per agent: {}",
-            s.start, s.goal, s.per_agent
-        );
-    }
-    // The stability pre-check: the sampled system and FP1 of every cell,
-    // and a short learning probe.
-    let checks = plan.stability(&idmp::sweep::Cancel::new())?;
-    let unstable: Vec<_> = checks.iter().filter(|c| c.unstable()).collect();
-    let probed = checks.iter().filter(|c| c.probe.is_some()).count();
-    let probes = if probed == checks.len() {
-        "each with a learning probe".to_string()
-    } else {
-        format!("{probed} of them with a learning probe")
-    };
-    if unstable.is_empty() {
-        println!(
-            "stability: all {} checked cells stable (sampled one-sample update and Appendix A's FP1; {probes} of up to {} learning trials: no divergence, no growing force)",
-            checks.len(),
-            idmp::sweep::PROBE_TRIALS
-        );
-    } else {
-        println!(
-            "stability: {} of {} checked cells will oscillate with growing forces or diverge ({probes}):",
-            unstable.len(),
-            checks.len()
-        );
-        for c in unstable.iter().take(20) {
-            println!(
-                "  cell {}: {}: {}",
-                c.cell,
-                if c.description.is_empty() {
-                    "(the base)"
-                } else {
-                    &c.description
-                },
-                c.reason()
-            );
-        }
-        if unstable.len() > 20 {
-            println!("  … and {} more", unstable.len() - 20);
-        }
-    }
+    print_plan(plan);
+    print_stability(plan)?;
     // Estimate from one lane-full of sessions spread over the plan, run here
     // at this CPU's widest lanes on one thread (as a sweep runs them).
     let runner = Runner::widest(1);
@@ -258,4 +143,131 @@ pub fn target_phrase(rule: &idmp::sweep::Adaptive) -> String {
             format!("±{} % of the restricted mean", r * 100.0)
         }
     }
+}
+
+/// The plan: sessions, cells, replicates, axes, validation, shifts.
+fn print_plan(plan: &Plan) {
+    match &plan.adaptive {
+        None => println!(
+            "{}: {} = {} x {}, master seed {}",
+            plan.name,
+            counted(plan.sessions(), "session"),
+            counted(plan.cell_count() as u64, "grid cell"),
+            counted(plan.replicates as u64, "replicate"),
+            plan.seed
+        ),
+        Some(rule) => {
+            let cells = plan.cell_count() as u64;
+            println!(
+                "{}: {} to {} = {} x {}..{} (adaptive replicates), master seed {}",
+                plan.name,
+                cells * rule.min,
+                counted(cells * rule.max, "session"),
+                counted(cells, "grid cell"),
+                rule.min,
+                rule.max,
+                plan.seed
+            );
+            let ends: Vec<String> = rule.round_ends().iter().map(u64::to_string).collect();
+            if rule.min == rule.max {
+                println!(
+                    "  rounds: one, of {} sessions per cell (min = max); the table says per cell whether it met {}",
+                    rule.min,
+                    target_phrase(rule)
+                );
+            } else {
+                println!(
+                    "  rounds: every cell runs {} sessions, then more (its total after each round: {}) while the {:.0} % interval of a learning agent's restricted mean trials-to-learn (censoring-aware) is wider than {}, unless an agent's converged share is below {} (futile); session k of cell c is session c x {} + k",
+                    rule.min,
+                    ends.join(", "),
+                    idmp::sweep::ADAPTIVE_LEVEL * 100.0,
+                    target_phrase(rule),
+                    rule.futility,
+                    rule.max
+                );
+            }
+        }
+    }
+    for g in &plan.grid {
+        let values: Vec<String> = g
+            .values
+            .iter()
+            .map(|v| abbreviated(&v.to_string()))
+            .collect();
+        println!(
+            "  grid   {} ({}): {} values: {}",
+            g.axis.name,
+            g.axis.parameter,
+            g.values.len(),
+            values.join(", ")
+        );
+    }
+    for r in &plan.random {
+        println!(
+            "  random {} ({}): {}",
+            r.axis.name, r.axis.parameter, r.draw
+        );
+    }
+    let sure = plan.sure_sessions();
+    if sure > 0 {
+        let checked = plan.upfront_sessions().len() as u64;
+        println!(
+            "  validated {checked} of the {sure} sessions drawn for the random axes{}",
+            if checked < sure {
+                " (a sample spread over the plan; every session is validated again when it runs)"
+            } else {
+                ""
+            }
+        );
+    }
+    if let Some(s) = plan.session_shift {
+        println!(
+            "  session shift: start ±{} cm, goal ±{} cm, per agent: {}",
+            s.start, s.goal, s.per_agent
+        );
+    }
+}
+
+/// The stability pre-check: the sampled system and FP1 of every cell, and
+/// a short learning probe.
+fn print_stability(plan: &Plan) -> Result<()> {
+    // The stability pre-check: the sampled system and FP1 of every cell,
+    // and a short learning probe.
+    let checks = plan.stability(&idmp::sweep::Cancel::new())?;
+    let unstable: Vec<_> = checks.iter().filter(|c| c.unstable()).collect();
+    let probed = checks.iter().filter(|c| c.probe.is_some()).count();
+    let probes = if probed == checks.len() {
+        "each with a learning probe".to_string()
+    } else {
+        format!("{probed} of them with a learning probe")
+    };
+    if unstable.is_empty() {
+        println!(
+            "stability: all {} checked cells stable (sampled one-sample update and Appendix A's FP1; {probes} of up to {} learning trials: no divergence, no growing force)",
+            checks.len(),
+            idmp::sweep::PROBE_TRIALS
+        );
+    } else {
+        println!(
+            "stability: {} of {} checked cells will oscillate with growing forces or diverge ({probes}):",
+            unstable.len(),
+            checks.len()
+        );
+        for c in unstable.iter().take(20) {
+            println!(
+                "  cell {}: {}: {}",
+                c.cell,
+                if c.description.is_empty() {
+                    "(the base)"
+                } else {
+                    &c.description
+                },
+                c.reason()
+            );
+        }
+        if unstable.len() > 20 {
+            println!("  … and {} more", unstable.len() - 20);
+        }
+    }
+    Ok(())
 }

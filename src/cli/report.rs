@@ -250,57 +250,7 @@ pub fn print_sweep_summary(plan: &Plan, summary: &DataFrame) -> Result<()> {
             rows
         );
     }
-    // Outcomes: the same sessions before and after.
-    println!(
-        "outcomes (final trial - control trial over the sessions that did not diverge; 95 % intervals):"
-    );
-    let force = triple(columns::PEAK_FORCE_MEANS[2])?;
-    let touches = triple(columns::TOUCH_SAMPLES_MEANS[2])?;
-    let (force_before, force_after) = (
-        get(columns::MEAN_PEAK_FORCE_CONTROL)?,
-        get(columns::MEAN_PEAK_FORCE_FINAL)?,
-    );
-    let (touch_before, touch_after) = (
-        get(columns::MEAN_TOUCH_SAMPLES_CONTROL)?,
-        get(columns::MEAN_TOUCH_SAMPLES_FINAL)?,
-    );
-    let cleared = get(columns::TOUCHES_CLEARED_SHARE)?;
-    let touched = get(columns::N_TOUCHED_CONTROL)?;
-    let mut header: Vec<String> = names.clone();
-    header.extend(
-        [
-            "agent",
-            "peak force [N]",
-            "change",
-            "touch samples",
-            "change",
-            "touches cleared",
-        ]
-        .map(String::from),
-    );
-    let arrow = |a: Option<f64>, b: Option<f64>, digits: usize| match (a, b) {
-        (Some(a), Some(b)) => format!("{a:.digits$} -> {b:.digits$}"),
-        _ => "-".into(),
-    };
-    let lines: Vec<Vec<String>> = (0..rows)
-        .map(|r| {
-            let mut line: Vec<String> = grid.iter().map(|g| g[r].clone()).collect();
-            line.extend([
-                agent[r].clone(),
-                arrow(force_before[r], force_after[r], 3),
-                estimate(force[0][r], force[1][r], force[2][r], 3),
-                arrow(touch_before[r], touch_after[r], 1),
-                estimate(touches[0][r], touches[1][r], touches[2][r], 1),
-                match (cleared[r], touched[r]) {
-                    (Some(c), Some(t)) => format!("{:.0} % of {t}", c * 100.0),
-                    _ => "-".into(),
-                },
-            ]);
-            line
-        })
-        .collect();
-    print_table(&header, &lines);
-    Ok(())
+    print_outcomes(plan, summary)
 }
 
 /// The diagnostics of a sweep's summary: one line per finding, grouped by
@@ -407,4 +357,68 @@ pub fn scenario_geometry_lines<'a>(scenarios: impl Iterator<Item = &'a Scenario>
         }
     }
     lines
+}
+
+/// The outcomes of a sweep per cell and agent: the same sessions before
+/// and after learning.
+fn print_outcomes(plan: &Plan, summary: &DataFrame) -> Result<()> {
+    let table = Columns(summary);
+    let names = plan.grid_names();
+    let grid: Vec<Vec<String>> = names.iter().map(|n| table.text(n)).collect::<Result<_>>()?;
+    let agent = table.text(columns::AGENT)?;
+    let get = |name: &str| table.floats(name);
+    let triple =
+        |[m, l, h]: [&str; 3]| -> Result<[Vec<Option<f64>>; 3]> { Ok([get(m)?, get(l)?, get(h)?]) };
+    let rows = summary.height();
+    // Outcomes: the same sessions before and after.
+    println!(
+        "outcomes (final trial - control trial over the sessions that did not diverge; 95 % intervals):"
+    );
+    let force = triple(columns::PEAK_FORCE_MEANS[2])?;
+    let touches = triple(columns::TOUCH_SAMPLES_MEANS[2])?;
+    let (force_before, force_after) = (
+        get(columns::MEAN_PEAK_FORCE_CONTROL)?,
+        get(columns::MEAN_PEAK_FORCE_FINAL)?,
+    );
+    let (touch_before, touch_after) = (
+        get(columns::MEAN_TOUCH_SAMPLES_CONTROL)?,
+        get(columns::MEAN_TOUCH_SAMPLES_FINAL)?,
+    );
+    let cleared = get(columns::TOUCHES_CLEARED_SHARE)?;
+    let touched = get(columns::N_TOUCHED_CONTROL)?;
+    let mut header: Vec<String> = names.clone();
+    header.extend(
+        [
+            "agent",
+            "peak force [N]",
+            "change",
+            "touch samples",
+            "change",
+            "touches cleared",
+        ]
+        .map(String::from),
+    );
+    let arrow = |a: Option<f64>, b: Option<f64>, digits: usize| match (a, b) {
+        (Some(a), Some(b)) => format!("{a:.digits$} -> {b:.digits$}"),
+        _ => "-".into(),
+    };
+    let lines: Vec<Vec<String>> = (0..rows)
+        .map(|r| {
+            let mut line: Vec<String> = grid.iter().map(|g| g[r].clone()).collect();
+            line.extend([
+                agent[r].clone(),
+                arrow(force_before[r], force_after[r], 3),
+                estimate(force[0][r], force[1][r], force[2][r], 3),
+                arrow(touch_before[r], touch_after[r], 1),
+                estimate(touches[0][r], touches[1][r], touches[2][r], 1),
+                match (cleared[r], touched[r]) {
+                    (Some(c), Some(t)) => format!("{:.0} % of {t}", c * 100.0),
+                    _ => "-".into(),
+                },
+            ]);
+            line
+        })
+        .collect();
+    print_table(&header, &lines);
+    Ok(())
 }

@@ -173,31 +173,7 @@ pub fn sweep(
     }
     print_sweep_summary(plan, &result.summary)?;
     if let Some(rule) = &plan.adaptive {
-        // One verdict per cell (on both of its rows).
-        let stops: Vec<String> = result
-            .summary
-            .column(idmp::tables::columns::ADAPTIVE_STOP)?
-            .str()?
-            .iter()
-            .step_by(idmp::sim::AGENTS)
-            .map(|s| s.unwrap_or("").to_string())
-            .collect();
-        let count =
-            |stop: idmp::sweep::CellStop| stops.iter().filter(|s| *s == stop.as_str()).count();
-        use idmp::sweep::CellStop;
-        println!(
-            "adaptive replicates: {} sessions of at most {}; of {} cells, {} reached an interval within {} for every learning agent, {} stopped as futile (an agent's converged share below {}), {} stopped at max = {}, {} have no learning agent",
-            result.sessions,
-            plan.sessions(),
-            stops.len(),
-            count(CellStop::Target),
-            super::plan::target_phrase(rule),
-            count(CellStop::Futile),
-            rule.futility,
-            count(CellStop::Max),
-            rule.max,
-            count(CellStop::NoLearningAgent),
-        );
+        print_adaptive(plan, rule, &result)?;
     }
     warn(&sweep_findings(plan, &result.summary)?);
     println!(
@@ -206,6 +182,39 @@ pub fn sweep(
         result.seconds,
         result.files.len(),
         result.out_dir.display()
+    );
+    Ok(())
+}
+
+/// What adaptive replicates did: one verdict per cell.
+fn print_adaptive(
+    plan: &Plan,
+    rule: &idmp::sweep::Adaptive,
+    result: &idmp::sweep::SweepResult,
+) -> Result<()> {
+    // One verdict per cell (on both of its rows).
+    let stops: Vec<String> = result
+        .summary
+        .column(idmp::tables::columns::ADAPTIVE_STOP)?
+        .str()?
+        .iter()
+        .step_by(idmp::sim::AGENTS)
+        .map(|s| s.unwrap_or("").to_string())
+        .collect();
+    let count = |stop: idmp::sweep::CellStop| stops.iter().filter(|s| *s == stop.as_str()).count();
+    use idmp::sweep::CellStop;
+    println!(
+        "adaptive replicates: {} sessions of at most {}; of {} cells, {} reached an interval within {} for every learning agent, {} stopped as futile (an agent's converged share below {}), {} stopped at max = {}, {} have no learning agent",
+        result.sessions,
+        plan.sessions(),
+        stops.len(),
+        count(CellStop::Target),
+        super::plan::target_phrase(rule),
+        count(CellStop::Futile),
+        rule.futility,
+        count(CellStop::Max),
+        rule.max,
+        count(CellStop::NoLearningAgent),
     );
     Ok(())
 }

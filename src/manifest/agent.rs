@@ -143,6 +143,82 @@ impl RawAgent {
         })
     }
 
+    /// The demonstration the agent's weights are fitted to, read and
+    /// checked (its path, rows and λ), if it has one.
+    fn demonstration(
+        &self,
+        check: &Checker<'_>,
+        field: &str,
+        parameters: &Parameters,
+        weights: &[&Option<RawWeights>; DIMENSIONS],
+    ) -> Result<
+        Option<(
+            std::path::PathBuf,
+            std::sync::Arc<crate::demonstration::Demonstration>,
+            f64,
+        )>,
+        ManifestError,
+    > {
+        Ok(match &self.demonstration {
+            Some(d) => {
+                if weights.iter().any(|w| w.is_some()) {
+                    return Err(check.error(
+                        format!("{field}.weights"),
+                        "is fitted from `demonstration`; give either `weights` or `demonstration`, not both",
+                    ));
+                }
+                let demo_field = format!("{field}.demonstration.file");
+                let demo = check
+                    .recordings
+                    .recording(&d.file)
+                    .map_err(|e| check.error(&demo_field, e.to_string()))?;
+                let path = demo.file.clone();
+                // A replay needs 2 rows; a fit needs T + 2 (docs/model.md).
+                let rows = if self.kind == RawAgentKind::Replay {
+                    2
+                } else {
+                    minimum_rows(parameters)
+                };
+                demo.require_rows(rows)
+                    .map_err(|e| check.error(&demo_field, e.to_string()))?;
+                let lambda = check.non_negative(
+                    &format!("{field}.demonstration.lambda"),
+                    d.lambda.unwrap_or(0.0),
+                )?;
+                Some((path, demo, lambda))
+            }
+            None => None,
+        })
+    }
+
+    /// The recording a replay agent replays from its `replay` file, if it
+    /// names one.
+    fn replayed(
+        &self,
+        check: &Checker<'_>,
+        field: &str,
+    ) -> Result<Option<Vec<Vector3>>, ManifestError> {
+        Ok(match &self.replay {
+            Some(r) => {
+                let replay_field = format!("{field}.replay.file");
+                if self.kind != RawAgentKind::Replay || self.demonstration.is_some() {
+                    return Err(check.error(
+                        replay_field,
+                        "is the recording of a replay agent: add \"kind\": \"replay\" and give no `demonstration`",
+                    ));
+                }
+                let demo = check
+                    .recordings
+                    .recording(&r.file)
+                    .map_err(|e| check.error(&replay_field, e.to_string()))?;
+                demo.require_rows(2)
+                    .map_err(|e| check.error(&replay_field, e.to_string()))?;
+                Some(demo.rows.clone())
+            }
+            None => None,
+        })
+    }
+
     pub(crate) fn validate(
         &self,
         check: &Checker<'_>,
@@ -174,55 +250,8 @@ impl RawAgent {
         for (i, mu) in learning_rate.iter().enumerate() {
             check.non_negative(&format!("{field}.learning_rate[{i}]"), *mu)?;
         }
-        let demonstration = match &self.demonstration {
-            Some(d) => {
-                if weights.iter().any(|w| w.is_some()) {
-                    return Err(check.error(
-                        format!("{field}.weights"),
-                        "is fitted from `demonstration`; give either `weights` or `demonstration`, not both",
-                    ));
-                }
-                let demo_field = format!("{field}.demonstration.file");
-                let demo = check
-                    .recordings
-                    .recording(&d.file)
-                    .map_err(|e| check.error(&demo_field, e.to_string()))?;
-                let path = demo.file.clone();
-                // A replay needs 2 rows; a fit needs T + 2 (docs/model.md).
-                let rows = if self.kind == RawAgentKind::Replay {
-                    2
-                } else {
-                    minimum_rows(parameters)
-                };
-                demo.require_rows(rows)
-                    .map_err(|e| check.error(&demo_field, e.to_string()))?;
-                let lambda = check.non_negative(
-                    &format!("{field}.demonstration.lambda"),
-                    d.lambda.unwrap_or(0.0),
-                )?;
-                Some((path, demo, lambda))
-            }
-            None => None,
-        };
-        let replayed = match &self.replay {
-            Some(r) => {
-                let replay_field = format!("{field}.replay.file");
-                if self.kind != RawAgentKind::Replay || self.demonstration.is_some() {
-                    return Err(check.error(
-                        replay_field,
-                        "is the recording of a replay agent: add \"kind\": \"replay\" and give no `demonstration`",
-                    ));
-                }
-                let demo = check
-                    .recordings
-                    .recording(&r.file)
-                    .map_err(|e| check.error(&replay_field, e.to_string()))?;
-                demo.require_rows(2)
-                    .map_err(|e| check.error(&replay_field, e.to_string()))?;
-                Some(demo.rows.clone())
-            }
-            None => None,
-        };
+        let demonstration = self.demonstration(check, field, parameters, &weights)?;
+        let replayed = self.replayed(check, field)?;
         let recorded = demonstration
             .as_ref()
             .map(|(_, d, _)| d.rows.clone())

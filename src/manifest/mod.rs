@@ -303,6 +303,47 @@ impl RawJitter {
 }
 
 impl RawExperiment {
+    /// The run's name: `name`, or the manifest file's stem; a plain
+    /// folder name of at most [`MAX_NAME_BYTES`].
+    fn validated_name(&self, check: &Checker<'_>, file: &Path) -> Result<String, ManifestError> {
+        let name = self.name.clone().unwrap_or_else(|| {
+            file.file_stem()
+                .map(|s| s.to_string_lossy().into_owned())
+                .unwrap_or_else(|| "experiment".into())
+        });
+        let shown = if name.len() > 40 {
+            let cut = (0..=40)
+                .rev()
+                .find(|&i| name.is_char_boundary(i))
+                .unwrap_or(0);
+            format!("{:?}… ({} bytes)", &name[..cut], name.len())
+        } else {
+            format!("{name:?}")
+        };
+        if name.len() > MAX_NAME_BYTES {
+            return Err(check.error(
+                "name",
+                format!(
+                    "is {} bytes, more than {MAX_NAME_BYTES} (it names the run folder); give a shorter name (it starts {shown})",
+                    name.len()
+                ),
+            ));
+        }
+        if name.is_empty()
+            || name.contains(['/', '\\'])
+            || name.starts_with('.')
+            || name.chars().any(char::is_control)
+        {
+            return Err(check.error(
+                "name",
+                format!(
+                    "must be a plain folder name (no /, \\, control characters or NUL, not starting with a dot), got {shown}"
+                ),
+            ));
+        }
+        Ok(name)
+    }
+
     /// Validates every field, resolving bumps and on-path obstacles (the
     /// files it refers to are read relative to `file`'s folder).
     pub fn validate(&self, file: &Path) -> Result<Experiment, ManifestError> {
@@ -387,41 +428,7 @@ impl RawExperiment {
                 ));
             }
         }
-        let name = self.name.clone().unwrap_or_else(|| {
-            file.file_stem()
-                .map(|s| s.to_string_lossy().into_owned())
-                .unwrap_or_else(|| "experiment".into())
-        });
-        let shown = if name.len() > 40 {
-            let cut = (0..=40)
-                .rev()
-                .find(|&i| name.is_char_boundary(i))
-                .unwrap_or(0);
-            format!("{:?}… ({} bytes)", &name[..cut], name.len())
-        } else {
-            format!("{name:?}")
-        };
-        if name.len() > MAX_NAME_BYTES {
-            return Err(check.error(
-                "name",
-                format!(
-                    "is {} bytes, more than {MAX_NAME_BYTES} (it names the run folder); give a shorter name (it starts {shown})",
-                    name.len()
-                ),
-            ));
-        }
-        if name.is_empty()
-            || name.contains(['/', '\\'])
-            || name.starts_with('.')
-            || name.chars().any(char::is_control)
-        {
-            return Err(check.error(
-                "name",
-                format!(
-                    "must be a plain folder name (no /, \\, control characters or NUL, not starting with a dot), got {shown}"
-                ),
-            ));
-        }
+        let name = self.validated_name(&check, file)?;
         Ok(Experiment {
             name,
             scenario: Scenario {

@@ -88,6 +88,41 @@ pub(super) fn summary_frame(
     for f in families {
         out.extend(f.build(rows));
     }
+    out.extend(trials_to_learn_columns(rows));
+    for (k, names) in c::PEAK_FORCE_MEANS.iter().enumerate() {
+        out.extend(triple(*names, rows, |r| r.outcomes.peak_force[k]));
+    }
+    for (k, names) in c::TOUCH_SAMPLES_MEANS.iter().enumerate() {
+        out.extend(triple(*names, rows, |r| r.outcomes.touch_samples[k]));
+    }
+    out.extend(
+        Columns::Int(vec![(c::N_TOUCHED_CONTROL, |r| {
+            Some(r.outcomes.n_touched_control)
+        })])
+        .build(rows),
+    );
+    out.extend(triple(
+        [
+            c::TOUCHES_CLEARED_SHARE,
+            c::TOUCHES_CLEARED_LOW,
+            c::TOUCHES_CLEARED_HIGH,
+        ],
+        rows,
+        |r| r.outcomes.touches_cleared,
+    ));
+    let notes: Vec<Option<String>> = rows
+        .iter()
+        .map(|r| (!r.notes.is_empty()).then(|| r.notes.join("; ")))
+        .collect();
+    out.push(Column::new(c::NOTE.into(), notes));
+    DataFrame::new(rows.len(), out)
+}
+
+/// The trials-to-learn columns of `summary.parquet`: censoring-aware
+/// (converged share, Kaplan-Meier median, restricted mean), then given
+/// convergence, with their intervals and methods.
+fn trials_to_learn_columns(rows: &[Row]) -> Vec<Column> {
+    let mut out: Vec<Column> = Vec::new();
     // Censoring-aware trials-to-learn.
     out.extend(triple(
         [
@@ -200,31 +235,5 @@ pub(super) fn summary_frame(
     for f in families {
         out.extend(f.build(rows));
     }
-    for (k, names) in c::PEAK_FORCE_MEANS.iter().enumerate() {
-        out.extend(triple(*names, rows, |r| r.outcomes.peak_force[k]));
-    }
-    for (k, names) in c::TOUCH_SAMPLES_MEANS.iter().enumerate() {
-        out.extend(triple(*names, rows, |r| r.outcomes.touch_samples[k]));
-    }
-    out.extend(
-        Columns::Int(vec![(c::N_TOUCHED_CONTROL, |r| {
-            Some(r.outcomes.n_touched_control)
-        })])
-        .build(rows),
-    );
-    out.extend(triple(
-        [
-            c::TOUCHES_CLEARED_SHARE,
-            c::TOUCHES_CLEARED_LOW,
-            c::TOUCHES_CLEARED_HIGH,
-        ],
-        rows,
-        |r| r.outcomes.touches_cleared,
-    ));
-    let notes: Vec<Option<String>> = rows
-        .iter()
-        .map(|r| (!r.notes.is_empty()).then(|| r.notes.join("; ")))
-        .collect();
-    out.push(Column::new(c::NOTE.into(), notes));
-    DataFrame::new(rows.len(), out)
+    out
 }
