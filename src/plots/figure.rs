@@ -7,18 +7,7 @@ use std::ops::Range;
 
 use super::style::{self, PrintWidth, Rgb};
 
-/// How a line is drawn.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Dash {
-    /// A solid line.
-    Solid,
-    /// Long dashes.
-    Dashed,
-    /// Short dashes.
-    Dotted,
-    /// No line: markers only.
-    None,
-}
+pub use super::style::Dash;
 
 /// The marker at each point.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

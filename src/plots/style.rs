@@ -3,8 +3,6 @@
 //! coordinate (Okabe–Ito, safe for the common colour-vision
 //! deficiencies), one dash per phase, and the paper's symbols.
 
-use super::figure::Dash;
-
 /// Resolution every figure is made for, dots per inch.
 pub const DPI: f64 = 300.0;
 
@@ -93,6 +91,19 @@ pub mod okabe_ito {
     pub const VERMILLION: Rgb = (213, 94, 0);
     /// #CC79A7.
     pub const REDDISH_PURPLE: Rgb = (204, 121, 167);
+}
+
+/// How a line is drawn.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Dash {
+    /// A solid line.
+    Solid,
+    /// Long dashes.
+    Dashed,
+    /// Short dashes.
+    Dotted,
+    /// No line: markers only.
+    None,
 }
 
 /// The colour of agent P and of agent Q, in every figure.

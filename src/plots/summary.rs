@@ -725,7 +725,7 @@ fn adaptive_panel(sweep: &SweepTable, c: &Columns) -> Result<Option<Panel>, Plot
     );
     panel.note = format!(
         "dot: every learning agent's {:.0} % half width within the target",
-        crate::sweep::ADAPTIVE_LEVEL * 100.0
+        crate::stats::ADAPTIVE_LEVEL * 100.0
     );
     if widest.is_finite() {
         panel

@@ -10,11 +10,10 @@ use super::figure::{
 };
 use super::style::{self, AGENT_COLOUR, NEUTRAL, Phase, PrintWidth, symbol, tint};
 use super::{PlotError, RunInfo, Table, Traces};
-use crate::sim::{AGENT_NAMES, COORDINATE_NAMES, Shape as ObstacleShape};
+use crate::sim::{AGENT_NAMES, COORDINATE_NAMES, Shape as ObstacleShape, ShapeKind};
 use crate::tables::columns;
 
-/// Metadata key of `obstacles.parquet` giving Θ_T (cm, Eq. 12).
-pub const TOUCH_THRESHOLD_KEY: &str = "idmp.touch_threshold";
+pub use crate::tables::TOUCH_THRESHOLD_KEY;
 
 /// Most learning trials drawn in one panel (evenly chosen, the first and
 /// the last always), so that a long run stays readable and its SVG small.
@@ -45,19 +44,21 @@ impl Scene {
             let half = table.float_columns(columns::HALF_SIZES)?;
             let half_height = table.floats(columns::HALF_HEIGHT)?;
             (0..table.height())
-                .map(|r| match shape[r].as_str() {
-                    "sphere" => Ok(ObstacleShape::Sphere { radius: radius[r] }),
-                    "box" => Ok(ObstacleShape::Cuboid {
+                .map(|r| match ShapeKind::from_name(&shape[r]) {
+                    Some(ShapeKind::Sphere) => Ok(ObstacleShape::Sphere { radius: radius[r] }),
+                    Some(ShapeKind::Cuboid) => Ok(ObstacleShape::Cuboid {
                         half_sizes: [half[0][r], half[1][r], half[2][r]],
                     }),
-                    "cylinder" => Ok(ObstacleShape::Cylinder {
+                    Some(ShapeKind::Cylinder) => Ok(ObstacleShape::Cylinder {
                         radius: radius[r],
                         half_height: half_height[r],
                     }),
-                    "point" => Ok(ObstacleShape::Point),
-                    other => Err(PlotError::Table(format!(
-                        "{}: row {r}: shape `{other}` is none of point, sphere, box, cylinder",
-                        path.display()
+                    Some(ShapeKind::Point) => Ok(ObstacleShape::Point),
+                    None => Err(PlotError::Table(format!(
+                        "{}: row {r}: shape `{}` is none of {}",
+                        path.display(),
+                        shape[r],
+                        ShapeKind::ALL.map(ShapeKind::name).join(", ")
                     ))),
                 })
                 .collect::<Result<_, _>>()?

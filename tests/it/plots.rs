@@ -5,7 +5,6 @@
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
-use std::process::Command;
 use std::sync::OnceLock;
 
 use idmp::plots::figure::{CellMark, Figure, Marker, Panel, PanelKind, Role, Series};
@@ -14,14 +13,11 @@ use idmp::tables::read_parquet;
 use polars::prelude::*;
 
 fn repository() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+    super::common::repo("")
 }
 
 fn idmp(args: &[&str]) {
-    let output = Command::new(env!("CARGO_BIN_EXE_idmp"))
-        .args(args)
-        .output()
-        .unwrap();
+    let output = super::common::run(args);
     assert!(
         output.status.success(),
         "idmp {args:?}: {}",
@@ -47,7 +43,7 @@ fn run(name: &str, dir: &Path, edit: impl FnOnce(&mut serde_json::Value)) -> Pat
     let path = dir.join(format!("{name}.json"));
     std::fs::write(&path, manifest.to_string()).unwrap();
     let out = dir.join(name);
-    let output = Command::new(env!("CARGO_BIN_EXE_idmp"))
+    let output = super::common::idmp()
         .args([
             "run",
             path.to_str().unwrap(),
