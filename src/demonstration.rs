@@ -38,8 +38,10 @@ pub struct Demonstration {
 }
 
 impl Demonstration {
-    /// Refuses a demonstration with fewer than `needed` rows (T + 2).
-    pub fn require_rows(&self, needed: usize) -> Result<(), DemonstrationError> {
+    /// Refuses a demonstration with fewer than `needed` rows (T + 2);
+    /// the error advises lowering `ramp_knob` (the manifest's
+    /// `parameters.ramp_samples`, or `idmp fit --ramp-samples`).
+    pub fn require_rows(&self, needed: usize, ramp_knob: &str) -> Result<(), DemonstrationError> {
         if self.rows.len() >= needed {
             return Ok(());
         }
@@ -47,14 +49,16 @@ impl Demonstration {
             file: self.file.clone(),
             line: Some(self.last_line),
             reason: format!(
-                "the recording ends here with {} samples of 5 ms{}, fewer than T + 2 = {needed}; record a longer movement (at least {:.3} s) or lower parameters.ramp_samples",
+                "the recording ends here with {} samples of 5 ms{}, fewer than T + 2 = {needed}; record a longer movement (at least {:.3} s) or lower {ramp_knob} (now T = {}; at most {} for this recording)",
                 self.rows.len(),
                 if self.resampled {
                     " after resampling time_s"
                 } else {
                     ""
                 },
-                (needed - 1) as f64 * SAMPLE_SECONDS
+                (needed - 1) as f64 * SAMPLE_SECONDS,
+                needed - 2,
+                self.rows.len().saturating_sub(2),
             ),
         })
     }

@@ -51,7 +51,7 @@
 //! `manifest`, `sweep`, `run`, `run_folder` (what a run folder holds) and
 //! `folder` (its file-system primitives), `tables`, `plots`, `stats`,
 //! `stability`, `diagnostics`, `demonstration`, `inputs`, `jitter`,
-//! `bench`. Their structure is described in the README's "Layout".
+//! `bench`. Their structure is described in docs/guide.md, "The code".
 
 #![deny(missing_docs)]
 

@@ -14,7 +14,15 @@ fn main() -> ExitCode {
     // before any thread exists.
     unsafe { libc::signal(libc::SIGPIPE, libc::SIG_DFL) };
     let interrupt = cli::install_interrupt_handler();
-    match cli::args::Cli::parse()
+    let args = cli::args::Cli::parse();
+    cli::output::set(if args.quiet {
+        cli::output::Verbosity::Quiet
+    } else if args.verbose {
+        cli::output::Verbosity::Verbose
+    } else {
+        cli::output::Verbosity::Normal
+    });
+    match args
         .validate()
         .and_then(|task| cli::dispatch(task, &interrupt))
     {

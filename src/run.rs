@@ -76,7 +76,7 @@ pub fn simulate(experiment: &Experiment) -> (SessionOutcome, Option<TraceRecorde
 fn rows(experiment: &Experiment, outcome: &SessionOutcome) -> (SessionRows, TrialRows) {
     let mut sessions = SessionRows::default();
     sessions.push(0, &experiment.scenario, outcome);
-    let mut trials = TrialRows::default();
+    let mut trials = TrialRows::with_shifts(experiment.jitter.is_some());
     trials.push(0, outcome);
     (sessions, trials)
 }

@@ -14,6 +14,6 @@
 #SBATCH --output=results/slurm/fig3d-shard-%a.log
 set -euo pipefail
 mkdir -p results/slurm
-exec target/debug/idmp run experiments/fig3d.json \
+exec target/debug/idmp run experiments/fig3d.json --shard slurm \
   --out "results/slurm/fig3d-shard-${SLURM_ARRAY_TASK_ID}" \
   --threads "${SLURM_CPUS_PER_TASK:-2}" --resume

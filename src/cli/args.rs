@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 use anyhow::Result;
 use clap::{Parser, Subcommand};
 
-use idmp::manifest::{Experiment, experiment_from_text, parse_json, read_text};
+use idmp::manifest::{Experiment, ManifestError, experiment_from_text, parse_json, read_text};
 use idmp::stability::StabilityInput;
 use idmp::sweep::{Plan, Shard, SweepOptions, load_plan, plan_unvalidated};
 
@@ -21,6 +21,12 @@ pub struct Cli {
     #[command(subcommand)]
     /// The command.
     pub command: Command,
+    /// Print errors only (no progress, results or notices).
+    #[arg(short, long, global = true, conflicts_with = "verbose")]
+    pub quiet: bool,
+    /// Also print a line per committed chunk of a sweep.
+    #[arg(short, long, global = true)]
+    pub verbose: bool,
 }
 
 #[derive(Subcommand, Debug)]
@@ -33,8 +39,8 @@ pub enum Command {
     /// sessions.parquet and trials.parquet rows equal the sweep's rows of
     /// session N.
     Run {
-        /// The JSON manifest.
-        manifest: PathBuf,
+        #[command(flatten)]
+        source: ManifestArgs,
         /// Run folder (default: results/<name>, or with --session N
         /// results/<name>-session-<N>).
         #[arg(long)]
@@ -49,10 +55,11 @@ pub enum Command {
         #[arg(long)]
         resume: bool,
         /// Run only shard I of N (chunks k with k mod N = I; with adaptive
-        /// replicates, grid cells c with c mod N = I). Also read from
-        /// SLURM_ARRAY_TASK_ID/SLURM_ARRAY_TASK_COUNT or
-        /// JOB_COMPLETION_INDEX/IDMP_SHARD_COUNT when not given.
-        #[arg(long, value_name = "I/N")]
+        /// replicates, grid cells c with c mod N = I). `--shard slurm`
+        /// takes I/N from SLURM_ARRAY_TASK_ID/SLURM_ARRAY_TASK_COUNT,
+        /// `--shard indexed` from JOB_COMPLETION_INDEX/IDMP_SHARD_COUNT;
+        /// without --shard those variables shard nothing.
+        #[arg(long, value_name = "I/N|slurm|indexed")]
         shard: Option<String>,
         /// Sessions per committed chunk (the unit of resume and sharding;
         /// default 1024, or on --resume the folder's own).
@@ -85,14 +92,26 @@ pub enum Command {
     },
     /// Validate a manifest and print its plan: sessions, grid, estimated run time.
     Plan {
-        /// The JSON manifest.
-        manifest: PathBuf,
-        /// Threads the estimate assumes (default: one per core).
+        #[command(flatten)]
+        source: ManifestArgs,
+        /// Threads the estimate assumes (default: what a run would use, one
+        /// per core or RAYON_NUM_THREADS).
         #[arg(long)]
         threads: Option<usize>,
+        /// Show what each of N shards computes (I/N: marks shard I).
+        #[arg(long, value_name = "I/N")]
+        shard: Option<String>,
+        /// Sessions per chunk the shards are cut in (default 1024).
+        #[arg(long)]
+        chunk_size: Option<usize>,
     },
-    /// Print the JSON Schema of manifests.
-    Schema,
+    /// Print the JSON Schema of manifests (for an editor: point a
+    /// manifest's "$schema" at the file).
+    Schema {
+        /// Write it to FILE instead of printing it.
+        #[arg(long, value_name = "FILE")]
+        out: Option<PathBuf>,
+    },
     /// Measure ns per coupled sample, FLOP/s against the CPU's peak, the
     /// 1 → all cores speed-up on the fig3d sweep and peak memory.
     Bench {
@@ -107,6 +126,21 @@ pub enum Command {
         /// Repeats per measurement (the median is reported).
         #[arg(long, default_value_t = 7)]
         repeats: usize,
+    },
+    /// Write a finished run folder's tables as CSV or Arrow IPC files (and
+    /// their units in units.csv) into another folder.
+    Export {
+        /// The run folder.
+        run_dir: PathBuf,
+        /// `csv` or `arrow` (Arrow IPC / Feather v2).
+        #[arg(long, value_name = "csv|arrow", default_value = "csv")]
+        format: String,
+        /// Output folder (default: <run folder>-<format> beside it).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Replace exported files of the same names already in --out.
+        #[arg(long)]
+        force: bool,
     },
     /// Redraw every plot of a run folder from its tables.
     Plot {
@@ -139,6 +173,16 @@ pub enum Command {
         /// Output folder (default results/fit-<file stem>).
         #[arg(long)]
         out: Option<PathBuf>,
+        /// T of Eq. (3), samples: the ramp the fit's canonical system runs
+        /// (default 800, the paper's; at most the recording's samples − 2).
+        #[arg(long, value_name = "T")]
+        ramp_samples: Option<usize>,
+        /// Start s, cm, as X,Y,Z (default: the recording's first row).
+        #[arg(long, value_name = "X,Y,Z", allow_hyphen_values = true)]
+        start: Option<String>,
+        /// Goal g, cm, as X,Y,Z (default: the recording's last row).
+        #[arg(long, value_name = "X,Y,Z", allow_hyphen_values = true)]
+        goal: Option<String>,
         /// Replace an earlier fit (or run) in --out (idmp removes only its own files).
         #[arg(long)]
         force: bool,
@@ -183,9 +227,120 @@ pub enum Manifest {
     Sweep(Box<Plan>),
 }
 
-/// Reads `path` once and validates it as a single experiment or a sweep.
-pub fn read_manifest(path: &Path) -> Result<(ManifestFile, Manifest)> {
-    let text = read_text(path)?;
+/// Where a manifest comes from: a file or standard input, and the fields
+/// overridden on the command line.
+#[derive(clap::Args, Debug, Clone)]
+pub struct ManifestArgs {
+    /// The JSON manifest, or `-` to read it from standard input.
+    pub manifest: PathBuf,
+    /// Override a field: PATH=VALUE, PATH as the manifest's errors name
+    /// fields (`agents.Q.learning_rate`, `obstacles[0].position[1]`,
+    /// `agents.*.mass`), VALUE as JSON (text that is not JSON is a
+    /// string). Repeatable, applied in order; the run folder's
+    /// manifest.json records the effective manifest.
+    #[arg(long = "set", value_name = "PATH=VALUE")]
+    pub set: Vec<String>,
+    /// With `-`: the folder the manifest's relative paths (recordings,
+    /// replays) resolve against (default: the current folder).
+    #[arg(long, value_name = "DIR")]
+    pub base_dir: Option<PathBuf>,
+}
+
+/// The name a manifest read from standard input goes by, in its base
+/// folder: errors and run.json name it `<base>/(stdin)`.
+pub const STDIN_NAME: &str = "(stdin)";
+
+impl ManifestArgs {
+    /// The manifest's path (the base of its relative paths, and its name in
+    /// errors) and its effective text: read once, `--set` applied.
+    pub fn read(&self) -> Result<(PathBuf, String)> {
+        let stdin = self.manifest.as_os_str() == "-";
+        let (path, text) = if stdin {
+            let base = self.base_dir.clone().unwrap_or_else(|| PathBuf::from("."));
+            if !base.is_dir() {
+                return Err(BadFlag(format!(
+                    "--base-dir {}: not a folder; give the folder the manifest's relative paths resolve against",
+                    base.display()
+                ))
+                .into());
+            }
+            let path = base.join(STDIN_NAME);
+            (path.clone(), read_stdin(&path)?)
+        } else {
+            if let Some(base) = &self.base_dir {
+                return Err(BadFlag(format!(
+                    "--base-dir {}: applies to a manifest read from standard input (`-`); the relative paths of {} resolve against its own folder",
+                    base.display(),
+                    self.manifest.display()
+                ))
+                .into());
+            }
+            (self.manifest.clone(), read_text(&self.manifest)?)
+        };
+        let text = idmp::manifest::field_path::apply_sets(&path, &text, &self.set)?;
+        Ok((path, text))
+    }
+}
+
+/// Standard input as a manifest's text (at most the size of a manifest).
+fn read_stdin(path: &Path) -> Result<String> {
+    use std::io::Read;
+    let most = idmp::folder::MAX_MANIFEST_BYTES;
+    let mut bytes = Vec::new();
+    std::io::stdin()
+        .lock()
+        .take(most + 1)
+        .read_to_end(&mut bytes)
+        .map_err(|e| BadFlag(format!("-: cannot read standard input: {e}")))?;
+    if bytes.len() as u64 > most {
+        return Err(BadFlag(format!(
+            "-: standard input is longer than a manifest may be ({most} bytes)"
+        ))
+        .into());
+    }
+    String::from_utf8(bytes).map_err(|e| {
+        idmp::manifest::ManifestError {
+            file: path.to_path_buf(),
+            field: "(file)".into(),
+            reason: format!(
+                "is not UTF-8 text (byte {}); a manifest is a JSON file",
+                e.utf8_error().valid_up_to()
+            ),
+        }
+        .into()
+    })
+}
+
+/// Reads a manifest once (`--set` applied) and validates it as a single
+/// experiment or a sweep.
+pub fn read_manifest(source: &ManifestArgs) -> Result<(ManifestFile, Manifest)> {
+    let (path, text) = source.read()?;
+    validated(&path, text).map_err(|error| match error.downcast::<ManifestError>() {
+        Ok(error) => source.attributed(error).into(),
+        Err(other) => other,
+    })
+}
+
+impl ManifestArgs {
+    /// `error` with the `--set` that gave its field, if one did.
+    pub fn attributed(&self, mut error: ManifestError) -> ManifestError {
+        if let Some(set) = self.set.iter().find(|set| {
+            set.split_once('=').is_some_and(|(path, _)| {
+                let path = path.trim();
+                error.field == path
+                    || error.field.starts_with(&format!("{path}."))
+                    || error.field.starts_with(&format!("{path}["))
+            })
+        }) {
+            error.reason = format!("{} (the value of --set {set})", error.reason);
+        }
+        error
+    }
+}
+
+/// The effective manifest `text` of `path` validated as a single
+/// experiment or a sweep.
+fn validated(path: &Path, text: String) -> Result<(ManifestFile, Manifest)> {
     let value: serde_json::Value = parse_json(path, &text)?;
     let manifest = if value.get("sweep").is_some() {
         Manifest::Sweep(Box::new(plan_unvalidated(path, &text)?))
@@ -250,7 +405,7 @@ impl Cli {
     pub fn validate(self) -> Result<Task> {
         Ok(match self.command {
             Command::Run {
-                manifest,
+                source,
                 out,
                 force,
                 threads,
@@ -259,21 +414,40 @@ impl Cli {
                 chunk_size,
                 session,
             } => run_task(
-                manifest, out, force, threads, resume, shard, chunk_size, session,
+                source, out, force, threads, resume, shard, chunk_size, session,
             )?,
             Command::Merge { shards, out, force } => Task::Merge { shards, out, force },
             Command::Compare { a, b } => Task::Compare { a, b },
-            Command::Plan { manifest, threads } => {
+            Command::Plan {
+                source,
+                threads,
+                shard,
+                chunk_size,
+            } => {
                 let threads = match threads {
                     Some(t) => threads_flag(t, "")?,
-                    None => std::thread::available_parallelism().map_or(1, |n| n.get()),
+                    // What a sweep's pool would have (RAYON_NUM_THREADS honoured).
+                    None => rayon::current_num_threads(),
                 };
+                let shard = shard
+                    .map(|s| Shard::parse(&s).map_err(|r| BadFlag(format!("--shard {s}: {r}"))))
+                    .transpose()?;
+                let chunk_size = chunk_size
+                    .map(|c| at_least_one("--chunk-size", c, ""))
+                    .transpose()?
+                    .unwrap_or(idmp::sweep::DEFAULT_CHUNK_SIZE);
                 Task::Plan {
-                    plan: load_plan(&manifest)?,
+                    plan: {
+                        let (path, text) = source.read()?;
+                        idmp::sweep::plan_from_text(&path, &text)
+                            .map_err(|e| source.attributed(e))?
+                    },
                     threads,
+                    shard,
+                    chunk_size: chunk_size as u64,
                 }
             }
-            Command::Schema => Task::Schema,
+            Command::Schema { out } => Task::Schema { out },
             Command::Bench {
                 experiment,
                 sweep,
@@ -296,6 +470,26 @@ impl Cli {
                 },
                 repeats: at_least_one("--repeats", repeats, "")?,
             },
+            Command::Export {
+                run_dir,
+                format,
+                out,
+                force,
+            } => Task::Export {
+                run_dir,
+                format: idmp::tables::export::ExportFormat::from_name(&format).ok_or_else(
+                    || {
+                        BadFlag(format!(
+                            "--format {format}: give one of {}",
+                            idmp::tables::export::ExportFormat::ALL
+                                .map(|f| f.name())
+                                .join(", ")
+                        ))
+                    },
+                )?,
+                out,
+                force,
+            },
             Command::Plot {
                 run_dir,
                 trials,
@@ -317,9 +511,22 @@ impl Cli {
                 kernels,
                 width,
                 lambda,
+                ramp_samples,
+                start,
+                goal,
                 out,
                 force,
-            } => fit_task(file, kernels, width, lambda, out, force)?,
+            } => fit_task(FitFlags {
+                file,
+                kernels,
+                width,
+                lambda,
+                ramp_samples,
+                start,
+                goal,
+                out,
+                force,
+            })?,
             Command::Stability {
                 alpha,
                 beta,
@@ -413,59 +620,105 @@ fn session_task(
 }
 
 /// The shard from --shard, else from Slurm job arrays or Kubernetes Indexed Jobs.
-fn shard_from(flag: Option<&str>) -> Result<Option<Shard>> {
+/// `--shard`: `I/N`, or `slurm` (from SLURM_ARRAY_TASK_ID and
+/// SLURM_ARRAY_TASK_COUNT) or `indexed` (from JOB_COMPLETION_INDEX and
+/// IDMP_SHARD_COUNT, a Kubernetes indexed job). The environment shards a
+/// run only when asked: without `--shard`, variables left set (say, from
+/// an interactive Slurm shell) give a notice and the whole sweep runs.
+/// Returns the shard and the notice, if any.
+fn shard_from(flag: Option<&str>) -> Result<(Option<Shard>, Option<String>)> {
     let bad = |source: &str, reason: String| {
         BadFlag(format!(
-            "{source}: {reason}; give --shard I/N with 0 <= I < N"
+            "{source}: {reason}; give --shard I/N with 0 <= I < N, or --shard slurm in a job array"
         ))
     };
-    if let Some(text) = flag {
-        return Ok(Some(Shard::parse(text).map_err(|r| bad("--shard", r))?));
-    }
     let var = |name: &str| std::env::var(name).ok().filter(|v| !v.is_empty());
-    let pairs = [
-        ("SLURM_ARRAY_TASK_ID", "SLURM_ARRAY_TASK_COUNT"),
-        ("JOB_COMPLETION_INDEX", "IDMP_SHARD_COUNT"),
-    ];
-    for (index, count) in pairs {
-        let slurm = index == "SLURM_ARRAY_TASK_ID";
-        match (var(index), var(count)) {
-            (Some(i), Some(n)) => {
-                if slurm && let Some(min) = var("SLURM_ARRAY_TASK_MIN").filter(|m| m != "0") {
-                    return Err(BadFlag(format!(
-                        "SLURM_ARRAY_TASK_MIN is {min}: the job array does not start at 0, so shard 0 would never run; submit it as --array=0-{} (shards are numbered 0..N-1), or pass --shard I/N",
-                        n.parse::<u64>().map_or("N-1".into(), |n| n.saturating_sub(1).to_string())
-                    ))
-                    .into());
-                }
-                let shard = Shard::parse(&format!("{i}/{n}")).map_err(|r| {
-                    let hint = if slurm {
-                        "; a Slurm array for N shards is --array=0-(N-1) (it starts at 0)"
-                    } else {
-                        ""
-                    };
-                    bad(&format!("{index}/{count}"), format!("{r}{hint}"))
-                })?;
-                return Ok(Some(shard));
-            }
-            (Some(_), None) => {
-                let reason = if slurm {
-                    "is set but SLURM_ARRAY_TASK_COUNT is not (the whole sweep would run in every task): submit a job array with sbatch --array=0-(N-1), or unset it"
-                } else {
-                    "is set but IDMP_SHARD_COUNT (the number of completions) is not"
-                };
-                return Err(bad(index, reason.into()).into());
-            }
-            _ => {}
+    let (index, count) = match flag {
+        None => {
+            let set: Vec<&str> = ["SLURM_ARRAY_TASK_ID", "JOB_COMPLETION_INDEX"]
+                .into_iter()
+                .filter(|v| var(v).is_some())
+                .collect();
+            let notice = (!set.is_empty()).then(|| {
+                format!(
+                    "note: {} is set, but the run is not sharded without --shard (pass --shard {} to run this task's shard)",
+                    set.join(" and "),
+                    if set[0].starts_with("SLURM") { "slurm" } else { "indexed" }
+                )
+            });
+            return Ok((None, notice));
         }
+        Some("slurm") => ("SLURM_ARRAY_TASK_ID", "SLURM_ARRAY_TASK_COUNT"),
+        Some("indexed") => ("JOB_COMPLETION_INDEX", "IDMP_SHARD_COUNT"),
+        Some(text) => {
+            return Ok((
+                Some(Shard::parse(text).map_err(|r| bad("--shard", r))?),
+                None,
+            ));
+        }
+    };
+    let slurm = index == "SLURM_ARRAY_TASK_ID";
+    match (var(index), var(count)) {
+        (Some(i), Some(n)) => {
+            if slurm && let Some(min) = var("SLURM_ARRAY_TASK_MIN").filter(|m| m != "0") {
+                return Err(BadFlag(format!(
+                    "SLURM_ARRAY_TASK_MIN is {min}: the job array does not start at 0, so shard 0 would never run; submit it as --array=0-{} (shards are numbered 0..N-1), or pass --shard I/N",
+                    n.parse::<u64>().map_or("N-1".into(), |n| n.saturating_sub(1).to_string())
+                ))
+                .into());
+            }
+            let shard = Shard::parse(&format!("{i}/{n}")).map_err(|r| {
+                let hint = if slurm {
+                    "; a Slurm array for N shards is --array=0-(N-1) (it starts at 0)"
+                } else {
+                    ""
+                };
+                bad(&format!("{index}/{count}"), format!("{r}{hint}"))
+            })?;
+            Ok((Some(shard), None))
+        }
+        (Some(_), None) => {
+            let reason = if slurm {
+                "is set but SLURM_ARRAY_TASK_COUNT is not (the whole sweep would run in every task): submit a job array with sbatch --array=0-(N-1)"
+            } else {
+                "is set but IDMP_SHARD_COUNT (the number of completions) is not"
+            };
+            Err(bad(index, reason.into()).into())
+        }
+        (None, _) => Err(bad(
+            &format!("--shard {}", flag.unwrap_or_default()),
+            format!("{index} is not set (this is not a task of a job array)"),
+        )
+        .into()),
     }
-    Ok(None)
+}
+
+/// Why shard `shard` of `plan` gets no session, and what to do.
+pub fn empty_shard(plan: &Plan, shard: Shard, chunk_size: u64) -> String {
+    match &plan.adaptive {
+        Some(_) => format!(
+            "shard {}/{} gets no grid cell: with adaptive replicates shards own cells, and the plan has {} cells; use at most {} shards",
+            shard.index,
+            shard.count,
+            plan.cell_count(),
+            plan.cell_count()
+        ),
+        None => format!(
+            "shard {}/{} gets no session: {} sessions in chunks of {chunk_size} make {} chunk(s) for {} shards; give every shard work with --chunk-size {} (on every shard)",
+            shard.index,
+            shard.count,
+            plan.sessions(),
+            plan.sessions().div_ceil(chunk_size),
+            shard.count,
+            plan.chunk_size_for(shard.count)
+        ),
+    }
 }
 
 /// `run`: a single experiment, a sweep, or one session of a sweep.
 #[allow(clippy::too_many_arguments)]
 fn run_task(
-    manifest: PathBuf,
+    source: ManifestArgs,
     out: Option<PathBuf>,
     force: bool,
     threads: Option<usize>,
@@ -475,7 +728,8 @@ fn run_task(
     session: Option<u64>,
 ) -> Result<Task> {
     Ok({
-        let (file, content) = read_manifest(&manifest)?;
+        let (file, content) = read_manifest(&source)?;
+        let manifest = &file.path;
         match (content, session) {
             (Manifest::Sweep(plan), Some(index)) => {
                 session_task(&file, plan, index, out, force, resume, shard.is_some())?
@@ -491,7 +745,19 @@ fn run_task(
                 let threads = threads
                     .map(|t| threads_flag(t, "; leave it out for one per core"))
                     .transpose()?;
-                let shard = shard_from(shard.as_deref())?;
+                let (shard, notice) = shard_from(shard.as_deref())?;
+                if let Some(notice) = notice {
+                    note!("[idmp] {notice}");
+                }
+                if let Some(shard) = shard
+                    && !(resume && chunk_size.is_none())
+                {
+                    let size = chunk_size.unwrap_or(idmp::sweep::DEFAULT_CHUNK_SIZE) as u64;
+                    let share = plan.shard_shares(size, shard.count)[shard.index as usize];
+                    if share.sessions == 0 {
+                        note!("[idmp] warning: {}", empty_shard(&plan, shard, size));
+                    }
+                }
                 let out = match out {
                     Some(out) => out,
                     None => default_out(PathBuf::from("results").join(match shard {
@@ -543,16 +809,52 @@ fn run_task(
     })
 }
 
-/// `fit`: the demonstration read, the kernels and λ checked.
-#[allow(clippy::too_many_arguments)]
-fn fit_task(
+/// The flags of `idmp fit`, as given.
+struct FitFlags {
     file: PathBuf,
     kernels: usize,
     width: Option<f64>,
     lambda: f64,
+    ramp_samples: Option<usize>,
+    start: Option<String>,
+    goal: Option<String>,
     out: Option<PathBuf>,
     force: bool,
-) -> Result<Task> {
+}
+
+/// `--start`/`--goal` X,Y,Z in cm.
+fn point_flag(flag: &str, text: &str) -> Result<[f64; 3]> {
+    let values: Vec<f64> = text
+        .split(',')
+        .map(|v| v.trim().parse::<f64>())
+        .collect::<std::result::Result<_, _>>()
+        .map_err(|e| {
+            BadFlag(format!(
+                "{flag} {text}: {e}; give three numbers in cm, X,Y,Z"
+            ))
+        })?;
+    match values[..] {
+        [x, y, z] if values.iter().all(|v| v.is_finite()) => Ok([x, y, z]),
+        _ => Err(BadFlag(format!(
+            "{flag} {text}: give three finite numbers in cm, X,Y,Z (e.g. {flag} 0,25,0)"
+        ))
+        .into()),
+    }
+}
+
+/// `fit`: the demonstration read, the kernels, λ, T, start and goal checked.
+fn fit_task(flags: FitFlags) -> Result<Task> {
+    let FitFlags {
+        file,
+        kernels,
+        width,
+        lambda,
+        ramp_samples,
+        start,
+        goal,
+        out,
+        force,
+    } = flags;
     Ok({
         if !(1..=idmp::manifest::MAX_KERNELS).contains(&kernels) {
             return Err(BadFlag(format!(
@@ -567,11 +869,21 @@ fn fit_task(
         if !(lambda.is_finite() && lambda >= 0.0) {
             return Err(BadFlag(format!("--lambda {lambda}: must be a finite number >= 0")).into());
         }
+        let mut parameters = idmp::sim::Parameters::default();
+        if let Some(t) = ramp_samples {
+            let most = idmp::manifest::MAX_TRIAL_SAMPLES;
+            if !(1..=most).contains(&t) {
+                return Err(
+                    BadFlag(format!("--ramp-samples {t}: must be between 1 and {most}")).into(),
+                );
+            }
+            parameters.ramp_samples = t;
+        }
+        let start = start.map(|s| point_flag("--start", &s)).transpose()?;
+        let goal = goal.map(|g| point_flag("--goal", &g)).transpose()?;
         let inputs = idmp::inputs::Inputs::direct();
         let demonstration = inputs.recording(&file)?;
-        demonstration.require_rows(idmp::sim::fit::minimum_rows(
-            &idmp::sim::Parameters::default(),
-        ))?;
+        demonstration.require_rows(idmp::sim::fit::minimum_rows(&parameters), "--ramp-samples")?;
         let out = match out {
             Some(out) => out,
             None => {
@@ -584,6 +896,9 @@ fn fit_task(
         };
         Task::Fit {
             demonstration: Box::new((*demonstration).clone()),
+            parameters: Box::new(parameters),
+            start,
+            goal,
             inputs,
             kernels: idmp::sim::fit::fit_kernels(kernels, width),
             lambda,

@@ -13,26 +13,43 @@ use idmp::tables::{ParquetSink, TableSink, write_fit_tables};
 
 use super::BadFlag;
 
-/// Fits `demonstration` with the default parameters from its first row to
-/// its last, prints the weights and the fit error, and writes
-/// `weights.parquet`, `fits.parquet`, `fit.png`, a copy of the recording
-/// (`inputs/`) and `run.json` (what it wrote, with checksums) into `out`,
-/// by the rules of every run folder: locked, foreign files refused without
-/// `force`, an earlier run replaced only with it, every file atomic.
-pub fn run(
-    demonstration: &Demonstration,
-    inputs: &idmp::inputs::Inputs,
-    kernels: &Kernels,
-    lambda: f64,
-    out: &Path,
-    force: bool,
-) -> Result<()> {
-    let parameters = Parameters::default();
+/// What `idmp fit` fits: the recording, the parameters (T), start and
+/// goal (default its first and last rows), the kernels and λ.
+pub struct FitJob<'a> {
+    /// The recording.
+    pub demonstration: &'a Demonstration,
+    /// Parameters of the fit (T of Eq. 3 from `--ramp-samples`).
+    pub parameters: &'a Parameters,
+    /// Start s, cm.
+    pub start: Option<[f64; 3]>,
+    /// Goal g, cm.
+    pub goal: Option<[f64; 3]>,
+    /// Kernels of Eq. (6).
+    pub kernels: &'a Kernels,
+    /// Ridge λ.
+    pub lambda: f64,
+}
+
+/// Fits the job's demonstration from its start to its goal, prints the
+/// weights and the fit error, and writes `weights.parquet`,
+/// `fits.parquet`, `fit.*`, a copy of the recording (`inputs/`) and
+/// `run.json` (what it wrote, with checksums) into `out`, by the rules of
+/// every run folder: locked, foreign files refused without `force`, an
+/// earlier run replaced only with it, every file atomic.
+pub fn run(job: &FitJob<'_>, inputs: &idmp::inputs::Inputs, out: &Path, force: bool) -> Result<()> {
+    let FitJob {
+        demonstration,
+        parameters,
+        kernels,
+        lambda,
+        ..
+    } = *job;
     let rows = &demonstration.rows;
-    let (start, goal) = (rows[0], rows[rows.len() - 1]);
-    let fit = fit_demonstration(&parameters, kernels, rows, start, goal, lambda)
+    let start = job.start.unwrap_or(rows[0]);
+    let goal = job.goal.unwrap_or(rows[rows.len() - 1]);
+    let fit = fit_demonstration(parameters, kernels, rows, start, goal, lambda)
         .map_err(|e| BadFlag(format!("{}: {e}", demonstration.file.display())))?;
-    println!(
+    say!(
         "{}: {} samples of 5 ms{}, {} kernels (width {}), lambda {lambda}",
         demonstration.file.display(),
         rows.len(),
@@ -44,10 +61,13 @@ pub fn run(
         kernels.len(),
         kernels.widths.first().copied().unwrap_or(0.0),
     );
-    println!("start {start:?} cm, goal {goal:?} cm");
+    say!(
+        "start {start:?} cm, goal {goal:?} cm, T = {} samples",
+        parameters.ramp_samples
+    );
     for (name, c) in COORDINATE_NAMES.iter().zip(&fit.coordinates) {
         let weights: Vec<String> = c.weights.iter().map(|w| format!("{w:.6}")).collect();
-        println!(
+        say!(
             "{name}: rms {:.4} cm, max {:.4} cm over {} samples; weights [{}]",
             c.rms,
             c.max,
@@ -62,6 +82,9 @@ pub fn run(
         "kernels": kernels.len(),
         "width": kernels.widths.first(),
         "lambda": lambda,
+        "ramp_samples": parameters.ramp_samples,
+        "start": start,
+        "goal": goal,
     })
     .to_string();
     let provenance = Provenance::new(&description).recording(inputs.records(), RunKind::Fit);
@@ -80,7 +103,7 @@ pub fn run(
     write_fit_tables(&mut sink, kernels, &[("P", &fit)], &metadata)?;
     files.extend(sink.files());
     let samples = fit.coordinates[0].samples;
-    let lone = lone_path(&parameters, kernels, start, goal, &fit.weights(), samples);
+    let lone = lone_path(parameters, kernels, start, goal, &fit.weights(), samples);
     let title = format!("idmp fit {}", demonstration.file.display());
     files.extend(idmp::plots::plot_fit(
         &out.join("fit.png"),
@@ -96,6 +119,6 @@ pub fn run(
         &name,
         &provenance,
     )?);
-    println!("wrote {} files to {}", files.len(), out.display());
+    say!("wrote {} files to {}", files.len(), out.display());
     Ok(())
 }

@@ -1,11 +1,41 @@
 //! The command line: [`args`] turns raw arguments into a validated
 //! [`Task`] once; [`dispatch`] hands it to the module of its command.
 
+/// What the command line says on stdout at the normal verbosity and
+/// above (`-q` silences it).
+macro_rules! say {
+    ($($arg:tt)*) => {
+        if $crate::cli::output::verbosity() >= $crate::cli::output::Verbosity::Normal {
+            println!($($arg)*);
+        }
+    };
+}
+
+/// A notice or warning on stderr at the normal verbosity and above.
+macro_rules! note {
+    ($($arg:tt)*) => {
+        if $crate::cli::output::verbosity() >= $crate::cli::output::Verbosity::Normal {
+            eprintln!($($arg)*);
+        }
+    };
+}
+
+/// A detail on stderr only with `-v` (per-chunk lines).
+macro_rules! detail {
+    ($($arg:tt)*) => {
+        if $crate::cli::output::verbosity() >= $crate::cli::output::Verbosity::Verbose {
+            eprintln!($($arg)*);
+        }
+    };
+}
+
 pub mod args;
 mod bench;
 mod compare;
+mod export;
 mod fit;
 mod merge;
+pub mod output;
 mod plan;
 mod plot;
 mod progress;
@@ -90,9 +120,27 @@ pub enum Task {
         plan: Plan,
         /// Threads the estimate assumes.
         threads: usize,
+        /// `--shard I/N`: show the N shards' work, marking I.
+        shard: Option<idmp::sweep::Shard>,
+        /// Sessions per chunk the shards are cut in.
+        chunk_size: u64,
+    },
+    /// `export`.
+    Export {
+        /// The run folder.
+        run_dir: PathBuf,
+        /// The format.
+        format: idmp::tables::export::ExportFormat,
+        /// `--out`.
+        out: Option<PathBuf>,
+        /// `--force`.
+        force: bool,
     },
     /// `schema`.
-    Schema,
+    Schema {
+        /// `--out`: the file to write it to.
+        out: Option<PathBuf>,
+    },
     /// `bench`.
     Bench {
         /// For the per-sample figures.
@@ -115,6 +163,12 @@ pub enum Task {
     Fit {
         /// The demonstration, read and resampled.
         demonstration: Box<idmp::demonstration::Demonstration>,
+        /// The parameters of the fit (T from `--ramp-samples`).
+        parameters: Box<idmp::sim::Parameters>,
+        /// `--start`, cm (default: the first row).
+        start: Option<[f64; 3]>,
+        /// `--goal`, cm (default: the last row).
+        goal: Option<[f64; 3]>,
         /// Kernels of the fit.
         kernels: idmp::sim::Kernels,
         /// The recording as read and hashed (recorded in the folder).
@@ -157,8 +211,19 @@ pub fn dispatch(task: Task, interrupt: &Interrupt) -> Result<()> {
         } => run::session(&plan, index, &out, force),
         Task::Merge { shards, out, force } => merge::run(&shards, &out, force),
         Task::Compare { a, b } => compare::run(&a, &b),
-        Task::Plan { plan, threads } => plan::run(&plan, threads),
-        Task::Schema => schema::run(),
+        Task::Plan {
+            plan,
+            threads,
+            shard,
+            chunk_size,
+        } => plan::run(&plan, threads, shard, chunk_size),
+        Task::Schema { out } => schema::run(out.as_deref()),
+        Task::Export {
+            run_dir,
+            format,
+            out,
+            force,
+        } => export::run(&run_dir, format, out.as_deref(), force),
         Task::Bench {
             experiment,
             plan,
@@ -178,12 +243,27 @@ pub fn dispatch(task: Task, interrupt: &Interrupt) -> Result<()> {
         Task::Stability { input } => stability::run(&input),
         Task::Fit {
             demonstration,
+            parameters,
+            start,
+            goal,
             inputs,
             kernels,
             lambda,
             out,
             force,
-        } => fit::run(&demonstration, &inputs, &kernels, lambda, &out, force),
+        } => fit::run(
+            &fit::FitJob {
+                demonstration: &demonstration,
+                parameters: &parameters,
+                start,
+                goal,
+                kernels: &kernels,
+                lambda,
+            },
+            &inputs,
+            &out,
+            force,
+        ),
     }
 }
 

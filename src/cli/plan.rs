@@ -6,8 +6,16 @@ use idmp::runner::Runner;
 use idmp::sweep::{Plan, run_specs};
 
 /// Prints `plan` and an estimate of its run time on `threads` threads.
-pub fn run(plan: &Plan, threads: usize) -> Result<()> {
+pub fn run(
+    plan: &Plan,
+    threads: usize,
+    shard: Option<idmp::sweep::Shard>,
+    chunk_size: u64,
+) -> Result<()> {
     print_plan(plan);
+    if let Some(shard) = shard {
+        print_shards(plan, shard, chunk_size);
+    }
     print_stability(plan)?;
     // Estimate from one lane-full of sessions spread over the plan, run here
     // at this CPU's widest lanes on one thread (as a sweep runs them).
@@ -103,6 +111,32 @@ pub fn run(plan: &Plan, threads: usize) -> Result<()> {
         super::build_description()
     );
     Ok(())
+}
+
+/// Each of the shards' chunks and sessions in chunks of `chunk_size`
+/// (`>` marks `shard`), and a warning for a shard that gets none.
+fn print_shards(plan: &Plan, shard: idmp::sweep::Shard, chunk_size: u64) {
+    println!(
+        "shards: {} in chunks of {chunk_size} sessions ({} in all)",
+        shard.count,
+        counted(plan.sessions().div_ceil(chunk_size.max(1)), "chunk")
+    );
+    for share in plan.shard_shares(chunk_size, shard.count) {
+        println!(
+            "{} shard {}/{}: {}, {}",
+            if share.shard == shard { ">" } else { " " },
+            share.shard.index,
+            share.shard.count,
+            counted(share.chunks, "chunk"),
+            counted(share.sessions, "session")
+        );
+        if share.sessions == 0 {
+            println!(
+                "warning: {}",
+                super::args::empty_shard(plan, share.shard, chunk_size)
+            );
+        }
+    }
 }
 
 /// Most work the estimate's probe sessions may do together, in samples x

@@ -30,6 +30,9 @@ pub fn run(run_dir: &Path, options: &idmp::plots::PlotOptions) -> Result<()> {
         idmp::tables::check_parquet_types(table)?;
     }
 
+    if let Some(selection) = &options.trials {
+        check_trials(run_dir, selection)?;
+    }
     let title = run_dir
         .file_name()
         .map(|n| n.to_string_lossy().into_owned())
@@ -37,7 +40,7 @@ pub fn run(run_dir: &Path, options: &idmp::plots::PlotOptions) -> Result<()> {
     let files = idmp::plots::plot_run_with(run_dir, &title, options)?;
     idmp::run_folder::refresh_outputs(run_dir, &files)?;
     for file in &files {
-        println!("wrote {}", file.display());
+        say!("wrote {}", file.display());
     }
     Ok(())
 }
@@ -62,4 +65,36 @@ fn verified(run_dir: &Path) -> Result<Vec<std::path::PathBuf>> {
         .into())
         }
     }
+}
+
+/// `--trials` names trials of a single run's signals: refused (exit 2,
+/// naming the flag) on a sweep folder, and for trials the run does not have.
+fn check_trials(run_dir: &Path, selection: &idmp::plots::TrialSelection) -> Result<()> {
+    if !run_dir.join("traces.parquet").exists() {
+        return Err(BadFlag(format!(
+            "--trials: {} has no traces.parquet (a sweep folder, or a run without traces), so there are no signals to choose trials of; leave --trials out, or re-run one session with its traces: idmp run MANIFEST --session N",
+            run_dir.display()
+        ))
+        .into());
+    }
+    let trials = idmp::tables::read_parquet_columns(
+        &run_dir.join("trials.parquet"),
+        &[idmp::tables::columns::TRIAL],
+    )?;
+    let count = trials
+        .column(idmp::tables::columns::TRIAL)
+        .ok()
+        .and_then(|c| c.as_materialized_series().max::<i64>().ok().flatten())
+        .map_or(0, |m| m as usize + 1);
+    let outside = selection.outside(count);
+    if !outside.is_empty() {
+        return Err(BadFlag(format!(
+            "--trials: {} not in this run, which has trials 0-{} (0 the control trial, `last` = {})",
+            outside.join(", "),
+            count.saturating_sub(1),
+            count.saturating_sub(1)
+        ))
+        .into());
+    }
+    Ok(())
 }

@@ -58,20 +58,43 @@ impl Progress {
         }
     }
 
+    /// While running: done/total, rate, ETA, counts.
     fn line(&self) -> String {
         let done = self.done.load(Ordering::Relaxed);
-        let elapsed = self.start.elapsed().as_secs_f64().max(1e-9);
-        let rate = done as f64 / elapsed;
-        let eta = if done >= self.total {
-            "done".to_string()
-        } else if rate > 0.0 {
-            format!("ETA {:.0} s", (self.total - done) as f64 / rate)
+        let rate = done as f64 / self.start.elapsed().as_secs_f64().max(1e-9);
+        let eta = if rate > 0.0 {
+            format!("ETA {:.0} s", self.total.saturating_sub(done) as f64 / rate)
         } else {
             "ETA unknown".to_string()
         };
         format!(
-            "{done}/{} sessions, {rate:.1} sessions/s, {eta}, {} not converged, {} diverged",
+            "{done}/{} sessions, {rate:.1} sessions/s, {eta}, {}",
             self.total,
+            self.counts()
+        )
+    }
+
+    /// At the end: every session ran (`done:`) or the sweep stopped first
+    /// (`stopped:`), with the time taken and no estimate.
+    fn final_line(&self) -> String {
+        let done = self.done.load(Ordering::Relaxed);
+        let elapsed = self.start.elapsed().as_secs_f64();
+        format!(
+            "{} {done}/{} sessions in {elapsed:.1} s ({:.1} sessions/s), {}",
+            if done >= self.total {
+                "done:"
+            } else {
+                "stopped:"
+            },
+            self.total,
+            done as f64 / elapsed.max(1e-9),
+            self.counts()
+        )
+    }
+
+    fn counts(&self) -> String {
+        format!(
+            "{} not converged, {} diverged",
             self.not_converged.load(Ordering::Relaxed),
             self.diverged.load(Ordering::Relaxed)
         )
@@ -107,7 +130,7 @@ impl Progress {
             bar.finish_and_clear();
         }
         if self.final_line && (self.log.is_some() || self.bar.is_some()) {
-            eprintln!("[idmp] done: {}", self.line());
+            eprintln!("[idmp] {}", self.final_line());
         }
     }
 }
@@ -122,10 +145,11 @@ pub struct Events {
 
 impl SweepEvents for Events {
     fn wave_started(&self, sessions: u64, round: bool) {
+        let enabled = super::output::verbosity() > super::output::Verbosity::Quiet;
         let progress = if round {
-            Progress::round(sessions, true)
+            Progress::round(sessions, enabled)
         } else {
-            Progress::new(sessions, true)
+            Progress::new(sessions, enabled)
         };
         if let Ok(mut wave) = self.wave.lock() {
             *wave = Some(progress);
@@ -148,7 +172,11 @@ impl SweepEvents for Events {
         }
     }
 
+    fn chunk_committed(&self, chunk: u64, sessions: u64) {
+        detail!("[idmp] chunk {chunk} committed: {sessions} sessions");
+    }
+
     fn message(&self, text: &str) {
-        eprintln!("[idmp] {text}");
+        note!("[idmp] {text}");
     }
 }

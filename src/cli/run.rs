@@ -28,7 +28,7 @@ pub fn experiment(
     let summary = run_experiment(experiment, &file.path, &file.text, out, force)?;
     print_summary(&experiment.name, &summary.outcome);
     warn(&session_findings(&experiment.scenario, &summary.outcome));
-    println!(
+    say!(
         "wrote {} files to {}",
         summary.files.len(),
         summary.out_dir.display()
@@ -45,7 +45,7 @@ pub fn session(plan: &Plan, index: u64, out: &Path, force: bool) -> Result<()> {
         .zip(plan.cell_values(cell))
         .map(|(g, v)| format!("{} = {v}", g.axis.name))
         .collect();
-    eprintln!(
+    note!(
         "[idmp] {}: session {index} of {} (grid cell {cell}{}{}) with traces into {}",
         plan.name,
         plan.sessions(),
@@ -56,7 +56,7 @@ pub fn session(plan: &Plan, index: u64, out: &Path, force: bool) -> Result<()> {
     if let Some(rule) = &plan.adaptive {
         let k = index % plan.replicates as u64;
         if k >= rule.min {
-            eprintln!(
+            note!(
                 "[idmp] note: with adaptive replicates session {index} is session {k} of its cell, which the sweep ran only if the cell needed more than {k} sessions (its `n` in summary.parquet)"
             );
         }
@@ -67,7 +67,7 @@ pub fn session(plan: &Plan, index: u64, out: &Path, force: bool) -> Result<()> {
         &plan.session(index)?.experiment.scenario,
         &summary.outcome,
     ));
-    println!(
+    say!(
         "wrote {} files to {}",
         summary.files.len(),
         summary.out_dir.display()
@@ -85,7 +85,7 @@ pub fn sweep(
 ) -> Result<()> {
     let manifest = &file.path;
     match &plan.adaptive {
-        None => eprintln!(
+        None => note!(
             "[idmp] {}: {} sessions ({} grid cells x {} replicates) into {}",
             plan.name,
             plan.sessions(),
@@ -93,7 +93,7 @@ pub fn sweep(
             plan.replicates,
             out_dir.display()
         ),
-        Some(rule) => eprintln!(
+        Some(rule) => note!(
             "[idmp] {}: {} grid cells x {}..{} sessions (adaptive: rounds {}) into {}",
             plan.name,
             plan.cell_count(),
@@ -113,7 +113,7 @@ pub fn sweep(
     };
     let unstable = checks.iter().filter(|c| c.unstable()).count();
     if unstable > 0 {
-        eprintln!(
+        note!(
             "[idmp] warning: {unstable} of {} checked cells are unstable (the sampled system's linear test or a learning probe: their sessions oscillate with growing forces or diverge); `idmp plan {}` lists them and which test flagged each; running anyway (\"stability\": \"refuse\" in the sweep section makes this an error)",
             checks.len(),
             manifest.display()
@@ -149,7 +149,7 @@ pub fn sweep(
                 .shard
                 .map(|s| format!(" --shard {}/{}", s.index, s.count))
                 .unwrap_or_default();
-            eprintln!(
+            note!(
                 "[idmp] resume with: idmp run {} --out {}{shard} --resume",
                 manifest.display(),
                 out_dir.display()
@@ -157,14 +157,14 @@ pub fn sweep(
         }
     })?;
     if result.already_complete {
-        println!(
+        say!(
             "{} is complete: every output matches its checksum in run.json; nothing to do",
             result.out_dir.display()
         );
         return Ok(());
     }
     if !result.complete {
-        println!(
+        say!(
             "shard done: {} sessions computed here; all chunks of this shard are committed in {}; merge the shards with: idmp merge --out DIR SHARD_DIR...",
             result.computed,
             result.out_dir.display()
@@ -176,7 +176,7 @@ pub fn sweep(
         print_adaptive(plan, rule, &result)?;
     }
     warn(&sweep_findings(plan, &result.summary)?);
-    println!(
+    say!(
         "{} sessions in {:.2} s; wrote {} files to {}",
         result.sessions,
         result.seconds,
@@ -203,7 +203,7 @@ fn print_adaptive(
         .collect();
     let count = |stop: idmp::sweep::CellStop| stops.iter().filter(|s| *s == stop.as_str()).count();
     use idmp::sweep::CellStop;
-    println!(
+    say!(
         "adaptive replicates: {} sessions of at most {}; of {} cells, {} reached an interval within {} for every learning agent, {} stopped as futile (an agent's converged share below {}), {} stopped at max = {}, {} have no learning agent",
         result.sessions,
         plan.sessions(),

@@ -179,7 +179,7 @@ impl RawAgent {
                 } else {
                     minimum_rows(parameters)
                 };
-                demo.require_rows(rows)
+                demo.require_rows(rows, "parameters.ramp_samples")
                     .map_err(|e| check.error(&demo_field, e.to_string()))?;
                 let lambda = check.non_negative(
                     &format!("{field}.demonstration.lambda"),
@@ -211,7 +211,7 @@ impl RawAgent {
                     .recordings
                     .recording(&r.file)
                     .map_err(|e| check.error(&replay_field, e.to_string()))?;
-                demo.require_rows(2)
+                demo.require_rows(2, "parameters.ramp_samples")
                     .map_err(|e| check.error(&replay_field, e.to_string()))?;
                 Some(demo.rows.clone())
             }

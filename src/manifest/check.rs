@@ -249,7 +249,31 @@ pub fn from_value<T: serde::de::DeserializeOwned>(
 /// The JSON Schema (2020-12) of manifests, with every limit the validator
 /// enforces on a single field (`idmp schema` prints it).
 pub fn schema() -> serde_json::Value {
-    serde_json::to_value(schemars::schema_for!(RawExperiment)).unwrap_or_default()
+    let mut schema = serde_json::to_value(schemars::schema_for!(RawExperiment)).unwrap_or_default();
+    // Names for users: "Agent", not the Rust type `RawAgent`.
+    let text = schema.to_string().replace("#/$defs/Raw", "#/$defs/");
+    schema = serde_json::from_str(&text).unwrap_or(schema);
+    if let Some(object) = schema.as_object_mut() {
+        object.insert("title".into(), "idmp manifest".into());
+        object.insert(
+            "description".into(),
+            "A manifest of idmp: a single experiment of two agents with interactive DMPs (Kulvicius et al. 2013), or a sweep of them when `sweep` is present. Absent parameters take the paper's values; an agent's avoidance gain and learning rate default to 0. docs/guide.md describes every field.".into(),
+        );
+        if let Some(defs) = object.get_mut("$defs").and_then(|d| d.as_object_mut()) {
+            let renamed: serde_json::Map<String, serde_json::Value> = std::mem::take(defs)
+                .into_iter()
+                .map(|(name, mut def)| {
+                    let name = name.strip_prefix("Raw").unwrap_or(&name).to_string();
+                    if let Some(d) = def.as_object_mut() {
+                        d.insert("title".into(), name.clone().into());
+                    }
+                    (name, def)
+                })
+                .collect();
+            *defs = renamed;
+        }
+    }
+    schema
 }
 
 /// Reads a file's text, turning I/O errors into a [`ManifestError`].

@@ -22,6 +22,7 @@ use crate::sim::{AGENTS, Kernels, Parameters, Scenario, Vector3};
 
 mod agent;
 mod check;
+pub mod field_path;
 mod obstacle;
 mod raw;
 pub mod sweep;

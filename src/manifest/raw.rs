@@ -11,7 +11,8 @@ use super::{MAX_KERNELS, MAX_LEARNING_TRIALS, MAX_SHIFT_CM, MAX_TRIAL_SAMPLES};
 use crate::sim::{DIMENSIONS, ShapeKind, Vector3};
 
 /// Global constants as written in a manifest; absent fields take the
-/// paper's values, and an absent β is α/4 (critical damping, Sec. 4.1).
+/// paper's values (docs/model.md), and an absent β is α/4 (critical
+/// damping, Sec. 4.1).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct RawParameters {
@@ -218,13 +219,17 @@ pub struct RawAgent {
     #[serde(default = "one")]
     #[schemars(extend("exclusiveMinimum" = 0))]
     pub mass: f64,
-    /// Γ_T of Eq. (14).
+    /// Γ_T of Eq. (14): the avoidance gain while touching, signed by the
+    /// side to avoid to (default 0: no avoidance; each paper figure sets
+    /// its own, e.g. fig2 `[0, 2, 0]`).
     #[serde(default)]
     pub gamma_touch: PerCoordinate,
-    /// Γ_V of Eq. (14).
+    /// Γ_V of Eq. (14): the avoidance gain while seeing an obstacle
+    /// (default 0).
     #[serde(default)]
     pub gamma_vision: PerCoordinate,
-    /// μ of Eq. (18) (≥ 0, for all coordinates or each).
+    /// μ of Eq. (18): the learning rate (≥ 0, for all coordinates or each;
+    /// default 0: the agent does not learn).
     #[serde(default)]
     #[schemars(extend("minimum" = 0, "items" = {"type": "number", "minimum": 0}))]
     pub learning_rate: PerCoordinate,
@@ -329,6 +334,10 @@ fn default_window() -> usize {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct RawExperiment {
+    /// The JSON Schema an editor checks this manifest against (`idmp
+    /// schema --out FILE` writes it); idmp ignores it.
+    #[serde(rename = "$schema", default, skip_serializing_if = "Option::is_none")]
+    pub schema: Option<String>,
     /// Short name, used for the output folder (a plain folder name).
     #[serde(default)]
     #[schemars(length(min = 1), pattern(r"^[^./\\][^/\\]*$"))]
@@ -344,7 +353,8 @@ pub struct RawExperiment {
     pub kernels: RawKernels,
     /// P and Q.
     pub agents: RawAgents,
-    /// Point obstacles.
+    /// Obstacles: each a point, sphere, box or cylinder at a position or
+    /// on an agent's planned path (default: none).
     #[serde(default)]
     pub obstacles: Vec<RawObstacle>,
     /// Cap on learning trials (default 100).
@@ -362,7 +372,8 @@ pub struct RawExperiment {
     /// Per-trial jitter of start and goal.
     #[serde(default)]
     pub jitter: Option<RawJitter>,
-    /// Present in sweep manifests: the axes to vary (see [`crate::sweep`]).
+    /// Present in sweep manifests: the grid and random axes to vary, the
+    /// replicates and the master seed (docs/guide.md, "Sweeps").
     #[serde(default)]
     pub sweep: Option<sweep::RawSweep>,
     /// How the figures of a single run are laid out.
@@ -417,7 +428,7 @@ impl FigureLayout {
 }
 
 impl RawShapeKind {
-    /// The shape kind this names ([`ShapeKind::name`] is its one name).
+    /// The shape kind this names (`ShapeKind::name` is its one name).
     pub fn kind(self) -> ShapeKind {
         match self {
             Self::Point => ShapeKind::Point,

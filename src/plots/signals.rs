@@ -80,6 +80,27 @@ impl TrialSelection {
         }
     }
 
+    /// The parts of the selection a run with `trials` trials does not
+    /// have (`12` of a run of 10 trials, `last-20`), as written.
+    pub fn outside(&self, trials: usize) -> Vec<String> {
+        let resolve = |b: Bound| match b {
+            Bound::Trial(t) => t as i64,
+            Bound::FromLast(k) => trials as i64 - 1 - k as i64,
+        };
+        let text = |b: Bound| match b {
+            Bound::Trial(t) => t.to_string(),
+            Bound::FromLast(0) => "last".into(),
+            Bound::FromLast(k) => format!("last-{k}"),
+        };
+        let mut outside: Vec<String> = Vec::new();
+        for b in self.0.iter().flat_map(|(a, b)| [*a, *b]) {
+            if !(0..trials as i64).contains(&resolve(b)) && !outside.contains(&text(b)) {
+                outside.push(text(b));
+            }
+        }
+        outside
+    }
+
     /// The selected trials of a run with `trials` trials, in order, each
     /// once (ranges beyond the run are cut off).
     pub fn trials(&self, trials: usize) -> Vec<usize> {

@@ -67,6 +67,9 @@ pub struct TrialRecord {
     pub trial: usize,
     /// P and Q.
     pub agents: PerAgent<AgentTrialSummary>,
+    /// The shifts of start and goal this trial ran with (a session shift
+    /// plus the trial's jitter, docs/model.md §5).
+    pub shift: TrialShift,
 }
 
 /// Where a trial's state first went non-finite.
@@ -475,6 +478,8 @@ struct Slot<S> {
     index: usize,
     shifts: S,
     setup: TrialSetup,
+    /// The current trial's shift.
+    shift: TrialShift,
     /// ρ at the start of the current trial.
     weights: PerAgent<Vector3>,
     progress: SessionProgress,
@@ -534,13 +539,15 @@ fn start<const L: usize, Src: SessionSource>(
     let scenario = source.scenario(index);
     engine.load(l, scenario, source.forcing(index));
     let mut shifts = source.shifts(index);
-    let setup = trial_setup(scenario, &shifts.shift(0), false);
+    let shift = shifts.shift(0);
+    let setup = trial_setup(scenario, &shift, false);
     let weights = [[0.0; DIMENSIONS]; AGENTS];
     engine.begin_trial(l, &setup, weights);
     Some(Slot {
         index,
         shifts,
         setup,
+        shift,
         weights,
         progress: SessionProgress::new(scenario),
     })
@@ -585,10 +592,12 @@ fn finish_trial<const L: usize, Src: SessionSource>(
                     displacement_samples: summary.displacement_samples(j, l),
                     interaction_weight: state.agents[j].interaction_weight,
                 }),
+                shift: slot.shift,
             };
             let stop = slot.progress.book(record);
             if stop.is_none() {
-                slot.setup = trial_setup(scenario, &slot.shifts.shift(trial + 1), true);
+                slot.shift = slot.shifts.shift(trial + 1);
+                slot.setup = trial_setup(scenario, &slot.shift, true);
                 slot.weights = record.agents.map(|a| a.interaction_weight);
                 engine.begin_trial(l, &slot.setup, slot.weights);
             }

@@ -188,8 +188,15 @@ impl Waves {
                 sessions_run += results.len() as u64;
                 frames.push((*k, sessions, trials));
             }
+            let sizes: Vec<(u64, u64)> = frames
+                .iter()
+                .map(|(k, sessions, _)| (*k, (sessions.height() / crate::sim::AGENTS) as u64))
+                .collect();
             if !commit(frames) {
                 return Ok(false); // The committer failed; its error is reported by the caller.
+            }
+            for (k, n) in sizes {
+                options.events.chunk_committed(k, n);
             }
             self.committed.extend(group.iter().copied());
             self.computed += sessions_run;

@@ -75,7 +75,7 @@ pub(super) fn chunk_frames(
     results: &[(SessionSpec, SessionOutcome)],
 ) -> PolarsResult<(DataFrame, DataFrame)> {
     let mut sessions = SessionRows::default();
-    let mut trials = TrialRows::default();
+    let mut trials = TrialRows::with_shifts(plan.shifts_trials());
     for (spec, outcome) in results {
         sessions.push(spec.index, &spec.experiment.scenario, outcome);
         trials.push(spec.index, outcome);

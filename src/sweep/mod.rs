@@ -60,6 +60,7 @@ pub use options::{Cancel, DEFAULT_CHUNK_SIZE, Silent, SweepEvents, SweepOptions}
 pub use path::Axis;
 pub use plan::{
     GridAxis, MAX_CELLS, MAX_SESSIONS, MAX_TABLE_BYTES, MAX_UPFRONT_SESSIONS, Plan, SessionSpec,
+    ShardShare,
 };
 pub use rerun::{rerun_session, simulate_session};
 pub use run_specs::{PlannedSessions, ShiftSource, run_specs};

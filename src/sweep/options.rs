@@ -52,6 +52,12 @@ pub trait SweepEvents: Send + Sync {
     /// The wave ended (every session ran, or the sweep stopped).
     fn wave_finished(&self) {}
 
+    /// Chunk `chunk` of `sessions` sessions is committed (its parts and
+    /// ledger line are on disk: a resume will not recompute it).
+    fn chunk_committed(&self, chunk: u64, sessions: u64) {
+        let _ = (chunk, sessions);
+    }
+
     /// Something a person would want to know ("chunk 3 is recomputed").
     fn message(&self, text: &str) {
         let _ = text;

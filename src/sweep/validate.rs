@@ -506,7 +506,7 @@ fn result_columns(shift: bool) -> Vec<(String, &'static str)> {
         "sessions.parquet",
     );
     add(
-        crate::tables::TrialRows::default().to_frame(),
+        crate::tables::TrialRows::with_shifts(true).to_frame(),
         "trials.parquet",
     );
     add(

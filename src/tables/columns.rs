@@ -80,6 +80,13 @@ pub const SESSION_GOAL_SHIFT: &str = "session_goal_shift";
 
 // `trials.parquet`.
 
+/// Prefix of the shift of an agent's start in a trial, cm: the session
+/// shift plus the trial's jitter (runs with either).
+pub const START_SHIFT: &str = "start_shift";
+/// Prefix of the shift of an agent's goal in a trial, cm (as
+/// [`START_SHIFT`]).
+pub const GOAL_SHIFT: &str = "goal_shift";
+
 /// Whether the trial changed the interaction weight ρ (`trials`), or some
 /// learning trial of the session did (`sessions`).
 pub const WEIGHTS_CHANGED: &str = "weights_changed";
@@ -540,7 +547,8 @@ pub fn unit(column: &str) -> Option<&'static str> {
         return None;
     }
     match prefix {
-        POSITION | PLANNED | DISPLACEMENT | SESSION_START_SHIFT | SESSION_GOAL_SHIFT => Some("cm"),
+        POSITION | PLANNED | DISPLACEMENT | SESSION_START_SHIFT | SESSION_GOAL_SHIFT
+        | START_SHIFT | GOAL_SHIFT => Some("cm"),
         SPRING_FORCE | FORCE => Some("N"),
         AVOIDANCE | INTERACTION => Some(UNIT_ACCELERATION),
         RHO => Some(UNIT_RHO),

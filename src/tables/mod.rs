@@ -11,6 +11,7 @@
 //!   [`MemorySink`].
 
 pub mod columns;
+pub mod export;
 mod frames;
 mod parquet;
 mod rows;

@@ -239,9 +239,22 @@ pub struct TrialRows {
     inhibited_samples: Vec<i64>,
     displacement_samples: Vec<i64>,
     rho: [Vec<f64>; DIMENSIONS],
+    start_shift: [Vec<f64>; DIMENSIONS],
+    goal_shift: [Vec<f64>; DIMENSIONS],
+    shifts: bool,
 }
 
 impl TrialRows {
+    /// Empty rows; with `shifts`, with the columns of each trial's start
+    /// and goal shift ([`columns::START_SHIFT`], [`columns::GOAL_SHIFT`]),
+    /// for runs whose trials are shifted (jitter, a session shift).
+    pub fn with_shifts(shifts: bool) -> Self {
+        Self {
+            shifts,
+            ..Self::default()
+        }
+    }
+
     /// Appends every completed trial of one session. The minimum obstacle
     /// distance is null when there are no obstacles.
     pub fn push(&mut self, session: u64, outcome: &SessionOutcome) {
@@ -260,6 +273,10 @@ impl TrialRows {
                 self.displacement_samples
                     .push(i64::from(a.displacement_samples));
                 push_vector(&mut self.rho, &a.interaction_weight);
+                if self.shifts {
+                    push_vector(&mut self.start_shift, &record.shift.start[j]);
+                    push_vector(&mut self.goal_shift, &record.shift.goal[j]);
+                }
             }
         }
     }
@@ -298,6 +315,10 @@ impl TrialRows {
             ),
         ];
         columns.extend(vector_columns(columns::RHO, &self.rho));
+        if self.shifts {
+            columns.extend(vector_columns(columns::START_SHIFT, &self.start_shift));
+            columns.extend(vector_columns(columns::GOAL_SHIFT, &self.goal_shift));
+        }
         DataFrame::new(self.len(), columns)
     }
 }

@@ -140,7 +140,7 @@ struct Streaming {
     path: PathBuf,
     metadata: Vec<(String, String)>,
     file: Shared,
-    encoder: Option<BatchedWriter<Shared>>,
+    encoder: Option<polars::io::parquet::write::BatchedWriter<Shared>>,
 }
 
 /// A run folder's tables as parquet files (`<dir>/<table>.parquet`, parts

@@ -50,7 +50,7 @@ fn column(frame: &DataFrame, name: &str) -> Vec<Option<f64>> {
         .collect()
 }
 
-/// The schedule as the README states it: min, then max(n + 1, ⌈1.5 n⌉), up to max.
+/// The schedule as docs/guide.md states it: min, then max(n + 1, ⌈1.5 n⌉), up to max.
 fn round_ends(min: u64, max: u64) -> Vec<u64> {
     let mut ends = vec![min];
     while *ends.last().unwrap() < max {

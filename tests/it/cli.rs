@@ -419,16 +419,16 @@ fn ctrl_c_stops_a_command_that_is_not_a_sweep_at_once() {
     assert!(sent.elapsed() < std::time::Duration::from_secs(5));
 }
 
-/// The README's units table (section "Units") as (column, unit), with `*`
-/// expanded to x, y, z.
+/// The guide's units table (docs/guide.md, section "Units") as (column,
+/// unit), with `*` expanded to x, y, z.
 fn readme_units() -> Vec<(String, String)> {
     let readme =
-        std::fs::read_to_string(PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("README.md"))
+        std::fs::read_to_string(PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("docs/guide.md"))
             .unwrap();
     let section = readme
         .split("### Units")
         .nth(1)
-        .expect("README has a Units section");
+        .expect("docs/guide.md has a Units section");
     let mut units = Vec::new();
     for line in section.lines().skip_while(|l| !l.starts_with("| columns")) {
         if !line.starts_with('|') {
@@ -451,7 +451,7 @@ fn readme_units() -> Vec<(String, String)> {
             }
         }
     }
-    assert!(units.len() > 50, "the README's units table was read");
+    assert!(units.len() > 50, "the guide's units table was read");
     units
 }
 
@@ -472,7 +472,7 @@ fn every_table_carries_each_columns_unit_as_the_readme_says() {
         assert_eq!(
             idmp::tables::columns::unit(column),
             Some(unit.as_str()),
-            "README's unit of `{column}`"
+            "the guide's unit of `{column}`"
         );
     }
     let dir = tempfile::tempdir().unwrap();
@@ -546,7 +546,7 @@ fn every_table_carries_each_columns_unit_as_the_readme_says() {
                 let expected = match axes.get(column) {
                     Some(parameter) => idmp::tables::columns::parameter_unit(parameter),
                     None => readme.get(column).unwrap_or_else(|| {
-                        panic!("{}: `{column}` is not in the README", path.display())
+                        panic!("{}: `{column}` is not in docs/guide.md", path.display())
                     }),
                 };
                 assert_eq!(unit, expected, "{}: unit of `{column}`", path.display());

@@ -29,3 +29,4 @@ mod statistics;
 mod structure;
 mod sweep;
 mod trust;
+mod workflow;

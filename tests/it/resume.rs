@@ -218,10 +218,12 @@ fn shards_from_the_cluster_environment_merge_exactly() {
         ]);
         if i < 2 {
             command
+                .args(["--shard", "slurm"])
                 .env("SLURM_ARRAY_TASK_ID", i.to_string())
                 .env("SLURM_ARRAY_TASK_COUNT", "3");
         } else {
             command
+                .args(["--shard", "indexed"])
                 .env("JOB_COMPLETION_INDEX", "2")
                 .env("IDMP_SHARD_COUNT", "3");
         }

@@ -448,7 +448,7 @@ fn plan_of_a_single_experiment_manifest_is_its_one_session() {
 fn session_draws_follow_the_readmes_seeding_recipe() {
     use rand::SeedableRng;
     use rand_distr::{Distribution, Uniform};
-    // The README's recipe, written out here.
+    // The recipe of docs/guide.md, written out here.
     const TAG: u64 = 0x0064_7261_7773; // "draws"
     fn splitmix(x: u64) -> u64 {
         let mut z = x.wrapping_add(0x9e37_79b9_7f4a_7c15);

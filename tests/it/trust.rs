@@ -1005,7 +1005,7 @@ fn message_a_slurm_array_starting_at_1_gets_a_hint() {
         let ran = run_in(
             None,
             &env,
-            &["run", s(&m), "--out", s(&out)],
+            &["run", s(&m), "--out", s(&out), "--shard", "slurm"],
             Duration::from_secs(20),
         );
         ran.refused(&["--array=0-3"]);
@@ -1022,7 +1022,7 @@ fn message_slurm_task_id_without_a_count_is_exit_2() {
     let ran = run_in(
         None,
         &env,
-        &["run", s(&m), "--out", s(&out)],
+        &["run", s(&m), "--out", s(&out), "--shard", "slurm"],
         Duration::from_secs(20),
     );
     ran.refused(&["SLURM_ARRAY_TASK_ID", "SLURM_ARRAY_TASK_COUNT"]);

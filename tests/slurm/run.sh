@@ -80,7 +80,7 @@ sed 's/"replicates": 100/"replicates": 20/' "$root/experiments/fig3d.json" > "$m
 grep -q '"replicates": 20' "$manifest"
 
 sbatch --parsable --array=0-3 --output="$work/shard-%a.log" \
-  --wrap "$bin run $manifest --out $work/shard-\$SLURM_ARRAY_TASK_ID --chunk-size 8 && touch $work/done-\$SLURM_ARRAY_TASK_ID" \
+  --wrap "$bin run $manifest --shard slurm --out $work/shard-\$SLURM_ARRAY_TASK_ID --chunk-size 8 && touch $work/done-\$SLURM_ARRAY_TASK_ID" \
   > "$work/job"
 echo "[slurm-test] submitted job array $(cat "$work/job") (4 tasks)"
 for _ in $(seq 1200); do
