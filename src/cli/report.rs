@@ -187,22 +187,7 @@ pub fn print_sweep_summary(plan: &Plan, summary: &DataFrame) -> Result<()> {
     println!(
         "trials to learn (learning agents; sessions that did not converge censored at trial cap - window = {tau}; 95 % intervals):"
     );
-    let mut header: Vec<String> = names.clone();
-    header.extend(
-        [
-            "agent",
-            "n",
-            "converged",
-            "km median",
-            "restricted mean",
-            "mean given convergence",
-            "bootstrap-t",
-        ]
-        .map(String::from),
-    );
-    if adaptive {
-        header.extend(["adaptive interval", "target", "stop"].map(String::from));
-    }
+    let header = trials_header(&names, adaptive);
     let mut lines = Vec::new();
     for &r in &learning {
         let mut line: Vec<String> = grid.iter().map(|g| g[r].clone()).collect();
@@ -236,6 +221,36 @@ pub fn print_sweep_summary(plan: &Plan, summary: &DataFrame) -> Result<()> {
         lines.push(line);
     }
     print_table(&header, &lines);
+    print_not_learning(&agent, &learning, rows);
+    print_outcomes(plan, summary)
+}
+
+/// The header of the trials-to-learn table: the grid axes `names`, the
+/// estimates, and with adaptive replicates their interval, target and
+/// stop.
+fn trials_header(names: &[String], adaptive: bool) -> Vec<String> {
+    let mut header: Vec<String> = names.to_vec();
+    header.extend(
+        [
+            "agent",
+            "n",
+            "converged",
+            "km median",
+            "restricted mean",
+            "mean given convergence",
+            "bootstrap-t",
+        ]
+        .map(String::from),
+    );
+    if adaptive {
+        header.extend(["adaptive interval", "target", "stop"].map(String::from));
+    }
+    header
+}
+
+/// Says which agents (of `agent`, per row) were left out of the table as
+/// not learning, in how many of the `rows`.
+fn print_not_learning(agent: &[String], learning: &[usize], rows: usize) {
     let idle: Vec<String> = (0..rows)
         .filter(|r| !learning.contains(r))
         .map(|r| agent[r].clone())
@@ -250,7 +265,6 @@ pub fn print_sweep_summary(plan: &Plan, summary: &DataFrame) -> Result<()> {
             rows
         );
     }
-    print_outcomes(plan, summary)
 }
 
 /// The diagnostics of a sweep's summary: one line per finding, grouped by

@@ -46,11 +46,11 @@ pub fn animated_trials(trials: usize) -> Vec<usize> {
     }
 }
 
-/// The data ranges of the x–y view (paths and obstacles with Θ_T), with
-/// a margin.
 /// The x and y ranges of the view.
 type Ranges = ((f64, f64), (f64, f64));
 
+/// The data ranges of the x–y view (paths and obstacles with Θ_T), with
+/// a margin.
 fn ranges(traces: &Traces, scene: &Scene) -> Result<Ranges, PlotError> {
     let position = traces.xyz(columns::POSITION)?;
     let planned = traces.xyz(columns::PLANNED)?;
@@ -158,12 +158,14 @@ impl Quantiser {
     }
 }
 
+/// The map's chart.
 type Chart<'a> = ChartContext<
     'a,
     BitMapBackend<'a>,
     Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
 >;
 
+/// The map's chart on `root`, over `ranges`, with room for its labels.
 fn chart<'a>(
     root: &DrawingArea<BitMapBackend<'a>, plotters::coord::Shift>,
     ranges: Ranges,
@@ -177,6 +179,7 @@ fn chart<'a>(
         .map_err(|e| e.to_string())
 }
 
+/// The plotters colour of `c`.
 fn rgb(c: Rgb) -> RGBColor {
     RGBColor(c.0, c.1, c.2)
 }
@@ -198,73 +201,8 @@ pub fn write(
     let (w, h) = plan.size;
     let err = draw_error(&path);
     let n = traces.trials();
-    let font = |px: f64| (FAMILY, px).into_font();
     // The background: axes, obstacles with Θ_T, the planned paths.
-    let mut base = vec![255u8; (w * h * 3) as usize];
-    {
-        let root = BitMapBackend::with_buffer(&mut base, (w, h)).into_drawing_area();
-        let mut c = chart(&root, ranges).map_err(&err)?;
-        c.configure_mesh()
-            .disable_mesh()
-            .x_labels(6)
-            .y_labels(5)
-            .x_desc("x [cm]")
-            .y_desc("y [cm]")
-            .label_style(font(13.0))
-            .axis_desc_style(font(14.0))
-            .draw()
-            .map_err(|e| err(e.to_string()))?;
-        for &(centre, shape) in &scene.obstacles {
-            if let Some(points) = silhouette(centre, shape, (0, 1), 0.0) {
-                c.draw_series([Polygon::new(
-                    points.clone(),
-                    rgb(style::OBSTACLE_FILL).filled(),
-                )])
-                .map_err(|e| err(e.to_string()))?;
-                c.draw_series([PathElement::new(points, rgb(NEUTRAL).stroke_width(1))])
-                    .map_err(|e| err(e.to_string()))?;
-            } else {
-                c.draw_series([Cross::new(
-                    (centre[0], centre[1]),
-                    5,
-                    rgb(NEUTRAL).stroke_width(2),
-                )])
-                .map_err(|e| err(e.to_string()))?;
-            }
-            if let Some(theta) = scene.touch_threshold
-                && let Some(points) = silhouette(centre, shape, (0, 1), theta)
-            {
-                c.draw_series([PathElement::new(points, rgb(NEUTRAL).stroke_width(1))])
-                    .map_err(|e| err(e.to_string()))?;
-            }
-        }
-        for (j, colour) in AGENT_COLOUR.iter().enumerate() {
-            let points: Vec<(f64, f64)> = traces
-                .rows(j, 0)
-                .iter()
-                .map(|&r| (planned[0][r], planned[1][r]))
-                .collect();
-            c.draw_series(
-                points
-                    .chunks(2)
-                    .step_by(3)
-                    .map(|p| PathElement::new(p.to_vec(), rgb(tint(*colour, 0.5)).stroke_width(1))),
-            )
-            .map_err(|e| err(e.to_string()))?;
-        }
-        root.draw(&Text::new(
-            format!(
-                "{} · {} blue, {} vermillion, grey: the object; ring: touching",
-                info.name, AGENT_NAMES[0], AGENT_NAMES[1]
-            ),
-            (ROOM.0 as i32, 22),
-            font(13.0)
-                .color(&rgb(style::NOTE))
-                .pos(Pos::new(HPos::Left, VPos::Top)),
-        ))
-        .map_err(|e| err(e.to_string()))?;
-        root.present().map_err(|e| err(e.to_string()))?;
-    }
+    let base = background(traces, scene, info, &planned, ranges, (w, h)).map_err(&err)?;
     let mut quantiser = Quantiser {
         palette: palette(),
         cache: HashMap::new(),
@@ -311,50 +249,14 @@ pub fn write(
                 .chunks(3)
                 .map(|p| quantiser.index((p[0], p[1], p[2])))
                 .collect();
-            // Only what changed: its bounding box, unchanged pixels transparent.
-            let (mut x0, mut y0, mut x1, mut y1) = (w, h, 0, 0);
-            for (i, (a, b)) in indexed.iter().zip(&previous).enumerate() {
-                if a != b {
-                    let (x, y) = (i as u32 % w, i as u32 / w);
-                    x0 = x0.min(x);
-                    y0 = y0.min(y);
-                    x1 = x1.max(x);
-                    y1 = y1.max(y);
-                }
-            }
-            if x0 > x1 {
-                (x0, y0, x1, y1) = (0, 0, 0, 0);
-            }
-            let (bw, bh) = (x1 - x0 + 1, y1 - y0 + 1);
-            let mut buffer = Vec::with_capacity((bw * bh) as usize);
-            for y in y0..=y1 {
-                for x in x0..=x1 {
-                    let i = (y * w + x) as usize;
-                    buffer.push(if indexed[i] == previous[i] {
-                        0
-                    } else {
-                        indexed[i]
-                    });
-                }
-            }
+            let mut frame = changed(&indexed, &previous, (w, h));
             let end_of_trial = plan.steps.get(k + 1).is_none_or(|next| next.0 != t);
-            encoder
-                .write_frame(&gif::Frame {
-                    left: x0 as u16,
-                    top: y0 as u16,
-                    width: bw as u16,
-                    height: bh as u16,
-                    buffer: std::borrow::Cow::Owned(buffer),
-                    transparent: Some(0),
-                    dispose: gif::DisposalMethod::Keep,
-                    delay: if end_of_trial {
-                        80
-                    } else {
-                        100 / FRAMES_PER_SECOND
-                    },
-                    ..gif::Frame::default()
-                })
-                .map_err(io)?;
+            frame.delay = if end_of_trial {
+                80
+            } else {
+                100 / FRAMES_PER_SECOND
+            };
+            encoder.write_frame(&frame).map_err(io)?;
             previous = indexed;
         }
         Ok(())
@@ -362,6 +264,127 @@ pub fn write(
     file.map_err(|e| err(format!("{e}; {}", crate::folder::advice(&e))))?;
     drop(err);
     Ok(path)
+}
+
+/// The background of every frame: the axes, the obstacles with Θ_T, the
+/// planned paths and the legend line, as RGB pixels of `(w, h)`.
+fn background(
+    traces: &Traces,
+    scene: &Scene,
+    info: &RunInfo,
+    planned: &[Vec<f64>; 3],
+    ranges: Ranges,
+    (w, h): (u32, u32),
+) -> Result<Vec<u8>, String> {
+    let font = |px: f64| (FAMILY, px).into_font();
+    let mut base = vec![255u8; (w * h * 3) as usize];
+    {
+        let root = BitMapBackend::with_buffer(&mut base, (w, h)).into_drawing_area();
+        let mut c = chart(&root, ranges)?;
+        c.configure_mesh()
+            .disable_mesh()
+            .x_labels(6)
+            .y_labels(5)
+            .x_desc("x [cm]")
+            .y_desc("y [cm]")
+            .label_style(font(13.0))
+            .axis_desc_style(font(14.0))
+            .draw()
+            .map_err(|e| e.to_string())?;
+        for &(centre, shape) in &scene.obstacles {
+            if let Some(points) = silhouette(centre, shape, (0, 1), 0.0) {
+                c.draw_series([Polygon::new(
+                    points.clone(),
+                    rgb(style::OBSTACLE_FILL).filled(),
+                )])
+                .map_err(|e| e.to_string())?;
+                c.draw_series([PathElement::new(points, rgb(NEUTRAL).stroke_width(1))])
+                    .map_err(|e| e.to_string())?;
+            } else {
+                c.draw_series([Cross::new(
+                    (centre[0], centre[1]),
+                    5,
+                    rgb(NEUTRAL).stroke_width(2),
+                )])
+                .map_err(|e| e.to_string())?;
+            }
+            if let Some(theta) = scene.touch_threshold
+                && let Some(points) = silhouette(centre, shape, (0, 1), theta)
+            {
+                c.draw_series([PathElement::new(points, rgb(NEUTRAL).stroke_width(1))])
+                    .map_err(|e| e.to_string())?;
+            }
+        }
+        for (j, colour) in AGENT_COLOUR.iter().enumerate() {
+            let points: Vec<(f64, f64)> = traces
+                .rows(j, 0)
+                .iter()
+                .map(|&r| (planned[0][r], planned[1][r]))
+                .collect();
+            c.draw_series(
+                points
+                    .chunks(2)
+                    .step_by(3)
+                    .map(|p| PathElement::new(p.to_vec(), rgb(tint(*colour, 0.5)).stroke_width(1))),
+            )
+            .map_err(|e| e.to_string())?;
+        }
+        root.draw(&Text::new(
+            format!(
+                "{} · {} blue, {} vermillion, grey: the object; ring: touching",
+                info.name, AGENT_NAMES[0], AGENT_NAMES[1]
+            ),
+            (ROOM.0 as i32, 22),
+            font(13.0)
+                .color(&rgb(style::NOTE))
+                .pos(Pos::new(HPos::Left, VPos::Top)),
+        ))
+        .map_err(|e| e.to_string())?;
+        root.present().map_err(|e| e.to_string())?;
+    }
+    Ok(base)
+}
+
+/// The frame of what changed from `previous` to `indexed` (palette
+/// indices of a `(w, h)` image): its bounding box, unchanged pixels
+/// transparent (index 0), kept under the next.
+fn changed(indexed: &[u8], previous: &[u8], (w, h): (u32, u32)) -> gif::Frame<'static> {
+    // Only what changed: its bounding box, unchanged pixels transparent.
+    let (mut x0, mut y0, mut x1, mut y1) = (w, h, 0, 0);
+    for (i, (a, b)) in indexed.iter().zip(previous).enumerate() {
+        if a != b {
+            let (x, y) = (i as u32 % w, i as u32 / w);
+            x0 = x0.min(x);
+            y0 = y0.min(y);
+            x1 = x1.max(x);
+            y1 = y1.max(y);
+        }
+    }
+    if x0 > x1 {
+        (x0, y0, x1, y1) = (0, 0, 0, 0);
+    }
+    let (bw, bh) = (x1 - x0 + 1, y1 - y0 + 1);
+    let mut buffer = Vec::with_capacity((bw * bh) as usize);
+    for y in y0..=y1 {
+        for x in x0..=x1 {
+            let i = (y * w + x) as usize;
+            buffer.push(if indexed[i] == previous[i] {
+                0
+            } else {
+                indexed[i]
+            });
+        }
+    }
+    gif::Frame {
+        left: x0 as u16,
+        top: y0 as u16,
+        width: bw as u16,
+        height: bh as u16,
+        buffer: std::borrow::Cow::Owned(buffer),
+        transparent: Some(0),
+        dispose: gif::DisposalMethod::Keep,
+        ..gif::Frame::default()
+    }
 }
 
 /// Draws the moving parts of step (trial `t`, `sample`) on `pixels`: the

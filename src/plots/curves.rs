@@ -60,8 +60,79 @@ pub fn learning_curve(sessions: &[Vec<(usize, f64)>], last: usize) -> Vec<(f64, 
 /// [`SESSIONS_PER_CELL`] sessions of the pair's peak spring force after
 /// each trial; below, touch samples the same way when any session touches.
 pub(super) fn curves_figure_of(run_dir: &Path, info: &RunInfo) -> Result<Figure, PlotError> {
-    let summary = super::summary::SweepTable::read(run_dir)?;
+    let summary = super::sweep_table::SweepTable::read(run_dir)?;
     let axes = summary.axes.clone();
+    let Cells {
+        order,
+        by_cell,
+        any_touch,
+        last,
+    } = read_cells(run_dir, &axes)?;
+    let mut force_panels = Vec::new();
+    let mut touch_panels = Vec::new();
+    let mut used = Vec::new();
+    for (&cell, sessions) in &by_cell {
+        used.push(sessions.len());
+        for (k, panels) in [(0, &mut force_panels), (1, &mut touch_panels)] {
+            if k == 1 && !any_touch {
+                continue;
+            }
+            let panel = curve_panel(order[cell].clone(), sessions, k, last, panels.len());
+            panels.push(panel);
+        }
+    }
+    let mut caption = format!(
+        "{}\n\nLearning curves across sessions: per grid cell, the median (line) and interquartile range (IQR, band) over its first {} sessions (by index) of the pair's peak spring force ‖{}‖ after each trial (T0: the control trial){}. A session that stopped (converged, or reached the cap) carries its last value forward; a diverged one's non-finite values are left out.",
+        info.caption(),
+        used.iter()
+            .copied()
+            .max()
+            .unwrap_or(0)
+            .min(SESSIONS_PER_CELL),
+        symbol::F_S,
+        if any_touch {
+            ", and below the samples either agent touched an obstacle"
+        } else {
+            ""
+        },
+    );
+    if order.len() > MAX_CELLS {
+        caption.push_str(&format!(
+            " The first {MAX_CELLS} of {} cells are drawn.",
+            order.len()
+        ));
+    }
+    let rows = rows_of(force_panels, touch_panels);
+    Ok(Figure {
+        name: super::CURVES.into(),
+        title: format!(
+            "{} · learning curves, {} sessions per cell",
+            info.name,
+            short_number(used.iter().copied().max().unwrap_or(0) as f64)
+        ),
+        caption,
+        width: PrintWidth::TwoColumns,
+        rows,
+    }
+    .tidy())
+}
+
+/// A sweep's trials grouped for the curves.
+struct Cells {
+    /// Every cell's label ("μ = 0.1, k = 0.5"), in first-seen order.
+    order: Vec<String>,
+    /// Per cell drawn, per session chosen, its trials' rows.
+    by_cell: BTreeMap<usize, BTreeMap<u64, Vec<TrialRow>>>,
+    /// Whether any session touched an obstacle.
+    any_touch: bool,
+    /// The last trial.
+    last: usize,
+}
+
+/// Reads `trials.parquet` of `run_dir` (its grid axes `axes`) and groups
+/// the rows of the first [`SESSIONS_PER_CELL`] sessions of the first
+/// [`MAX_CELLS`] cells.
+fn read_cells(run_dir: &Path, axes: &[String]) -> Result<Cells, PlotError> {
     let mut wanted: Vec<&str> = vec![
         columns::SESSION,
         columns::TRIAL,
@@ -87,7 +158,7 @@ pub(super) fn curves_figure_of(run_dir: &Path, info: &RunInfo) -> Result<Figure,
         .map(|r| {
             let key = values
                 .iter()
-                .zip(&axes)
+                .zip(axes)
                 .map(|(v, a)| format!("{} = {}", axis_symbol(a), v[r]))
                 .collect::<Vec<_>>()
                 .join(", ");
@@ -135,121 +206,112 @@ pub(super) fn curves_figure_of(run_dir: &Path, info: &RunInfo) -> Result<Figure,
     }
     let any_touch = touch.iter().any(|t| *t > 0.0);
     let last = trial.iter().copied().fold(0.0, f64::max) as usize;
-    let mut force_panels = Vec::new();
-    let mut touch_panels = Vec::new();
-    let mut used = Vec::new();
-    for (&cell, sessions) in &by_cell {
-        let series_of = |k: usize| -> Vec<Vec<(usize, f64)>> {
-            sessions
-                .values()
-                .map(|rows| {
-                    let mut s: Vec<(usize, f64)> = rows
-                        .iter()
-                        .map(|r| (r.0, if k == 0 { r.1 } else { r.2 }))
-                        .collect();
-                    s.sort_by_key(|p| p.0);
-                    s
-                })
-                .collect()
-        };
-        used.push(sessions.len());
-        for (k, panels) in [(0, &mut force_panels), (1, &mut touch_panels)] {
-            if k == 1 && !any_touch {
-                continue;
-            }
-            let curve = learning_curve(&series_of(k), last);
-            let median: Vec<(f64, f64)> = curve
-                .iter()
-                .enumerate()
-                .map(|(t, c)| (t as f64, c.1))
-                .collect();
-            let mut band: Vec<(f64, f64)> = curve
-                .iter()
-                .enumerate()
-                .map(|(t, c)| (t as f64, c.2))
-                .collect();
-            band.extend(curve.iter().enumerate().rev().map(|(t, c)| (t as f64, c.0)));
-            band.retain(|p| p.1.is_finite());
-            let first = panels.is_empty();
-            let mut shapes = Vec::new();
-            if band.len() > 2 {
-                band.push(band[0]);
-                shapes.push(Shape::Outline {
-                    role: Role::Band,
-                    points: band.clone(),
-                    colour: tint(NEUTRAL, 0.6),
-                    dash: Dash::None,
-                    width: style::THIN_PT,
-                    fill: Some(tint(NEUTRAL, 0.75)),
-                });
-            }
-            let values: Vec<f64> = band
-                .iter()
-                .map(|p| p.1)
-                .chain(median.iter().map(|p| p.1))
-                .chain([0.0])
-                .collect();
-            let (label, min_span) = if k == 0 {
-                (format!("max ‖{}‖ [N]", symbol::F_S), 0.05)
-            } else {
-                ("touch samples".to_string(), 1.0)
-            };
-            let mut series = vec![Series::line("median", NEUTRAL, Dash::Solid, median)];
-            if first {
-                series.push(Series::key(
-                    "IQR",
-                    tint(NEUTRAL, 0.75),
-                    Dash::Solid,
-                    style::THICK_PT * 3.0,
-                    super::figure::Marker::None,
-                ));
-            }
-            let mut panel = Panel::chart(
-                order[cell].clone(),
-                Axis::fit(
-                    "trial (T0: control)",
-                    [0.0, last.max(1) as f64].into_iter(),
-                    1.0,
-                ),
-                Axis::fit(
-                    if panels.len() % 4 == 0 {
-                        label.as_str()
-                    } else {
-                        ""
-                    },
-                    values.into_iter(),
-                    min_span,
-                ),
-                series,
-            );
-            panel.shapes = shapes;
-            if !first {
-                panel.legend_share = 0.0;
-            }
-            panels.push(panel);
-        }
+    Ok(Cells {
+        order,
+        by_cell,
+        any_touch,
+        last,
+    })
+}
+
+/// The panel of one cell's curve of quantity `k` (0: the pair's peak
+/// force, 1: touch samples) over its `sessions`, the `index`-th of its
+/// kind: the first has the legend, every fourth the y label.
+fn curve_panel(
+    title: String,
+    sessions: &BTreeMap<u64, Vec<TrialRow>>,
+    k: usize,
+    last: usize,
+    index: usize,
+) -> Panel {
+    let series_of = |k: usize| -> Vec<Vec<(usize, f64)>> {
+        sessions
+            .values()
+            .map(|rows| {
+                let mut s: Vec<(usize, f64)> = rows
+                    .iter()
+                    .map(|r| (r.0, if k == 0 { r.1 } else { r.2 }))
+                    .collect();
+                s.sort_by_key(|p| p.0);
+                s
+            })
+            .collect()
+    };
+    let curve = learning_curve(&series_of(k), last);
+    let median: Vec<(f64, f64)> = curve
+        .iter()
+        .enumerate()
+        .map(|(t, c)| (t as f64, c.1))
+        .collect();
+    let mut band: Vec<(f64, f64)> = curve
+        .iter()
+        .enumerate()
+        .map(|(t, c)| (t as f64, c.2))
+        .collect();
+    band.extend(curve.iter().enumerate().rev().map(|(t, c)| (t as f64, c.0)));
+    band.retain(|p| p.1.is_finite());
+    let first = index == 0;
+    let mut shapes = Vec::new();
+    if band.len() > 2 {
+        band.push(band[0]);
+        shapes.push(Shape::Outline {
+            role: Role::Band,
+            points: band.clone(),
+            colour: tint(NEUTRAL, 0.6),
+            dash: Dash::None,
+            width: style::THIN_PT,
+            fill: Some(tint(NEUTRAL, 0.75)),
+        });
     }
-    let mut caption = format!(
-        "{}\n\nLearning curves across sessions: per grid cell, the median (line) and interquartile range (IQR, band) over its first {} sessions (by index) of the pair's peak spring force ‖{}‖ after each trial (T0: the control trial){}. A session that stopped (converged, or reached the cap) carries its last value forward; a diverged one's non-finite values are left out.",
-        info.caption(),
-        used.iter()
-            .copied()
-            .max()
-            .unwrap_or(0)
-            .min(SESSIONS_PER_CELL),
-        symbol::F_S,
-        if any_touch {
-            ", and below the samples either agent touched an obstacle"
-        } else {
-            ""
-        },
-    );
-    if order.len() > MAX_CELLS {
-        caption.push_str(&format!(
-            " The first {MAX_CELLS} of {} cells are drawn.",
-            order.len()
+    let values: Vec<f64> = band
+        .iter()
+        .map(|p| p.1)
+        .chain(median.iter().map(|p| p.1))
+        .chain([0.0])
+        .collect();
+    let (label, min_span) = if k == 0 {
+        (format!("max ‖{}‖ [N]", symbol::F_S), 0.05)
+    } else {
+        ("touch samples".to_string(), 1.0)
+    };
+    let mut series = vec![Series::line("median", NEUTRAL, Dash::Solid, median)];
+    if first {
+        series.push(Series::key(
+            "IQR",
+            tint(NEUTRAL, 0.75),
+            Dash::Solid,
+            style::THICK_PT * 3.0,
+            super::figure::Marker::None,
         ));
     }
+    let mut panel = Panel::chart(
+        title,
+        Axis::fit(
+            "trial (T0: control)",
+            [0.0, last.max(1) as f64].into_iter(),
+            1.0,
+        ),
+        Axis::fit(
+            if index.is_multiple_of(4) {
+                label.as_str()
+            } else {
+                ""
+            },
+            values.into_iter(),
+            min_span,
+        ),
+        series,
+    );
+    panel.shapes = shapes;
+    if !first {
+        panel.legend_share = 0.0;
+    }
+    panel
+}
+
+/// The rows of the force panels, then the touch panels, at most four a
+/// row (a legend's panel wider by its column), or a note of no trials.
+fn rows_of(force_panels: Vec<Panel>, touch_panels: Vec<Panel>) -> Vec<Row> {
     let mut rows = Vec::new();
     for panels in [force_panels, touch_panels] {
         let per_row = panels.len().clamp(1, 4);
@@ -282,18 +344,7 @@ pub(super) fn curves_figure_of(run_dir: &Path, info: &RunInfo) -> Result<Figure,
             vec![super::signals::text_panel("no trials recorded")],
         ));
     }
-    Ok(Figure {
-        name: super::CURVES.into(),
-        title: format!(
-            "{} · learning curves, {} sessions per cell",
-            info.name,
-            short_number(used.iter().copied().max().unwrap_or(0) as f64)
-        ),
-        caption,
-        width: PrintWidth::TwoColumns,
-        rows,
-    }
-    .tidy())
+    rows
 }
 
 /// The figure `curves.*` shows of the folder `run_dir` (`title` names it when its manifest

@@ -13,6 +13,7 @@
 
 pub mod animation;
 mod curves;
+mod distributions;
 pub mod figure;
 pub mod fit;
 mod learning;
@@ -22,16 +23,18 @@ mod signals;
 pub mod style;
 mod summary;
 mod survival;
+mod sweep_table;
 mod trajectories;
 
 pub use animation::{AnimationPlan, animation_plan, write as write_animation};
 pub use curves::curves_figure;
+pub use distributions::distributions_figure;
 pub use fit::{fit_figure, plot_fit};
 pub use learning::learning_figure;
 pub use paper::Layout;
 pub use signals::Signal;
 pub use signals::{TrialSelection, signals_figure};
-pub use summary::{distributions_figure, summary_figure};
+pub use summary::summary_figure;
 pub use survival::survival_figure;
 pub use trajectories::{Scene, TOUCH_THRESHOLD_KEY, trajectories_figure};
 
@@ -518,7 +521,7 @@ pub fn plot_sweep(run_dir: &Path, title: &str) -> Result<Vec<PathBuf>, PlotError
     let mut written = Vec::new();
     for figure in [
         summary::summary_figure_of(run_dir, &info)?,
-        summary::distributions_figure_of(run_dir, &info)?,
+        distributions::distributions_figure_of(run_dir, &info)?,
         survival::survival_figure_of(run_dir, &info)?,
         curves::curves_figure_of(run_dir, &info)?,
     ] {

@@ -43,98 +43,42 @@ pub(super) fn survival_figure_of(run_dir: &Path, info: &RunInfo) -> Result<Figur
         .and_then(|(_, v)| serde_json::from_str(v).ok())
         .unwrap_or_default();
     let cell = table.floats(columns::CELL)?;
-    let agent = table.agents()?;
-    let trial = table.floats(columns::TRIAL)?;
-    let censored = table.floats(columns::CENSORED)?;
-    let still = table.floats(columns::STILL_LEARNING)?;
-    let (low, high) = (
-        table.floats(columns::STILL_LEARNING_LOW)?,
-        table.floats(columns::STILL_LEARNING_HIGH)?,
-    );
+    let curves = Curves {
+        agent: table.agents()?,
+        trial: table.floats(columns::TRIAL)?,
+        censored: table.floats(columns::CENSORED)?,
+        still: table.floats(columns::STILL_LEARNING)?,
+        low: table.floats(columns::STILL_LEARNING_LOW)?,
+        high: table.floats(columns::STILL_LEARNING_HIGH)?,
+    };
     let describe: Vec<Vec<String>> = axes
         .iter()
         .map(|name| table.texts(name))
         .collect::<Result<_, _>>()?;
     let mut cells: Vec<usize> = cell.iter().map(|c| *c as usize).collect();
     cells.dedup();
-    let end = trial.iter().copied().fold(0.0, f64::max);
+    let end = curves.trial.iter().copied().fold(0.0, f64::max);
     let shown: Vec<usize> = cells.iter().copied().take(MAX_CELLS).collect();
     let mut panels = Vec::new();
     for (k, &c) in shown.iter().enumerate() {
         let rows: Vec<usize> = (0..table.height())
             .filter(|&r| cell[r] as usize == c)
             .collect();
-        let mut series = Vec::new();
-        let mut shapes = Vec::new();
-        let mut marks = Vec::new();
-        for j in 0..2 {
-            let mine: Vec<usize> = rows.iter().copied().filter(|&r| agent[r] == j).collect();
-            if mine.is_empty() {
-                continue;
-            }
-            let curve = |values: &[f64]| -> Vec<(f64, f64)> {
-                steps(
-                    &mine
-                        .iter()
-                        .map(|&r| (trial[r], values[r]))
-                        .collect::<Vec<_>>(),
-                )
-            };
-            let (lower, upper) = (curve(&low), curve(&high));
-            let mut band: Vec<(f64, f64)> = upper.clone();
-            band.extend(lower.iter().rev());
-            band.retain(|p| p.0.is_finite() && p.1.is_finite());
-            if band.len() > 2 {
-                band.push(band[0]);
-                shapes.push(Shape::Outline {
-                    role: Role::Band,
-                    points: band,
-                    colour: tint(AGENT_COLOUR[j], 0.6),
-                    dash: Dash::None,
-                    width: style::THIN_PT,
-                    fill: Some(tint(AGENT_COLOUR[j], 0.8)),
-                });
-            }
-            series.push(Series::line(
-                AGENT_NAMES[j],
-                AGENT_COLOUR[j],
-                Dash::Solid,
-                curve(&still),
-            ));
-            marks.extend(
-                mine.iter()
-                    .filter(|&&r| censored[r] > 0.0)
-                    .map(|&r| (trial[r], still[r])),
-            );
-        }
-        if !marks.is_empty() {
-            series.push(Series::markers("censored", NEUTRAL, Marker::Cross, marks));
-        }
         let first = rows.first().copied().unwrap_or(0);
         let label: Vec<String> = axes
             .iter()
             .zip(&describe)
             .map(|(a, v)| format!("{} = {}", axis_symbol(a), v[first]))
             .collect();
-        let mut panel = Panel::chart(
-            if label.is_empty() {
-                "all sessions".into()
-            } else {
-                label.join(", ")
-            },
-            Axis::linear("learning trial", 0.0..(end.max(1.0) * 1.03)),
-            Axis::fraction(if k % 4 == 0 { "still learning" } else { "" }),
-            series,
-        );
-        panel.shapes = shapes;
-        if k > 0 {
-            // One legend, in the first panel.
-            panel.legend_share = 0.0;
-        }
-        panels.push(panel);
+        let title = if label.is_empty() {
+            "all sessions".into()
+        } else {
+            label.join(", ")
+        };
+        panels.push(cell_panel(&curves, &rows, title, end, k));
     }
     let idle: Vec<&str> = (0..2)
-        .filter(|&j| !agent.contains(&j))
+        .filter(|&j| !curves.agent.contains(&j))
         .map(|j| AGENT_NAMES[j])
         .collect();
     let mut caption = format!(
@@ -154,6 +98,112 @@ pub(super) fn survival_figure_of(run_dir: &Path, info: &RunInfo) -> Result<Figur
     if panels.is_empty() {
         panels.push(super::signals::text_panel("no agent of this sweep learns"));
     }
+    let rows = rows_of(panels);
+    Ok(Figure {
+        name: super::SURVIVAL.into(),
+        title: format!("{} · share still learning", info.name),
+        caption,
+        width: PrintWidth::TwoColumns,
+        rows,
+    }
+    .tidy())
+}
+
+/// The columns of `survival.parquet` a panel draws.
+struct Curves {
+    /// Agent of each row.
+    agent: Vec<usize>,
+    /// The learning trial.
+    trial: Vec<f64>,
+    /// Sessions censored at the trial.
+    censored: Vec<f64>,
+    /// The Kaplan–Meier share still learning after it.
+    still: Vec<f64>,
+    /// Its pointwise 95 % band's lower end.
+    low: Vec<f64>,
+    /// Its pointwise 95 % band's upper end.
+    high: Vec<f64>,
+}
+
+/// The panel of one cell (its `rows`), the `k`-th: per learning agent the
+/// share still learning, its band and the censored sessions; trials to
+/// `end`. The first has the legend, every fourth the y label.
+fn cell_panel(curves: &Curves, rows: &[usize], title: String, end: f64, k: usize) -> Panel {
+    let Curves {
+        agent,
+        trial,
+        censored,
+        still,
+        low,
+        high,
+    } = curves;
+    let mut series = Vec::new();
+    let mut shapes = Vec::new();
+    let mut marks = Vec::new();
+    for j in 0..2 {
+        let mine: Vec<usize> = rows.iter().copied().filter(|&r| agent[r] == j).collect();
+        if mine.is_empty() {
+            continue;
+        }
+        let curve = |values: &[f64]| -> Vec<(f64, f64)> {
+            steps(
+                &mine
+                    .iter()
+                    .map(|&r| (trial[r], values[r]))
+                    .collect::<Vec<_>>(),
+            )
+        };
+        let (lower, upper) = (curve(low), curve(high));
+        let mut band: Vec<(f64, f64)> = upper.clone();
+        band.extend(lower.iter().rev());
+        band.retain(|p| p.0.is_finite() && p.1.is_finite());
+        if band.len() > 2 {
+            band.push(band[0]);
+            shapes.push(Shape::Outline {
+                role: Role::Band,
+                points: band,
+                colour: tint(AGENT_COLOUR[j], 0.6),
+                dash: Dash::None,
+                width: style::THIN_PT,
+                fill: Some(tint(AGENT_COLOUR[j], 0.8)),
+            });
+        }
+        series.push(Series::line(
+            AGENT_NAMES[j],
+            AGENT_COLOUR[j],
+            Dash::Solid,
+            curve(still),
+        ));
+        marks.extend(
+            mine.iter()
+                .filter(|&&r| censored[r] > 0.0)
+                .map(|&r| (trial[r], still[r])),
+        );
+    }
+    if !marks.is_empty() {
+        series.push(Series::markers("censored", NEUTRAL, Marker::Cross, marks));
+    }
+    let mut panel = Panel::chart(
+        title,
+        Axis::linear("learning trial", 0.0..(end.max(1.0) * 1.03)),
+        Axis::fraction(if k.is_multiple_of(4) {
+            "still learning"
+        } else {
+            ""
+        }),
+        series,
+    );
+    panel.shapes = shapes;
+    if k > 0 {
+        // One legend, in the first panel.
+        panel.legend_share = 0.0;
+    }
+    panel
+}
+
+/// The panels in rows of at most four, the first panel (with the legend)
+/// wider by its legend column.
+fn rows_of(panels: Vec<Panel>) -> Vec<Row> {
     let per_row = panels.len().clamp(1, 4);
     let mut rows = Vec::new();
     let mut it = panels.into_iter().peekable();
@@ -178,14 +228,7 @@ pub(super) fn survival_figure_of(run_dir: &Path, info: &RunInfo) -> Result<Figur
         r.weights.resize(per_row, 1.0);
         rows.push(r);
     }
-    Ok(Figure {
-        name: super::SURVIVAL.into(),
-        title: format!("{} · share still learning", info.name),
-        caption,
-        width: PrintWidth::TwoColumns,
-        rows,
-    }
-    .tidy())
+    rows
 }
 
 /// The figure `survival.*` shows of the folder `run_dir` (`title` names it when its manifest

@@ -430,7 +430,19 @@ pub fn unit(column: &str) -> Option<&'static str> {
         .strip_suffix("_low")
         .or_else(|| column.strip_suffix("_high"))
         .unwrap_or(column);
-    let exact = match base {
+    if let Some(unit) = exact_unit(base) {
+        return Some(unit);
+    }
+    if OBSTACLE_COORDINATES.contains(&column) || HALF_SIZES.contains(&column) {
+        return Some("cm");
+    }
+    coordinate_unit(column)
+}
+
+/// The unit of the column named `base` (an interval's ends stripped), or
+/// None when it is no column of one name.
+fn exact_unit(base: &str) -> Option<&'static str> {
+    match base {
         CELL
         | SESSION
         | KIND
@@ -528,13 +540,12 @@ pub fn unit(column: &str) -> Option<&'static str> {
         CENTRE | WIDTH => Some("1"),
         OMEGA => Some(UNIT_ACCELERATION),
         _ => None,
-    };
-    if exact.is_some() {
-        return exact;
     }
-    if OBSTACLE_COORDINATES.contains(&column) || HALF_SIZES.contains(&column) {
-        return Some("cm");
-    }
+}
+
+/// The unit of a column of one coordinate (`position_x`, `rho_z`), from its
+/// prefix.
+fn coordinate_unit(column: &str) -> Option<&'static str> {
     let (prefix, coordinate) = column.rsplit_once('_')?;
     if !crate::sim::COORDINATE_NAMES.contains(&coordinate) {
         return None;

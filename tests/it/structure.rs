@@ -23,43 +23,13 @@ const MAX_FILE_LINES: usize = 700;
 /// Longest function, lines.
 const MAX_FUNCTION_LINES: usize = 120;
 /// Files left longer, with the reason.
-const LONG_FILES: &[(&str, &str)] = &[
-    (
-        "plots/render.rs",
-        "PLOTS-SPLIT: the figures' rewrite, split next",
-    ),
-    (
-        "plots/summary.rs",
-        "PLOTS-SPLIT: the figures' rewrite, split next",
-    ),
-    (
-        "plots/figure.rs",
-        "PLOTS-SPLIT: the figures' rewrite, split next",
-    ),
-];
+const LONG_FILES: &[(&str, &str)] = &[];
 /// Functions left longer, with the reason.
-const LONG_FUNCTIONS: &[(&str, &str, &str)] = &[
-    (
-        "sim/kernel/mod.rs",
-        "step",
-        "the coupled sample, one hot loop over the lanes",
-    ),
-    (
-        "tables/columns.rs",
-        "unit",
-        "one table: a match arm per column",
-    ),
-    ("cli/report.rs", "print_sweep_summary", "PLOTS-SPLIT"),
-    ("plots/animation.rs", "write", "PLOTS-SPLIT"),
-    ("plots/curves.rs", "curves_figure_of", "PLOTS-SPLIT"),
-    ("plots/learning.rs", "learning_figure_of", "PLOTS-SPLIT"),
-    ("plots/render.rs", "draw_chart", "PLOTS-SPLIT"),
-    ("plots/render.rs", "draw_legend", "PLOTS-SPLIT"),
-    ("plots/summary.rs", "line_panels", "PLOTS-SPLIT"),
-    ("plots/summary.rs", "distributions_figure_of", "PLOTS-SPLIT"),
-    ("plots/survival.rs", "survival_figure_of", "PLOTS-SPLIT"),
-    ("plots/trajectories.rs", "path_panel", "PLOTS-SPLIT"),
-];
+const LONG_FUNCTIONS: &[(&str, &str, &str)] = &[(
+    "sim/kernel/mod.rs",
+    "step",
+    "the coupled sample, one hot loop over the lanes",
+)];
 
 fn src_dir() -> (PathBuf, bool) {
     match std::env::var_os("IDMP_STRUCTURE_SRC") {
