@@ -7,10 +7,13 @@ use std::path::{Path, PathBuf};
 use anyhow::Result;
 use clap::{Parser, Subcommand};
 
-use idmp::manifest::{Experiment, ManifestError, experiment_from_text, parse_json, read_text};
+use idmp::manifest::{Experiment, experiment_from_text};
 use idmp::stability::StabilityInput;
-use idmp::sweep::{Plan, Shard, SweepOptions, load_plan, plan_unvalidated};
+use idmp::sweep::{Plan, Shard, SweepOptions, load_plan};
 
+pub use super::shards::empty_shard;
+use super::shards::shard_from;
+use super::source::{ManifestArgs, read_manifest};
 use super::{BadFlag, Task};
 
 /// Batch experiments with interactive dynamic movement primitives
@@ -227,133 +230,6 @@ pub enum Manifest {
     Sweep(Box<Plan>),
 }
 
-/// Where a manifest comes from: a file or standard input, and the fields
-/// overridden on the command line.
-#[derive(clap::Args, Debug, Clone)]
-pub struct ManifestArgs {
-    /// The JSON manifest, or `-` to read it from standard input.
-    pub manifest: PathBuf,
-    /// Override a field: PATH=VALUE, PATH as the manifest's errors name
-    /// fields (`agents.Q.learning_rate`, `obstacles[0].position[1]`,
-    /// `agents.*.mass`), VALUE as JSON (text that is not JSON is a
-    /// string). Repeatable, applied in order; the run folder's
-    /// manifest.json records the effective manifest.
-    #[arg(long = "set", value_name = "PATH=VALUE")]
-    pub set: Vec<String>,
-    /// With `-`: the folder the manifest's relative paths (recordings,
-    /// replays) resolve against (default: the current folder).
-    #[arg(long, value_name = "DIR")]
-    pub base_dir: Option<PathBuf>,
-}
-
-/// The name a manifest read from standard input goes by, in its base
-/// folder: errors and run.json name it `<base>/(stdin)`.
-pub const STDIN_NAME: &str = "(stdin)";
-
-impl ManifestArgs {
-    /// The manifest's path (the base of its relative paths, and its name in
-    /// errors) and its effective text: read once, `--set` applied.
-    pub fn read(&self) -> Result<(PathBuf, String)> {
-        let stdin = self.manifest.as_os_str() == "-";
-        let (path, text) = if stdin {
-            let base = self.base_dir.clone().unwrap_or_else(|| PathBuf::from("."));
-            if !base.is_dir() {
-                return Err(BadFlag(format!(
-                    "--base-dir {}: not a folder; give the folder the manifest's relative paths resolve against",
-                    base.display()
-                ))
-                .into());
-            }
-            let path = base.join(STDIN_NAME);
-            (path.clone(), read_stdin(&path)?)
-        } else {
-            if let Some(base) = &self.base_dir {
-                return Err(BadFlag(format!(
-                    "--base-dir {}: applies to a manifest read from standard input (`-`); the relative paths of {} resolve against its own folder",
-                    base.display(),
-                    self.manifest.display()
-                ))
-                .into());
-            }
-            (self.manifest.clone(), read_text(&self.manifest)?)
-        };
-        let text = idmp::manifest::field_path::apply_sets(&path, &text, &self.set)?;
-        Ok((path, text))
-    }
-}
-
-/// Standard input as a manifest's text (at most the size of a manifest).
-fn read_stdin(path: &Path) -> Result<String> {
-    use std::io::Read;
-    let most = idmp::folder::MAX_MANIFEST_BYTES;
-    let mut bytes = Vec::new();
-    std::io::stdin()
-        .lock()
-        .take(most + 1)
-        .read_to_end(&mut bytes)
-        .map_err(|e| BadFlag(format!("-: cannot read standard input: {e}")))?;
-    if bytes.len() as u64 > most {
-        return Err(BadFlag(format!(
-            "-: standard input is longer than a manifest may be ({most} bytes)"
-        ))
-        .into());
-    }
-    String::from_utf8(bytes).map_err(|e| {
-        idmp::manifest::ManifestError {
-            file: path.to_path_buf(),
-            field: "(file)".into(),
-            reason: format!(
-                "is not UTF-8 text (byte {}); a manifest is a JSON file",
-                e.utf8_error().valid_up_to()
-            ),
-        }
-        .into()
-    })
-}
-
-/// Reads a manifest once (`--set` applied) and validates it as a single
-/// experiment or a sweep.
-pub fn read_manifest(source: &ManifestArgs) -> Result<(ManifestFile, Manifest)> {
-    let (path, text) = source.read()?;
-    validated(&path, text).map_err(|error| match error.downcast::<ManifestError>() {
-        Ok(error) => source.attributed(error).into(),
-        Err(other) => other,
-    })
-}
-
-impl ManifestArgs {
-    /// `error` with the `--set` that gave its field, if one did.
-    pub fn attributed(&self, mut error: ManifestError) -> ManifestError {
-        if let Some(set) = self.set.iter().find(|set| {
-            set.split_once('=').is_some_and(|(path, _)| {
-                let path = path.trim();
-                error.field == path
-                    || error.field.starts_with(&format!("{path}."))
-                    || error.field.starts_with(&format!("{path}["))
-            })
-        }) {
-            error.reason = format!("{} (the value of --set {set})", error.reason);
-        }
-        error
-    }
-}
-
-/// The effective manifest `text` of `path` validated as a single
-/// experiment or a sweep.
-fn validated(path: &Path, text: String) -> Result<(ManifestFile, Manifest)> {
-    let value: serde_json::Value = parse_json(path, &text)?;
-    let manifest = if value.get("sweep").is_some() {
-        Manifest::Sweep(Box::new(plan_unvalidated(path, &text)?))
-    } else {
-        Manifest::Experiment(Box::new(experiment_from_text(path, &text)?))
-    };
-    let file = ManifestFile {
-        path: path.to_path_buf(),
-        text,
-    };
-    Ok((file, manifest))
-}
-
 /// `--threads`: at least 1 and at most 4 × the cores here (more threads
 /// only contend for them; a pool of 10^5 threads takes the machine down).
 fn threads_flag(value: usize, advice: &str) -> Result<usize> {
@@ -423,30 +299,7 @@ impl Cli {
                 threads,
                 shard,
                 chunk_size,
-            } => {
-                let threads = match threads {
-                    Some(t) => threads_flag(t, "")?,
-                    // What a sweep's pool would have (RAYON_NUM_THREADS honoured).
-                    None => rayon::current_num_threads(),
-                };
-                let shard = shard
-                    .map(|s| Shard::parse(&s).map_err(|r| BadFlag(format!("--shard {s}: {r}"))))
-                    .transpose()?;
-                let chunk_size = chunk_size
-                    .map(|c| at_least_one("--chunk-size", c, ""))
-                    .transpose()?
-                    .unwrap_or(idmp::sweep::DEFAULT_CHUNK_SIZE);
-                Task::Plan {
-                    plan: {
-                        let (path, text) = source.read()?;
-                        idmp::sweep::plan_from_text(&path, &text)
-                            .map_err(|e| source.attributed(e))?
-                    },
-                    threads,
-                    shard,
-                    chunk_size: chunk_size as u64,
-                }
-            }
+            } => plan_task(source, threads, shard, chunk_size)?,
             Command::Schema { out } => Task::Schema { out },
             Command::Bench {
                 experiment,
@@ -477,16 +330,7 @@ impl Cli {
                 force,
             } => Task::Export {
                 run_dir,
-                format: idmp::tables::export::ExportFormat::from_name(&format).ok_or_else(
-                    || {
-                        BadFlag(format!(
-                            "--format {format}: give one of {}",
-                            idmp::tables::export::ExportFormat::ALL
-                                .map(|f| f.name())
-                                .join(", ")
-                        ))
-                    },
-                )?,
+                format: export_format(&format)?,
                 out,
                 force,
             },
@@ -620,101 +464,6 @@ fn session_task(
 }
 
 /// The shard from --shard, else from Slurm job arrays or Kubernetes Indexed Jobs.
-/// `--shard`: `I/N`, or `slurm` (from SLURM_ARRAY_TASK_ID and
-/// SLURM_ARRAY_TASK_COUNT) or `indexed` (from JOB_COMPLETION_INDEX and
-/// IDMP_SHARD_COUNT, a Kubernetes indexed job). The environment shards a
-/// run only when asked: without `--shard`, variables left set (say, from
-/// an interactive Slurm shell) give a notice and the whole sweep runs.
-/// Returns the shard and the notice, if any.
-fn shard_from(flag: Option<&str>) -> Result<(Option<Shard>, Option<String>)> {
-    let bad = |source: &str, reason: String| {
-        BadFlag(format!(
-            "{source}: {reason}; give --shard I/N with 0 <= I < N, or --shard slurm in a job array"
-        ))
-    };
-    let var = |name: &str| std::env::var(name).ok().filter(|v| !v.is_empty());
-    let (index, count) = match flag {
-        None => {
-            let set: Vec<&str> = ["SLURM_ARRAY_TASK_ID", "JOB_COMPLETION_INDEX"]
-                .into_iter()
-                .filter(|v| var(v).is_some())
-                .collect();
-            let notice = (!set.is_empty()).then(|| {
-                format!(
-                    "note: {} is set, but the run is not sharded without --shard (pass --shard {} to run this task's shard)",
-                    set.join(" and "),
-                    if set[0].starts_with("SLURM") { "slurm" } else { "indexed" }
-                )
-            });
-            return Ok((None, notice));
-        }
-        Some("slurm") => ("SLURM_ARRAY_TASK_ID", "SLURM_ARRAY_TASK_COUNT"),
-        Some("indexed") => ("JOB_COMPLETION_INDEX", "IDMP_SHARD_COUNT"),
-        Some(text) => {
-            return Ok((
-                Some(Shard::parse(text).map_err(|r| bad("--shard", r))?),
-                None,
-            ));
-        }
-    };
-    let slurm = index == "SLURM_ARRAY_TASK_ID";
-    match (var(index), var(count)) {
-        (Some(i), Some(n)) => {
-            if slurm && let Some(min) = var("SLURM_ARRAY_TASK_MIN").filter(|m| m != "0") {
-                return Err(BadFlag(format!(
-                    "SLURM_ARRAY_TASK_MIN is {min}: the job array does not start at 0, so shard 0 would never run; submit it as --array=0-{} (shards are numbered 0..N-1), or pass --shard I/N",
-                    n.parse::<u64>().map_or("N-1".into(), |n| n.saturating_sub(1).to_string())
-                ))
-                .into());
-            }
-            let shard = Shard::parse(&format!("{i}/{n}")).map_err(|r| {
-                let hint = if slurm {
-                    "; a Slurm array for N shards is --array=0-(N-1) (it starts at 0)"
-                } else {
-                    ""
-                };
-                bad(&format!("{index}/{count}"), format!("{r}{hint}"))
-            })?;
-            Ok((Some(shard), None))
-        }
-        (Some(_), None) => {
-            let reason = if slurm {
-                "is set but SLURM_ARRAY_TASK_COUNT is not (the whole sweep would run in every task): submit a job array with sbatch --array=0-(N-1)"
-            } else {
-                "is set but IDMP_SHARD_COUNT (the number of completions) is not"
-            };
-            Err(bad(index, reason.into()).into())
-        }
-        (None, _) => Err(bad(
-            &format!("--shard {}", flag.unwrap_or_default()),
-            format!("{index} is not set (this is not a task of a job array)"),
-        )
-        .into()),
-    }
-}
-
-/// Why shard `shard` of `plan` gets no session, and what to do.
-pub fn empty_shard(plan: &Plan, shard: Shard, chunk_size: u64) -> String {
-    match &plan.adaptive {
-        Some(_) => format!(
-            "shard {}/{} gets no grid cell: with adaptive replicates shards own cells, and the plan has {} cells; use at most {} shards",
-            shard.index,
-            shard.count,
-            plan.cell_count(),
-            plan.cell_count()
-        ),
-        None => format!(
-            "shard {}/{} gets no session: {} sessions in chunks of {chunk_size} make {} chunk(s) for {} shards; give every shard work with --chunk-size {} (on every shard)",
-            shard.index,
-            shard.count,
-            plan.sessions(),
-            plan.sessions().div_ceil(chunk_size),
-            shard.count,
-            plan.chunk_size_for(shard.count)
-        ),
-    }
-}
-
 /// `run`: a single experiment, a sweep, or one session of a sweep.
 #[allow(clippy::too_many_arguments)]
 fn run_task(
@@ -840,6 +589,48 @@ fn point_flag(flag: &str, text: &str) -> Result<[f64; 3]> {
         ))
         .into()),
     }
+}
+
+/// `plan`: the manifest validated into a plan (every session), the threads
+/// of the estimate and the shards to show.
+fn plan_task(
+    source: ManifestArgs,
+    threads: Option<usize>,
+    shard: Option<String>,
+    chunk_size: Option<usize>,
+) -> Result<Task> {
+    let threads = match threads {
+        Some(t) => threads_flag(t, "")?,
+        // What a sweep's pool would have (RAYON_NUM_THREADS honoured).
+        None => rayon::current_num_threads(),
+    };
+    let shard = shard
+        .map(|s| Shard::parse(&s).map_err(|r| BadFlag(format!("--shard {s}: {r}"))))
+        .transpose()?;
+    let chunk_size = chunk_size
+        .map(|c| at_least_one("--chunk-size", c, ""))
+        .transpose()?
+        .unwrap_or(idmp::sweep::DEFAULT_CHUNK_SIZE);
+    Ok(Task::Plan {
+        plan: {
+            let (path, text) = source.read()?;
+            idmp::sweep::plan_from_text(&path, &text).map_err(|e| source.attributed(e))?
+        },
+        threads,
+        shard,
+        chunk_size: chunk_size as u64,
+    })
+}
+
+/// `--format` of `export`.
+fn export_format(format: &str) -> Result<idmp::tables::export::ExportFormat> {
+    use idmp::tables::export::ExportFormat;
+    Ok(ExportFormat::from_name(format).ok_or_else(|| {
+        BadFlag(format!(
+            "--format {format}: give one of {}",
+            ExportFormat::ALL.map(|f| f.name()).join(", ")
+        ))
+    })?)
 }
 
 /// `fit`: the demonstration read, the kernels, λ, T, start and goal checked.

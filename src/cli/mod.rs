@@ -42,6 +42,8 @@ mod progress;
 mod report;
 mod run;
 mod schema;
+mod shards;
+mod source;
 mod stability;
 
 use std::path::PathBuf;

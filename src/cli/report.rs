@@ -16,7 +16,7 @@ pub fn print_summary(name: &str, outcome: &SessionOutcome) {
         StopReason::MaxTrials => "trial cap reached".to_string(),
         StopReason::Diverged(d) => format!("DIVERGED in trial {} at sample {}", d.trial, d.sample),
     };
-    println!(
+    say!(
         "{name}: {} learning trials run, {stop}",
         outcome.learning_trials_run()
     );
@@ -78,9 +78,9 @@ fn print_table(header: &[String], rows: &[Vec<String>]) {
             .collect::<Vec<_>>()
             .join("  ")
     };
-    println!("{}", line(header));
+    say!("{}", line(header));
     for row in rows {
-        println!("{}", line(row));
+        say!("{}", line(row));
     }
 }
 
@@ -184,7 +184,7 @@ pub fn print_sweep_summary(plan: &Plan, summary: &DataFrame) -> Result<()> {
         .filter(|&r| n[r].unwrap_or(0.0) > not_learning[r].unwrap_or(0.0))
         .collect();
     let tau = horizon.iter().flatten().next().copied().unwrap_or(0.0);
-    println!(
+    say!(
         "trials to learn (learning agents; sessions that did not converge censored at trial cap - window = {tau}; 95 % intervals):"
     );
     let header = trials_header(&names, adaptive);
@@ -258,7 +258,7 @@ fn print_not_learning(agent: &[String], learning: &[usize], rows: usize) {
         .into_iter()
         .collect();
     if !idle.is_empty() {
-        println!(
+        say!(
             "(not learning, left out of trials to learn: {} in {} of {} rows)",
             idle.join(", "),
             rows - learning.len(),
@@ -341,7 +341,7 @@ fn grouped(findings: &[Finding], cells: usize) -> Vec<String> {
 /// Prints each line as a warning on standard error.
 pub fn warn(lines: &[String]) {
     for line in lines {
-        eprintln!("[idmp] warning: {line}");
+        note!("[idmp] warning: {line}");
     }
 }
 
@@ -385,7 +385,7 @@ fn print_outcomes(plan: &Plan, summary: &DataFrame) -> Result<()> {
         |[m, l, h]: [&str; 3]| -> Result<[Vec<Option<f64>>; 3]> { Ok([get(m)?, get(l)?, get(h)?]) };
     let rows = summary.height();
     // Outcomes: the same sessions before and after.
-    println!(
+    say!(
         "outcomes (final trial - control trial over the sessions that did not diverge; 95 % intervals):"
     );
     let force = triple(columns::PEAK_FORCE_MEANS[2])?;

@@ -215,10 +215,18 @@ impl Table {
             .map_err(|e| PlotError::Table(format!("{}: {e}", self.path.display())))
     }
 
-    /// A numeric column as f64 (nulls become NaN, which plots skip).
+    /// A numeric column as f64 (nulls become NaN, which plots skip); a
+    /// text column (a sweep axis over lists or objects) is an error, not
+    /// a column of NaN.
     pub fn floats(&self, name: &str) -> Result<Vec<f64>, PlotError> {
-        let column = self
-            .column(name)?
+        let column = self.column(name)?;
+        if matches!(column.dtype(), DataType::String) {
+            return Err(PlotError::Table(format!(
+                "{}: {name}: a text column, not numbers",
+                self.path.display()
+            )));
+        }
+        let column = column
             .cast(&DataType::Float64)
             .map_err(|e| PlotError::Table(format!("{}: {name}: {e}", self.path.display())))?;
         let values = column

@@ -16,6 +16,7 @@ pub mod fit;
 pub mod kernel;
 pub mod params;
 pub mod session;
+pub mod shift;
 
 pub use dmp::{ForcingTable, canonical_phase, lone_path, uncoupled_path_position};
 pub use kernel::{

@@ -1052,3 +1052,72 @@ fn the_fit_figure_draws_the_residual_with_its_error() {
         (0.5, 0.5)
     );
 }
+
+/// Regression (a list-valued axis drawn as `box = NaN` on one zig-zag
+/// line): an axis over lists gets one legend entry, heat-map row or x
+/// category per value, labelled with the value as the tables write it.
+#[test]
+fn list_valued_axes_are_shown_with_their_values() {
+    let dir = tempfile::tempdir().unwrap();
+    let boxes = serde_json::json!([[1, 1, 10], [2, 2, 10], [3, 3, 10]]);
+    let set_grid = |grid: serde_json::Value| {
+        move |m: &mut serde_json::Value| {
+            m.as_object_mut().unwrap().remove("traces");
+            m.as_object_mut().unwrap().remove("figure");
+            m["name"] = "boxes".into();
+            m["obstacles"][0]["shape"] = "box".into();
+            m["obstacles"][0]["half_sizes"] = serde_json::json!([1, 1, 10]);
+            m["sweep"] = serde_json::json!({ "grid": grid, "replicates": 2, "seed": 1 });
+        }
+    };
+    let mu = serde_json::json!({ "parameter": "agents.*.learning_rate", "name": "mu", "values": [0.1, 0.4] });
+    let k = serde_json::json!({ "parameter": "parameters.spring_constant", "name": "k", "values": [0.9, 0.95] });
+    let axis = serde_json::json!({ "parameter": "obstacles[0].half_sizes", "name": "box", "values": boxes });
+    let written: Vec<String> = boxes
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.to_string())
+        .collect();
+    // Three axes: line panels, the list axis first (x categories).
+    let lines = run(
+        "fig3",
+        &dir.path().join("a"),
+        set_grid(serde_json::json!([axis, mu, k])),
+    );
+    let summary = read_parquet(&lines.join("summary.parquet")).unwrap();
+    let column: Vec<String> = summary
+        .column("box")
+        .unwrap()
+        .str()
+        .unwrap()
+        .iter()
+        .map(|v| v.unwrap().to_string())
+        .collect();
+    for value in &written {
+        assert!(column.contains(value), "{value} in summary.box");
+    }
+    let figure = idmp::plots::summary_figure(&lines, "t").unwrap();
+    let chart = &figure.rows[0].panels[0];
+    let points = chart
+        .series
+        .iter()
+        .flat_map(|s| &s.points)
+        .filter(|p| p.0.is_finite() && p.1.is_finite())
+        .count();
+    assert!(points > 0, "the list axis's cells are drawn");
+    let ticks: Vec<String> = chart.x.ticks.iter().map(|t| t.1.replace(' ', "")).collect();
+    assert_eq!(ticks, written, "one x category per value");
+    // Two axes, the list axis second: one heat-map row per value.
+    let heat = run(
+        "fig3",
+        &dir.path().join("b"),
+        set_grid(serde_json::json!([mu, axis])),
+    );
+    let figure = idmp::plots::summary_figure(&heat, "t").unwrap();
+    let PanelKind::Heat(map) = &figure.rows[0].panels[0].kind else {
+        panic!("a two-axis grid draws heat maps");
+    };
+    let labels: Vec<String> = map.y_labels.iter().map(|l| l.replace(' ', "")).collect();
+    assert_eq!(labels, written, "heat-map rows");
+}
