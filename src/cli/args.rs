@@ -7,13 +7,14 @@ use std::path::{Path, PathBuf};
 use anyhow::Result;
 use clap::{Parser, Subcommand};
 
-use idmp::manifest::{Experiment, experiment_from_text};
+use idmp::manifest::experiment_from_text;
 use idmp::stability::StabilityInput;
 use idmp::sweep::{Plan, Shard, SweepOptions, load_plan};
 
 pub use super::shards::empty_shard;
 use super::shards::shard_from;
-use super::source::{ManifestArgs, read_manifest};
+use super::source::read_manifest;
+pub use super::source::{Manifest, ManifestArgs, ManifestFile};
 use super::{BadFlag, Task};
 
 /// Batch experiments with interactive dynamic movement primitives
@@ -212,22 +213,6 @@ pub enum Command {
         #[arg(long, allow_negative_numbers = true, default_value_t = 1.0)]
         m: f64,
     },
-}
-
-/// A manifest file as read, once.
-pub struct ManifestFile {
-    /// Its path as given.
-    pub path: PathBuf,
-    /// Its text.
-    pub text: String,
-}
-
-/// What a manifest holds.
-pub enum Manifest {
-    /// A single experiment (boxed: it is larger than a plan).
-    Experiment(Box<Experiment>),
-    /// A sweep (a `sweep` section), boxed likewise.
-    Sweep(Box<Plan>),
 }
 
 /// `--threads`: at least 1 and at most 4 × the cores here (more threads

@@ -9,8 +9,26 @@ use anyhow::Result;
 use idmp::manifest::{ManifestError, experiment_from_text, parse_json, read_text};
 use idmp::sweep::plan_unvalidated;
 
+use idmp::manifest::Experiment;
+use idmp::sweep::Plan;
+
 use super::BadFlag;
-use super::args::{Manifest, ManifestFile};
+
+/// A manifest file as read, once.
+pub struct ManifestFile {
+    /// Its path as given.
+    pub path: PathBuf,
+    /// Its text.
+    pub text: String,
+}
+
+/// What a manifest holds.
+pub enum Manifest {
+    /// A single experiment (boxed: it is larger than a plan).
+    Experiment(Box<Experiment>),
+    /// A sweep (a `sweep` section), boxed likewise.
+    Sweep(Box<Plan>),
+}
 
 /// Where a manifest comes from: a file or standard input, and the fields
 /// overridden on the command line.
