@@ -163,33 +163,8 @@ pub enum Command {
     /// Fit DMP weights to a recorded path (CSV or parquet with columns x, y,
     /// z in cm and optionally time_s) and report the fit error.
     Fit {
-        /// The demonstration file.
-        file: PathBuf,
-        /// Number of kernels, evenly spaced on [0, 1].
-        #[arg(long, default_value_t = 10)]
-        kernels: usize,
-        /// Kernel width σ in normalised time (default 1/kernels).
-        #[arg(long)]
-        width: Option<f64>,
-        /// Ridge λ of the least squares (default 0).
-        #[arg(long, default_value_t = 0.0)]
-        lambda: f64,
-        /// Output folder (default results/fit-<file stem>).
-        #[arg(long)]
-        out: Option<PathBuf>,
-        /// T of Eq. (3), samples: the ramp the fit's canonical system runs
-        /// (default 800, the paper's; at most the recording's samples − 2).
-        #[arg(long, value_name = "T")]
-        ramp_samples: Option<usize>,
-        /// Start s, cm, as X,Y,Z (default: the recording's first row).
-        #[arg(long, value_name = "X,Y,Z", allow_hyphen_values = true)]
-        start: Option<String>,
-        /// Goal g, cm, as X,Y,Z (default: the recording's last row).
-        #[arg(long, value_name = "X,Y,Z", allow_hyphen_values = true)]
-        goal: Option<String>,
-        /// Replace an earlier fit (or run) in --out (idmp removes only its own files).
-        #[arg(long)]
-        force: bool,
+        #[command(flatten)]
+        flags: FitFlags,
     },
     /// Appendix A: fixed points, (A.5) oscillators and critical damping,
     /// checked against a numerically linearised 12×12 system.
@@ -335,27 +310,7 @@ impl Cli {
                     })
                     .transpose()?,
             },
-            Command::Fit {
-                file,
-                kernels,
-                width,
-                lambda,
-                ramp_samples,
-                start,
-                goal,
-                out,
-                force,
-            } => fit_task(FitFlags {
-                file,
-                kernels,
-                width,
-                lambda,
-                ramp_samples,
-                start,
-                goal,
-                out,
-                force,
-            })?,
+            Command::Fit { flags } => fit_task(flags)?,
             Command::Stability {
                 alpha,
                 beta,
@@ -544,16 +499,35 @@ fn run_task(
 }
 
 /// The flags of `idmp fit`, as given.
-struct FitFlags {
-    file: PathBuf,
-    kernels: usize,
-    width: Option<f64>,
-    lambda: f64,
-    ramp_samples: Option<usize>,
-    start: Option<String>,
-    goal: Option<String>,
-    out: Option<PathBuf>,
-    force: bool,
+#[derive(clap::Args, Debug)]
+pub struct FitFlags {
+    /// The demonstration file.
+    pub file: PathBuf,
+    /// Number of kernels, evenly spaced on [0, 1].
+    #[arg(long, default_value_t = 10)]
+    pub kernels: usize,
+    /// Kernel width σ in normalised time (default 1/kernels).
+    #[arg(long)]
+    pub width: Option<f64>,
+    /// Ridge λ of the least squares (default 0).
+    #[arg(long, default_value_t = 0.0)]
+    pub lambda: f64,
+    /// Output folder (default results/fit-<file stem>).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// T of Eq. (3), samples: the ramp the fit's canonical system runs
+    /// (default 800, the paper's; at most the recording's samples − 2).
+    #[arg(long, value_name = "T")]
+    pub ramp_samples: Option<usize>,
+    /// Start s, cm, as X,Y,Z (default: the recording's first row).
+    #[arg(long, value_name = "X,Y,Z", allow_hyphen_values = true)]
+    pub start: Option<String>,
+    /// Goal g, cm, as X,Y,Z (default: the recording's last row).
+    #[arg(long, value_name = "X,Y,Z", allow_hyphen_values = true)]
+    pub goal: Option<String>,
+    /// Replace an earlier fit (or run) in --out (idmp removes only its own files).
+    #[arg(long)]
+    pub force: bool,
 }
 
 /// `--start`/`--goal` X,Y,Z in cm.

@@ -91,3 +91,29 @@ pub fn assert_same(a: &Path, b: &Path, tables: &[&str]) {
 pub fn assert_same_tables(a: &Path, b: &Path) {
     assert_same(a, b, &SWEEP_TABLES);
 }
+
+/// A column as f64 (nulls as NaN).
+pub fn floats(frame: &polars::prelude::DataFrame, name: &str) -> Vec<f64> {
+    frame
+        .column(name)
+        .unwrap()
+        .cast(&polars::prelude::DataType::Float64)
+        .unwrap()
+        .f64()
+        .unwrap()
+        .iter()
+        .map(|v| v.unwrap_or(f64::NAN))
+        .collect()
+}
+
+/// A text column (nulls as empty strings).
+pub fn texts(frame: &polars::prelude::DataFrame, name: &str) -> Vec<String> {
+    frame
+        .column(name)
+        .unwrap()
+        .str()
+        .unwrap()
+        .iter()
+        .map(|v| v.unwrap_or_default().to_string())
+        .collect()
+}

@@ -10,6 +10,8 @@ use std::sync::OnceLock;
 use idmp::plots::figure::{CellMark, Figure, Marker, Panel, PanelKind, Role, Series};
 use idmp::plots::style::{AGENT_COLOUR, Rgb, tint};
 use idmp::tables::read_parquet;
+
+use super::common::floats;
 use polars::prelude::*;
 
 fn repository() -> PathBuf {
@@ -102,19 +104,6 @@ fn run_of(name: &str) -> &'static Path {
         .find(|(n, _)| n == name)
         .unwrap_or_else(|| panic!("no shipped run {name}"))
         .1
-}
-
-fn floats(frame: &DataFrame, name: &str) -> Vec<f64> {
-    frame
-        .column(name)
-        .unwrap()
-        .cast(&DataType::Float64)
-        .unwrap()
-        .f64()
-        .unwrap()
-        .iter()
-        .map(|v| v.unwrap_or(f64::NAN))
-        .collect()
 }
 
 fn strings(frame: &DataFrame, name: &str) -> Vec<String> {

@@ -11,7 +11,7 @@ use idmp::tables::read_parquet;
 use polars::prelude::*;
 use serde_json::Value;
 
-use super::common::{assert_same, idmp, repo, run, s, shipped, stderr, stdout};
+use super::common::{assert_same, floats, idmp, repo, run, s, shipped, stderr, stdout, texts};
 
 const SINGLE_TABLES: [&str; 3] = ["sessions.parquet", "trials.parquet", "traces.parquet"];
 
@@ -78,6 +78,23 @@ fn set_errors_name_the_field_and_the_flag() {
     }
 }
 
+/// Runs `command` with `text` on its standard input.
+fn with_stdin(command: &mut std::process::Command, text: &str) -> std::process::Output {
+    let mut child = command
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    child
+        .stdin
+        .take()
+        .unwrap()
+        .write_all(text.as_bytes())
+        .unwrap();
+    child.wait_with_output().unwrap()
+}
+
 #[test]
 fn a_manifest_on_standard_input_resolves_against_base_dir() {
     let dir = tempfile::tempdir().unwrap();
@@ -90,48 +107,24 @@ fn a_manifest_on_standard_input_resolves_against_base_dir() {
         "--out",
         s(&a),
     ]));
-    let mut child = idmp()
-        .args([
+    ok(&with_stdin(
+        idmp().args([
             "run",
             "-",
             "--base-dir",
             s(&repo("experiments")),
             "--out",
             s(&b),
-        ])
-        .stdin(Stdio::piped())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    child
-        .stdin
-        .take()
-        .unwrap()
-        .write_all(text.as_bytes())
-        .unwrap();
-    ok(&child.wait_with_output().unwrap());
+        ]),
+        &text,
+    ));
     assert_same(
         &a,
         &b,
         &["sessions.parquet", "trials.parquet", "weights.parquet"],
     );
     // Without --base-dir the recordings are looked for here, and not found.
-    let mut child = idmp()
-        .current_dir(dir.path())
-        .args(["plan", "-"])
-        .stdin(Stdio::piped())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    child
-        .stdin
-        .take()
-        .unwrap()
-        .write_all(text.as_bytes())
-        .unwrap();
-    let out = child.wait_with_output().unwrap();
+    let out = with_stdin(idmp().current_dir(dir.path()).args(["plan", "-"]), &text);
     assert_eq!(out.status.code(), Some(2), "{}", stderr(&out));
 }
 
@@ -263,37 +256,16 @@ fn trials_record_each_trials_shift() {
     let trials = read_parquet(&out.join("trials.parquet")).unwrap();
     let traces = read_parquet(&out.join("traces.parquet")).unwrap();
     let manifest = shipped("fig3d");
-    let column = |frame: &DataFrame, name: &str| -> Vec<f64> {
-        frame
-            .column(name)
-            .unwrap()
-            .cast(&DataType::Float64)
-            .unwrap()
-            .f64()
-            .unwrap()
-            .into_no_null_iter()
-            .collect()
-    };
-    let strings = |frame: &DataFrame, name: &str| -> Vec<String> {
-        frame
-            .column(name)
-            .unwrap()
-            .str()
-            .unwrap()
-            .iter()
-            .map(|v| v.unwrap_or_default().to_string())
-            .collect()
-    };
-    let (t_trial, t_agent) = (column(&trials, "trial"), strings(&trials, "agent"));
+    let (t_trial, t_agent) = (floats(&trials, "trial"), texts(&trials, "agent"));
     let (c_trial, c_sample, c_agent) = (
-        column(&traces, "trial"),
-        column(&traces, "sample"),
-        strings(&traces, "agent"),
+        floats(&traces, "trial"),
+        floats(&traces, "sample"),
+        texts(&traces, "agent"),
     );
     let mut nonzero = 0;
     for (i, c) in ["x", "y", "z"].into_iter().enumerate() {
-        let shift = column(&trials, &format!("start_shift_{c}"));
-        let position = column(&traces, &format!("position_{c}"));
+        let shift = floats(&trials, &format!("start_shift_{c}"));
+        let position = floats(&traces, &format!("position_{c}"));
         for r in 0..trials.height() {
             let start = manifest["agents"][&t_agent[r]]["start"][i]
                 .as_f64()
