@@ -108,6 +108,29 @@ pub fn sweep_seconds(plan: &Plan, threads: usize, repeats: usize) -> f64 {
     })
 }
 
+/// Wall seconds to run every session of `plan` on `threads` threads with
+/// its tables: the sweep engine ([`crate::sweep::run_sweep_to`]) builds
+/// each chunk's frames, the summary and survival statistics, and writes
+/// every final table as parquet into a temporary folder (no plots, no
+/// folder bookkeeping). Median of `repeats`.
+pub fn sweep_with_tables_seconds(plan: &Plan, threads: usize, repeats: usize) -> f64 {
+    let dir = std::env::temp_dir().join(format!("idmp-bench-{}", std::process::id()));
+    let options = crate::sweep::SweepOptions {
+        threads: Some(threads),
+        ..crate::sweep::SweepOptions::default()
+    };
+    let seconds = time_median(repeats, || {
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).expect("a temporary folder");
+        let mut sink = crate::tables::ParquetSink::new(&dir);
+        std::hint::black_box(
+            crate::sweep::run_sweep_to(plan, &mut sink, &options).expect("the sweep runs"),
+        );
+    });
+    let _ = std::fs::remove_dir_all(&dir);
+    seconds
+}
+
 /// Peak resident memory of this process in MiB (VmHWM), if known.
 pub fn peak_memory_mib() -> Option<f64> {
     let status = std::fs::read_to_string("/proc/self/status").ok()?;

@@ -1,5 +1,6 @@
 //! `idmp bench`: ns per coupled sample at L = 1 and at the widest L,
-//! FLOP/s, the 1 → all cores speed-up and peak memory.
+//! FLOP/s, the 1 → all cores speed-up of the simulation and of the sweep
+//! with its tables (the writer's share), and peak memory.
 
 use anyhow::Result;
 
@@ -95,6 +96,25 @@ pub fn run(experiment: &Experiment, plan: &Plan, repeats: usize) -> Result<()> {
         "  {threads} threads: {all:.3} s, {:.0} sessions/s, speed-up {:.2}x",
         sessions / all,
         one / all
+    );
+    // The same sweep with its tables: what the writer costs.
+    let one_tables = sweep_with_tables_seconds(plan, 1, repeats.min(3));
+    let all_tables = sweep_with_tables_seconds(plan, threads, repeats.min(3));
+    println!("sweep {} with its tables (parquet, no plots):", plan.name);
+    for (label, with, without) in [
+        ("1 thread: ", one_tables, one),
+        (&format!("{threads} threads:")[..], all_tables, all),
+    ] {
+        println!(
+            "  {label} {with:.3} s, {:.0} sessions/s = {:.2} x the simulation alone (tables {:.0} % of the time)",
+            sessions / with,
+            without / with,
+            100.0 * (1.0 - without / with).max(0.0)
+        );
+    }
+    println!(
+        "  speed-up 1 -> {threads} threads with tables: {:.2}x",
+        one_tables / all_tables
     );
     if let Some(mib) = peak_memory_mib() {
         println!("peak memory of this process: {mib:.1} MiB");

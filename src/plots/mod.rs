@@ -502,23 +502,37 @@ pub fn plot_run_with(
     if run_dir.join("traces.parquet").exists() {
         let traces = Traces::read(run_dir)?;
         let scene = trajectories::Scene::read(run_dir, &traces)?;
-        written.extend(render::write_figure(
-            &trajectories::figure(&traces, &scene, &info)?,
-            run_dir,
-        )?);
-        written.extend(render::write_figure(
-            &signals::figure(&traces, &info, options.trials.as_ref())?,
-            run_dir,
-        )?);
-        written.extend(render::write_figure(
-            &paper::figure(&traces, &scene, &info)?,
-            run_dir,
-        )?);
+        // The figures and the animation are independent: drawn in
+        // parallel, listed in this order.
+        type Job<'a> = Box<dyn Fn() -> Result<Vec<PathBuf>, PlotError> + Send + Sync + 'a>;
+        let mut jobs: Vec<Job<'_>> = vec![
+            Box::new(|| {
+                render::write_figure(&trajectories::figure(&traces, &scene, &info)?, run_dir)
+            }),
+            Box::new(|| {
+                render::write_figure(
+                    &signals::figure(&traces, &info, options.trials.as_ref())?,
+                    run_dir,
+                )
+            }),
+            Box::new(|| render::write_figure(&paper::figure(&traces, &scene, &info)?, run_dir)),
+        ];
         if info.animation && !options.no_animation {
-            written.push(animation::write(run_dir, &traces, &scene, &info)?);
+            jobs.push(Box::new(|| {
+                Ok(vec![animation::write(run_dir, &traces, &scene, &info)?])
+            }));
+        }
+        for files in in_parallel(&jobs) {
+            written.extend(files?);
         }
     }
     Ok(written)
+}
+
+/// Runs every job of `jobs` on the rayon pool; their results in order.
+fn in_parallel<T: Send>(jobs: &[Box<dyn Fn() -> T + Send + Sync + '_>]) -> Vec<T> {
+    use rayon::prelude::*;
+    jobs.par_iter().map(|job| job()).collect()
 }
 
 /// A sweep's figures from `summary.parquet`, `survival.parquet` and
@@ -526,14 +540,19 @@ pub fn plot_run_with(
 /// `curves.*`. Returns every file written.
 pub fn plot_sweep(run_dir: &Path, title: &str) -> Result<Vec<PathBuf>, PlotError> {
     let info = RunInfo::read(run_dir, title);
+    let info = &info;
+    type Build<'a> = Box<dyn Fn() -> Result<Vec<PathBuf>, PlotError> + Send + Sync + 'a>;
+    let draw = |figure: Result<figure::Figure, PlotError>| render::write_figure(&figure?, run_dir);
+    // Four independent figures, drawn in parallel, listed in this order.
+    let jobs: Vec<Build<'_>> = vec![
+        Box::new(move || draw(summary::summary_figure_of(run_dir, info))),
+        Box::new(move || draw(distributions::distributions_figure_of(run_dir, info))),
+        Box::new(move || draw(survival::survival_figure_of(run_dir, info))),
+        Box::new(move || draw(curves::curves_figure_of(run_dir, info))),
+    ];
     let mut written = Vec::new();
-    for figure in [
-        summary::summary_figure_of(run_dir, &info)?,
-        distributions::distributions_figure_of(run_dir, &info)?,
-        survival::survival_figure_of(run_dir, &info)?,
-        curves::curves_figure_of(run_dir, &info)?,
-    ] {
-        written.extend(render::write_figure(&figure, run_dir)?);
+    for files in in_parallel(&jobs) {
+        written.extend(files?);
     }
     Ok(written)
 }

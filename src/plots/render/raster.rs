@@ -33,10 +33,50 @@ pub fn save_png(
     .map_err(|e| draw_error(path)(format!("{e}; {}", crate::folder::advice(&e))))
 }
 
-/// Averages `scale` × `scale` blocks of RGB `pixels`.
-pub fn downsample(pixels: &[u8], (width, height): (u32, u32), scale: u32) -> Vec<u8> {
-    let (w, h) = ((width / scale) as usize, (height / scale) as usize);
-    let s = scale as usize;
+/// Averages `scale` × `scale` blocks of RGB `pixels` (rounded half up).
+pub fn downsample(pixels: &[u8], size: (u32, u32), scale: u32) -> Vec<u8> {
+    match scale {
+        // The figures' supersampling: the block size known to the compiler.
+        2 => downsample_by::<2>(pixels, size),
+        _ => downsample_any(pixels, size, scale as usize),
+    }
+}
+
+/// [`downsample`] by `S`: row by row into sums, so the inner loops are
+/// bounds-check free and vectorised; the same numbers as
+/// [`downsample_any`].
+fn downsample_by<const S: usize>(pixels: &[u8], (width, height): (u32, u32)) -> Vec<u8> {
+    let w = width as usize / S;
+    if w == 0 {
+        return Vec::new();
+    }
+    let row = width as usize * 3;
+    let area = (S * S) as u32;
+    let mut out = vec![0u8; w * (height as usize / S) * 3];
+    let mut sums = vec![0u32; w * 3];
+    for (y, out_row) in out.chunks_exact_mut(w * 3).enumerate() {
+        sums.fill(0);
+        for dy in 0..S {
+            let start = (y * S + dy) * row;
+            let source = &pixels[start..start + w * S * 3];
+            for (sum, block) in sums.chunks_exact_mut(3).zip(source.chunks_exact(S * 3)) {
+                for dx in 0..S {
+                    sum[0] += u32::from(block[dx * 3]);
+                    sum[1] += u32::from(block[dx * 3 + 1]);
+                    sum[2] += u32::from(block[dx * 3 + 2]);
+                }
+            }
+        }
+        for (o, sum) in out_row.iter_mut().zip(&sums) {
+            *o = ((sum + area / 2) / area) as u8;
+        }
+    }
+    out
+}
+
+/// [`downsample`] by any block size.
+fn downsample_any(pixels: &[u8], (width, height): (u32, u32), s: usize) -> Vec<u8> {
+    let (w, h) = ((width as usize / s), (height as usize / s));
     let row = width as usize * 3;
     let mut out = vec![0u8; w * h * 3];
     let area = (s * s) as u32;
@@ -65,5 +105,19 @@ mod tests {
     fn downsampling_averages_blocks() {
         let pixels = [0u8, 0, 0, 255, 255, 255, 255, 255, 255, 0, 0, 0];
         assert_eq!(downsample(&pixels, (2, 2), 2), vec![128, 128, 128]);
+    }
+
+    /// The block size known to the compiler gives the numbers of the
+    /// general loop, on every pixel of an odd-sized image of every value.
+    #[test]
+    fn downsampling_by_two_equals_the_general_loop() {
+        let (width, height) = (37u32, 23u32);
+        let pixels: Vec<u8> = (0..width * height * 3)
+            .map(|i| (i.wrapping_mul(2_654_435_761) >> 13) as u8)
+            .collect();
+        assert_eq!(
+            downsample(&pixels, (width, height), 2),
+            downsample_any(&pixels, (width, height), 2)
+        );
     }
 }
