@@ -32,7 +32,14 @@ impl Panel {
                 .map(|l| (l.chars().count() as f64 / per_line).ceil().max(1.0) as usize)
                 .sum()
         };
-        let mut lines = self.labels().len();
+        // A label beside its line sample, wrapped to what is left.
+        let beside = (column - (LEGEND_SAMPLE_PT + 5.0) / 72.0 * 2.54).max(0.5);
+        let per_label_line = (beside / (style::TEXT_PT / 72.0 * 2.54 * GLYPH_EM)).max(4.0);
+        let mut lines: usize = self
+            .labels()
+            .iter()
+            .map(|l| (l.chars().count() as f64 / per_label_line).ceil().max(1.0) as usize)
+            .sum();
         let mut kinds: Vec<FlagKind> = self.flags.iter().map(|f| f.kind).collect();
         kinds.sort_by_key(|k| *k as u8);
         kinds.dedup();

@@ -87,13 +87,19 @@ fn draw_keys<DB: DrawingBackend>(
             Dash::None => {}
         }
         draw_marker(area, series.marker, (x0 + sample / 2, y), series.colour, s)?;
-        area.draw(&Text::new(
-            series.label.clone(),
-            (x0 + sample + s.pt(3.0) as i32, y),
-            font.color(&BLACK).pos(Pos::new(HPos::Left, VPos::Center)),
-        ))
-        .map_err(err)?;
-        y += line;
+        // A label wider than the column (a family of several axes) goes on
+        // in further lines, never past the figure's edge.
+        let text_x = x0 + sample + s.pt(3.0) as i32;
+        let room = (area.dim_in_pixel().0 as i32 - text_x - s.pt(2.0) as i32).max(1) as u32;
+        for text in wrap(area, &series.label, &font, room) {
+            area.draw(&Text::new(
+                text,
+                (text_x, y),
+                font.color(&BLACK).pos(Pos::new(HPos::Left, VPos::Center)),
+            ))
+            .map_err(err)?;
+            y += line;
+        }
     }
     Ok(y)
 }
