@@ -29,6 +29,10 @@ struct Shared {
     /// The run folder whose `manifest.json` this is, and its record.
     folder: Option<(PathBuf, Vec<InputRecord>)>,
     read: Mutex<Vec<Entry>>,
+    /// Files that could not be read (missing, not a regular file, too
+    /// large): the path as written and the error, reported where
+    /// validation meets the file.
+    failed: Mutex<Vec<(String, DemonstrationError)>>,
     /// Set once every file the manifest names is read: validation then
     /// reads nothing.
     sealed: std::sync::atomic::AtomicBool,
@@ -92,6 +96,7 @@ impl Inputs {
             manifest: manifest.to_path_buf(),
             folder: folder_record(manifest),
             read: Mutex::new(Vec::new()),
+            failed: Mutex::new(Vec::new()),
             sealed: Default::default(),
             fits: Default::default(),
         }))
@@ -104,6 +109,7 @@ impl Inputs {
             manifest: PathBuf::new(),
             folder: None,
             read: Mutex::new(Vec::new()),
+            failed: Mutex::new(Vec::new()),
             sealed: Default::default(),
             fits: Default::default(),
         }))
@@ -175,6 +181,9 @@ impl Inputs {
         {
             return entry.parsed.clone();
         }
+        if let Some(error) = self.failure(&text) {
+            return Err(error);
+        }
         if self.0.sealed.load(std::sync::atomic::Ordering::SeqCst) {
             return Err(DemonstrationError {
                 file: written.to_path_buf(),
@@ -185,7 +194,17 @@ impl Inputs {
         self.read(written)
     }
 
-    /// Reads, hashes and parses `written` (once).
+    /// The error of reading `written`, when it could not be read.
+    fn failure(&self, written: &str) -> Option<DemonstrationError> {
+        let failed = self.0.failed.lock().ok()?;
+        failed
+            .iter()
+            .find(|(w, _)| w == written)
+            .map(|(_, e)| e.clone())
+    }
+
+    /// Reads, hashes and parses `written` (once; a file that cannot be
+    /// read is kept as its error).
     fn read(&self, written: &Path) -> Result<Arc<Demonstration>, DemonstrationError> {
         let text = written.display().to_string();
         if let Ok(read) = self.0.read.lock()
@@ -193,6 +212,62 @@ impl Inputs {
         {
             return entry.parsed.clone();
         }
+        if let Some(error) = self.failure(&text) {
+            return Err(error);
+        }
+        let (path, checksum, bytes) = match self.read_checked(written) {
+            Ok(read) => read,
+            Err(error) => {
+                if let Ok(mut failed) = self.0.failed.lock() {
+                    failed.push((text, error.clone()));
+                }
+                return Err(error);
+            }
+        };
+        let parsed = parse_demonstration(&path, &bytes).map(Arc::new);
+        if let Ok(mut read) = self.0.read.lock()
+            && !read.iter().any(|e| e.written == text)
+        {
+            read.push(Entry {
+                written: text,
+                checksum,
+                bytes: bytes.into(),
+                parsed: parsed.clone(),
+            });
+        }
+        parsed
+    }
+
+    /// Resolves, reads and hashes `written`'s bytes, a run folder's copy
+    /// checked against its record (no parsing).
+    fn read_checked(
+        &self,
+        written: &Path,
+    ) -> Result<(PathBuf, Checksum, Vec<u8>), DemonstrationError> {
+        let text = written.display().to_string();
+        let (path, recorded, bytes) = self.read_bytes(written)?;
+        let checksum = Checksum::of(&bytes);
+        if let Some(wanted) = recorded
+            && wanted != checksum
+        {
+            return Err(DemonstrationError {
+                file: path,
+                line: None,
+                reason: format!(
+                    "this copy of {text} changed since idmp recorded it (recorded BLAKE3 {}, {} bytes; now {}, {} bytes); restore the copy, or run the original manifest into a new --out",
+                    wanted.blake3, wanted.bytes, checksum.blake3, checksum.bytes
+                ),
+            });
+        }
+        Ok((path, checksum, bytes))
+    }
+
+    /// Resolves and reads `written`'s bytes (no parsing).
+    fn read_bytes(
+        &self,
+        written: &Path,
+    ) -> Result<(PathBuf, Option<Checksum>, Vec<u8>), DemonstrationError> {
+        let text = written.display().to_string();
         let (path, recorded) = self.source(written)?;
         let bytes = match &recorded {
             // A run folder's copy: never through a link, checked against
@@ -207,31 +282,7 @@ impl Inputs {
             })?,
             None => crate::demonstration::read_recording_bytes(&path)?,
         };
-        let checksum = Checksum::of(&bytes);
-        if let Some(wanted) = recorded
-            && wanted != checksum
-        {
-            return Err(DemonstrationError {
-                file: path,
-                line: None,
-                reason: format!(
-                    "this copy of {text} changed since idmp recorded it (recorded BLAKE3 {}, {} bytes; now {}, {} bytes); restore the copy, or run the original manifest into a new --out",
-                    wanted.blake3, wanted.bytes, checksum.blake3, checksum.bytes
-                ),
-            });
-        }
-        let parsed = parse_demonstration(&path, &bytes).map(Arc::new);
-        if let Ok(mut read) = self.0.read.lock()
-            && !read.iter().any(|e| e.written == text)
-        {
-            read.push(Entry {
-                written: text,
-                checksum,
-                bytes: bytes.into(),
-                parsed: parsed.clone(),
-            });
-        }
-        parsed
+        Ok((path, recorded, bytes))
     }
 
     /// Every file read so far, sorted by the path as written, with the

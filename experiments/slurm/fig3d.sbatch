@@ -7,13 +7,16 @@
 #   sbatch --dependency=afterok:$jobs experiments/slurm/merge.sbatch
 #
 # A preempted or killed task resumes where it stopped when resubmitted
-# (--resume recomputes only chunks it had not committed).
+# (--resume recomputes only chunks it had not committed). Shards own whole
+# chunks: 500 sessions over 4 tasks need --chunk-size 125 (500 / 4), or
+# three tasks would get none (`idmp plan experiments/fig3d.json --shard 0/4`
+# shows each shard's chunks).
 #SBATCH --job-name=idmp-fig3d
 #SBATCH --array=0-3
 #SBATCH --cpus-per-task=2
 #SBATCH --output=results/slurm/fig3d-shard-%a.log
 set -euo pipefail
 mkdir -p results/slurm
-exec target/debug/idmp run experiments/fig3d.json --shard slurm \
+exec target/debug/idmp run experiments/fig3d.json --shard slurm --chunk-size 125 \
   --out "results/slurm/fig3d-shard-${SLURM_ARRAY_TASK_ID}" \
   --threads "${SLURM_CPUS_PER_TASK:-2}" --resume

@@ -204,6 +204,25 @@ fn threads_flag(value: usize, advice: &str) -> Result<usize> {
     at_least_one("--threads", value, advice)
 }
 
+/// `RAYON_NUM_THREADS`, which sizes every pool that no --threads sizes:
+/// held to the same bound as --threads (a pool of 10^5 threads takes the
+/// machine down).
+fn rayon_threads_env() -> Result<()> {
+    let Some(text) = std::env::var_os("RAYON_NUM_THREADS") else {
+        return Ok(());
+    };
+    let text = text.to_string_lossy();
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let most = 4 * cores;
+    match text.trim().parse::<usize>() {
+        Ok(n) if n > most => Err(BadFlag(format!(
+            "RAYON_NUM_THREADS={text}: at most {most} (4 x the {cores} cores of this machine); unset it or lower it (--threads N sizes a sweep's pool)"
+        ))
+        .into()),
+        _ => Ok(()),
+    }
+}
+
 /// A default run folder (`results/<name>`): refused when any part of it
 /// is a symbolic link, which idmp follows only where the user names it
 /// (a link committed in a cloned repository would redirect the writes).
@@ -239,6 +258,7 @@ fn at_least_one(flag: &str, value: usize, advice: &str) -> Result<usize> {
 impl Cli {
     /// Validates the arguments into the task to run.
     pub fn validate(self) -> Result<Task> {
+        rayon_threads_env()?;
         Ok(match self.command {
             Command::Run {
                 source,

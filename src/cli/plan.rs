@@ -103,11 +103,11 @@ pub fn run(
         }
     };
     println!(
-        "estimate: {:.2} ms per session ({:.1} trials on average in {} probe sessions), {estimate} on {} threads (this build: {})",
+        "estimate: {:.2} ms per session ({:.1} trials on average in {} probe sessions), {estimate} on {threads} thread{} (this build: {})",
         per_session * 1e3,
         trials as f64 / probes.len() as f64,
         probes.len(),
-        threads,
+        if threads == 1 { "" } else { "s" },
         super::build_description()
     );
     Ok(())
@@ -258,6 +258,31 @@ fn print_plan(plan: &Plan) {
         println!(
             "  session shift: start ±{} cm, goal ±{} cm, per agent: {}",
             s.start, s.goal, s.per_agent
+        );
+    }
+    let jitters: Vec<_> = (0..plan.cell_count())
+        .map(|c| plan.cell(c).jitter)
+        .collect();
+    if let Some(j) = plan
+        .base_experiment
+        .jitter
+        .or(jitters.iter().flatten().next().copied())
+    {
+        let same = jitters.iter().all(|c| *c == Some(j));
+        println!(
+            "  per-trial jitter: before every trial (the control trial too) a start shift U[−{s}, {s}] cm and a goal shift U[−{g}, {g}] cm per coordinate, {who}{cells}; each trial's shifts are in trials.parquet (start_shift_*, goal_shift_*)",
+            s = j.start,
+            g = j.goal,
+            who = if j.per_agent {
+                "drawn per agent"
+            } else {
+                "shared by both agents"
+            },
+            cells = if same {
+                ""
+            } else {
+                " (in some cells: the grid or a random axis sets it)"
+            },
         );
     }
 }

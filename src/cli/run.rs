@@ -149,9 +149,16 @@ pub fn sweep(
                 .shard
                 .map(|s| format!(" --shard {}/{}", s.index, s.count))
                 .unwrap_or_default();
+            // An edited manifest (stdin, --set) resumes from the folder's
+            // own copy of the effective manifest.
+            let resume_from = if file.edited {
+                out_dir.join("manifest.json")
+            } else {
+                manifest.to_path_buf()
+            };
             note!(
                 "[idmp] resume with: idmp run {} --out {}{shard} --resume",
-                manifest.display(),
+                resume_from.display(),
                 out_dir.display()
             );
         }

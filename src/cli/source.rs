@@ -20,6 +20,10 @@ pub struct ManifestFile {
     pub path: PathBuf,
     /// Its text.
     pub text: String,
+    /// True when the text is not the file's as it is on disk (read from
+    /// standard input, or `--set` applied): the run folder's own
+    /// `manifest.json` is then the one to resume from.
+    pub edited: bool,
 }
 
 /// What a manifest holds.
@@ -39,8 +43,8 @@ pub struct ManifestArgs {
     /// Override a field: PATH=VALUE, PATH as the manifest's errors name
     /// fields (`agents.Q.learning_rate`, `obstacles[0].position[1]`,
     /// `agents.*.mass`), VALUE as JSON (text that is not JSON is a
-    /// string). Repeatable, applied in order; the run folder's
-    /// manifest.json records the effective manifest.
+    /// string). Repeatable, applied in order; `idmp run` records the
+    /// effective manifest in the run folder's manifest.json.
     #[arg(long = "set", value_name = "PATH=VALUE")]
     pub set: Vec<String>,
     /// With `-`: the folder the manifest's relative paths (recordings,
@@ -118,10 +122,13 @@ fn read_stdin(path: &Path) -> Result<String> {
 /// experiment or a sweep.
 pub fn read_manifest(source: &ManifestArgs) -> Result<(ManifestFile, Manifest)> {
     let (path, text) = source.read()?;
-    validated(&path, text).map_err(|error| match error.downcast::<ManifestError>() {
-        Ok(error) => source.attributed(error).into(),
-        Err(other) => other,
-    })
+    let edited = source.manifest.as_os_str() == "-" || !source.set.is_empty();
+    validated(&path, text)
+        .map(|(file, manifest)| (ManifestFile { edited, ..file }, manifest))
+        .map_err(|error| match error.downcast::<ManifestError>() {
+            Ok(error) => source.attributed(error).into(),
+            Err(other) => other,
+        })
 }
 
 impl ManifestArgs {
@@ -135,7 +142,11 @@ impl ManifestArgs {
                     || error.field.starts_with(&format!("{path}["))
             })
         }) {
-            error.reason = format!("{} (the value of --set {set})", error.reason);
+            error.reason = format!(
+                "{} (the value of --set {})",
+                error.reason,
+                idmp::manifest::field_path::shown(set)
+            );
         }
         error
     }
@@ -153,6 +164,7 @@ fn validated(path: &Path, text: String) -> Result<(ManifestFile, Manifest)> {
     let file = ManifestFile {
         path: path.to_path_buf(),
         text,
+        edited: false,
     };
     Ok((file, manifest))
 }

@@ -140,7 +140,7 @@ pub fn apply_sets(file: &Path, text: &str, sets: &[String]) -> Result<String, Ma
     for set in sets {
         let error = |reason: String| ManifestError {
             file: file.to_path_buf(),
-            field: format!("--set {set}"),
+            field: format!("--set {}", shown(set)),
             reason,
         };
         let Some((path, raw)) = set.split_once('=') else {
@@ -153,10 +153,31 @@ pub fn apply_sets(file: &Path, text: &str, sets: &[String]) -> Result<String, Ma
         if matches!(segments.first(), Some(Segment::Key(k)) if k == "$schema") {
             return Err(error("`$schema` is for editors; it cannot be set".into()));
         }
-        let new: Value = serde_json::from_str(raw).unwrap_or_else(|_| Value::from(raw));
+        let new: Value = match serde_json::from_str(raw) {
+            Ok(new) => {
+                // The manifest's rules for its VALUE too: no duplicate keys.
+                super::check::check_strict_json(file, raw)
+                    .map_err(|e| error(format!("its VALUE: {}", e.reason)))?;
+                new
+            }
+            Err(_) => Value::from(raw),
+        };
         set_path(&mut value, &segments, &new, false).map_err(error)?;
     }
     Ok(serde_json::to_string_pretty(&value).unwrap_or_default() + "\n")
+}
+
+/// Most characters of a `--set` echoed in a message.
+const SHOWN_CHARACTERS: usize = 120;
+
+/// `set` as a message shows it: at most [`SHOWN_CHARACTERS`] characters,
+/// then how long it is.
+pub fn shown(set: &str) -> String {
+    if set.chars().count() <= SHOWN_CHARACTERS {
+        return set.to_string();
+    }
+    let start: String = set.chars().take(SHOWN_CHARACTERS).collect();
+    format!("{start}… ({} bytes)", set.len())
 }
 
 #[cfg(test)]

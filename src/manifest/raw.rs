@@ -77,7 +77,7 @@ pub struct RawKernels {
 }
 
 /// A number for all three coordinates, or one per coordinate `[x, y, z]`.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, JsonSchema)]
 #[serde(untagged)]
 pub enum PerCoordinate {
     /// The same value on x, y and z.
@@ -93,6 +93,46 @@ impl PerCoordinate {
             Self::All(v) => [v; DIMENSIONS],
             Self::Each(v) => v,
         }
+    }
+}
+
+/// Deserialised by the JSON type, so that a wrong value is named as such
+/// (an untagged enum would only say "did not match any variant").
+impl<'de> Deserialize<'de> for PerCoordinate {
+    fn deserialize<D: serde::Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
+        use serde::de::Error;
+        let value = serde_json::Value::deserialize(deserializer)?;
+        let wanted = "give one number for x, y and z (0.4), or one per coordinate ([0, 0.4, 0])";
+        match &value {
+            serde_json::Value::Number(_) => f64::deserialize(value)
+                .map(Self::All)
+                .map_err(|e| D::Error::custom(format!("{e}; {wanted}"))),
+            serde_json::Value::Array(items) if items.len() != DIMENSIONS => {
+                Err(D::Error::custom(format!(
+                    "a list of {} numbers, expected {DIMENSIONS} (x, y, z); {wanted}",
+                    items.len()
+                )))
+            }
+            serde_json::Value::Array(_) => <Vector3>::deserialize(value)
+                .map(Self::Each)
+                .map_err(|e| D::Error::custom(format!("{e}; {wanted}"))),
+            other => Err(D::Error::custom(format!(
+                "got {}, expected a number or a list of three numbers; {wanted}",
+                json_kind(other)
+            ))),
+        }
+    }
+}
+
+/// What a JSON value is, for an error message.
+fn json_kind(value: &serde_json::Value) -> String {
+    match value {
+        serde_json::Value::Null => "null".into(),
+        serde_json::Value::Bool(b) => format!("{b}"),
+        serde_json::Value::Number(n) => format!("the number {n}"),
+        serde_json::Value::String(t) => format!("the text {t:?}"),
+        serde_json::Value::Array(_) => "a list".into(),
+        serde_json::Value::Object(_) => "an object".into(),
     }
 }
 

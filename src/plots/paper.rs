@@ -140,7 +140,7 @@ pub fn figure(traces: &Traces, scene: &Scene, info: &RunInfo) -> Result<Figure, 
             )?;
             rows.extend(rows_of(panels, 2, 4.2));
             if let Some(strip) = touch_strip(traces, &timeline, &both, &label)? {
-                rows.push(Row::of(2.2, vec![strip.letter("A1′")]));
+                rows.push(Row::of(2.6, vec![strip.letter("A1′")]));
             }
             let (b, height) = map(&both, View::Plane(1), &Trials::Every, full)?;
             rows.push(Row::of(height, vec![b.letter("B")]));

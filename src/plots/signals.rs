@@ -98,6 +98,19 @@ impl TrialSelection {
                 outside.push(text(b));
             }
         }
+        // A range that runs backwards once `last` is resolved (`last-5-2`
+        // of a run of 6 trials is 0 to 2; of 13, 7 to 2) selects nothing.
+        for (a, b) in &self.0 {
+            if outside.is_empty() && resolve(*a) > resolve(*b) {
+                outside.push(format!(
+                    "{}-{} (here trials {} to {}: backwards)",
+                    text(*a),
+                    text(*b),
+                    resolve(*a),
+                    resolve(*b)
+                ));
+            }
+        }
         outside
     }
 
@@ -364,13 +377,56 @@ pub fn touch_strip(
     x_label: &str,
 ) -> Result<Option<Panel>, PlotError> {
     let touch = traces.column(columns::TOUCH)?;
+    Ok(strip(
+        traces,
+        timeline,
+        agents,
+        x_label,
+        &touch,
+        |v| v > 0.5,
+        format!("Touch {} = 1 (Eq. 12)", symbol::A_T),
+    ))
+}
+
+/// The inhibition of `agents` as a strip (Eq. 15): a bar wherever η = 0,
+/// the samples in which neither F nor D reaches the Hebbian rule (why
+/// learning stops near an obstacle); None when no agent is ever inhibited.
+pub fn inhibition_strip(
+    traces: &Traces,
+    timeline: &Timeline,
+    agents: &[usize],
+    x_label: &str,
+) -> Result<Option<Panel>, PlotError> {
+    let eta = traces.column(columns::ETA)?;
+    Ok(strip(
+        traces,
+        timeline,
+        agents,
+        x_label,
+        &eta,
+        |v| v < 0.5,
+        format!("Inhibited: {} = 0 (Eq. 15)", symbol::ETA),
+    ))
+}
+
+/// A two-valued signal of `agents` as a strip: a bar at the agent's row
+/// wherever `on` holds; None when it holds for no agent.
+fn strip(
+    traces: &Traces,
+    timeline: &Timeline,
+    agents: &[usize],
+    x_label: &str,
+    values: &[f64],
+    on: impl Fn(f64) -> bool,
+    title: String,
+) -> Option<Panel> {
     let mut series = Vec::new();
     for (level, &j) in agents.iter().enumerate() {
         let points: Vec<(f64, f64)> = timeline
-            .points(traces, j, &touch)
+            .points(traces, j, values)
             .into_iter()
             .map(|(t, v)| {
-                if v > 0.5 {
+                if on(v) {
                     (t, level as f64)
                 } else {
                     (f64::NAN, f64::NAN)
@@ -385,7 +441,7 @@ pub fn touch_strip(
         }
     }
     if series.is_empty() {
-        return Ok(None);
+        return None;
     }
     let mut y = Axis::linear("", -0.6..(agents.len() as f64 - 0.4));
     y.ticks = agents
@@ -393,14 +449,9 @@ pub fn touch_strip(
         .enumerate()
         .map(|(k, &j)| (k as f64, AGENT_NAMES[j].to_string()))
         .collect();
-    let mut panel = Panel::chart(
-        format!("Touch {} = 1 (Eq. 12)", symbol::A_T),
-        timeline.axis(x_label),
-        y,
-        series,
-    );
+    let mut panel = Panel::chart(title, timeline.axis(x_label), y, series);
     panel.markings = timeline.markings();
-    Ok(Some(panel))
+    Some(panel)
 }
 
 /// A panel holding only text (where a signal stays 0, say so in its place).
@@ -474,7 +525,10 @@ pub fn figure(
         rows.push(Row::of(3.6, panels));
     }
     if let Some(strip) = touch_strip(traces, &timeline, &[0, 1], &label)? {
-        rows.push(Row::of(2.3, vec![strip]));
+        rows.push(Row::of(2.7, vec![strip]));
+    }
+    if let Some(strip) = inhibition_strip(traces, &timeline, &[0, 1], &label)? {
+        rows.push(Row::of(2.7, vec![strip]));
     }
     let idle: Vec<&str> = (0..2)
         .filter(|j| !shown.contains(j))

@@ -245,7 +245,7 @@ pub enum SweepError {
     Threads(String),
     /// A chunk could not be committed; the committed ones are intact.
     #[error(
-        "{source}\n{committed} of {chunks} chunks are committed and intact; fix the problem, then rerun the same command with --resume"
+        "{source}\n{committed} of {chunks} chunks are committed and intact; fix the problem, then rerun it with --resume (without --force, which starts over)"
     )]
     Commit {
         /// The write error.
@@ -257,7 +257,7 @@ pub enum SweepError {
     },
     /// Stopped by the cancel token after committing what was finished.
     #[error(
-        "interrupted: {committed} of {}{total} sessions are committed; rerun the same command with --resume to finish", if *.adaptive { "at most " } else { "" }
+        "interrupted: {committed} of {}{total} sessions are committed; rerun it with --resume (without --force, which starts over) to finish", if *.adaptive { "at most " } else { "" }
     )]
     Interrupted {
         /// Sessions committed.
@@ -269,7 +269,7 @@ pub enum SweepError {
     },
     /// Stopped by the cancel token during the final tables and plots.
     #[error(
-        "interrupted during the final tables and plots: every chunk is committed; rerun the same command with --resume to finish"
+        "interrupted during the final tables and plots: every chunk is committed; rerun it with --resume (without --force, which starts over) to finish"
     )]
     InterruptedAssembling,
     /// Planning stopped by the cancel token.

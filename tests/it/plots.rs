@@ -11,7 +11,7 @@ use idmp::plots::figure::{CellMark, Figure, Marker, Panel, PanelKind, Role, Seri
 use idmp::plots::style::{AGENT_COLOUR, Rgb, tint};
 use idmp::tables::read_parquet;
 
-use super::common::floats;
+use super::common::{floats, texts};
 use polars::prelude::*;
 
 fn repository() -> PathBuf {
@@ -776,10 +776,9 @@ fn signals_show_the_chosen_trials_with_breaks_where_trials_are_left_out() {
         .filter(|t| [0, 1, trials - 1].contains(&(**t as usize)))
         .count()
         / 2;
-    for p in figure
-        .panels()
-        .filter(|p| p.kind == PanelKind::Chart && !p.title.contains("Touch"))
-    {
+    for p in figure.panels().filter(|p| {
+        p.kind == PanelKind::Chart && !p.title.contains("Touch") && !p.title.contains("Inhibited")
+    }) {
         for s in &p.series {
             assert_eq!(
                 s.points.iter().filter(|q| q.0.is_finite()).count(),
@@ -788,6 +787,37 @@ fn signals_show_the_chosen_trials_with_breaks_where_trials_are_left_out() {
                 p.title
             );
         }
+    }
+}
+
+#[test]
+fn signals_show_where_each_agent_is_inhibited() {
+    // η (Eq. 15), the signal that says why learning stops near an
+    // obstacle, was not drawn: a strip with a bar wherever η = 0.
+    let out = run_of("fig2");
+    let traces = read_parquet(&out.join("traces.parquet")).unwrap();
+    let selection = idmp::plots::TrialSelection::parse("0-1").unwrap();
+    let figure = idmp::plots::signals_figure(out, "t", Some(&selection)).unwrap();
+    let strip = figure
+        .panels()
+        .find(|p| p.title.contains("η = 0"))
+        .expect("an inhibition strip");
+    let (agent, trial, eta) = (
+        texts(&traces, "agent"),
+        floats(&traces, "trial"),
+        floats(&traces, "eta"),
+    );
+    for (j, name) in ["P", "Q"].iter().enumerate() {
+        let inhibited = (0..eta.len())
+            .filter(|&r| agent[r] == *name && trial[r] <= 1.0 && eta[r] == 0.0)
+            .count();
+        let drawn = strip
+            .series
+            .iter()
+            .find(|s| s.label == *name)
+            .map_or(0, |s| s.points.iter().filter(|q| q.1 == j as f64).count());
+        assert_eq!(drawn, inhibited, "{name}");
+        assert!(inhibited > 0, "{name} is inhibited near fig2's obstacles");
     }
 }
 

@@ -204,6 +204,12 @@ fn mean_interval(values: &[f64], level: f64, range: Option<(f64, f64)>) -> Optio
     Some((mean - half, mean + half))
 }
 
+/// An interval clipped to the range its quantity can take (docs/model.md
+/// §12: trials in [0, τ], forces and touch counts ≥ 0).
+fn clip((lo, hi): (f64, f64), (min, max): (f64, f64)) -> (f64, f64) {
+    (lo.max(min), hi.min(max))
+}
+
 fn close(got: Option<f64>, expected: Option<f64>) -> bool {
     match (got, expected) {
         (None, None) => true,
@@ -392,7 +398,12 @@ fn every_summary_column_equals_an_independent_computation_from_sessions() {
             for (phase, [m, l, h]) in names.iter().enumerate() {
                 let v: Vec<f64> = paired.iter().map(|&r| values[phase][r].unwrap()).collect();
                 let mean = (!v.is_empty()).then(|| v.iter().sum::<f64>() / v.len() as f64);
-                let interval = mean_interval(&v, 0.95, None);
+                let range = if phase == 2 {
+                    (f64::NEG_INFINITY, f64::INFINITY)
+                } else {
+                    (0.0, f64::INFINITY)
+                };
+                let interval = mean_interval(&v, 0.95, None).map(|i| clip(i, range));
                 assert!(close(s(m)[row], mean), "{m} row {row}");
                 assert!(close(s(l)[row], interval.map(|i| i.0)), "{l} row {row}");
                 assert!(close(s(h)[row], interval.map(|i| i.1)), "{h} row {row}");
@@ -507,7 +518,7 @@ fn every_summary_column_equals_an_independent_computation_from_sessions() {
                 let se = (variance * n0 as f64 / (n0 as f64 - 1.0)).sqrt();
                 let half = t_quantile(0.95, n0 as f64 - 1.0) * se;
                 restricted_estimates[row] = Some((mean, se, n0 as f64 - 1.0, 0));
-                (mean - half, mean + half)
+                clip((mean - half, mean + half), (0.0, tau))
             } else {
                 let q = 1.0 - 0.05f64.powf(1.0 / n0 as f64);
                 restricted_estimates[row] = Some((mean, 0.0, 0.0, n0));
@@ -534,7 +545,10 @@ fn every_summary_column_equals_an_independent_computation_from_sessions() {
             let (mean, sd) = mean_sd(&values);
             assert!(close(s("converged_mean")[row], Some(mean)));
             assert!(close(s("converged_sd")[row], Some(sd)));
-            let (lo, hi) = mean_interval(&values, 0.95, Some((0.0, tau))).unwrap();
+            let (lo, hi) = clip(
+                mean_interval(&values, 0.95, Some((0.0, tau))).unwrap(),
+                (0.0, tau),
+            );
             assert!(close(s("converged_ci_low")[row], Some(lo)), "row {row}");
             assert!(close(s("converged_ci_high")[row], Some(hi)), "row {row}");
             let equal = values.iter().all(|v| *v == values[0]);
@@ -558,7 +572,8 @@ fn every_summary_column_equals_an_independent_computation_from_sessions() {
                 let j = u64::from(s_agent[row].as_deref() == Some("Q"));
                 let expected = (values.len() >= 10)
                     .then(|| bootstrap_t(&values, plan.seed, 2 * cell + j, resamples))
-                    .flatten();
+                    .flatten()
+                    .map(|b| clip(b, (0.0, tau)));
                 assert_eq!(
                     (
                         s("converged_bootstrap_low")[row],
@@ -588,6 +603,7 @@ fn every_summary_column_equals_an_independent_computation_from_sessions() {
                     (all.len() >= 10)
                         .then(|| bootstrap_t(&all, plan.seed, (1 << 32) + 2 * cell + j, resamples))
                         .flatten()
+                        .map(|b| clip(b, (0.0, tau)))
                 } else {
                     None
                 };
@@ -667,7 +683,7 @@ fn every_summary_column_equals_an_independent_computation_from_sessions() {
         };
         let (lo, hi) = if n == 0 {
             let half = t_quantile(level, df) * se;
-            (mean - half, mean + half)
+            clip((mean - half, mean + half), (0.0, tau))
         } else {
             let q = 1.0 - (1.0 - level).powf(1.0 / n as f64);
             (mean - q * mean, mean + q * (tau - mean))
@@ -679,7 +695,10 @@ fn every_summary_column_equals_an_independent_computation_from_sessions() {
         0.95f64.powf(1.0 / converged_estimates.iter().filter(|x| x.is_some()).count() as f64);
     for (row, values) in converged_estimates.iter().enumerate() {
         if let Some(values) = values {
-            let (lo, hi) = mean_interval(values, level, Some((0.0, tau))).unwrap();
+            let (lo, hi) = clip(
+                mean_interval(values, level, Some((0.0, tau))).unwrap(),
+                (0.0, tau),
+            );
             assert!(close(s("converged_ci_simultaneous_low")[row], Some(lo)));
             assert!(close(s("converged_ci_simultaneous_high")[row], Some(hi)));
         }
@@ -1408,4 +1427,73 @@ fn the_paper_manifests_warn_only_where_a_master_does_not_learn() {
             assert!(warnings.is_empty(), "{name}: {warnings:?}");
         }
     }
+}
+
+#[test]
+fn regression_intervals_stay_within_what_the_quantity_can_take() {
+    // Two sessions per cell: t(1) = 12.7 put 0.3.0's intervals of trials,
+    // forces and touch counts below 0 (a restricted mean of 21.8 trials
+    // [−5.0, 48.5] was seen at four).
+    let mut m = manifest("fig3d");
+    m["sweep"]["replicates"] = json!(2);
+    let plan = plan(&m);
+    let dir = tempfile::tempdir().unwrap();
+    let out = run(&plan, &dir.path().join("two"));
+    let summary = read_parquet(&out.join("summary.parquet")).unwrap();
+    let s = |name: &str| floats(&summary, name);
+    let tau = s("restricted_to");
+    let mut checked = 0;
+    for (low, high, bounded) in [
+        ("restricted_mean_low", "restricted_mean_high", true),
+        (
+            "restricted_mean_simultaneous_low",
+            "restricted_mean_simultaneous_high",
+            true,
+        ),
+        ("converged_ci_low", "converged_ci_high", true),
+        (
+            "converged_ci_simultaneous_low",
+            "converged_ci_simultaneous_high",
+            true,
+        ),
+        (
+            "mean_peak_force_control_low",
+            "mean_peak_force_control_high",
+            false,
+        ),
+        (
+            "mean_peak_force_final_low",
+            "mean_peak_force_final_high",
+            false,
+        ),
+        (
+            "mean_touch_samples_control_low",
+            "mean_touch_samples_control_high",
+            false,
+        ),
+        (
+            "mean_touch_samples_final_low",
+            "mean_touch_samples_final_high",
+            false,
+        ),
+    ] {
+        for (row, (lo, hi)) in s(low).into_iter().zip(s(high)).enumerate() {
+            let (Some(lo), Some(hi)) = (lo, hi) else {
+                continue;
+            };
+            checked += 1;
+            assert!(lo >= 0.0, "{low} row {row}: {lo}");
+            if bounded {
+                assert!(hi <= tau[row].unwrap(), "{high} row {row}: {hi}");
+            }
+        }
+    }
+    assert!(checked > 20, "intervals were checked");
+    // The t interval reaches below 0 here: the clipping is what holds it.
+    let unclipped = s("restricted_mean")
+        .iter()
+        .zip(s("restricted_mean_half_width"))
+        .filter_map(|(m, h)| Some(m.as_ref()? - h?))
+        .fold(f64::INFINITY, f64::min);
+    assert!(unclipped < 0.0, "{unclipped}");
 }

@@ -540,3 +540,271 @@ fn trials_outside_the_run_or_on_a_sweep_are_refused() {
     assert_eq!(refused.status.code(), Some(2));
     assert!(stderr(&refused).contains("--trials"));
 }
+
+#[test]
+fn regression_a_missing_recording_is_called_missing() {
+    // It was "was not among the files read before validation": the read
+    // error was dropped and validation reported the lookup instead.
+    let dir = tempfile::tempdir().unwrap();
+    let m = write(dir.path(), "demo_fit", &shipped("demo_fit"));
+    let refused = run(&["run", s(&m), "--out", s(&dir.path().join("out"))]);
+    assert_eq!(refused.status.code(), Some(2), "{}", stderr(&refused));
+    let said = stderr(&refused);
+    assert!(!said.contains("was not among"), "{said}");
+    assert!(
+        said.contains("demos/reach.csv") && said.to_lowercase().contains("no such file"),
+        "{said}"
+    );
+}
+
+/// A fig3d of `replicates` per cell, edited by `--set`, that fails with a
+/// full disk while writing its summary: (out folder, stderr).
+fn full_disk_during_summary(dir: &Path, source: &[&str], stdin: Option<&str>) -> (PathBuf, String) {
+    let out = dir.join("out");
+    let mut command = idmp();
+    command
+        .args(source)
+        .args(["--out", s(&out), "--chunk-size", "5"])
+        .env("IDMP_FAULT", "enospc:summary.parquet");
+    let output = match stdin {
+        Some(text) => with_stdin(&mut command, text),
+        None => command.output().unwrap(),
+    };
+    assert_ne!(output.status.code(), Some(0), "the fault stops the run");
+    (out, stderr(&output))
+}
+
+#[test]
+fn regression_the_resume_hint_of_an_edited_manifest_resumes() {
+    // It named the original manifest without the --set overrides (which
+    // then differs from the folder's) or "./(stdin)".
+    let dir = tempfile::tempdir().unwrap();
+    let fig3d = repo("experiments/fig3d.json");
+    let (out, said) = full_disk_during_summary(
+        dir.path(),
+        &["run", s(&fig3d), "--set", "sweep.replicates=3"],
+        None,
+    );
+    let hint = said
+        .lines()
+        .find_map(|l| l.split_once("resume with: ").map(|(_, c)| c.to_string()))
+        .unwrap_or_else(|| panic!("no resume hint: {said}"));
+    let own = out.join("manifest.json");
+    assert!(hint.contains(s(&own)), "{hint}");
+    let words: Vec<&str> = hint.split_whitespace().collect();
+    assert_eq!(words[0], "idmp");
+    ok(&run(&words[1..]));
+    let sessions = read_parquet(&out.join("sessions.parquet")).unwrap();
+    assert_eq!(sessions.height(), 5 * 3 * 2);
+    // From standard input likewise.
+    let dir = tempfile::tempdir().unwrap();
+    let text = std::fs::read_to_string(&fig3d)
+        .unwrap()
+        .replace("\"replicates\": 100", "\"replicates\": 3");
+    let (out, said) = full_disk_during_summary(
+        dir.path(),
+        &["run", "-", "--base-dir", s(&repo("experiments"))],
+        Some(&text),
+    );
+    assert!(!said.contains("(stdin)"), "{said}");
+    assert!(said.contains(&format!("idmp run {} --out", s(&out.join("manifest.json")))));
+}
+
+#[test]
+fn regression_a_per_coordinate_value_of_the_wrong_type_is_named_in_words() {
+    // It was "data did not match any variant of untagged enum PerCoordinate".
+    let dir = tempfile::tempdir().unwrap();
+    let fig2 = repo("experiments/fig2.json");
+    for (value, words) in [
+        ("agents.Q.learning_rate=0,4", "the text \"0,4\""),
+        (
+            "agents.Q.gamma_touch=[0,2]",
+            "a list of 2 numbers, expected 3",
+        ),
+    ] {
+        let refused = run(&[
+            "run",
+            s(&fig2),
+            "--set",
+            value,
+            "--out",
+            s(&dir.path().join("o")),
+        ]);
+        assert_eq!(refused.status.code(), Some(2));
+        let said = stderr(&refused);
+        assert!(
+            !said.contains("untagged") && !said.contains("PerCoordinate"),
+            "{said}"
+        );
+        assert!(
+            said.contains(words) && said.contains("one per coordinate"),
+            "{said}"
+        );
+    }
+}
+
+#[test]
+fn regression_rayon_num_threads_is_held_to_the_threads_bound() {
+    // RAYON_NUM_THREADS=100000 sized the pool past --threads' bound (3,398
+    // threads were seen before the machine stalled).
+    let refused = idmp()
+        .args(["plan", s(&repo("experiments/fig2.json"))])
+        .env("RAYON_NUM_THREADS", "100000")
+        .output()
+        .unwrap();
+    assert_eq!(refused.status.code(), Some(2));
+    assert!(
+        stderr(&refused).contains("RAYON_NUM_THREADS=100000: at most"),
+        "{}",
+        stderr(&refused)
+    );
+}
+
+#[test]
+fn plan_says_the_per_trial_jitter() {
+    let manifest = shipped("fig3d");
+    let (start, goal) = (&manifest["jitter"]["start"], &manifest["jitter"]["goal"]);
+    let planned = run(&["plan", s(&repo("experiments/fig3d.json"))]);
+    ok(&planned);
+    let said = stdout(&planned);
+    assert!(
+        said.contains(&format!("start shift U[−{start}, {start}] cm"))
+            && said.contains(&format!("goal shift U[−{goal}, {goal}] cm"))
+            && said.contains("shared by both agents"),
+        "{said}"
+    );
+}
+
+#[test]
+fn regression_the_shipped_slurm_array_gives_every_task_sessions() {
+    // fig3d.sbatch ran 500 sessions on 4 tasks with the default chunk size
+    // (1024): tasks 1-3 computed nothing.
+    let script = std::fs::read_to_string(repo("experiments/slurm/fig3d.sbatch")).unwrap();
+    let array = script
+        .lines()
+        .find_map(|l| l.strip_prefix("#SBATCH --array="))
+        .expect("an array");
+    let (first, last) = array.split_once('-').unwrap();
+    let tasks: u64 = last.parse::<u64>().unwrap() - first.parse::<u64>().unwrap() + 1;
+    let chunk: u64 = script
+        .split("--chunk-size ")
+        .nth(1)
+        .and_then(|t| t.split_whitespace().next())
+        .and_then(|t| t.parse().ok())
+        .expect("the script names its chunk size");
+    let manifest = shipped("fig3d");
+    let sessions = manifest["sweep"]["grid"][0]["values"]
+        .as_array()
+        .unwrap()
+        .len() as u64
+        * manifest["sweep"]["replicates"].as_u64().unwrap();
+    assert!(
+        sessions.div_ceil(chunk) >= tasks,
+        "{sessions} sessions in chunks of {chunk} for {tasks} tasks"
+    );
+    for i in 0..tasks {
+        let planned = run(&[
+            "plan",
+            s(&repo("experiments/fig3d.json")),
+            "--shard",
+            &format!("{i}/{tasks}"),
+            "--chunk-size",
+            &chunk.to_string(),
+        ]);
+        ok(&planned);
+        assert!(
+            !stderr(&planned).contains("warning: shard"),
+            "{}",
+            stderr(&planned)
+        );
+    }
+}
+
+#[test]
+fn regression_an_edited_copy_of_a_recording_is_named_as_such() {
+    // It was "was not among the files read before validation".
+    let dir = tempfile::tempdir().unwrap();
+    let a = dir.path().join("a");
+    ok(&run(&[
+        "run",
+        s(&repo("experiments/demo_fit.json")),
+        "--out",
+        s(&a),
+    ]));
+    let copy = std::fs::read_dir(a.join("inputs"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .find(|p| p.extension().is_some_and(|e| e == "csv"))
+        .expect("the recording's copy");
+    let mut text = std::fs::read_to_string(&copy).unwrap();
+    text.push_str(&text.lines().last().unwrap().to_string());
+    text.push('\n');
+    std::fs::write(&copy, text).unwrap();
+    let refused = run(&[
+        "run",
+        s(&a.join("manifest.json")),
+        "--out",
+        s(&dir.path().join("b")),
+    ]);
+    assert_eq!(refused.status.code(), Some(2));
+    let said = stderr(&refused);
+    assert!(
+        said.contains("changed since idmp recorded it") && !said.contains("was not among"),
+        "{said}"
+    );
+}
+
+#[test]
+fn regression_a_set_value_is_strict_json_and_a_long_one_is_not_echoed_whole() {
+    let dir = tempfile::tempdir().unwrap();
+    let fig3d = repo("experiments/fig3d.json");
+    let duplicate = run(&[
+        "plan",
+        s(&fig3d),
+        "--set",
+        r#"jitter={"start":3,"start":0,"goal":0}"#,
+    ]);
+    assert_eq!(duplicate.status.code(), Some(2));
+    assert!(
+        stderr(&duplicate).contains("duplicate key"),
+        "{}",
+        stderr(&duplicate)
+    );
+    let long = format!("name={}", "x".repeat(10_000));
+    let refused = run(&[
+        "run",
+        s(&fig3d),
+        "--set",
+        &long,
+        "--out",
+        s(&dir.path().join("o")),
+    ]);
+    assert_eq!(refused.status.code(), Some(2));
+    let said = stderr(&refused);
+    assert!(
+        said.len() < 2_000 && said.contains("(10005 bytes)"),
+        "{} bytes: {}",
+        said.len(),
+        &said[..said.len().min(400)]
+    );
+}
+
+#[test]
+fn regression_trials_that_run_backwards_from_last_are_exit_2() {
+    // `--trials last-5-2` of a run whose last-5 lies after 2 was exit 3.
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("fig2");
+    ok(&run(&[
+        "run",
+        s(&repo("experiments/fig2.json")),
+        "--out",
+        s(&out),
+    ]));
+    let refused = run(&["plot", s(&out), "--trials", "last-5-2"]);
+    assert_eq!(refused.status.code(), Some(2), "{}", stderr(&refused));
+    assert!(
+        stderr(&refused).contains("backwards"),
+        "{}",
+        stderr(&refused)
+    );
+}

@@ -13,11 +13,31 @@ use super::lines::{Chart2d, draw_marker, draw_polyline, style_of};
 use super::text::text_width;
 use super::{Result, Scale, rgb};
 
-/// Sizes of the label areas: (left, bottom), pixels.
+/// The y axis label in lines: one, or, where it is longer than the plot
+/// is tall (ρ's unit on a short panel), the symbol and its `[unit]` on a
+/// second line, so that it never runs into the title or the ticks.
+fn y_label_lines<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    label: &str,
+    s: Scale,
+    plot_height: u32,
+) -> Vec<String> {
+    let font = s.font(style::LABEL_PT);
+    match label.split_once(" [") {
+        Some((symbol, unit)) if text_width(area, label, &font) > plot_height => {
+            vec![symbol.to_string(), format!("[{unit}")]
+        }
+        _ => vec![label.to_string()],
+    }
+}
+
+/// Sizes of the label areas: (left, bottom), pixels; the y label takes
+/// `y_lines` lines.
 fn label_areas<DB: DrawingBackend>(
     area: &DrawingArea<DB, Shift>,
     panel: &Panel,
     s: Scale,
+    y_lines: usize,
 ) -> (u32, u32) {
     let font = s.font(style::TEXT_PT);
     let widest_tick = panel
@@ -28,7 +48,7 @@ fn label_areas<DB: DrawingBackend>(
         .max()
         .unwrap_or(0);
     let label = s.pt(style::LABEL_PT) * 1.5;
-    let left = widest_tick as f64 + label + s.pt(6.0);
+    let left = widest_tick as f64 + label * y_lines.max(1) as f64 + s.pt(6.0);
     let bottom = s.pt(style::TEXT_PT) * 1.5 + label + s.pt(4.0);
     (left.round() as u32, bottom.round() as u32)
 }
@@ -63,20 +83,28 @@ pub(super) fn draw_chart<DB: DrawingBackend>(
     s: Scale,
 ) -> Result<()> {
     let err = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
-    let (left, bottom) = label_areas(area, panel, s);
     let margin = s.px(3.0);
     let flags_band = if panel.flags.is_empty() {
         0
     } else {
         (s.pt(style::TEXT_PT) * 1.6).round() as u32
-    };
+    } + labels_band(panel, s);
     let (aw, ah) = area.dim_in_pixel();
+    let (_, bottom) = label_areas(area, panel, s, 1);
+    let y_lines = y_label_lines(
+        area,
+        &panel.y.label,
+        s,
+        ah.saturating_sub(bottom + 2 * margin + flags_band),
+    );
+    let (left, bottom) = label_areas(area, panel, s, y_lines.len());
     let plot_px = (
         aw.saturating_sub(left + 2 * margin),
         ah.saturating_sub(bottom + 2 * margin + flags_band),
     );
     let (x_range, y_range) = ranges(panel, plot_px);
-    let (band, area) = area.split_vertically(flags_band);
+    let (band, area) = area.split_vertically(flags_band - labels_band(panel, s));
+    let (label_band, area) = area.split_vertically(labels_band(panel, s));
     let mut chart = ChartBuilder::on(&area)
         .margin(margin)
         .x_label_area_size(bottom)
@@ -89,13 +117,35 @@ pub(super) fn draw_chart<DB: DrawingBackend>(
         .x_labels(0)
         .y_labels(0)
         .x_desc(panel.x.label.as_str())
-        .y_desc(panel.y.label.as_str())
+        .y_desc(if y_lines.len() == 1 {
+            panel.y.label.as_str()
+        } else {
+            ""
+        })
         .axis_desc_style(s.font(style::LABEL_PT))
         .axis_style(BLACK.stroke_width(s.px(style::THIN_PT)))
         .draw()
         .map_err(err)?;
+    if y_lines.len() > 1 {
+        // Each line turned like plotters' own y label, centred on the plot.
+        let line = s.pt(style::LABEL_PT) * 1.5;
+        let (_, plot_y) = chart.plotting_area().get_pixel_range();
+        let base = area.get_base_pixel();
+        let centre = (plot_y.start + plot_y.end) / 2 - base.1;
+        for (k, text) in y_lines.iter().enumerate() {
+            let x = margin as f64 + line * (k as f64 + 0.5);
+            area.draw(&Text::new(
+                text.clone(),
+                (x.round() as i32, centre),
+                TextStyle::from(s.font(style::LABEL_PT))
+                    .transform(FontTransform::Rotate270)
+                    .pos(Pos::new(HPos::Center, VPos::Center)),
+            ))
+            .map_err(err)?;
+        }
+    }
     draw_ticks(&mut chart, &area, panel, (&x_range, &y_range), s)?;
-    draw_markings(&mut chart, &area, panel, &y_range, s)?;
+    draw_markings(&mut chart, (&area, &label_band), panel, &y_range, s)?;
     let to_pixel = |p: (f64, f64)| {
         let (x, y) = chart.backend_coord(&(panel.x.map(p.0), panel.y.map(p.1)));
         (x as f64, y as f64)
@@ -184,9 +234,21 @@ fn draw_ticks<DB: DrawingBackend>(
 
 /// The markings: a dashed vertical line with its text, and a break mark
 /// on the time axis where trials were left out before it.
+/// Height of the band above the plot that holds the markings' labels
+/// (T0, T1, …: above the data, never on it), pixels.
+fn labels_band(panel: &Panel, s: Scale) -> u32 {
+    if panel.markings.iter().any(|m| !m.text.is_empty()) {
+        (s.pt(style::TEXT_PT) * 1.4).round() as u32
+    } else {
+        0
+    }
+}
+
+/// The markings: dashed vertical lines with their labels in `label_band`
+/// above the plot, and break marks.
 fn draw_markings<DB: DrawingBackend>(
     chart: &mut Chart2d<'_, DB>,
-    area: &DrawingArea<DB, Shift>,
+    (area, label_band): (&DrawingArea<DB, Shift>, &DrawingArea<DB, Shift>),
     panel: &Panel,
     y_range: &Range<f64>,
     s: Scale,
@@ -202,18 +264,20 @@ fn draw_markings<DB: DrawingBackend>(
                 rgb(style::NEUTRAL).stroke_width(s.px(style::THIN_PT)),
             ))
             .map_err(err)?;
-        let (px, py) = chart.backend_coord(&(x, y_range.end));
-        area.draw(&Text::new(
-            marking.text.clone(),
-            (
-                px - area.get_base_pixel().0 + s.pt(1.5) as i32,
-                py - area.get_base_pixel().1 + s.pt(1.0) as i32,
-            ),
-            s.font(style::TEXT_PT)
-                .color(&rgb(style::NOTE))
-                .pos(Pos::new(HPos::Left, VPos::Top)),
-        ))
-        .map_err(err)?;
+        let (px, _) = chart.backend_coord(&(x, y_range.end));
+        let (_, band_height) = label_band.dim_in_pixel();
+        label_band
+            .draw(&Text::new(
+                marking.text.clone(),
+                (
+                    px - label_band.get_base_pixel().0 + s.pt(1.5) as i32,
+                    band_height as i32,
+                ),
+                s.font(style::TEXT_PT)
+                    .color(&rgb(style::NOTE))
+                    .pos(Pos::new(HPos::Left, VPos::Bottom)),
+            ))
+            .map_err(err)?;
         if marking.gap {
             // A break mark on the time axis: two short slanted strokes.
             let (bx, by) = chart.backend_coord(&(x, y_range.start));

@@ -100,17 +100,26 @@ pub(super) struct Row {
     pub notes: Vec<String>,
 }
 
+/// An interval's bounds clipped to `range`, the values the quantity can
+/// take (a t interval of a few skewed counts reaches below 0 trials):
+/// clipping keeps every value of the range it covered, so coverage only
+/// grows.
+pub(super) fn clipped(bounds: [Option<f64>; 2], range: (f64, f64)) -> [Option<f64>; 2] {
+    [
+        bounds[0].map(|low| low.max(range.0)),
+        bounds[1].map(|high| high.min(range.1)),
+    ]
+}
+
 /// (mean, low, high) of `moments` at [`LEVEL`] (null interval when it
-/// cannot be given: see [`Moments::estimate`]).
-fn mean_with_interval(moments: &Moments, deterministic: bool) -> Triple {
+/// cannot be given: see [`Moments::estimate`]), the interval clipped to
+/// `range`.
+fn mean_with_interval(moments: &Moments, deterministic: bool, range: (f64, f64)) -> Triple {
     let interval = moments
         .estimate(None, deterministic)
         .map(|e| e.interval(LEVEL));
-    [
-        moments.mean(),
-        interval.map(|i| i.low),
-        interval.map(|i| i.high),
-    ]
+    let [low, high] = clipped([interval.map(|i| i.low), interval.map(|i| i.high)], range);
+    [moments.mean(), low, high]
 }
 
 /// (share, low, high) with the Clopper–Pearson interval at [`LEVEL`]; the
@@ -207,7 +216,12 @@ impl Outcomes {
                 .zip(["before learning", "after learning", "change"])
                 .enumerate()
             {
-                triples[k] = mean_with_interval(m, deterministic);
+                // Forces and touch counts are ≥ 0; their change is not.
+                let range = match phase {
+                    "change" => (f64::NEG_INFINITY, f64::INFINITY),
+                    _ => (0.0, f64::INFINITY),
+                };
+                triples[k] = mean_with_interval(m, deterministic, range);
                 if !deterministic && m.count() >= 2 && m.all_equal() == Some(true) {
                     notes.push(format!(
                         "{what} {phase}: every paired session has {}, so no interval (the share of sessions with another value is at most {:.1} %, {:.0} %)",
@@ -266,7 +280,11 @@ impl CensoringAware {
         let estimate = km.restricted_mean_estimate(horizon, deterministic);
         if let Some(e) = estimate {
             let interval = e.interval(LEVEL);
-            out.restricted_mean = [Some(e.mean()), Some(interval.low), Some(interval.high)];
+            let [low, high] = clipped(
+                [Some(interval.low), Some(interval.high)],
+                (0.0, horizon as f64),
+            );
+            out.restricted_mean = [Some(e.mean()), low, high];
             out.restricted_mean_half_width = Some(interval.half_width());
             out.restricted_mean_method = Some(interval.method.as_str());
         } else if km.at_risk_at_start() > 0 && km.known_before(horizon) {
@@ -293,7 +311,7 @@ impl CensoringAware {
                 "restricted mean",
                 notes,
             );
-            out.restricted_mean_bootstrap = bounds;
+            out.restricted_mean_bootstrap = clipped(bounds, (0.0, horizon as f64));
         }
         out
     }
@@ -327,7 +345,10 @@ impl GivenConvergence {
             )
         });
         if let Some(interval) = out.estimate.map(|e| e.interval(LEVEL)) {
-            out.ci = [Some(interval.low), Some(interval.high)];
+            out.ci = clipped(
+                [Some(interval.low), Some(interval.high)],
+                (0.0, horizon.max(0) as f64),
+            );
             out.ci_method = Some(interval.method.as_str());
             if interval.method == IntervalMethod::AllEqualBound {
                 notes.push(format!(
@@ -353,7 +374,7 @@ impl GivenConvergence {
                 "given convergence",
                 notes,
             );
-            out.bootstrap = bounds;
+            out.bootstrap = clipped(bounds, (0.0, horizon.max(0) as f64));
             out.bootstrap_resamples = resamples;
         }
         out
@@ -484,13 +505,18 @@ pub(super) fn simultaneous(rows: &mut [Row]) {
     };
     let restricted_level = family(|r| r.censoring.restricted_mean_estimate, rows);
     let converged_level = family(|r| r.given.estimate, rows);
-    let at = |e: Option<MeanEstimate>, level: f64| {
+    let at = |e: Option<MeanEstimate>, level: f64, horizon: Option<i64>| {
         let i = e.map(|e| e.interval(level));
-        [i.map(|i| i.low), i.map(|i| i.high)]
+        let range = (0.0, horizon.map_or(f64::INFINITY, |h| h.max(0) as f64));
+        clipped([i.map(|i| i.low), i.map(|i| i.high)], range)
     };
     for row in rows {
-        row.censoring.restricted_mean_simultaneous =
-            at(row.censoring.restricted_mean_estimate, restricted_level);
-        row.given.ci_simultaneous = at(row.given.estimate, converged_level);
+        let horizon = row.censoring.restricted_to;
+        row.censoring.restricted_mean_simultaneous = at(
+            row.censoring.restricted_mean_estimate,
+            restricted_level,
+            horizon,
+        );
+        row.given.ci_simultaneous = at(row.given.estimate, converged_level, horizon);
     }
 }
