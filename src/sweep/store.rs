@@ -206,6 +206,11 @@ impl ChunkStore {
                         &plan.provenance(RunKind::Sweep),
                         None,
                     )?;
+                    // A damaged copy of an input is restored from the
+                    // manifest's files (checked against plan.json's record).
+                    plan.inputs
+                        .write_copies(out_dir)
+                        .map_err(FolderError::io(out_dir.join(crate::run_folder::INPUTS_DIR)))?;
                     opened.damaged = Some(incomplete.reason);
                 }
                 Err(_) => {}

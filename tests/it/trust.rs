@@ -1143,3 +1143,26 @@ fn property_every_command_ends_on_every_file_type_without_blocking_or_panicking(
     }
     assert_eq!(tried, KINDS.len() * 17);
 }
+
+#[test]
+fn regression_a_damaged_input_copy_is_restored_when_a_finished_sweep_is_resumed() {
+    // --resume rebuilt the tables but left the damaged copy, so compare and
+    // plot kept advising --resume.
+    let dir = tempfile::tempdir().unwrap();
+    let m = demo_sweep(dir.path(), 2);
+    let out = dir.path().join("r");
+    idmp(&["run", s(&m), "--out", s(&out)]).ok();
+    let copy = out.join("inputs/reach.csv");
+    let original = std::fs::read(&copy).unwrap();
+    let mut damaged = original.clone();
+    damaged.extend_from_slice(b"1,2,3\n");
+    std::fs::write(&copy, &damaged).unwrap();
+    idmp(&["run", s(&m), "--out", s(&out), "--resume"]).ok();
+    assert_eq!(
+        std::fs::read(&copy).unwrap(),
+        original,
+        "the copy is restored"
+    );
+    idmp(&["plot", s(&out)]).ok();
+    idmp(&["run", s(&m), "--out", s(&out), "--resume"]).ok();
+}

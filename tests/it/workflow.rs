@@ -737,7 +737,8 @@ fn regression_an_edited_copy_of_a_recording_is_named_as_such() {
         .find(|p| p.extension().is_some_and(|e| e == "csv"))
         .expect("the recording's copy");
     let mut text = std::fs::read_to_string(&copy).unwrap();
-    text.push_str(&text.lines().last().unwrap().to_string());
+    let last = text.lines().last().unwrap().to_owned();
+    text.push_str(&last);
     text.push('\n');
     std::fs::write(&copy, text).unwrap();
     let refused = run(&[
