@@ -195,6 +195,13 @@ pub fn numerical_eigenvalues(input: &StabilityInput, state: &[f64]) -> Vec<Compl
     eigenvalues(numerical_jacobian(input, state))
 }
 
+/// Iterations of one Schur decomposition before the tolerance is loosened:
+/// a 12×12 matrix converges in a few dozen; the repeated eigenvalues of a
+/// critically damped DMP (β = α/4) may never meet f64::EPSILON, and 100,000
+/// iterations at each tolerance made the stability pre-check 70 % of a large
+/// grid's `plan`.
+const MAX_SCHUR_ITERATIONS: usize = 1_000;
+
 /// Eigenvalues of `matrix` by a real Schur decomposition with a bounded
 /// number of iterations (nalgebra's unbounded one can loop forever on
 /// some matrices), loosening the tolerance if it does not converge; NaN
@@ -202,7 +209,9 @@ pub fn numerical_eigenvalues(input: &StabilityInput, state: &[f64]) -> Vec<Compl
 pub fn eigenvalues(matrix: DMatrix<f64>) -> Vec<Complex<f64>> {
     let n = matrix.nrows();
     for eps in [f64::EPSILON, 1e-14, 1e-12, 1e-10] {
-        if let Some(schur) = nalgebra::linalg::Schur::try_new(matrix.clone(), eps, 100_000) {
+        if let Some(schur) =
+            nalgebra::linalg::Schur::try_new(matrix.clone(), eps, MAX_SCHUR_ITERATIONS)
+        {
             return schur.complex_eigenvalues().iter().copied().collect();
         }
     }

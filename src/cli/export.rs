@@ -21,6 +21,10 @@ pub fn run(run_dir: &Path, format: ExportFormat, out: Option<&Path>, force: bool
         ))
         .into());
     }
+    // A link the user names is followed, once (as compare, plot and merge
+    // do); the default --out is beside the folder it names.
+    let named = run_dir;
+    let run_dir = &std::fs::canonicalize(run_dir)?;
     let files = idmp::run_folder::verify_outputs_but(run_dir, idmp::plots::is_figure_file)
         .map_err(|incomplete| {
             BadFlag(format!(
@@ -31,7 +35,7 @@ pub fn run(run_dir: &Path, format: ExportFormat, out: Option<&Path>, force: bool
         })?;
     let out = match out {
         Some(out) => out.to_path_buf(),
-        None => sibling(run_dir, format),
+        None => sibling(named, format),
     };
     let run_abs = std::fs::canonicalize(run_dir)?;
     if absolute(&out)?.starts_with(&run_abs) {

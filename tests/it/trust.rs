@@ -1166,3 +1166,19 @@ fn regression_a_damaged_input_copy_is_restored_when_a_finished_sweep_is_resumed(
     idmp(&["plot", s(&out)]).ok();
     idmp(&["run", s(&m), "--out", s(&out), "--resume"]).ok();
 }
+
+#[test]
+fn regression_export_follows_a_link_the_user_names() {
+    // It was exit 2 "LINK/run.json: Not a directory" (compare, plot and
+    // merge follow a link the user names).
+    let dir = tempfile::tempdir().unwrap();
+    let a = finished_single(dir.path(), "a");
+    let link = dir.path().join("link");
+    std::os::unix::fs::symlink(&a, &link).unwrap();
+    quick(&["export", s(&link), "--format", "csv"]).ok();
+    assert!(dir.path().join("link-csv/sessions.csv").is_file());
+    assert!(
+        !a.join("sessions.csv").exists(),
+        "nothing written in the run folder"
+    );
+}
