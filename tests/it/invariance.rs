@@ -182,8 +182,10 @@ fn traces_are_identical_at_every_width_and_observing_changes_no_outcome() {
 // counts, the `not_learning` status, the diagnostics and outcome columns,
 // the censoring-aware summary): every column the earlier references had
 // was equal after casting its integers to Int64, except fig2_master_slave's
-// P, which is now `not_learning` without a count. The kernel reproduces
-// them exactly.
+// P, which is now `not_learning` without a count. The fig3d summary was
+// written again when intervals were clipped to what their quantity can
+// take: one value changed (Q at μ = 0.1, mean_touch_samples_final_low
+// −0.029 → 0). The kernel reproduces them exactly.
 
 fn assert_same_table(expected: &Path, actual: &Path) {
     let (e, a) = (
