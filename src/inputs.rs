@@ -45,6 +45,26 @@ struct Shared {
 /// inputs in every session fits each session anew past this).
 pub const MAX_FITS_KEPT: usize = 1024;
 
+/// Longest name of a copy under `inputs/`, characters: a file name may
+/// have 255 bytes, and the atomic write's temporary adds to it.
+const MAX_COPY_NAME_CHARS: usize = 100;
+
+/// `name` cut to at most `most` characters, its extension kept
+/// (`a…long….csv` → its first characters and `.csv`).
+pub fn shortened(name: &str, most: usize) -> String {
+    if name.chars().count() <= most {
+        return name.to_string();
+    }
+    let path = Path::new(name);
+    let extension = path
+        .extension()
+        .map(|e| format!(".{}", e.to_string_lossy()))
+        .filter(|e| e.chars().count() < most / 2)
+        .unwrap_or_default();
+    let keep = most - extension.chars().count();
+    name.chars().take(keep).collect::<String>() + &extension
+}
+
 /// The input files of one manifest: resolved, read once, hashed, parsed.
 /// Cloning shares them.
 #[derive(Clone)]
@@ -299,8 +319,9 @@ impl Inputs {
                 .file_name()
                 .map(|n| n.to_string_lossy().into_owned())
                 .unwrap_or_else(|| "input".into());
-            // Never a hidden name (idmp's temporaries start with a dot).
-            name.trim_start_matches('.').to_string()
+            // Never a hidden name (idmp's temporaries start with a dot),
+            // and short enough for a temporary beside it.
+            shortened(name.trim_start_matches('.'), MAX_COPY_NAME_CHARS)
         };
         let names: Vec<String> = entries.iter().map(|e| base(e)).collect();
         entries

@@ -661,6 +661,8 @@ fn fit_task(flags: FitFlags) -> Result<Task> {
                     .file_stem()
                     .map(|s| s.to_string_lossy().into_owned())
                     .unwrap_or_else(|| "demonstration".into());
+                // A folder name short enough for a file system (255 bytes).
+                let stem = idmp::inputs::shortened(&stem, 100);
                 default_out(PathBuf::from("results").join(format!("fit-{stem}")))?
             }
         };

@@ -89,12 +89,16 @@ pub fn run(job: &FitJob<'_>, inputs: &idmp::inputs::Inputs, out: &Path, force: b
     .to_string();
     let provenance = Provenance::new(&description).recording(inputs.records(), RunKind::Fit);
     let metadata = provenance.key_values();
-    let name = format!(
-        "fit-{}",
-        out.file_name()
-            .map(|n| n.to_string_lossy().into_owned())
-            .unwrap_or_default()
-    );
+    // The folder's name (the default `results/fit-<stem>` already says fit).
+    let folder = out
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let name = if folder.starts_with("fit-") {
+        folder
+    } else {
+        format!("fit-{folder}")
+    };
     idmp::run_folder::write_intent(out, &demonstration.file, &description, &name, &provenance)?;
     let mut files = inputs
         .write_copies(out)

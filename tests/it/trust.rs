@@ -1182,3 +1182,30 @@ fn regression_export_follows_a_link_the_user_names() {
         "nothing written in the run folder"
     );
 }
+
+#[test]
+fn regression_a_long_recording_name_fits_into_its_default_folder() {
+    // A 250-character file name: exit 3 "File name too long" (its copy's
+    // temporary under inputs/ passed 255 bytes), an unfinished
+    // results/fit-… left behind, and the run recorded as "fit-fit-…".
+    let dir = tempfile::tempdir().unwrap();
+    let stem = "r".repeat(246);
+    std::fs::write(dir.path().join(format!("{stem}.csv")), reach_csv(10.0)).unwrap();
+    run_in(
+        Some(dir.path()),
+        &[],
+        &["fit", &format!("{stem}.csv")],
+        Duration::from_secs(60),
+    )
+    .ok();
+    let out = dir
+        .path()
+        .join("results")
+        .join(format!("fit-{}", "r".repeat(100)));
+    assert!(out.join("weights.parquet").is_file(), "{}", out.display());
+    let info: Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("run.json")).unwrap()).unwrap();
+    assert!(!info.to_string().contains("fit-fit-"), "{info}");
+    let copies: Vec<_> = std::fs::read_dir(out.join("inputs")).unwrap().collect();
+    assert_eq!(copies.len(), 1);
+}
