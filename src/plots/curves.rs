@@ -312,32 +312,8 @@ fn curve_panel(
 /// The rows of the force panels, then the touch panels, at most four a
 /// row (a legend's panel wider by its column), or a note of no trials.
 fn rows_of(force_panels: Vec<Panel>, touch_panels: Vec<Panel>) -> Vec<Row> {
-    let mut rows = Vec::new();
-    for panels in [force_panels, touch_panels] {
-        let per_row = panels.len().clamp(1, 4);
-        let mut it = panels.into_iter().peekable();
-        while it.peek().is_some() {
-            let mut row: Vec<Panel> = it.by_ref().take(per_row).collect();
-            let weights: Vec<f64> = row
-                .iter()
-                .map(|p| {
-                    if p.legend_share > 0.0 && p.has_legend() {
-                        1.0 / (1.0 - p.legend_share)
-                    } else {
-                        1.0
-                    }
-                })
-                .chain(std::iter::repeat(1.0))
-                .take(per_row)
-                .collect();
-            while row.len() < per_row {
-                row.push(super::signals::text_panel(""));
-            }
-            let mut r = Row::of(4.2, row);
-            r.weights = weights;
-            rows.push(r);
-        }
-    }
+    let mut rows = super::survival::rows_of(force_panels);
+    rows.extend(super::survival::rows_of(touch_panels));
     if rows.is_empty() {
         rows.push(Row::of(
             2.0,

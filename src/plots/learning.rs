@@ -196,19 +196,24 @@ fn rho_panel(session: &Session0, rho: &[Vec<f64>], trials: f64, markings: &[Mark
     b
 }
 
-/// C: samples touching an obstacle per trial.
-fn touch_panel(session: &Session0, touch: &[f64], trials: f64, markings: &[Marking]) -> Panel {
-    let touch_series: Vec<Series> = (0..2)
+/// One dotted line per agent of a per-trial column.
+fn per_agent(session: &Session0, values: &[f64]) -> Vec<Series> {
+    (0..2)
         .map(|j| {
             Series::line(
                 AGENT_NAMES[j],
                 AGENT_COLOUR[j],
                 Dash::Solid,
-                session.points(j, touch),
+                session.points(j, values),
             )
             .marker(Marker::Dot)
         })
-        .collect();
+        .collect()
+}
+
+/// C: samples touching an obstacle per trial.
+fn touch_panel(session: &Session0, touch: &[f64], trials: f64, markings: &[Marking]) -> Panel {
+    let touch_series = per_agent(session, touch);
     let touch_max = touch_series
         .iter()
         .flat_map(|s| s.values(1))
@@ -237,17 +242,7 @@ fn distance_panel(
     trials: f64,
     markings: &[Marking],
 ) -> Panel {
-    let series: Vec<Series> = (0..2)
-        .map(|j| {
-            Series::line(
-                AGENT_NAMES[j],
-                AGENT_COLOUR[j],
-                Dash::Solid,
-                session.points(j, distance),
-            )
-            .marker(Marker::Dot)
-        })
-        .collect();
+    let series = per_agent(session, distance);
     let values: Vec<f64> = series
         .iter()
         .flat_map(|s| s.values(1))

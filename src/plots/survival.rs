@@ -202,8 +202,8 @@ fn cell_panel(curves: &Curves, rows: &[usize], title: String, end: f64, k: usize
 }
 
 /// The panels in rows of at most four, the first panel (with the legend)
-/// wider by its legend column.
-fn rows_of(panels: Vec<Panel>) -> Vec<Row> {
+/// wider by its legend column (also the learning curves' rows).
+pub(super) fn rows_of(panels: Vec<Panel>) -> Vec<Row> {
     let per_row = panels.len().clamp(1, 4);
     let mut rows = Vec::new();
     let mut it = panels.into_iter().peekable();

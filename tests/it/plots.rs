@@ -12,7 +12,6 @@ use idmp::plots::style::{AGENT_COLOUR, Rgb, tint};
 use idmp::tables::read_parquet;
 
 use super::common::{floats, texts};
-use polars::prelude::*;
 
 fn repository() -> PathBuf {
     super::common::repo("")
@@ -104,17 +103,6 @@ fn run_of(name: &str) -> &'static Path {
         .find(|(n, _)| n == name)
         .unwrap_or_else(|| panic!("no shipped run {name}"))
         .1
-}
-
-fn strings(frame: &DataFrame, name: &str) -> Vec<String> {
-    frame
-        .column(name)
-        .unwrap()
-        .str()
-        .unwrap()
-        .iter()
-        .map(|v| v.unwrap_or("").to_string())
-        .collect()
 }
 
 /// The single runs' figures of a folder, as data.
@@ -371,7 +359,7 @@ fn every_path_panel_holds_both_agents_with_their_start_and_end() {
         let out = run_of(name);
         let figures = single_figures(out);
         let traces = read_parquet(&out.join("traces.parquet")).unwrap();
-        let (trial, agent) = (floats(&traces, "trial"), strings(&traces, "agent"));
+        let (trial, agent) = (floats(&traces, "trial"), texts(&traces, "agent"));
         let position: Vec<Vec<f64>> = ["x", "y", "z"]
             .iter()
             .map(|c| floats(&traces, &format!("position_{c}")))
@@ -473,7 +461,7 @@ fn the_touch_radius_drawn_is_theta_t_around_every_obstacle_shape() {
             m["figure"]["animation"] = false.into();
         });
         let obstacles = read_parquet(&out.join("obstacles.parquet")).unwrap();
-        let shape = strings(&obstacles, "shape");
+        let shape = texts(&obstacles, "shape");
         let centre: Vec<Vec<f64>> = ["x", "y", "z"]
             .iter()
             .map(|c| floats(&obstacles, c))
@@ -528,7 +516,7 @@ fn heat_map_cells_equal_summary_parquet() {
     let figure = idmp::plots::summary_figure(out, "t").unwrap();
     let summary = read_parquet(&out.join("summary.parquet")).unwrap();
     let (mu, k) = (floats(&summary, "mu"), floats(&summary, "k"));
-    let agent = strings(&summary, "agent");
+    let agent = texts(&summary, "agent");
     let (n, converged, diverged, not_learning) = (
         floats(&summary, "n"),
         floats(&summary, "n_converged"),
@@ -953,7 +941,7 @@ fn summary_figure_shows_the_sessions_each_adaptive_cell_used() {
     assert_well_formed(&figure);
     let summary = read_parquet(&out.join("summary.parquet")).unwrap();
     let (mu, n) = (floats(&summary, "mu"), floats(&summary, "n"));
-    let stop = strings(&summary, "adaptive_stop");
+    let stop = texts(&summary, "adaptive_stop");
     let used = figure.titled("sessions each cell used").unwrap();
     let p_rows: Vec<usize> = (0..summary.height()).step_by(2).collect();
     let expected: Vec<(f64, f64)> = p_rows.iter().map(|&r| (mu[r], n[r])).collect();
@@ -1031,7 +1019,7 @@ fn learning_curves_are_the_median_and_quartiles_of_the_sessions() {
         floats(&trials, "trial"),
         floats(&trials, "peak_force"),
     );
-    let agent = strings(&trials, "agent");
+    let agent = texts(&trials, "agent");
     let first = figure.panels().next().unwrap();
     assert_eq!(first.title, "μ = 0.05");
     // The median after the control trial: over every session of the cell.

@@ -1,7 +1,7 @@
 //! `idmp run SWEEP --session N`: one session of a sweep re-run on its own,
 //! with traces and the single-run plots, whose tables equal the sweep's
 //! rows of that session, every column.
-use super::common::{run as idmp, run_in as idmp_in};
+use super::common::{floats, run as idmp, run_in as idmp_in, texts};
 use idmp::tables::{read_parquet, read_parquet_metadata};
 use polars::prelude::*;
 use serde_json::Value;
@@ -120,25 +120,6 @@ fn check_single_run_folder(out: &Path, manifest: &Path, session: u32) {
         numbers
     };
     assert_eq!(trial_numbers(&traces), trial_numbers(&trials));
-    let floats = |frame: &DataFrame, name: &str| -> Vec<f64> {
-        frame
-            .column(name)
-            .unwrap()
-            .f64()
-            .unwrap()
-            .no_null_iter()
-            .collect()
-    };
-    let strings = |frame: &DataFrame, name: &str| -> Vec<String> {
-        frame
-            .column(name)
-            .unwrap()
-            .str()
-            .unwrap()
-            .iter()
-            .map(|s| s.unwrap().to_string())
-            .collect()
-    };
     let trace_trial: Vec<i64> = traces
         .column("trial")
         .unwrap()
@@ -146,7 +127,7 @@ fn check_single_run_folder(out: &Path, manifest: &Path, session: u32) {
         .unwrap()
         .no_null_iter()
         .collect();
-    let trace_agent = strings(&traces, "agent");
+    let trace_agent = texts(&traces, "agent");
     let force: Vec<f64> = {
         let (x, y, z) = (
             floats(&traces, "spring_force_x"),
@@ -164,7 +145,7 @@ fn check_single_run_folder(out: &Path, manifest: &Path, session: u32) {
         .unwrap()
         .no_null_iter()
         .collect();
-    let trial_agent = strings(&trials, "agent");
+    let trial_agent = texts(&trials, "agent");
     let peak = floats(&trials, "peak_force");
     for r in 0..trials.height() {
         let traced = (0..trace_trial.len())

@@ -1,5 +1,6 @@
 //! The sweep engine: determinism, row counts, the summary against an
 //! independent computation, and validation of every sweep field.
+use super::common::texts;
 use idmp::runner::Runner;
 use idmp::sweep::{Plan, SweepOptions, plan_from_text, run_specs, run_sweep};
 use idmp::tables::read_parquet;
@@ -56,17 +57,6 @@ fn floats(frame: &DataFrame, name: &str) -> Vec<Option<f64>> {
         .f64()
         .unwrap()
         .iter()
-        .collect()
-}
-
-fn strings(frame: &DataFrame, name: &str) -> Vec<String> {
-    frame
-        .column(name)
-        .unwrap()
-        .str()
-        .unwrap()
-        .iter()
-        .map(|s| s.unwrap().to_string())
         .collect()
 }
 
@@ -161,7 +151,7 @@ fn diverging_sessions_are_rows_and_are_counted() {
     let dir = tempfile::tempdir().unwrap();
     let out = run(&plan, dir.path(), 2, 1024);
     let sessions = read_parquet(&out.join("sessions.parquet")).unwrap();
-    let (k, status) = (floats(&sessions, "k"), strings(&sessions, "status"));
+    let (k, status) = (floats(&sessions, "k"), texts(&sessions, "status"));
     for r in 0..sessions.height() {
         assert_eq!(status[r] == "diverged", k[r] == Some(5.0), "row {r}");
     }

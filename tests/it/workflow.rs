@@ -557,8 +557,8 @@ fn regression_a_missing_recording_is_called_missing() {
     );
 }
 
-/// A fig3d of `replicates` per cell, edited by `--set`, that fails with a
-/// full disk while writing its summary: (out folder, stderr).
+/// `idmp` with `source` (and `stdin`, if given) into `dir/out`, stopped by
+/// a full disk while it writes its summary: (out folder, stderr).
 fn full_disk_during_summary(dir: &Path, source: &[&str], stdin: Option<&str>) -> (PathBuf, String) {
     let out = dir.join("out");
     let mut command = idmp();

@@ -88,23 +88,26 @@ pub(super) fn draw_chart<DB: DrawingBackend>(
         0
     } else {
         (s.pt(style::TEXT_PT) * 1.6).round() as u32
-    } + labels_band(panel, s);
+    };
+    let labels_band = labels_band(panel, s);
+    // Above the plot: the flags, then the markings' labels.
+    let above = flags_band + labels_band;
     let (aw, ah) = area.dim_in_pixel();
     let (_, bottom) = label_areas(area, panel, s, 1);
     let y_lines = y_label_lines(
         area,
         &panel.y.label,
         s,
-        ah.saturating_sub(bottom + 2 * margin + flags_band),
+        ah.saturating_sub(bottom + 2 * margin + above),
     );
     let (left, bottom) = label_areas(area, panel, s, y_lines.len());
     let plot_px = (
         aw.saturating_sub(left + 2 * margin),
-        ah.saturating_sub(bottom + 2 * margin + flags_band),
+        ah.saturating_sub(bottom + 2 * margin + above),
     );
     let (x_range, y_range) = ranges(panel, plot_px);
-    let (band, area) = area.split_vertically(flags_band - labels_band(panel, s));
-    let (label_band, area) = area.split_vertically(labels_band(panel, s));
+    let (band, area) = area.split_vertically(flags_band);
+    let (label_band, area) = area.split_vertically(labels_band);
     let mut chart = ChartBuilder::on(&area)
         .margin(margin)
         .x_label_area_size(bottom)

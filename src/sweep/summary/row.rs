@@ -216,10 +216,11 @@ impl Outcomes {
                 .zip(["before learning", "after learning", "change"])
                 .enumerate()
             {
-                // Forces and touch counts are ≥ 0; their change is not.
-                let range = match phase {
-                    "change" => (f64::NEG_INFINITY, f64::INFINITY),
-                    _ => (0.0, f64::INFINITY),
+                // Forces and touch counts are ≥ 0; their change (k = 2) is not.
+                let range = if k == 2 {
+                    (f64::NEG_INFINITY, f64::INFINITY)
+                } else {
+                    (0.0, f64::INFINITY)
                 };
                 triples[k] = mean_with_interval(m, deterministic, range);
                 if !deterministic && m.count() >= 2 && m.all_equal() == Some(true) {
