@@ -86,6 +86,72 @@ pub fn cpu_model() -> String {
         .unwrap_or_else(|| "unknown".into())
 }
 
+/// Measured peak of one core: GFLOP/s of 12 independent chains of fused
+/// multiply-adds over the kernel's SIMD width (one register per chain),
+/// median of `repeats`; None without hardware FMA. A nominal peak (clock ×
+/// FMA units, [`peak_flops_per_cycle`]) is often not what a virtual
+/// machine's core delivers; this is the bound the kernel's arithmetic runs
+/// against here.
+pub fn measured_fma_gflops(repeats: usize) -> Option<f64> {
+    const CHAINS: usize = 12;
+    const STEPS: usize = 2_000_000;
+    #[inline(always)]
+    fn chains<const W: usize>() -> f64 {
+        let mut acc = [[0.0f64; W]; CHAINS];
+        for (k, chain) in acc.iter_mut().enumerate() {
+            for (l, v) in chain.iter_mut().enumerate() {
+                *v = std::hint::black_box(1.0 + (k * W + l) as f64 * 1e-6);
+            }
+        }
+        let (x, y) = (std::hint::black_box(0.999_999), std::hint::black_box(1e-7));
+        for _ in 0..STEPS {
+            for chain in &mut acc {
+                for v in chain.iter_mut() {
+                    *v = v.mul_add(x, y);
+                }
+            }
+        }
+        acc.iter().flatten().sum()
+    }
+    #[cfg(target_arch = "x86_64")]
+    {
+        #[target_feature(enable = "avx512f,fma")]
+        fn wide() -> f64 {
+            chains::<8>()
+        }
+        #[target_feature(enable = "avx2,fma")]
+        fn avx2() -> f64 {
+            chains::<4>()
+        }
+        #[target_feature(enable = "fma")]
+        fn narrow() -> f64 {
+            chains::<2>()
+        }
+        if !crate::runner::hardware_fma() {
+            return None;
+        }
+        let width = LaneWidth::simd_width();
+        let seconds = time_median(repeats, || {
+            std::hint::black_box(match width {
+                // SAFETY: `simd_width` is 8 only where AVX-512F and FMA were detected.
+                8 => unsafe { wide() },
+                // SAFETY: 4 only where AVX2 and FMA were detected.
+                4 => unsafe { avx2() },
+                // SAFETY: `hardware_fma` found FMA.
+                _ => unsafe { narrow() },
+            });
+        });
+        Some((STEPS * CHAINS * width * 2) as f64 / seconds / 1e9)
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        let seconds = time_median(repeats, || {
+            std::hint::black_box(chains::<2>());
+        });
+        Some((STEPS * CHAINS * 2 * 2) as f64 / seconds / 1e9)
+    }
+}
+
 /// Peak double-precision FLOP per cycle per core: two FMA units × the
 /// SIMD width × 2 (a fused multiply-add counts as two).
 pub fn peak_flops_per_cycle() -> f64 {

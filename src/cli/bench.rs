@@ -42,7 +42,7 @@ pub fn run(experiment: &Experiment, plan: &Plan, repeats: usize) -> Result<()> {
         Some(ghz) => {
             let peak = ghz * peak_flops_per_cycle();
             println!(
-                "  {flops} FLOP per coupled sample -> {achieved:.2} GFLOP/s per core; peak {peak:.1} GFLOP/s per core ({ghz:.2} GHz x {} FLOP/cycle) = {:.1} % of peak",
+                "  {flops} FLOP per coupled sample -> {achieved:.2} GFLOP/s per core; nominal peak {peak:.1} GFLOP/s per core ({ghz:.2} GHz x {} FLOP/cycle) = {:.1} % of it",
                 peak_flops_per_cycle(),
                 100.0 * achieved / peak
             );
@@ -50,6 +50,13 @@ pub fn run(experiment: &Experiment, plan: &Plan, repeats: usize) -> Result<()> {
         None => println!(
             "  {flops} FLOP per coupled sample -> {achieved:.2} GFLOP/s per core (clock unknown)"
         ),
+    }
+    if let Some(measured) = measured_fma_gflops(repeats) {
+        println!(
+            "  measured FMA peak of one core (12 independent chains, {} f64 per register): {measured:.1} GFLOP/s = {:.1} % reached by the kernel",
+            LaneWidth::simd_width(),
+            100.0 * achieved / measured
+        );
     }
     // The same obstacles as other shapes (docs/model.md §9): spheres of
     // radius 0 sense exactly what the points sense, on the general path.

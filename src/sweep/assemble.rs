@@ -59,103 +59,204 @@ pub(super) fn needed_chunks(
     Ok(chunks)
 }
 
-/// Streams the rows of every chunk of `chunks` (from `parts`, in order)
-/// into the sessions and trials tables of `sink` (row groups of about
-/// `row_group_sessions` sessions), computes the summary and survival
-/// tables from the sessions, and writes them, the cells' obstacles and the
-/// fit tables. Returns the summary. `cancel` stops it between chunks.
-pub(super) fn assemble_tables(
-    plan: &Plan,
-    folder: &FolderPlan,
-    parts: &mut dyn Parts,
-    chunks: &[u64],
-    sink: &mut dyn TableSink,
-    metadata: &[(String, String)],
-    cancel: &Cancel,
-) -> Result<DataFrame, SweepError> {
-    let mut summary = SummaryAccumulator::new(plan.cell_count());
-    let polars = |table: Table| {
-        move |source| TableError::Polars {
-            path: table.name().to_string(),
-            source,
+/// The final tables being assembled: the sessions and trials tables of
+/// `sink` open side by side, the chunks they hold in order, the next one
+/// to append, and the summary gathered from the sessions appended. A
+/// fixed sweep hands each chunk over as it is committed ([`Self::add`]),
+/// so the tables are written while the next chunks are simulated; chunks
+/// committed before (a resumed run) and every chunk of a merge or an
+/// adaptive plan are read from their parts.
+pub(super) struct Assembly<'a> {
+    plan: &'a Plan,
+    folder: &'a FolderPlan,
+    chunks: Vec<u64>,
+    next: usize,
+    summary: SummaryAccumulator,
+    metadata: Vec<(String, String)>,
+    /// The sessions and trials tables are begun in the sink (at the first
+    /// rows, so a folder holds no unfinished table before a chunk is
+    /// committed).
+    begun: bool,
+    /// Rows not yet appended (small parts of adaptive rounds are gathered
+    /// into row groups of about a chunk's sessions), per table, with the
+    /// sessions they hold.
+    pending: [(Option<DataFrame>, u64); 2],
+}
+
+/// The two streamed tables, in the order of [`Assembly::pending`].
+const STREAMED: [Table; 2] = [Table::Sessions, Table::Trials];
+
+fn polars_error(table: Table) -> impl Fn(PolarsError) -> TableError {
+    move |source| TableError::Polars {
+        path: table.name().to_string(),
+        source,
+    }
+}
+
+impl<'a> Assembly<'a> {
+    /// The sessions and trials tables of a sink, to hold `chunks` in that
+    /// order (begun in the sink with the first rows).
+    pub(super) fn new(
+        plan: &'a Plan,
+        folder: &'a FolderPlan,
+        chunks: Vec<u64>,
+        metadata: &[(String, String)],
+    ) -> Self {
+        Self {
+            plan,
+            folder,
+            chunks,
+            next: 0,
+            summary: SummaryAccumulator::new(plan.cell_count()),
+            metadata: metadata.to_vec(),
+            begun: false,
+            pending: [(None, 0), (None, 0)],
         }
-    };
-    for table in [Table::Sessions, Table::Trials] {
-        sink.begin(table, metadata)?;
-        // Small parts (adaptive rounds) are gathered into row groups of
-        // about a chunk's sessions; a fixed sweep's chunks already have
-        // that many, one row group each.
-        let mut pending: Option<DataFrame> = None;
-        let mut pending_sessions = 0u64;
-        for (i, &k) in chunks.iter().enumerate() {
-            if cancel.is_cancelled() {
-                return Err(SweepError::InterruptedAssembling);
+    }
+
+    /// Begins the tables in `sink`, once.
+    fn begin(&mut self, sink: &mut dyn TableSink) -> Result<(), SweepError> {
+        if !self.begun {
+            for table in STREAMED {
+                sink.begin(table, &self.metadata)?;
             }
-            let frame = parts.read(table, k)?;
-            if table == Table::Sessions {
-                add_to_summary(&mut summary, &frame, plan.replicates as u64)
-                    .map_err(polars(table))?;
-            }
-            let range = folder.range(k);
-            pending_sessions += range.end - range.start;
-            match &mut pending {
-                None => pending = Some(frame),
+            self.begun = true;
+        }
+        Ok(())
+    }
+
+    /// Appends chunk `k`'s rows, after the chunks before it (read from
+    /// `parts`). A chunk the tables do not hold, or hold already, is
+    /// ignored.
+    pub(super) fn add(
+        &mut self,
+        k: u64,
+        sessions: DataFrame,
+        trials: DataFrame,
+        parts: &mut dyn Parts,
+        sink: &mut dyn TableSink,
+    ) -> Result<(), SweepError> {
+        let Some(position) = self.chunks[self.next..].iter().position(|&c| c == k) else {
+            return Ok(());
+        };
+        for _ in 0..position {
+            self.read_next(parts, sink)?;
+        }
+        self.append(sessions, trials, sink)
+    }
+
+    /// Reads the next chunk from `parts` and appends it.
+    fn read_next(
+        &mut self,
+        parts: &mut dyn Parts,
+        sink: &mut dyn TableSink,
+    ) -> Result<(), SweepError> {
+        let k = self.chunks[self.next];
+        let sessions = parts.read(Table::Sessions, k)?;
+        let trials = parts.read(Table::Trials, k)?;
+        self.append(sessions, trials, sink)
+    }
+
+    /// Appends the next chunk's rows.
+    fn append(
+        &mut self,
+        sessions: DataFrame,
+        trials: DataFrame,
+        sink: &mut dyn TableSink,
+    ) -> Result<(), SweepError> {
+        self.begin(sink)?;
+        let k = self.chunks[self.next];
+        self.next += 1;
+        add_to_summary(&mut self.summary, &sessions, self.plan.replicates as u64)
+            .map_err(polars_error(Table::Sessions))?;
+        let range = self.folder.range(k);
+        let last = self.next == self.chunks.len();
+        for ((table, frame), (pending, pending_sessions)) in STREAMED
+            .into_iter()
+            .zip([sessions, trials])
+            .zip(&mut self.pending)
+        {
+            *pending_sessions += range.end - range.start;
+            match pending {
+                None => *pending = Some(frame),
                 Some(all) => {
-                    all.vstack_mut(&frame).map_err(polars(table))?;
+                    all.vstack_mut(&frame).map_err(polars_error(table))?;
                 }
             }
-            if pending_sessions >= folder.chunk_size || i + 1 == chunks.len() {
+            if *pending_sessions >= self.folder.chunk_size || last {
                 let mut frame = pending.take().expect("a frame is pending");
                 frame.rechunk_mut();
                 sink.append(table, &mut frame)?;
-                pending_sessions = 0;
+                *pending_sessions = 0;
             }
         }
-        sink.close(table)?;
+        Ok(())
     }
-    let grid_columns = grid_columns(plan);
-    let mut frame = summary
-        .to_frame(
-            &grid_columns,
-            &plan.cell_contexts(),
-            plan.deterministic(),
-            plan.seed,
-            plan.adaptive.as_ref(),
-        )
-        .map_err(polars(Table::Summary))?;
-    let summary_metadata = summary_metadata(plan, &frame, metadata);
-    sink.write(Table::Summary, &mut frame, &summary_metadata)?;
-    let mut survival = summary
-        .survival_frame(&grid_columns)
-        .map_err(polars(Table::Survival))?;
-    sink.write(Table::Survival, &mut survival, &summary_metadata)?;
-    let mut obstacles = cell_obstacles_frame(plan).map_err(polars(Table::Obstacles))?;
-    sink.write(Table::Obstacles, &mut obstacles, metadata)?;
-    crate::tables::write_fit_tables(
-        sink,
-        &plan.base_experiment.scenario.kernels,
-        &crate::run::fit_rows(&plan.base_experiment),
-        metadata,
-    )?;
-    Ok(frame)
+
+    /// Appends the chunks not handed over (from `parts`), closes the
+    /// sessions and trials tables, computes the summary and survival
+    /// tables, and writes them, the cells' obstacles and the fit tables.
+    /// Returns the summary. `cancel` stops it between chunks.
+    pub(super) fn finish(
+        mut self,
+        parts: &mut dyn Parts,
+        sink: &mut dyn TableSink,
+        cancel: &Cancel,
+    ) -> Result<DataFrame, SweepError> {
+        while self.next < self.chunks.len() {
+            if cancel.is_cancelled() {
+                return Err(SweepError::InterruptedAssembling);
+            }
+            self.read_next(parts, sink)?;
+        }
+        self.begin(sink)?;
+        for table in STREAMED {
+            sink.close(table)?;
+        }
+        let (plan, metadata) = (self.plan, &self.metadata);
+        let grid_columns = grid_columns(plan);
+        let mut frame = self
+            .summary
+            .to_frame(
+                &grid_columns,
+                &plan.cell_contexts(),
+                plan.deterministic(),
+                plan.seed,
+                plan.adaptive.as_ref(),
+            )
+            .map_err(polars_error(Table::Summary))?;
+        let summary_metadata = summary_metadata(plan, &frame, metadata);
+        sink.write(Table::Summary, &mut frame, &summary_metadata)?;
+        let mut survival = self
+            .summary
+            .survival_frame(&grid_columns)
+            .map_err(polars_error(Table::Survival))?;
+        sink.write(Table::Survival, &mut survival, &summary_metadata)?;
+        let mut obstacles = cell_obstacles_frame(plan).map_err(polars_error(Table::Obstacles))?;
+        sink.write(Table::Obstacles, &mut obstacles, metadata)?;
+        crate::tables::write_fit_tables(
+            sink,
+            &plan.base_experiment.scenario.kernels,
+            &crate::run::fit_rows(&plan.base_experiment),
+            metadata,
+        )?;
+        Ok(frame)
+    }
 }
 
-/// The final tables of a sweep folder (written by `sink`, a
-/// [`ParquetSink`] of the folder), then its run files (a run of `kind`)
-/// and plots; returns the files written and the summary. `cancel` stops
-/// it between chunks and before the plots.
-#[allow(clippy::too_many_arguments)]
+/// The final tables `assembly` began in `sink` (a [`ParquetSink`] of the
+/// folder), finished from `parts`, then the folder's run files (a run of
+/// `kind`) and plots; returns the files written and the summary. `cancel`
+/// stops it between chunks and before the plots.
 pub(super) fn assemble_folder(
     plan: &Plan,
-    folder: &FolderPlan,
+    assembly: Assembly,
     parts: &mut dyn Parts,
-    chunks: &[u64],
     sink: &mut ParquetSink,
-    metadata: &[(String, String)],
     kind: RunKind,
     cancel: &Cancel,
 ) -> Result<(Vec<PathBuf>, DataFrame), SweepError> {
-    let summary = assemble_tables(plan, folder, parts, chunks, sink, metadata, cancel)?;
+    let summary = assembly.finish(parts, sink, cancel)?;
     let out_dir = sink.dir().to_path_buf();
     let mut files = sink.files();
     files.extend(write_run_files(

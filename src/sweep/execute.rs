@@ -1,11 +1,13 @@
-//! Runs a plan on rayon in fixed chunks of sessions. Each finished chunk
-//! is committed to the run folder's [`ChunkStore`] by a writer thread, so a
-//! run killed at any moment keeps every committed chunk and `--resume`
+//! Runs a plan on rayon in fixed chunks of sessions. The simulation runs
+//! on a thread of its own; the calling thread builds each finished chunk's
+//! frames and commits them to the run folder's [`ChunkStore`], so a run
+//! killed at any moment keeps every committed chunk and `--resume`
 //! recomputes only the rest; or, without a folder ([`run_sweep_to`]),
-//! kept in memory. Shards run a pure share of the chunks; `merge`
-//! assembles shards. The final tables are assembled in session order, so
-//! they do not depend on thread count, chunking of the work,
-//! interruptions or shards.
+//! hands them to a sink. A fixed plan's final sessions and trials tables
+//! are written as its chunks are committed, while the next are simulated.
+//! Shards run a pure share of the chunks; `merge` assembles shards. The
+//! final tables are assembled in session order, so they do not depend on
+//! thread count, chunking of the work, interruptions or shards.
 
 use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
@@ -15,21 +17,50 @@ use std::time::Instant;
 use polars::prelude::*;
 
 use super::adaptive::{Adaptive, CellResults, CellState};
-use super::assemble::{Parts, assemble_folder, assemble_tables, needed_chunks};
+use super::assemble::{Assembly, assemble_folder, needed_chunks};
 use super::error::SweepError;
-use super::frames::{chunk_frames, final_metadata, sweep_metadata};
-use super::geometry::{FOLDER_FORMAT, FolderPlan};
+use super::frames::{final_metadata, sessions_frame, sweep_metadata, trials_frame};
+use super::geometry::FolderPlan;
 use super::options::{SweepEvents, SweepOptions};
 use super::plan::{Plan, SessionSpec};
 use super::run_specs::run_specs;
 use super::store::{ChunkStore, StoreParts};
-use crate::run_folder::{Provenance, RunKind, finish_folder, manifest_hash, resolve_out};
+use crate::run_folder::{Provenance, RunKind, finish_folder, resolve_out};
 use crate::runner::{LaneWidth, Runner};
 use crate::sim::SessionOutcome;
-use crate::tables::{MemorySink, ParquetSink, Table, TableError, TableSink, read_parquet};
+use crate::tables::{ParquetSink, TableError, read_parquet};
 
 /// A chunk's frames: its index, its sessions rows and its trials rows.
 type ChunkFrames = (u64, DataFrame, DataFrame);
+
+/// A chunk's sessions as run, handed from the simulation to the writer;
+/// with its sessions rows where the simulation needed them (the adaptive
+/// rule reads them between rounds).
+struct ChunkWork {
+    chunk: u64,
+    results: Vec<(SessionSpec, SessionOutcome)>,
+    sessions: Option<DataFrame>,
+}
+
+impl ChunkWork {
+    /// The chunk's frames.
+    fn frames(self, plan: &Plan) -> Result<ChunkFrames, SweepError> {
+        let polars = |source| TableError::Polars {
+            path: "parts".into(),
+            source,
+        };
+        let sessions = match self.sessions {
+            Some(sessions) => sessions,
+            None => sessions_frame(plan, &self.results).map_err(polars)?,
+        };
+        let trials = trials_frame(plan, &self.results).map_err(polars)?;
+        Ok((self.chunk, sessions, trials))
+    }
+}
+
+/// Hands each group of chunks run to the writer; false when the writer
+/// stopped.
+type Handover<'a> = dyn FnMut(Vec<ChunkWork>) -> bool + 'a;
 
 /// What a finished sweep produced.
 #[derive(Clone, Debug)]
@@ -54,7 +85,7 @@ pub struct SweepResult {
 }
 
 /// The thread pool and runner `options` ask for.
-fn engine(options: &SweepOptions) -> Result<(rayon::ThreadPool, Runner), SweepError> {
+pub(super) fn engine(options: &SweepOptions) -> Result<(rayon::ThreadPool, Runner), SweepError> {
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(options.threads.unwrap_or(0))
         .build()
@@ -71,17 +102,17 @@ fn engine(options: &SweepOptions) -> Result<(rayon::ThreadPool, Runner), SweepEr
 
 /// Where a sweep stands: the chunks committed, what the adaptive plan's
 /// cells found so far, the sessions computed by this call.
-struct Waves {
-    committed: BTreeSet<u64>,
-    cell_results: Option<CellResults>,
-    computed: u64,
+pub(super) struct Waves {
+    pub(super) committed: BTreeSet<u64>,
+    pub(super) cell_results: Option<CellResults>,
+    pub(super) computed: u64,
 }
 
 impl Waves {
     /// Runs waves of chunks until every chunk this folder owns is
     /// committed (a fixed plan: one wave; an adaptive one: a wave per
     /// round, of the next round of every cell still short of its target),
-    /// the token is cancelled, or `commit` (handed each group's frames)
+    /// the token is cancelled, or `handover` (handed each group's sessions)
     /// fails. `dir` names the folder in errors.
     #[allow(clippy::too_many_arguments)]
     fn run(
@@ -91,7 +122,7 @@ impl Waves {
         options: &SweepOptions,
         engine: &(rayon::ThreadPool, Runner),
         dir: &Path,
-        commit: &mut dyn FnMut(Vec<ChunkFrames>) -> bool,
+        handover: &mut Handover,
     ) -> Result<(), SweepError> {
         let events = options.events.as_ref();
         let mut first_wave = true;
@@ -103,7 +134,7 @@ impl Waves {
             }
             let todo_sessions: u64 = todo.iter().map(|&k| chunk_len(folder, k)).sum();
             events.wave_started(todo_sessions, plan.adaptive.is_some());
-            let stopped = self.wave(plan, folder, &todo, options, engine, commit);
+            let stopped = self.wave(plan, folder, &todo, options, engine, handover);
             events.wave_finished();
             if !stopped? {
                 return Ok(());
@@ -157,8 +188,8 @@ impl Waves {
         Ok(todo)
     }
 
-    /// Runs the chunks `todo` in groups, committing each group's frames;
-    /// false when it stopped early (cancelled, or the committer failed).
+    /// Runs the chunks `todo` in groups, handing each group over; false
+    /// when it stopped early (cancelled, or the writer stopped).
     fn wave(
         &mut self,
         plan: &Plan,
@@ -166,37 +197,38 @@ impl Waves {
         todo: &[u64],
         options: &SweepOptions,
         (pool, runner): &(rayon::ThreadPool, Runner),
-        commit: &mut dyn FnMut(Vec<ChunkFrames>) -> bool,
+        handover: &mut Handover,
     ) -> Result<bool, SweepError> {
         for group in chunk_groups(folder, todo, folder.chunk_size) {
             if options.cancel.is_cancelled() {
                 return Ok(false);
             }
             let results = run_chunks(plan, folder, &group, runner, pool, options.events.as_ref())?;
-            // The group's chunks are committed together (one pair of parts).
-            let polars = |source| TableError::Polars {
-                path: "parts".into(),
-                source,
-            };
-            let mut frames = Vec::with_capacity(group.len());
+            let mut work = Vec::with_capacity(group.len());
             let mut sessions_run = 0;
             for (k, results) in group.iter().zip(results) {
-                let (sessions, trials) = chunk_frames(plan, &results).map_err(polars)?;
-                if let Some(cells) = &mut self.cell_results {
-                    cells.record(&sessions).map_err(polars)?;
-                }
+                let sessions = match &mut self.cell_results {
+                    Some(cells) => {
+                        let polars = |source| TableError::Polars {
+                            path: "parts".into(),
+                            source,
+                        };
+                        let sessions = sessions_frame(plan, &results).map_err(polars)?;
+                        cells.record(&sessions).map_err(polars)?;
+                        Some(sessions)
+                    }
+                    None => None,
+                };
                 sessions_run += results.len() as u64;
-                frames.push((*k, sessions, trials));
+                work.push(ChunkWork {
+                    chunk: *k,
+                    results,
+                    sessions,
+                });
             }
-            let sizes: Vec<(u64, u64)> = frames
-                .iter()
-                .map(|(k, sessions, _)| (*k, (sessions.height() / crate::sim::AGENTS) as u64))
-                .collect();
-            if !commit(frames) {
-                return Ok(false); // The committer failed; its error is reported by the caller.
-            }
-            for (k, n) in sizes {
-                options.events.chunk_committed(k, n);
+            // The group's chunks are committed together (one pair of parts).
+            if !handover(work) {
+                return Ok(false); // The writer stopped; its error is reported by the caller.
             }
             self.committed.extend(group.iter().copied());
             self.computed += sessions_run;
@@ -205,7 +237,7 @@ impl Waves {
     }
 
     /// True when every chunk the plan needs of this folder is committed.
-    fn finished(&self, plan: &Plan, folder: &FolderPlan, done: &BTreeSet<u64>) -> bool {
+    pub(super) fn finished(&self, plan: &Plan, folder: &FolderPlan, done: &BTreeSet<u64>) -> bool {
         match plan.adaptive.as_ref().zip(self.cell_results.as_ref()) {
             Some((rule, results)) => running_cells(plan, folder, rule, results).is_empty(),
             None => (0..folder.chunks()).all(|k| !folder.owns(k) || done.contains(&k)),
@@ -213,7 +245,7 @@ impl Waves {
     }
 
     /// The chunks the final tables hold.
-    fn chunks(&self, plan: &Plan, folder: &FolderPlan) -> Result<Vec<u64>, SweepError> {
+    pub(super) fn chunks(&self, plan: &Plan, folder: &FolderPlan) -> Result<Vec<u64>, SweepError> {
         match plan.adaptive.as_ref().zip(self.cell_results.as_ref()) {
             Some((rule, results)) => needed_chunks(plan, folder, rule, results),
             None => Ok((0..folder.chunks()).collect()),
@@ -247,13 +279,58 @@ fn waves_of(plan: &Plan, store: &ChunkStore) -> Result<Waves, SweepError> {
     })
 }
 
+/// Runs `waves` on a thread of their own while this thread builds each
+/// group's frames and hands them, in order, to `write`: the tables are
+/// written while the next chunks are simulated. The first error of either
+/// side is returned; a failed `write` stops the simulation after the
+/// group it is running.
+pub(super) fn pipelined(
+    plan: &Plan,
+    folder: &FolderPlan,
+    options: &SweepOptions,
+    engine: &(rayon::ThreadPool, Runner),
+    dir: &Path,
+    waves: &mut Waves,
+    write: &mut dyn FnMut(Vec<ChunkFrames>) -> Result<(), SweepError>,
+) -> Result<(), SweepError> {
+    // One group waits while one is simulated and one written.
+    let (sender, receiver) = sync_channel::<Vec<ChunkWork>>(1);
+    std::thread::scope(|scope| {
+        let simulation = scope.spawn(move || {
+            waves.run(plan, folder, options, engine, dir, &mut |work| {
+                sender.send(work).is_ok()
+            })
+        });
+        let mut failure = None;
+        for group in receiver.iter() {
+            let written = group
+                .into_iter()
+                .map(|work| work.frames(plan))
+                .collect::<Result<Vec<_>, _>>()
+                .and_then(&mut *write);
+            if let Err(e) = written {
+                failure = Some(e);
+                break;
+            }
+        }
+        drop(receiver);
+        let simulated = simulation
+            .join()
+            .map_err(|_| SweepError::Threads("the simulation thread panicked".into()))?;
+        failure.map_or(simulated, Err)
+    })
+}
+
 /// Runs the plan's sessions (its shard's, with `options.shard`) into
-/// `out_dir`, committing every chunk as it finishes, then — unless this is a
-/// shard — assembles `sessions.parquet`, `trials.parquet`, `summary.parquet`
-/// and the plots. With `options.resume`, committed chunks are kept and not
-/// recomputed. `options.cancel` stops it after the chunks in flight are
-/// committed; `options.events` hears of progress. Memory: O(chunk · trials)
-/// rows plus the summary's O(sessions) numbers.
+/// `out_dir`, committing every chunk as it finishes, and assembles
+/// `sessions.parquet`, `trials.parquet`, `summary.parquet` and the plots
+/// (not for a shard, whose tables `merge` assembles). A fixed plan's
+/// sessions and trials tables are written as its chunks are committed; an
+/// adaptive plan's once its cells have stopped. With `options.resume`,
+/// committed chunks are kept and not recomputed. `options.cancel` stops it
+/// after the chunks in flight are committed; `options.events` hears of
+/// progress. Memory: O(chunk · trials) rows plus the summary's
+/// O(sessions) numbers.
 pub fn run_sweep(
     plan: &Plan,
     out_dir: &Path,
@@ -261,7 +338,7 @@ pub fn run_sweep(
 ) -> Result<SweepResult, SweepError> {
     let started = Instant::now();
     let out_dir = &resolve_out(out_dir)?;
-    let (store, opened) = ChunkStore::open(plan, out_dir, options)?;
+    let (mut store, opened) = ChunkStore::open(plan, out_dir, options)?;
     let folder = store.plan().clone();
     if opened.complete {
         return Ok(SweepResult {
@@ -288,38 +365,34 @@ pub fn run_sweep(
     let metadata = sweep_metadata(plan, &Provenance::new(&plan.manifest_text));
     let engine = engine(options)?;
     let mut waves = waves_of(plan, &store)?;
-    // A writer thread commits the chunks as the workers finish them.
-    let (sender, receiver) = sync_channel::<Vec<ChunkFrames>>(2);
-    let writer = {
-        let mut store = store;
-        let metadata = metadata.clone();
-        std::thread::spawn(move || {
-            let written = receiver
-                .into_iter()
-                .try_for_each(|group| store.commit(group, &metadata));
-            (store, written)
-        })
+    let mut sink = ParquetSink::new(out_dir);
+    let mut assembly = match plan.adaptive.is_none() && folder.shard.is_none() {
+        true => Some(Assembly::new(
+            plan,
+            &folder,
+            (0..folder.chunks()).collect(),
+            &final_metadata(&metadata, plan.sessions()),
+        )),
+        false => None,
     };
-    let waved = waves.run(plan, &folder, options, &engine, out_dir, &mut |frames| {
-        sender.send(frames).is_ok()
-    });
-    drop(sender);
-    let (store, written) = writer
-        .join()
-        .map_err(|_| SweepError::Threads("the parquet writer thread panicked".into()))?;
-    if let Err(e) = written {
-        return Err(match e {
-            super::error::StoreError::Folder(crate::run_folder::FolderError::Lock(lock)) => {
-                crate::run_folder::FolderError::Lock(lock).into()
-            }
-            other => SweepError::Commit {
-                source: Box::new(other.into()),
-                committed: store.committed_chunks().len() as u64,
-                chunks: folder.chunks(),
-            },
-        });
-    }
-    waved?;
+    pipelined(
+        plan,
+        &folder,
+        options,
+        &engine,
+        out_dir,
+        &mut waves,
+        &mut |frames| {
+            commit_and_append(
+                frames,
+                &mut store,
+                &metadata,
+                options,
+                &mut assembly,
+                &mut sink,
+            )
+        },
+    )?;
     let done = store.committed_chunks();
     if !waves.finished(plan, &folder, &done) {
         return Err(SweepError::Interrupted {
@@ -343,8 +416,9 @@ pub fn run_sweep(
             already_complete: false,
         });
     }
-    let (sessions, files, summary) =
-        assemble_sweep_folder(plan, &store, &folder, &waves, &metadata, options)?;
+    let (sessions, files, summary) = assemble_sweep_folder(
+        plan, &store, &folder, &waves, &metadata, options, assembly, &mut sink,
+    )?;
     Ok(SweepResult {
         out_dir: out_dir.to_path_buf(),
         sessions,
@@ -357,28 +431,81 @@ pub fn run_sweep(
     })
 }
 
-/// The final tables of a finished sweep folder, its ledger, plan and
-/// record (complete), its parts dropped: the sessions the tables hold,
-/// the files written and the summary.
-fn assemble_sweep_folder(
-    plan: &Plan,
+/// Commits a group's `frames` to `store` (its parts and ledger line),
+/// tells the observer, and appends them to the final tables of `assembly`
+/// (a fixed plan's). An error after the commit keeps the committed chunks
+/// ([`SweepError::Commit`]).
+fn commit_and_append(
+    frames: Vec<ChunkFrames>,
+    store: &mut ChunkStore,
+    metadata: &[(String, String)],
+    options: &SweepOptions,
+    assembly: &mut Option<Assembly>,
+    sink: &mut ParquetSink,
+) -> Result<(), SweepError> {
+    let sizes: Vec<(u64, u64)> = frames
+        .iter()
+        .map(|(k, sessions, _)| (*k, (sessions.height() / crate::sim::AGENTS) as u64))
+        .collect();
+    let streamed = match assembly {
+        Some(_) => frames.clone(),
+        None => Vec::new(),
+    };
+    let chunks = store.plan().chunks();
+    let failed = |store: &ChunkStore, source: SweepError| SweepError::Commit {
+        source: Box::new(source),
+        committed: store.committed_chunks().len() as u64,
+        chunks,
+    };
+    match store.commit(frames, metadata) {
+        Err(super::error::StoreError::Folder(crate::run_folder::FolderError::Lock(lock))) => {
+            return Err(crate::run_folder::FolderError::Lock(lock).into());
+        }
+        Err(other) => return Err(failed(store, other.into())),
+        Ok(()) => {}
+    }
+    for (k, n) in sizes {
+        options.events.chunk_committed(k, n);
+    }
+    if let Some(assembly) = assembly {
+        let mut parts = StoreParts::new(std::slice::from_ref(store), &[])?;
+        for (k, sessions, trials) in streamed {
+            assembly
+                .add(k, sessions, trials, &mut parts, sink)
+                .map_err(|e| failed(store, e))?;
+        }
+    }
+    Ok(())
+}
+
+/// The final tables of a finished sweep folder (those `assembly` began,
+/// or of an adaptive plan, begun here), its ledger, plan and record
+/// (complete), its parts dropped: the sessions the tables hold, the files
+/// written and the summary.
+#[allow(clippy::too_many_arguments)]
+fn assemble_sweep_folder<'a>(
+    plan: &'a Plan,
     store: &ChunkStore,
-    folder: &FolderPlan,
+    folder: &'a FolderPlan,
     waves: &Waves,
     metadata: &[(String, String)],
     options: &SweepOptions,
+    assembly: Option<Assembly<'a>>,
+    sink: &mut ParquetSink,
 ) -> Result<(u64, Vec<PathBuf>, DataFrame), SweepError> {
     let out_dir = &store.dir;
     let chunks = waves.chunks(plan, folder)?;
     let sessions: u64 = chunks.iter().map(|&k| chunk_len(folder, k)).sum();
-    let mut sink = ParquetSink::new(out_dir);
+    let mut parts = StoreParts::new(std::slice::from_ref(store), &chunks)?;
+    let assembly = match assembly {
+        Some(assembly) => assembly,
+        None => Assembly::new(plan, folder, chunks, &final_metadata(metadata, sessions)),
+    };
     let (mut files, summary) = assemble_folder(
         plan,
-        folder,
-        &mut StoreParts::new(std::slice::from_ref(store), &chunks)?,
-        &chunks,
-        &mut sink,
-        &final_metadata(metadata, sessions),
+        assembly,
+        &mut parts,
+        sink,
         RunKind::Sweep,
         &options.cancel,
     )?;
@@ -397,112 +524,6 @@ fn assemble_sweep_folder(
     files.sort();
     files.dedup();
     Ok((sessions, files, summary))
-}
-
-/// What a sweep run without a folder produced ([`run_sweep_to`]).
-#[derive(Clone, Debug)]
-pub struct SweepTables {
-    /// Sessions the tables hold.
-    pub sessions: u64,
-    /// The summary table (also written to the sink).
-    pub summary: DataFrame,
-    /// Wall time, seconds.
-    pub seconds: f64,
-}
-
-/// Chunk frames kept in memory as the parts of the final tables.
-impl Parts for MemorySink {
-    fn read(&mut self, table: Table, k: u64) -> Result<DataFrame, SweepError> {
-        self.part(table, k).cloned().ok_or_else(|| {
-            super::error::StoreError::NotCommitted {
-                chunk: k,
-                dir: None,
-            }
-            .into()
-        })
-    }
-}
-
-/// Runs every session of `plan` without a run folder (no lock, no
-/// ledger, no resume, nothing on disk but what `sink` writes): the chunks'
-/// frames are kept in memory, then the final tables — sessions, trials,
-/// summary, survival, obstacles, and the fit tables if the manifest fits
-/// a demonstration — go to `sink` (a [`MemorySink`] to read them as polars
-/// frames). The tables hold the same rows as those of [`run_sweep`].
-/// `options.cancel` stops it ([`SweepError::Interrupted`]); the folder
-/// options (`force`, `resume`, `shard`) do not apply.
-pub fn run_sweep_to(
-    plan: &Plan,
-    sink: &mut dyn TableSink,
-    options: &SweepOptions,
-) -> Result<SweepTables, SweepError> {
-    let started = Instant::now();
-    let folder = FolderPlan {
-        format: FOLDER_FORMAT,
-        manifest_hash: manifest_hash(&plan.manifest_text),
-        sessions: plan.sessions(),
-        chunk_size: options.chunk_size.max(1) as u64,
-        shard: None,
-        sessions_validated: false,
-        rounds: plan.adaptive.as_ref().map(|a| a.round_ends()),
-        inputs: None,
-    };
-    let metadata = sweep_metadata(plan, &Provenance::new(&plan.manifest_text));
-    let engine = engine(options)?;
-    let mut waves = Waves {
-        committed: BTreeSet::new(),
-        cell_results: plan.adaptive.as_ref().map(|_| plan.cell_results()),
-        computed: 0,
-    };
-    let mut parts = MemorySink::new();
-    let mut failure = None;
-    waves.run(
-        plan,
-        &folder,
-        options,
-        &engine,
-        Path::new("(memory)"),
-        &mut |frames| {
-            for (k, mut sessions, mut trials) in frames {
-                for (table, frame) in [
-                    (Table::Sessions, &mut sessions),
-                    (Table::Trials, &mut trials),
-                ] {
-                    if let Err(e) = parts.write_part(table, k, frame, &metadata) {
-                        failure = Some(e);
-                        return false;
-                    }
-                }
-            }
-            true
-        },
-    )?;
-    if let Some(e) = failure {
-        return Err(e.into());
-    }
-    if !waves.finished(plan, &folder, &waves.committed) {
-        return Err(SweepError::Interrupted {
-            committed: waves.computed,
-            total: plan.sessions(),
-            adaptive: plan.adaptive.is_some(),
-        });
-    }
-    let chunks = waves.chunks(plan, &folder)?;
-    let sessions: u64 = chunks.iter().map(|&k| chunk_len(&folder, k)).sum();
-    let summary = assemble_tables(
-        plan,
-        &folder,
-        &mut parts,
-        &chunks,
-        sink,
-        &final_metadata(&metadata, sessions),
-        &options.cancel,
-    )?;
-    Ok(SweepTables {
-        sessions,
-        summary,
-        seconds: started.elapsed().as_secs_f64(),
-    })
 }
 
 /// Sessions in chunk `k`.

@@ -74,23 +74,42 @@ pub(super) fn chunk_frames(
     plan: &Plan,
     results: &[(SessionSpec, SessionOutcome)],
 ) -> PolarsResult<(DataFrame, DataFrame)> {
+    Ok((sessions_frame(plan, results)?, trials_frame(plan, results)?))
+}
+
+/// The rows of `sessions.parquet` of `results`, with the swept columns.
+pub(super) fn sessions_frame(
+    plan: &Plan,
+    results: &[(SessionSpec, SessionOutcome)],
+) -> PolarsResult<DataFrame> {
     let mut sessions = SessionRows::default();
-    let mut trials = TrialRows::with_shifts(plan.shifts_trials());
     for (spec, outcome) in results {
         sessions.push(spec.index, &spec.experiment.scenario, outcome);
-        trials.push(spec.index, outcome);
     }
     let specs: Vec<&SessionSpec> = results.iter().map(|r| &r.0).collect();
     let mut sessions = sessions.to_frame()?;
-    let trial_counts: Vec<usize> = results.iter().map(|r| AGENTS * r.1.trials.len()).collect();
-    let mut trials = trials.to_frame()?;
     for column in swept_columns(plan, &specs, |_| AGENTS) {
         sessions.with_column(column)?;
     }
+    Ok(sessions)
+}
+
+/// The rows of `trials.parquet` of `results`, with the swept columns.
+pub(super) fn trials_frame(
+    plan: &Plan,
+    results: &[(SessionSpec, SessionOutcome)],
+) -> PolarsResult<DataFrame> {
+    let mut trials = TrialRows::with_shifts(plan.shifts_trials());
+    for (spec, outcome) in results {
+        trials.push(spec.index, outcome);
+    }
+    let specs: Vec<&SessionSpec> = results.iter().map(|r| &r.0).collect();
+    let trial_counts: Vec<usize> = results.iter().map(|r| AGENTS * r.1.trials.len()).collect();
+    let mut trials = trials.to_frame()?;
     for column in swept_columns(plan, &specs, |k| trial_counts[k]) {
         trials.with_column(column)?;
     }
-    Ok((sessions, trials))
+    Ok(trials)
 }
 
 /// Parquet key-value metadata of a sweep's tables: `provenance`, master

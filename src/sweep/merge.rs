@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::time::Instant;
 
-use super::assemble::{assemble_folder, needed_chunks};
+use super::assemble::{Assembly, assemble_folder, needed_chunks};
 use super::error::{StoreError, SweepError};
 use super::execute::{SweepResult, chunk_len};
 use super::frames::{final_metadata, sweep_metadata};
@@ -242,13 +242,12 @@ pub fn merge_shards(
     let metadata = sweep_metadata(&plan, &provenance);
     let mut sink = ParquetSink::new(out_dir);
     let mut parts = StoreParts::new(&sources, &chunks)?;
+    let assembly = Assembly::new(&plan, &folder, chunks, &final_metadata(&metadata, sessions));
     let (assembled, summary) = assemble_folder(
         &plan,
-        &folder,
+        assembly,
         &mut parts,
-        &chunks,
         &mut sink,
-        &final_metadata(&metadata, sessions),
         RunKind::Merged,
         &Cancel::new(),
     )?;

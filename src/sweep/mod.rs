@@ -36,6 +36,7 @@ mod execute;
 mod frames;
 mod geometry;
 mod ledger;
+mod memory;
 mod merge;
 mod options;
 mod path;
@@ -53,8 +54,9 @@ pub use adaptive::{
 };
 pub use draws::{Draw, RandomAxis, SessionShift};
 pub use error::{StoreError, SweepError};
-pub use execute::{SweepResult, SweepTables, run_sweep, run_sweep_to};
+pub use execute::{SweepResult, run_sweep};
 pub use geometry::{FolderPlan, Shard};
+pub use memory::{SweepTables, run_sweep_to};
 pub use merge::merge_shards;
 pub use options::{Cancel, DEFAULT_CHUNK_SIZE, Silent, SweepEvents, SweepOptions};
 pub use path::Axis;

@@ -264,8 +264,20 @@ pub fn read_parquet_metadata(path: &Path) -> Result<Vec<(String, String)>, Table
         .collect())
 }
 
-/// The parquet writer of every table and part idmp writes: zstd, with
-/// `metadata` and the units of `names` ([`with_units`]).
+/// The parquet writer of a sweep's parts ([`parquet_writer`] with LZ4):
+/// a part is read once, when the final tables are assembled, and then
+/// deleted, so it is compressed fast rather than small (zstd was 40 % of
+/// the writer's time in a 10,000-session sweep, docs/performance.md).
+pub(crate) fn part_writer<'a, W: std::io::Write>(
+    writer: W,
+    metadata: &[(String, String)],
+    names: impl IntoIterator<Item = &'a str>,
+) -> ParquetWriter<W> {
+    parquet_writer(writer, metadata, names).with_compression(ParquetCompression::Lz4Raw)
+}
+
+/// The parquet writer of every table idmp writes: zstd, with `metadata`
+/// and the units of `names` ([`with_units`]).
 pub(crate) fn parquet_writer<'a, W: std::io::Write>(
     writer: W,
     metadata: &[(String, String)],

@@ -12,7 +12,7 @@ use std::sync::{Arc, Mutex};
 use polars::prelude::*;
 
 use super::TableError;
-use super::parquet::{parquet_writer, polars_io_error, write_parquet};
+use super::parquet::{parquet_writer, part_writer, polars_io_error, write_parquet};
 use crate::folder::{AtomicFile, Checksum, write_bytes_atomic};
 
 /// A table of a run.
@@ -71,7 +71,8 @@ impl Table {
 /// Key-value metadata of a table (provenance, seeds, axes).
 pub type Metadata = [(String, String)];
 
-/// Where a run's tables go.
+/// Where a run's tables go. Several tables may be open at once (a sweep
+/// streams its sessions and trials side by side).
 pub trait TableSink {
     /// Begins `table` with `metadata`; its rows follow through
     /// [`TableSink::append`], in order, and [`TableSink::close`] ends it.
@@ -136,7 +137,6 @@ impl std::io::Write for Shared {
 
 /// A table being written.
 struct Streaming {
-    table: Table,
     path: PathBuf,
     metadata: Vec<(String, String)>,
     file: Shared,
@@ -144,11 +144,11 @@ struct Streaming {
 }
 
 /// A run folder's tables as parquet files (`<dir>/<table>.parquet`, parts
-/// in `<dir>/parts/`), each written atomically (zstd, with the metadata
+/// in `<dir>/parts/`, LZ4), each written atomically (zstd, with the metadata
 /// and every column's unit).
 pub struct ParquetSink {
     dir: PathBuf,
-    open: Option<Streaming>,
+    open: BTreeMap<Table, Streaming>,
     files: Vec<PathBuf>,
 }
 
@@ -157,7 +157,7 @@ impl ParquetSink {
     pub fn new(dir: &Path) -> Self {
         Self {
             dir: dir.to_path_buf(),
-            open: None,
+            open: BTreeMap::new(),
             files: Vec::new(),
         }
     }
@@ -195,13 +195,10 @@ impl ParquetSink {
 
     fn streaming(&mut self, table: Table) -> Result<&mut Streaming, TableError> {
         let path = self.path(table);
-        match &mut self.open {
-            Some(open) if open.table == table => Ok(open),
-            _ => Err(TableError::Io {
-                path: path.display().to_string(),
-                source: std::io::Error::other("the table was not begun"),
-            }),
-        }
+        self.open.get_mut(&table).ok_or_else(|| TableError::Io {
+            path: path.display().to_string(),
+            source: std::io::Error::other("the table was not begun"),
+        })
     }
 }
 
@@ -209,13 +206,15 @@ impl TableSink for ParquetSink {
     fn begin(&mut self, table: Table, metadata: &Metadata) -> Result<(), TableError> {
         let path = self.path(table);
         let file = AtomicFile::create(&path).map_err(Self::io(&path))?;
-        self.open = Some(Streaming {
+        self.open.insert(
             table,
-            path,
-            metadata: metadata.to_vec(),
-            file: Shared(Arc::new(Mutex::new(file))),
-            encoder: None,
-        });
+            Streaming {
+                path,
+                metadata: metadata.to_vec(),
+                file: Shared(Arc::new(Mutex::new(file))),
+                encoder: None,
+            },
+        );
         Ok(())
     }
 
@@ -237,7 +236,7 @@ impl TableSink for ParquetSink {
 
     fn close(&mut self, table: Table) -> Result<(), TableError> {
         self.streaming(table)?;
-        let open = self.open.take().expect("checked above");
+        let open = self.open.remove(&table).expect("checked above");
         if let Some(encoder) = open.encoder {
             encoder.finish().map_err(Self::polars(&open.path))?;
         }
@@ -278,7 +277,7 @@ impl TableSink for ParquetSink {
             .into_iter()
             .map(|n| n.to_string())
             .collect();
-        parquet_writer(&mut bytes, metadata, names.iter().map(String::as_str))
+        part_writer(&mut bytes, metadata, names.iter().map(String::as_str))
             .set_parallel(false)
             .finish(frame)
             .map_err(|source| TableError::Polars {
@@ -301,7 +300,7 @@ pub struct MemorySink {
     tables: BTreeMap<Table, DataFrame>,
     metadata: BTreeMap<Table, Vec<(String, String)>>,
     parts: BTreeMap<(Table, u64), DataFrame>,
-    open: Option<(Table, Option<DataFrame>)>,
+    open: BTreeMap<Table, Option<DataFrame>>,
 }
 
 impl MemorySink {
@@ -339,7 +338,7 @@ impl MemorySink {
 impl TableSink for MemorySink {
     fn begin(&mut self, table: Table, metadata: &Metadata) -> Result<(), TableError> {
         self.metadata.insert(table, metadata.to_vec());
-        self.open = Some((table, None));
+        self.open.insert(table, None);
         Ok(())
     }
 
@@ -348,14 +347,12 @@ impl TableSink for MemorySink {
             path: format!("(memory) {}", table.name()),
             source,
         };
-        match &mut self.open {
-            Some((open, frame)) if *open == table => match frame {
-                None => *frame = Some(rows.clone()),
-                Some(all) => {
-                    all.vstack_mut(rows).map_err(polars)?;
-                }
-            },
-            _ => {
+        match self.open.get_mut(&table) {
+            Some(frame @ None) => *frame = Some(rows.clone()),
+            Some(Some(all)) => {
+                all.vstack_mut(rows).map_err(polars)?;
+            }
+            None => {
                 return Err(polars(PolarsError::ComputeError(
                     "the table was not begun".into(),
                 )));
@@ -365,9 +362,7 @@ impl TableSink for MemorySink {
     }
 
     fn close(&mut self, table: Table) -> Result<(), TableError> {
-        if let Some((open, frame)) = self.open.take()
-            && open == table
-        {
+        if let Some(frame) = self.open.remove(&table) {
             let mut frame = frame.unwrap_or_default();
             frame.rechunk_mut();
             self.tables.insert(table, frame);

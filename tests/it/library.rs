@@ -128,3 +128,94 @@ fn the_observer_hears_every_session_and_the_token_stops_the_sweep() {
     sweep_into(&plan, &out, &resumed);
     super::common::assert_same_tables(&out, &dir.path().join("all"));
 }
+
+/// A sink that notes, at each append, how many sessions the sweep had
+/// finished by then.
+struct Watching {
+    inner: MemorySink,
+    events: Arc<Counting>,
+    appends: Vec<(Table, u64)>,
+}
+
+impl idmp::tables::TableSink for Watching {
+    fn begin(
+        &mut self,
+        table: Table,
+        metadata: &idmp::tables::Metadata,
+    ) -> Result<(), idmp::tables::TableError> {
+        self.inner.begin(table, metadata)
+    }
+    fn append(
+        &mut self,
+        table: Table,
+        rows: &mut polars::prelude::DataFrame,
+    ) -> Result<(), idmp::tables::TableError> {
+        self.appends
+            .push((table, self.events.sessions.load(Ordering::SeqCst)));
+        self.inner.append(table, rows)
+    }
+    fn close(&mut self, table: Table) -> Result<(), idmp::tables::TableError> {
+        self.inner.close(table)
+    }
+    fn write_part(
+        &mut self,
+        table: Table,
+        chunk: u64,
+        frame: &mut polars::prelude::DataFrame,
+        metadata: &idmp::tables::Metadata,
+    ) -> Result<Option<idmp::folder::Checksum>, idmp::tables::TableError> {
+        self.inner.write_part(table, chunk, frame, metadata)
+    }
+}
+
+#[test]
+fn regression_a_fixed_sweeps_tables_are_written_while_it_runs() {
+    // 0.3.0 appended the first row only after the last session: the
+    // writer waited for the whole simulation. Now each chunk is appended
+    // as it finishes, and the simulation runs at most three chunks ahead
+    // of the writer (one appended, one waiting, one simulated).
+    let dir = tempfile::tempdir().unwrap();
+    let plan = small_plan(dir.path(), 20);
+    let chunk = 5;
+    let events = Arc::new(Counting::default());
+    let options = SweepOptions {
+        chunk_size: chunk,
+        threads: Some(1),
+        events: events.clone(),
+        ..SweepOptions::default()
+    };
+    let mut sink = Watching {
+        inner: MemorySink::new(),
+        events: events.clone(),
+        appends: Vec::new(),
+    };
+    run_sweep_to(&plan, &mut sink, &options).unwrap();
+    for table in [Table::Sessions, Table::Trials] {
+        let seen: Vec<u64> = sink
+            .appends
+            .iter()
+            .filter(|(t, _)| *t == table)
+            .map(|(_, finished)| *finished)
+            .collect();
+        assert_eq!(
+            seen.len() as u64,
+            plan.sessions() / chunk as u64,
+            "{table:?}: {seen:?}"
+        );
+        assert!(
+            seen[0] <= 3 * chunk as u64 && seen[0] < plan.sessions(),
+            "{table:?}: the first rows were appended after {} of {} sessions",
+            seen[0],
+            plan.sessions()
+        );
+    }
+    // The rows are those of a run folder.
+    let out = sweep_into(&plan, &dir.path().join("run"), &options);
+    for table in [Table::Sessions, Table::Trials, Table::Summary] {
+        let file = read_parquet(&out.join(format!("{}.parquet", table.name()))).unwrap();
+        assert!(
+            sink.inner.table(table).unwrap().equals_missing(&file),
+            "{table:?}"
+        );
+    }
+}

@@ -616,3 +616,52 @@ fn the_learning_probe_flags_cells_inside_the_bound_whose_learning_does_not_settl
         }
     }
 }
+
+/// The codec of every column chunk of the parquet file at `path`.
+fn codecs(path: &Path) -> Vec<String> {
+    let mut reader = ParquetReader::new(std::fs::File::open(path).unwrap());
+    let metadata = reader.get_metadata().unwrap();
+    metadata
+        .row_groups
+        .iter()
+        .flat_map(|g| {
+            g.parquet_columns()
+                .iter()
+                .map(|c| format!("{:?}", c.compression()))
+        })
+        .collect()
+}
+
+#[test]
+fn parts_are_compressed_fast_and_final_tables_small() {
+    // Parts are read once and deleted: LZ4 (docs/storage.md); the tables a
+    // user keeps: zstd. A shard keeps its parts for `merge`.
+    let dir = tempfile::tempdir().unwrap();
+    let plan = plan(&small(&[0.1, 0.4], 4));
+    let shard = dir.path().join("shard");
+    let options = SweepOptions {
+        chunk_size: 2,
+        shard: Some(idmp::sweep::Shard { index: 0, count: 2 }),
+        ..SweepOptions::default()
+    };
+    run_sweep(&plan, &shard, &options).unwrap_or_else(|e| panic!("{e}"));
+    let parts: Vec<PathBuf> = std::fs::read_dir(shard.join("parts"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "parquet"))
+        .collect();
+    assert!(!parts.is_empty());
+    for part in &parts {
+        let found = codecs(part);
+        assert!(
+            found.iter().all(|c| c == "Lz4Raw"),
+            "{}: {found:?}",
+            part.display()
+        );
+    }
+    let whole = run(&plan, dir.path(), 2, 2);
+    for table in ["sessions.parquet", "trials.parquet"] {
+        let found = codecs(&whole.join(table));
+        assert!(found.iter().all(|c| c == "Zstd"), "{table}: {found:?}");
+    }
+}
