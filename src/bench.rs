@@ -31,6 +31,17 @@ pub fn time_median(repeats: usize, mut work: impl FnMut()) -> f64 {
     median(&mut times)
 }
 
+/// Seconds of the fastest of `repeats` runs of `work`.
+pub fn time_fastest(repeats: usize, mut work: impl FnMut()) -> f64 {
+    (0..repeats.max(1))
+        .map(|_| {
+            let start = Instant::now();
+            work();
+            start.elapsed().as_secs_f64()
+        })
+        .fold(f64::INFINITY, f64::min)
+}
+
 /// ns per coupled sample on one core with kernel instances of `width`
 /// lanes: `width.lanes()` sessions of `experiment`'s scenario, each run for
 /// exactly 20 trials (convergence is switched off), through the one entry
@@ -88,50 +99,68 @@ pub fn cpu_model() -> String {
 
 /// Measured peak of one core: GFLOP/s of 12 independent chains of fused
 /// multiply-adds over the kernel's SIMD width (one register per chain),
-/// median of `repeats`; None without hardware FMA. A nominal peak (clock ×
+/// the fastest of `repeats` (a peak: a busy machine only slows it); None
+/// without hardware FMA (or off x86-64). A nominal peak (clock ×
 /// FMA units, [`peak_flops_per_cycle`]) is often not what a virtual
 /// machine's core delivers; this is the bound the kernel's arithmetic runs
 /// against here.
 pub fn measured_fma_gflops(repeats: usize) -> Option<f64> {
     const CHAINS: usize = 12;
-    const STEPS: usize = 2_000_000;
-    #[inline(always)]
-    fn chains<const W: usize>() -> f64 {
-        let mut acc = [[0.0f64; W]; CHAINS];
-        for (k, chain) in acc.iter_mut().enumerate() {
-            for (l, v) in chain.iter_mut().enumerate() {
-                *v = std::hint::black_box(1.0 + (k * W + l) as f64 * 1e-6);
-            }
-        }
-        let (x, y) = (std::hint::black_box(0.999_999), std::hint::black_box(1e-7));
-        for _ in 0..STEPS {
-            for chain in &mut acc {
-                for v in chain.iter_mut() {
-                    *v = v.mul_add(x, y);
-                }
-            }
-        }
-        acc.iter().flatten().sum()
-    }
+    const STEPS: usize = 20_000_000;
     #[cfg(target_arch = "x86_64")]
     {
+        use std::arch::x86_64::*;
+        // Each chain is a register: x ← x·a + b, with the intrinsics so
+        // that the chains stay in registers (a loop over arrays kept them
+        // on the stack, five times slower).
         #[target_feature(enable = "avx512f,fma")]
         fn wide() -> f64 {
-            chains::<8>()
+            let (a, b) = (_mm512_set1_pd(0.999_999), _mm512_set1_pd(1e-7));
+            let mut x: [__m512d; CHAINS] =
+                std::array::from_fn(|k| _mm512_set1_pd(std::hint::black_box(1.0 + k as f64)));
+            for _ in 0..STEPS {
+                for v in &mut x {
+                    *v = _mm512_fmadd_pd(*v, a, b);
+                }
+            }
+            x.iter().map(|v| _mm512_reduce_add_pd(*v)).sum()
         }
         #[target_feature(enable = "avx2,fma")]
         fn avx2() -> f64 {
-            chains::<4>()
+            let (a, b) = (_mm256_set1_pd(0.999_999), _mm256_set1_pd(1e-7));
+            let mut x: [__m256d; CHAINS] =
+                std::array::from_fn(|k| _mm256_set1_pd(std::hint::black_box(1.0 + k as f64)));
+            for _ in 0..STEPS {
+                for v in &mut x {
+                    *v = _mm256_fmadd_pd(*v, a, b);
+                }
+            }
+            let mut total = 0.0;
+            for v in &x {
+                let mut lanes = [0.0; 4];
+                // SAFETY: `lanes` holds 4 f64.
+                unsafe { _mm256_storeu_pd(lanes.as_mut_ptr(), *v) };
+                total += lanes.iter().sum::<f64>();
+            }
+            total
         }
         #[target_feature(enable = "fma")]
         fn narrow() -> f64 {
-            chains::<2>()
+            let (a, b) = (_mm_set1_pd(0.999_999), _mm_set1_pd(1e-7));
+            let mut x: [__m128d; CHAINS] =
+                std::array::from_fn(|k| _mm_set1_pd(std::hint::black_box(1.0 + k as f64)));
+            for _ in 0..STEPS {
+                for v in &mut x {
+                    *v = _mm_fmadd_pd(*v, a, b);
+                }
+            }
+            x.iter().map(|v| _mm_cvtsd_f64(*v)).sum()
         }
         if !crate::runner::hardware_fma() {
             return None;
         }
         let width = LaneWidth::simd_width();
-        let seconds = time_median(repeats, || {
+        let seconds = time_fastest(repeats, || {
             std::hint::black_box(match width {
                 // SAFETY: `simd_width` is 8 only where AVX-512F and FMA were detected.
                 8 => unsafe { wide() },
@@ -145,10 +174,8 @@ pub fn measured_fma_gflops(repeats: usize) -> Option<f64> {
     }
     #[cfg(not(target_arch = "x86_64"))]
     {
-        let seconds = time_median(repeats, || {
-            std::hint::black_box(chains::<2>());
-        });
-        Some((STEPS * CHAINS * 2 * 2) as f64 / seconds / 1e9)
+        let _ = (repeats, CHAINS, STEPS);
+        None
     }
 }
 

@@ -89,39 +89,57 @@ pub fn run(experiment: &Experiment, plan: &Plan, repeats: usize) -> Result<()> {
             ns / fast
         );
     }
+    // Rounds of four runs side by side (simulation alone and with its
+    // tables, on 1 and on every thread), so that each ratio compares runs
+    // made within seconds of each other: a shared machine's speed drifts
+    // by more than the writer costs. Medians over the rounds.
     let threads = rayon::current_num_threads();
-    let one = sweep_seconds(plan, 1, repeats.min(3));
-    let all = sweep_seconds(plan, threads, repeats.min(3));
+    let rounds: Vec<[f64; 4]> = (0..repeats.min(5))
+        .map(|_| {
+            [
+                sweep_seconds(plan, 1, 1),
+                sweep_with_tables_seconds(plan, 1, 1),
+                sweep_seconds(plan, threads, 1),
+                sweep_with_tables_seconds(plan, threads, 1),
+            ]
+        })
+        .collect();
+    let median_of =
+        |f: &dyn Fn(&[f64; 4]) -> f64| median(&mut rounds.iter().map(f).collect::<Vec<_>>());
+    let [one, one_tables, all, all_tables] =
+        std::array::from_fn(|i| median_of(&|r: &[f64; 4]| r[i]));
     let sessions = plan.sessions() as f64;
     println!(
-        "sweep {} ({} sessions, simulation only):",
+        "sweep {} ({} sessions, simulation only; medians of {} rounds):",
         plan.name,
-        plan.sessions()
+        plan.sessions(),
+        rounds.len()
     );
     println!("  1 thread:  {one:.3} s, {:.0} sessions/s", sessions / one);
     println!(
         "  {threads} threads: {all:.3} s, {:.0} sessions/s, speed-up {:.2}x",
         sessions / all,
-        one / all
+        median_of(&|r| r[0] / r[2])
     );
     // The same sweep with its tables: what the writer costs.
-    let one_tables = sweep_with_tables_seconds(plan, 1, repeats.min(3));
-    let all_tables = sweep_with_tables_seconds(plan, threads, repeats.min(3));
     println!("sweep {} with its tables (parquet, no plots):", plan.name);
-    for (label, with, without) in [
-        ("1 thread: ", one_tables, one),
-        (&format!("{threads} threads:")[..], all_tables, all),
+    for (label, with, ratio) in [
+        ("1 thread: ", one_tables, median_of(&|r| r[0] / r[1])),
+        (
+            &format!("{threads} threads:")[..],
+            all_tables,
+            median_of(&|r| r[2] / r[3]),
+        ),
     ] {
         println!(
-            "  {label} {with:.3} s, {:.0} sessions/s = {:.2} x the simulation alone (tables {:.0} % of the time)",
+            "  {label} {with:.3} s, {:.0} sessions/s = {ratio:.2} x the simulation alone (tables {:.0} % of the time)",
             sessions / with,
-            without / with,
-            100.0 * (1.0 - without / with).max(0.0)
+            100.0 * (1.0 - ratio).max(0.0)
         );
     }
     println!(
         "  speed-up 1 -> {threads} threads with tables: {:.2}x",
-        one_tables / all_tables
+        median_of(&|r| r[1] / r[3])
     );
     if let Some(mib) = peak_memory_mib() {
         println!("peak memory of this process: {mib:.1} MiB");

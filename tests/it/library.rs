@@ -219,3 +219,23 @@ fn regression_a_fixed_sweeps_tables_are_written_while_it_runs() {
         );
     }
 }
+
+#[test]
+fn the_measured_fma_peak_is_above_what_the_kernel_reaches() {
+    // The kernel's arithmetic is multiplies, adds and fused multiply-adds
+    // on the same registers: it cannot run faster than the core's FMA
+    // peak. (A first version kept the chains on the stack and measured
+    // 3.4 GFLOP/s, below the kernel's 4.7.)
+    use idmp::bench::{flops_per_sample, measured_fma_gflops, ns_per_sample};
+    let Some(peak) = measured_fma_gflops(3) else {
+        return; // No hardware FMA: nothing to measure.
+    };
+    let experiment = idmp::manifest::load_experiment(&repo("experiments/fig3.json")).unwrap();
+    let width = idmp::runner::LaneWidth::detect();
+    let achieved = flops_per_sample(experiment.scenario.obstacles.len()) as f64
+        / ns_per_sample(&experiment, width, 1);
+    assert!(
+        peak.is_finite() && peak > achieved,
+        "measured peak {peak:.2} GFLOP/s, kernel {achieved:.2} GFLOP/s"
+    );
+}
