@@ -89,6 +89,16 @@ pub fn run(experiment: &Experiment, plan: &Plan, repeats: usize) -> Result<()> {
             ns / fast
         );
     }
+    sweep_figures(plan, repeats);
+    if let Some(mib) = peak_memory_mib() {
+        println!("peak memory of this process: {mib:.1} MiB");
+    }
+    Ok(())
+}
+
+/// The sweep's figures: sessions/s of the simulation alone and with its
+/// tables, on 1 thread and on every thread.
+fn sweep_figures(plan: &Plan, repeats: usize) {
     // Rounds of four runs side by side (simulation alone and with its
     // tables, on 1 and on every thread), so that each ratio compares runs
     // made within seconds of each other: a shared machine's speed drifts
@@ -141,8 +151,4 @@ pub fn run(experiment: &Experiment, plan: &Plan, repeats: usize) -> Result<()> {
         "  speed-up 1 -> {threads} threads with tables: {:.2}x",
         median_of(&|r| r[1] / r[3])
     );
-    if let Some(mib) = peak_memory_mib() {
-        println!("peak memory of this process: {mib:.1} MiB");
-    }
-    Ok(())
 }
