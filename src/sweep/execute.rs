@@ -45,16 +45,20 @@ struct ChunkWork {
 impl ChunkWork {
     /// The chunk's frames.
     fn frames(self, plan: &Plan) -> Result<ChunkFrames, SweepError> {
-        let polars = |source| TableError::Polars {
-            path: "parts".into(),
-            source,
-        };
         let sessions = match self.sessions {
             Some(sessions) => sessions,
-            None => sessions_frame(plan, &self.results).map_err(polars)?,
+            None => sessions_frame(plan, &self.results).map_err(in_parts)?,
         };
-        let trials = trials_frame(plan, &self.results).map_err(polars)?;
+        let trials = trials_frame(plan, &self.results).map_err(in_parts)?;
         Ok((self.chunk, sessions, trials))
+    }
+}
+
+/// A polars error building a chunk's rows.
+fn in_parts(source: PolarsError) -> TableError {
+    TableError::Polars {
+        path: "parts".into(),
+        source,
     }
 }
 
@@ -209,12 +213,8 @@ impl Waves {
             for (k, results) in group.iter().zip(results) {
                 let sessions = match &mut self.cell_results {
                     Some(cells) => {
-                        let polars = |source| TableError::Polars {
-                            path: "parts".into(),
-                            source,
-                        };
-                        let sessions = sessions_frame(plan, &results).map_err(polars)?;
-                        cells.record(&sessions).map_err(polars)?;
+                        let sessions = sessions_frame(plan, &results).map_err(in_parts)?;
+                        cells.record(&sessions).map_err(in_parts)?;
                         Some(sessions)
                     }
                     None => None,
@@ -366,15 +366,16 @@ pub fn run_sweep(
     let engine = engine(options)?;
     let mut waves = waves_of(plan, &store)?;
     let mut sink = ParquetSink::new(out_dir);
-    let mut assembly = match plan.adaptive.is_none() && folder.shard.is_none() {
-        true => Some(Assembly::new(
+    // A fixed plan's tables are written as its chunks are committed (a
+    // shard's by merge, an adaptive plan's once its cells have stopped).
+    let mut assembly = (plan.adaptive.is_none() && folder.shard.is_none()).then(|| {
+        Assembly::new(
             plan,
             &folder,
             (0..folder.chunks()).collect(),
             &final_metadata(&metadata, plan.sessions()),
-        )),
-        false => None,
-    };
+        )
+    });
     pipelined(
         plan,
         &folder,
@@ -497,10 +498,9 @@ fn assemble_sweep_folder<'a>(
     let chunks = waves.chunks(plan, folder)?;
     let sessions: u64 = chunks.iter().map(|&k| chunk_len(folder, k)).sum();
     let mut parts = StoreParts::new(std::slice::from_ref(store), &chunks)?;
-    let assembly = match assembly {
-        Some(assembly) => assembly,
-        None => Assembly::new(plan, folder, chunks, &final_metadata(metadata, sessions)),
-    };
+    let assembly = assembly.unwrap_or_else(|| {
+        Assembly::new(plan, folder, chunks, &final_metadata(metadata, sessions))
+    });
     let (mut files, summary) = assemble_folder(
         plan,
         assembly,

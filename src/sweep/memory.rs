@@ -75,15 +75,14 @@ pub fn run_sweep_to(
         computed: 0,
     };
     let mut parts = MemorySink::new();
-    let mut assembly = match plan.adaptive {
-        None => Some(Assembly::new(
+    let mut assembly = plan.adaptive.is_none().then(|| {
+        Assembly::new(
             plan,
             &folder,
             (0..folder.chunks()).collect(),
             &final_metadata(&metadata, plan.sessions()),
-        )),
-        Some(_) => None,
-    };
+        )
+    });
     pipelined(
         plan,
         &folder,
@@ -113,10 +112,9 @@ pub fn run_sweep_to(
     }
     let chunks = waves.chunks(plan, &folder)?;
     let sessions: u64 = chunks.iter().map(|&k| chunk_len(&folder, k)).sum();
-    let assembly = match assembly {
-        Some(assembly) => assembly,
-        None => Assembly::new(plan, &folder, chunks, &final_metadata(&metadata, sessions)),
-    };
+    let assembly = assembly.unwrap_or_else(|| {
+        Assembly::new(plan, &folder, chunks, &final_metadata(&metadata, sessions))
+    });
     let summary = assembly.finish(&mut parts, sink, &options.cancel)?;
     Ok(SweepTables {
         sessions,

@@ -265,9 +265,10 @@ pub fn read_parquet_metadata(path: &Path) -> Result<Vec<(String, String)>, Table
 }
 
 /// The parquet writer of a sweep's parts ([`parquet_writer`] with LZ4):
-/// a part is read once, when the final tables are assembled, and then
-/// deleted, so it is compressed fast rather than small (zstd was a third
-/// of the writer's CPU time in a 10,000-session sweep, docs/performance.md).
+/// a part is read at most once (on resume, merge or an adaptive plan's
+/// assembly) and deleted when the run is finished, so it is compressed
+/// fast rather than small (zstd was a third of the writer's CPU time in a
+/// 10,000-session sweep, docs/performance.md).
 pub(crate) fn part_writer<'a, W: std::io::Write>(
     writer: W,
     metadata: &[(String, String)],

@@ -143,9 +143,9 @@ struct Streaming {
     encoder: Option<polars::io::parquet::write::BatchedWriter<Shared>>,
 }
 
-/// A run folder's tables as parquet files (`<dir>/<table>.parquet`, parts
-/// in `<dir>/parts/`, LZ4), each written atomically (zstd, with the metadata
-/// and every column's unit).
+/// A run folder's tables as parquet files, each written atomically with
+/// the metadata and every column's unit: `<dir>/<table>.parquet` (zstd)
+/// and a sweep's parts in `<dir>/parts/` (LZ4).
 pub struct ParquetSink {
     dir: PathBuf,
     open: BTreeMap<Table, Streaming>,

@@ -172,8 +172,9 @@ impl idmp::tables::TableSink for Watching {
 fn regression_a_fixed_sweeps_tables_are_written_while_it_runs() {
     // 0.3.0 appended the first row only after the last session: the
     // writer waited for the whole simulation. Now each chunk is appended
-    // as it finishes, and the simulation runs at most three chunks ahead
-    // of the writer (one appended, one waiting, one simulated).
+    // as it finishes. When the writer appends chunk k, the simulation can
+    // have finished at most k + 1 (waiting in the channel) and k + 2
+    // (finished, waiting to hand it over): three chunks in all.
     let dir = tempfile::tempdir().unwrap();
     let plan = small_plan(dir.path(), 20);
     let chunk = 5;
