@@ -129,10 +129,20 @@ struct Cells {
     last: usize,
 }
 
-/// Reads `trials.parquet` of `run_dir` (its grid axes `axes`) and groups
-/// the rows of the first [`SESSIONS_PER_CELL`] sessions of the first
-/// [`MAX_CELLS`] cells.
+/// Rows of `trials.parquet` the curves read at a time (whole row groups).
+const SLICE_ROWS: usize = 1 << 16;
+
+/// Reads `trials.parquet` of `run_dir` (its grid axes `axes`) a slice at a
+/// time and groups the rows of the first [`SESSIONS_PER_CELL`] sessions
+/// (by index) of the first [`MAX_CELLS`] cells: only those are kept, so
+/// memory does not grow with the sweep's sessions.
 fn read_cells(run_dir: &Path, axes: &[String]) -> Result<Cells, PlotError> {
+    read_cells_in(&run_dir.join("trials.parquet"), axes, SLICE_ROWS)
+}
+
+/// [`read_cells`] of the trials table at `path`, `slice_rows` rows (whole
+/// row groups) at a time.
+fn read_cells_in(path: &Path, axes: &[String], slice_rows: usize) -> Result<Cells, PlotError> {
     let mut wanted: Vec<&str> = vec![
         columns::SESSION,
         columns::TRIAL,
@@ -141,77 +151,94 @@ fn read_cells(run_dir: &Path, axes: &[String]) -> Result<Cells, PlotError> {
         columns::TOUCH_SAMPLES,
     ];
     wanted.extend(axes.iter().map(String::as_str));
-    let table = Table::read_columns(&run_dir.join("trials.parquet"), &wanted)?;
-    let session = table.floats(columns::SESSION)?;
-    let trial = table.floats(columns::TRIAL)?;
-    let agent = table.agents()?;
-    let peak = table.floats(columns::PEAK_FORCE)?;
-    let touch = table.floats(columns::TOUCH_SAMPLES)?;
-    let values: Vec<Vec<String>> = axes
-        .iter()
-        .map(|a| table.texts(a))
-        .collect::<Result<_, _>>()?;
-    // Cells in first-seen order; per cell, per session (P's rows: the
-    // force is the pair's, touches summed over both agents).
+    // Per cell drawn, per session kept (the smallest indices seen), its
+    // trials' rows: P's force (the pair's), touches summed over both agents.
+    let mut kept: BTreeMap<usize, BTreeMap<u64, Vec<TrialRow>>> = BTreeMap::new();
     let mut order: Vec<String> = Vec::new();
-    let cell_of: Vec<usize> = (0..table.height())
-        .map(|r| {
-            let key = values
-                .iter()
-                .zip(axes)
-                .map(|(v, a)| format!("{} = {}", axis_symbol(a), v[r]))
-                .collect::<Vec<_>>()
-                .join(", ");
-            match order.iter().position(|k| *k == key) {
-                Some(k) => k,
-                None => {
-                    order.push(key);
-                    order.len() - 1
+    let (mut any_touch, mut last) = (false, 0.0_f64);
+    // The last row's axis values and cell (a session's rows are adjacent).
+    let mut previous: Option<(Vec<String>, usize)> = None;
+    Table::read_slices(path, &wanted, slice_rows, |table| {
+        let session = table.floats(columns::SESSION)?;
+        let trial = table.floats(columns::TRIAL)?;
+        let agent = table.agents()?;
+        let peak = table.floats(columns::PEAK_FORCE)?;
+        let touch = table.floats(columns::TOUCH_SAMPLES)?;
+        let values: Vec<Vec<String>> = axes
+            .iter()
+            .map(|a| table.texts(a))
+            .collect::<Result<_, _>>()?;
+        for r in 0..table.height() {
+            let row_values = values.iter().map(|v| &v[r]);
+            let cell = match &previous {
+                Some((p, cell)) if p.iter().eq(row_values.clone()) => *cell,
+                _ => {
+                    let cell = cell_index(&mut order, axes, row_values.clone());
+                    previous = Some((row_values.cloned().collect(), cell));
+                    cell
+                }
+            };
+            any_touch |= touch[r] > 0.0;
+            last = last.max(trial[r]);
+            if cell >= MAX_CELLS {
+                continue;
+            }
+            let (sessions, id) = (kept.entry(cell).or_default(), session[r] as u64);
+            let rows = sessions.entry(id).or_default();
+            if trial[r].is_finite() {
+                let t = trial[r] as usize;
+                match rows.iter_mut().find(|(tt, _, _)| *tt == t) {
+                    Some(row) => {
+                        if agent[r] == 0 {
+                            row.1 = peak[r];
+                        }
+                        row.2 += touch[r];
+                    }
+                    None => {
+                        rows.push((t, if agent[r] == 0 { peak[r] } else { f64::NAN }, touch[r]))
+                    }
                 }
             }
-        })
-        .collect();
-    // The first sessions (by index) of each cell drawn.
-    let mut chosen: BTreeMap<usize, std::collections::BTreeSet<u64>> = BTreeMap::new();
-    for r in 0..table.height() {
-        if cell_of[r] < MAX_CELLS {
-            chosen
-                .entry(cell_of[r])
-                .or_default()
-                .insert(session[r] as u64);
-        }
-    }
-    for ids in chosen.values_mut() {
-        while ids.len() > SESSIONS_PER_CELL {
-            ids.pop_last();
-        }
-    }
-    let mut by_cell: BTreeMap<usize, BTreeMap<u64, Vec<TrialRow>>> = BTreeMap::new();
-    for r in 0..table.height() {
-        let (cell, id) = (cell_of[r], session[r] as u64);
-        if !trial[r].is_finite() || !chosen.get(&cell).is_some_and(|ids| ids.contains(&id)) {
-            continue;
-        }
-        let rows = by_cell.entry(cell).or_default().entry(id).or_default();
-        let t = trial[r] as usize;
-        match rows.iter_mut().find(|(tt, _, _)| *tt == t) {
-            Some(row) => {
-                if agent[r] == 0 {
-                    row.1 = peak[r];
-                }
-                row.2 += touch[r];
+            // A session evicted here had SESSIONS_PER_CELL smaller ones
+            // kept, which stay: it is never among the first again.
+            if sessions.len() > SESSIONS_PER_CELL {
+                sessions.pop_last();
             }
-            None => rows.push((t, if agent[r] == 0 { peak[r] } else { f64::NAN }, touch[r])),
         }
+        Ok(())
+    })?;
+    // A session (a cell) without a finite trial draws nothing.
+    for sessions in kept.values_mut() {
+        sessions.retain(|_, rows| !rows.is_empty());
     }
-    let any_touch = touch.iter().any(|t| *t > 0.0);
-    let last = trial.iter().copied().fold(0.0, f64::max) as usize;
+    kept.retain(|_, sessions| !sessions.is_empty());
     Ok(Cells {
         order,
-        by_cell,
+        by_cell: kept,
         any_touch,
-        last,
+        last: last as usize,
     })
+}
+
+/// The index in `order` of the cell whose axes `axes` have `values`
+/// ("μ = 0.1, k = 0.5"), appended if first seen.
+fn cell_index<'a>(
+    order: &mut Vec<String>,
+    axes: &[String],
+    values: impl Iterator<Item = &'a String>,
+) -> usize {
+    let key = values
+        .zip(axes)
+        .map(|(v, a)| format!("{} = {v}", axis_symbol(a)))
+        .collect::<Vec<_>>()
+        .join(", ");
+    match order.iter().position(|k| *k == key) {
+        Some(k) => k,
+        None => {
+            order.push(key);
+            order.len() - 1
+        }
+    }
 }
 
 /// The panel of one cell's curve of quantity `k` (0: the pair's peak
@@ -332,6 +359,95 @@ pub fn curves_figure(run_dir: &Path, title: &str) -> Result<Figure, PlotError> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use polars::prelude::*;
+
+    /// A trials table of two cells (μ = 0.1, 0.2) of `n` sessions each,
+    /// three trials of P and Q per session, written in reverse session
+    /// order in row groups of `group` rows; returns its folder.
+    fn reversed_trials(n: u64, group: usize) -> tempfile::TempDir {
+        let dir = tempfile::tempdir().unwrap();
+        let (mut session, mut trial, mut agent) = (vec![], vec![], vec![]);
+        let (mut peak, mut touch, mut mu) = (vec![], vec![], vec![]);
+        for id in (0..2 * n).rev() {
+            for t in 0..3_i64 {
+                for a in ["P", "Q"] {
+                    session.push(id as i64);
+                    trial.push(t);
+                    agent.push(a);
+                    peak.push((id * 3 + t as u64) as f64 + if a == "P" { 0.0 } else { 0.5 });
+                    touch.push((id % 7) as i64);
+                    mu.push(if id < n { 0.1 } else { 0.2 });
+                }
+            }
+        }
+        let mut frame = df!(
+            columns::SESSION => session, columns::TRIAL => trial,
+            columns::AGENT => agent, columns::PEAK_FORCE => peak,
+            columns::TOUCH_SAMPLES => touch, "mu" => mu,
+        )
+        .unwrap();
+        let file = std::fs::File::create(dir.path().join("trials.parquet")).unwrap();
+        ParquetWriter::new(file)
+            .with_row_group_size(Some(group))
+            .finish(&mut frame)
+            .unwrap();
+        dir
+    }
+
+    #[test]
+    fn regression_curves_read_trials_in_slices_keep_the_first_sessions_of_each_cell() {
+        // 0.3.0 read every row of trials.parquet at once (731 MB for
+        // 100,000 sessions); now slices of whole row groups, keeping only
+        // the first SESSIONS_PER_CELL sessions (by index) of each cell,
+        // whatever the rows' order.
+        let n = SESSIONS_PER_CELL as u64 + 37;
+        let dir = reversed_trials(n, 1_000);
+        let path = dir.path().join("trials.parquet");
+        let axes = vec!["mu".to_string()];
+        let mut slices = Vec::new();
+        crate::tables::read_parquet_slices(&path, &["session"], 2_500, |f| {
+            slices.push(f.height());
+            Ok::<_, crate::tables::TableError>(())
+        })
+        .unwrap();
+        let rows = 2 * n as usize * 6;
+        assert_eq!(slices.iter().sum::<usize>(), rows);
+        // Whole row groups, the fewest that make 2,500 rows, but the last.
+        let mut reader = ParquetReader::new(std::fs::File::open(&path).unwrap());
+        let groups: Vec<usize> = (reader.get_metadata().unwrap().row_groups.iter())
+            .map(|g| g.num_rows())
+            .collect();
+        assert!(groups.len() > 8, "{groups:?}");
+        let mut expected = vec![0];
+        for g in &groups {
+            if *expected.last().unwrap() >= 2_500 {
+                expected.push(0);
+            }
+            *expected.last_mut().unwrap() += g;
+        }
+        assert_eq!(slices, expected);
+        for slice_rows in [1, 2_500, usize::MAX] {
+            let cells = read_cells_in(&path, &axes, slice_rows).unwrap();
+            // Cells in first-seen order: the rows begin with μ = 0.2's.
+            assert_eq!(cells.order, ["μ = 0.2", "μ = 0.1"]);
+            assert_eq!(cells.last, 2);
+            assert!(cells.any_touch);
+            for (cell, first) in [(0, n), (1, 0)] {
+                let kept = &cells.by_cell[&cell];
+                let ids: Vec<u64> = kept.keys().copied().collect();
+                let expected: Vec<u64> = (first..first + SESSIONS_PER_CELL as u64).collect();
+                assert_eq!(ids, expected);
+                for (&id, rows) in kept {
+                    let mut rows = rows.clone();
+                    rows.sort_by_key(|r| r.0);
+                    let want: Vec<TrialRow> = (0..3)
+                        .map(|t| (t, (id * 3 + t as u64) as f64, 2.0 * (id % 7) as f64))
+                        .collect();
+                    assert_eq!(rows, want, "session {id}");
+                }
+            }
+        }
+    }
 
     #[test]
     fn a_stopped_session_carries_its_last_value_forward() {

@@ -155,6 +155,12 @@ pub enum PlotError {
     },
 }
 
+impl From<crate::tables::TableError> for PlotError {
+    fn from(error: crate::tables::TableError) -> Self {
+        PlotError::Table(error.to_string())
+    }
+}
+
 fn register_font() -> Result<(), PlotError> {
     static REGISTERED: OnceLock<bool> = OnceLock::new();
     let ok = *REGISTERED.get_or_init(|| {
@@ -186,22 +192,29 @@ pub struct Table {
 impl Table {
     /// Reads `path`.
     pub fn read(path: &Path) -> Result<Self, PlotError> {
-        let frame = read_parquet(path).map_err(|e| PlotError::Table(e.to_string()))?;
+        let frame = read_parquet(path)?;
         Ok(Self {
             frame,
             path: path.to_path_buf(),
         })
     }
 
-    /// Reads only the columns `names` of `path` that it has (a large
-    /// trials table is read in part).
-    pub fn read_columns(path: &Path, names: &[&str]) -> Result<Self, PlotError> {
-        let frame = crate::tables::read_parquet_columns(path, names)
-            .map_err(|e| PlotError::Table(e.to_string()))?;
-        Ok(Self {
-            frame,
-            path: path.to_path_buf(),
+    /// Reads the columns `names` of `path` that it has, whole row groups
+    /// at a time (at least `rows` rows each), and hands each slice to
+    /// `each` in order: a large trials table read in bounded memory.
+    pub fn read_slices(
+        path: &Path,
+        names: &[&str],
+        rows: usize,
+        mut each: impl FnMut(Table) -> Result<(), PlotError>,
+    ) -> Result<(), PlotError> {
+        crate::tables::read_parquet_slices(path, names, rows, |frame| {
+            each(Self {
+                frame,
+                path: path.to_path_buf(),
+            })
         })
+        .map(|_| ())
     }
 
     /// Whether it has column `name`.

@@ -27,8 +27,8 @@ pub use frames::{
 pub(crate) use parquet::guarded;
 pub use parquet::{
     TABLE_TYPES, check_parquet_types, parquet_from_bytes, parquet_schema, polars_io_error,
-    read_parquet, read_parquet_columns, read_parquet_metadata, read_user_parquet, type_name,
-    with_units, write_parquet,
+    read_parquet, read_parquet_columns, read_parquet_metadata, read_parquet_slices,
+    read_user_parquet, type_name, with_units, write_parquet,
 };
 pub use rows::{SessionRows, TraceRecorder, TrialRows};
 pub use sink::{MemorySink, Metadata, ParquetSink, Table, TableSink};

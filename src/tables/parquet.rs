@@ -79,7 +79,54 @@ pub fn read_parquet_columns(path: &Path, names: &[&str]) -> Result<DataFrame, Ta
         path: path.display().to_string(),
         source,
     })?;
-    let mut reader = ParquetReader::new(file);
+    read_present(path, ParquetReader::new(file), names, None)
+}
+
+/// Reads the columns `names` of a run folder's parquet file that it has,
+/// whole row groups at a time, at least `rows` rows a slice (but for the
+/// last), and hands each slice to `each` in order: a large table read in
+/// bounded memory. Returns the number of rows read.
+pub fn read_parquet_slices<E: From<TableError>>(
+    path: &Path,
+    names: &[&str],
+    rows: usize,
+    mut each: impl FnMut(DataFrame) -> Result<(), E>,
+) -> Result<usize, E> {
+    let io = |source| TableError::Io {
+        path: path.display().to_string(),
+        source,
+    };
+    let file = crate::folder::open_read(path).map_err(io)?;
+    let mut reader = ParquetReader::new(file.try_clone().map_err(io)?);
+    let metadata = guarded(|| reader.get_metadata().cloned())
+        .map_err(|reason| TableError::Unsupported {
+            path: path.display().to_string(),
+            reason,
+        })?
+        .map_err(polars_error(path))?;
+    let (mut start, mut len) = (0, 0);
+    let groups = metadata.row_groups.iter().map(|g| g.num_rows());
+    for (k, group_rows) in groups.enumerate() {
+        len += group_rows;
+        if len < rows.max(1) && k + 1 < metadata.row_groups.len() {
+            continue;
+        }
+        let mut reader = ParquetReader::new(file.try_clone().map_err(io)?);
+        reader.set_metadata(metadata.clone());
+        each(read_present(path, reader, names, Some((start, len)))?)?;
+        (start, len) = (start + len, 0);
+    }
+    Ok(start)
+}
+
+/// Decodes the columns `names` that the file of `reader` (at `path`) has,
+/// the rows `slice` only if given.
+fn read_present<R: polars::io::mmap::MmapBytesReader>(
+    path: &Path,
+    mut reader: ParquetReader<R>,
+    names: &[&str],
+    slice: Option<(usize, usize)>,
+) -> Result<DataFrame, TableError> {
     let schema = guarded(|| reader.schema())
         .map_err(|reason| TableError::Unsupported {
             path: path.display().to_string(),
@@ -91,7 +138,7 @@ pub fn read_parquet_columns(path: &Path, names: &[&str]) -> Result<DataFrame, Ta
         .filter(|n| schema.get(n).is_some())
         .map(|n| n.to_string())
         .collect();
-    decode_checked(path, reader.with_columns(Some(present)))
+    decode_checked(path, reader.with_columns(Some(present)).with_slice(slice))
 }
 
 /// Reads a parquet file the user points to (links followed).
