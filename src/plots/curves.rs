@@ -4,6 +4,7 @@
 //! when sessions touch, after each trial.
 
 use std::collections::BTreeMap;
+use std::ops::ControlFlow;
 use std::path::Path;
 
 use super::figure::{Axis, Dash, Figure, Panel, Role, Row, Series, Shape, short_number};
@@ -205,7 +206,7 @@ fn read_cells_in(path: &Path, axes: &[String], slice_rows: usize) -> Result<Cell
                 sessions.pop_last();
             }
         }
-        Ok(())
+        Ok(ControlFlow::Continue(()))
     })?;
     // A session (a cell) without a finite trial draws nothing.
     for sessions in kept.values_mut() {
@@ -407,7 +408,7 @@ mod tests {
         let mut slices = Vec::new();
         crate::tables::read_parquet_slices(&path, &["session"], 2_500, |f| {
             slices.push(f.height());
-            Ok::<_, crate::tables::TableError>(())
+            Ok::<_, crate::tables::TableError>(ControlFlow::Continue(()))
         })
         .unwrap();
         let rows = 2 * n as usize * 6;

@@ -45,6 +45,7 @@ pub fn paper_figure(run_dir: &Path, title: &str) -> Result<figure::Figure, PlotE
     paper::figure(&traces, &scene, &RunInfo::read(run_dir, title))
 }
 
+use std::ops::ControlFlow;
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 
@@ -201,12 +202,13 @@ impl Table {
 
     /// Reads the columns `names` of `path` that it has, whole row groups
     /// at a time (at least `rows` rows each), and hands each slice to
-    /// `each` in order: a large trials table read in bounded memory.
+    /// `each` in order until it breaks: a large table read in bounded
+    /// memory.
     pub fn read_slices(
         path: &Path,
         names: &[&str],
         rows: usize,
-        mut each: impl FnMut(Table) -> Result<(), PlotError>,
+        mut each: impl FnMut(Table) -> Result<ControlFlow<()>, PlotError>,
     ) -> Result<(), PlotError> {
         crate::tables::read_parquet_slices(path, names, rows, |frame| {
             each(Self {
@@ -387,13 +389,14 @@ impl RunInfo {
         if let Some(n) = session {
             info.name = format!("{}, session {n}", info.name);
         }
-        if let Ok(sessions) = Table::read(&run_dir.join("sessions.parquet"))
-            && let (Ok(agent), Ok(status), Ok(trials)) = (
-                sessions.agents(),
-                sessions.strings(columns::STATUS),
-                sessions.floats(columns::TRIALS_TO_LEARN),
-            )
-        {
+        // Each agent's outcome: its first row (a sweep's table is read a
+        // slice at a time, only until both are found).
+        let wanted = [columns::AGENT, columns::STATUS, columns::TRIALS_TO_LEARN];
+        let path = run_dir.join("sessions.parquet");
+        let _ = Table::read_slices(&path, &wanted, 1024, |sessions| {
+            let agent = sessions.agents()?;
+            let status = sessions.strings(columns::STATUS)?;
+            let trials = sessions.floats(columns::TRIALS_TO_LEARN)?;
             for r in 0..sessions.height() {
                 let j = agent[r];
                 if info.outcome[j].is_none() {
@@ -401,7 +404,12 @@ impl RunInfo {
                     info.outcome[j] = Some((status[r].clone(), t.is_finite().then_some(t)));
                 }
             }
-        }
+            Ok(if info.outcome.iter().all(Option::is_some) {
+                ControlFlow::Break(())
+            } else {
+                ControlFlow::Continue(())
+            })
+        });
         info
     }
 

@@ -3,6 +3,7 @@
 //! link inside a run folder, the column types idmp reads.
 
 use std::fs::File;
+use std::ops::ControlFlow;
 use std::path::Path;
 
 use polars::prelude::*;
@@ -84,13 +85,13 @@ pub fn read_parquet_columns(path: &Path, names: &[&str]) -> Result<DataFrame, Ta
 
 /// Reads the columns `names` of a run folder's parquet file that it has,
 /// whole row groups at a time, at least `rows` rows a slice (but for the
-/// last), and hands each slice to `each` in order: a large table read in
-/// bounded memory. Returns the number of rows read.
+/// last), and hands each slice to `each` in order until it breaks: a large
+/// table read in bounded memory. Returns the number of rows read.
 pub fn read_parquet_slices<E: From<TableError>>(
     path: &Path,
     names: &[&str],
     rows: usize,
-    mut each: impl FnMut(DataFrame) -> Result<(), E>,
+    mut each: impl FnMut(DataFrame) -> Result<ControlFlow<()>, E>,
 ) -> Result<usize, E> {
     let io = |source| TableError::Io {
         path: path.display().to_string(),
@@ -113,8 +114,11 @@ pub fn read_parquet_slices<E: From<TableError>>(
         }
         let mut reader = ParquetReader::new(file.try_clone().map_err(io)?);
         reader.set_metadata(metadata.clone());
-        each(read_present(path, reader, names, Some((start, len)))?)?;
+        let flow = each(read_present(path, reader, names, Some((start, len)))?)?;
         (start, len) = (start + len, 0);
+        if flow.is_break() {
+            break;
+        }
     }
     Ok(start)
 }
