@@ -224,6 +224,33 @@ pub fn sweep_with_tables_seconds(plan: &Plan, threads: usize, repeats: usize) ->
     seconds
 }
 
+/// Wall seconds of what `idmp run` does with `plan` on `threads` threads:
+/// the stability pre-check, then the sweep into a fresh folder with its
+/// tables, summary, figures and the folder's bookkeeping
+/// ([`crate::sweep::run_sweep`]). One run.
+pub fn whole_run_seconds(plan: &Plan, threads: usize) -> f64 {
+    let dir = std::env::temp_dir().join(format!("idmp-bench-run-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .expect("thread pool");
+    let options = crate::sweep::SweepOptions {
+        threads: Some(threads),
+        ..crate::sweep::SweepOptions::default()
+    };
+    let start = Instant::now();
+    pool.install(|| {
+        std::hint::black_box(plan.stability(&crate::sweep::Cancel::new()).ok());
+        std::hint::black_box(
+            crate::sweep::run_sweep(plan, &dir, &options).expect("the sweep runs"),
+        );
+    });
+    let seconds = start.elapsed().as_secs_f64();
+    let _ = std::fs::remove_dir_all(&dir);
+    seconds
+}
+
 /// Peak resident memory of this process in MiB (VmHWM), if known.
 pub fn peak_memory_mib() -> Option<f64> {
     let status = std::fs::read_to_string("/proc/self/status").ok()?;

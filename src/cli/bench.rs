@@ -90,6 +90,7 @@ pub fn run(experiment: &Experiment, plan: &Plan, repeats: usize) -> Result<()> {
         );
     }
     sweep_figures(plan, repeats);
+    whole_run_figures(plan, repeats);
     if let Some(mib) = peak_memory_mib() {
         println!("peak memory of this process: {mib:.1} MiB");
     }
@@ -150,5 +151,31 @@ fn sweep_figures(plan: &Plan, repeats: usize) {
     println!(
         "  speed-up 1 -> {threads} threads with tables: {:.2}x",
         median_of(&|r| r[1] / r[3])
+    );
+}
+
+/// The whole run (what `idmp run` does: the stability pre-check, tables,
+/// summary, figures, the folder) against its simulation alone, on every
+/// thread, in rounds of the two side by side; for the built-in fig3d this
+/// is the README's main job.
+fn whole_run_figures(plan: &Plan, repeats: usize) {
+    let threads = rayon::current_num_threads();
+    let rounds: Vec<[f64; 2]> = (0..repeats.min(5))
+        .map(|_| {
+            [
+                sweep_seconds(plan, threads, 1),
+                whole_run_seconds(plan, threads),
+            ]
+        })
+        .collect();
+    let median_of =
+        |f: &dyn Fn(&[f64; 2]) -> f64| median(&mut rounds.iter().map(f).collect::<Vec<_>>());
+    println!(
+        "whole run of {} (stability pre-check, tables, summary, figures; {threads} threads, medians of {} rounds): {:.3} s = {:.2} x its simulation alone ({:.3} s)",
+        plan.name,
+        rounds.len(),
+        median_of(&|r| r[1]),
+        median_of(&|r| r[1] / r[0]),
+        median_of(&|r| r[0]),
     );
 }

@@ -3,6 +3,8 @@
 //! the random stream.
 
 use rand::Rng;
+use rand_chacha::ChaCha8Rng;
+use rayon::prelude::*;
 
 use super::quantile;
 
@@ -60,17 +62,28 @@ impl Plan {
     }
 }
 
+/// Resamples drawn by one task: resample k of [`interval`] draws its
+/// picks from word 2·n·k of the stream on, so blocks of resamples are
+/// drawn in parallel and give the numbers of one sequential pass.
+const BLOCK: usize = 256;
+/// Resamples summed side by side: each one's sums are added in pick order
+/// (the same numbers), [`WIDE`] independent chains hide the additions'
+/// latency.
+const WIDE: usize = 4;
+
 /// Bootstrap-t interval of the mean of `values` at `level` from
-/// `resamples` resamples drawn from `rng`: with t* = (m* − m)/(s*/√n) per
-/// resample, [m − t*₍₁₋α/₂₎·s/√n, m − t*₍α/₂₎·s/√n]. Each pick is one 64-bit
-/// draw scaled to 0…n−1 by multiply-shift (⌊u·n/2⁶⁴⌋; its bias, below
-/// n/2⁶⁴, is nil here). None when an end is not finite (resamples without
-/// spread). Cost: O(resamples · n) time, O(resamples) memory.
+/// `resamples` resamples drawn from the stream of `rng` on (`rng` itself is
+/// not advanced): with t* = (m* − m)/(s*/√n) per resample, [m −
+/// t*₍₁₋α/₂₎·s/√n, m − t*₍α/₂₎·s/√n]. Each pick is one 64-bit draw scaled
+/// to 0…n−1 by multiply-shift (⌊u·n/2⁶⁴⌋; its bias, below n/2⁶⁴, is nil
+/// here). None when an end is not finite (resamples without spread). Cost:
+/// O(resamples · n) time, in parallel blocks of [`BLOCK`] resamples;
+/// O(resamples) memory.
 pub fn interval(
     values: &[f64],
     level: f64,
     resamples: usize,
-    rng: &mut impl Rng,
+    rng: &ChaCha8Rng,
 ) -> Option<(f64, f64)> {
     let n = values.len();
     if n < 2 {
@@ -80,27 +93,14 @@ pub fn interval(
     let mean = values.iter().sum::<f64>() / nf;
     // Centred values keep the sums of squares exact enough.
     let centred: Vec<f64> = values.iter().map(|v| v - mean).collect();
-    let mut t: Vec<f64> = (0..resamples.max(1))
-        .map(|_| {
-            let (mut sum, mut squares) = (0.0, 0.0);
-            for _ in 0..n {
-                let pick = ((u128::from(rng.next_u64()) * n as u128) >> 64) as usize;
-                let v = centred[pick];
-                sum += v;
-                squares += v * v;
-            }
-            let shift = sum / nf;
-            let variance = ((squares - nf * shift * shift) / (nf - 1.0)).max(0.0);
-            let se = (variance / nf).sqrt();
-            if se > 0.0 {
-                shift / se
-            } else if shift == 0.0 {
-                0.0
-            } else {
-                shift.signum() * f64::INFINITY
-            }
-        })
-        .collect();
+    // Two 32-bit words per pick, n picks per resample.
+    let (start, words) = (rng.get_word_pos(), 2 * n as u128);
+    let mut t = vec![0.0; resamples.max(1)];
+    t.par_chunks_mut(BLOCK).enumerate().for_each(|(b, block)| {
+        let mut rng = rng.clone();
+        rng.set_word_pos(start + (b * BLOCK) as u128 * words);
+        resamples_t(&centred, &mut rng, block);
+    });
     t.sort_by(f64::total_cmp);
     let tail = (1.0 - level) / 2.0;
     let sd = (centred.iter().map(|v| v * v).sum::<f64>() / (nf - 1.0)).sqrt();
@@ -108,6 +108,52 @@ pub fn interval(
     let low = mean - quantile(&t, 1.0 - tail) * se;
     let high = mean - quantile(&t, tail) * se;
     (low.is_finite() && high.is_finite()).then_some((low, high))
+}
+
+/// The index of one pick among `n` values: a 64-bit draw of `rng`
+/// scaled by multiply-shift.
+fn pick(rng: &mut ChaCha8Rng, n: usize) -> usize {
+    ((u128::from(rng.next_u64()) * n as u128) >> 64) as usize
+}
+
+/// t* = (m* − m)/(s*/√n) of each resample of `out`, in turn, of the
+/// `centred` values (m = 0), their n picks each drawn from `rng` in order;
+/// [`WIDE`] resamples' picks are drawn, then summed side by side.
+fn resamples_t(centred: &[f64], rng: &mut ChaCha8Rng, out: &mut [f64]) {
+    let n = centred.len();
+    let mut picks = vec![0usize; WIDE * n];
+    for group in out.chunks_mut(WIDE) {
+        for p in &mut picks[..group.len() * n] {
+            *p = pick(rng, n);
+        }
+        // Lanes past the group's end sum stale picks, and are not kept.
+        let (mut sum, mut squares) = ([0.0; WIDE], [0.0; WIDE]);
+        for i in 0..n {
+            for k in 0..WIDE {
+                let v = centred[picks[k * n + i]];
+                sum[k] += v;
+                squares[k] += v * v;
+            }
+        }
+        for (k, slot) in group.iter_mut().enumerate() {
+            *slot = t_of(sum[k], squares[k], n as f64);
+        }
+    }
+}
+
+/// t* of a resample of `n` centred values whose picks sum to `sum` and
+/// their squares to `squares`.
+fn t_of(sum: f64, squares: f64, n: f64) -> f64 {
+    let shift = sum / n;
+    let variance = ((squares - n * shift * shift) / (n - 1.0)).max(0.0);
+    let se = (variance / n).sqrt();
+    if se > 0.0 {
+        shift / se
+    } else if shift == 0.0 {
+        0.0
+    } else {
+        shift.signum() * f64::INFINITY
+    }
 }
 
 #[cfg(test)]
@@ -119,18 +165,82 @@ mod tests {
     fn seeded_and_about_as_wide_as_t_for_a_symmetric_sample() {
         let rng = || rand_chacha::ChaCha8Rng::seed_from_u64(7);
         let values: Vec<f64> = (0..50).map(f64::from).collect();
-        let (low, high) = interval(&values, 0.95, 2000, &mut rng()).unwrap();
+        let (low, high) = interval(&values, 0.95, 2000, &rng()).unwrap();
         let mean = 24.5;
         assert!(low < mean && mean < high);
-        assert_eq!(Some((low, high)), interval(&values, 0.95, 2000, &mut rng()));
+        assert_eq!(Some((low, high)), interval(&values, 0.95, 2000, &rng()));
         let sample = super::super::Sample::new(values).unwrap();
         let (t_low, t_high) = sample.t_interval(0.95);
         assert!(((high - low) / (t_high - t_low) - 1.0).abs() < 0.1);
         // All equal: no resample has spread, t* = 0, the point.
-        assert_eq!(
-            interval(&[4.0; 10], 0.95, 100, &mut rng()),
-            Some((4.0, 4.0))
-        );
+        assert_eq!(interval(&[4.0; 10], 0.95, 100, &rng()), Some((4.0, 4.0)));
+    }
+
+    /// 0.3.0's loop, verbatim: every resample in turn from one stream.
+    fn sequential(
+        values: &[f64],
+        level: f64,
+        resamples: usize,
+        rng: &mut ChaCha8Rng,
+    ) -> (f64, f64) {
+        let nf = values.len() as f64;
+        let mean = values.iter().sum::<f64>() / nf;
+        let centred: Vec<f64> = values.iter().map(|v| v - mean).collect();
+        let n = values.len();
+        let mut t: Vec<f64> = (0..resamples)
+            .map(|_| {
+                let (mut sum, mut squares) = (0.0, 0.0);
+                for _ in 0..n {
+                    let pick = ((u128::from(rng.next_u64()) * n as u128) >> 64) as usize;
+                    let v = centred[pick];
+                    sum += v;
+                    squares += v * v;
+                }
+                let shift = sum / nf;
+                let variance = ((squares - nf * shift * shift) / (nf - 1.0)).max(0.0);
+                let se = (variance / nf).sqrt();
+                if se > 0.0 {
+                    shift / se
+                } else if shift == 0.0 {
+                    0.0
+                } else {
+                    shift.signum() * f64::INFINITY
+                }
+            })
+            .collect();
+        t.sort_by(f64::total_cmp);
+        let se = (centred.iter().map(|v| v * v).sum::<f64>() / (nf - 1.0)).sqrt() / nf.sqrt();
+        let tail = (1.0 - level) / 2.0;
+        (
+            mean - quantile(&t, 1.0 - tail) * se,
+            mean - quantile(&t, tail) * se,
+        )
+    }
+
+    #[test]
+    fn resamples_drawn_in_parallel_blocks_equal_one_sequential_pass() {
+        // Resample counts below, at and off a block; a stream begun at an
+        // odd word; skewed values of several sizes.
+        for (n, resamples, skip) in [
+            (10, 7, 0),
+            (13, BLOCK, 1),
+            (100, 2 * BLOCK + 37, 3),
+            (57, 2000, 0),
+        ] {
+            let values: Vec<f64> = (0..n)
+                .map(|i| ((i * i) % 17) as f64 + 0.25 * i as f64)
+                .collect();
+            let mut start = rand_chacha::ChaCha8Rng::seed_from_u64(n as u64);
+            start.set_stream(5);
+            for _ in 0..skip {
+                start.next_u32();
+            }
+            let parallel = interval(&values, 0.95, resamples, &start).unwrap();
+            assert_eq!(
+                parallel,
+                sequential(&values, 0.95, resamples, &mut start.clone())
+            );
+        }
     }
 
     #[test]

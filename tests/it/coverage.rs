@@ -138,8 +138,8 @@ fn bootstrap_of_mean(n: usize) -> impl Fn(usize, u64) -> (f64, f64) {
         let truth = P_LIKE.mean();
         coverage(reps, seed, |r| {
             let values: Vec<f64> = sample(P_LIKE, n, r).iter().map(|&v| v as f64).collect();
-            let mut boot = rng(r.random());
-            bootstrap::interval(&values, 0.95, 2000, &mut boot)
+            let boot = rng(r.random());
+            bootstrap::interval(&values, 0.95, 2000, &boot)
                 .is_some_and(|(low, high)| low <= truth && truth <= high)
         })
     }
@@ -194,8 +194,8 @@ fn restricted_bootstrap(n: usize) -> impl Fn(usize, u64) -> (f64, f64) {
                 .iter()
                 .map(|&v| v.min(TAU) as f64)
                 .collect();
-            let mut boot = rng(r.random());
-            bootstrap::interval(&values, 0.95, 2000, &mut boot)
+            let boot = rng(r.random());
+            bootstrap::interval(&values, 0.95, 2000, &boot)
                 .is_some_and(|(low, high)| low <= truth && truth <= high)
         })
     }
@@ -641,9 +641,7 @@ fn bootstrap_bounds_are_computed_to_below_the_printed_digit() {
     };
     let spread = |resamples: usize| {
         let bounds: Vec<(f64, f64)> = (0..24)
-            .map(|seed| {
-                bootstrap::interval(&values, 0.95, resamples, &mut rng(1000 + seed)).unwrap()
-            })
+            .map(|seed| bootstrap::interval(&values, 0.95, resamples, &rng(1000 + seed)).unwrap())
             .collect();
         let sd = |v: Vec<f64>| {
             let m = v.iter().sum::<f64>() / v.len() as f64;

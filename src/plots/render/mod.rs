@@ -78,27 +78,12 @@ pub fn write_figure(figure: &Figure, dir: &Path) -> std::result::Result<Vec<Path
     let png = dir.join(format!("{}.png", figure.name));
     let svg = dir.join(format!("{}.svg", figure.name));
     let caption = dir.join(format!("{}.caption.txt", figure.name));
-    let (width, height) = figure.pixels();
-    // PNG: at twice the size, averaged down.
-    let (w2, h2) = (width * SUPERSAMPLE, height * SUPERSAMPLE);
-    let mut pixels = vec![255u8; w2 as usize * h2 as usize * 3];
-    {
-        let root = BitMapBackend::with_buffer(&mut pixels, (w2, h2)).into_drawing_area();
-        draw(&root, figure, Scale(SUPERSAMPLE as f64)).map_err(draw_error(&png))?;
-        root.present()
-            .map_err(|e| draw_error(&png)(e.to_string()))?;
-    }
-    let small = downsample(&pixels, (w2, h2), SUPERSAMPLE);
-    save_png(&png, &small, (width, height))?;
-    // SVG: the same drawing at the print size.
-    let mut text = String::new();
-    {
-        let root = SVGBackend::with_string(&mut text, (width, height)).into_drawing_area();
-        draw(&root, figure, Scale(1.0)).map_err(draw_error(&svg))?;
-        root.present()
-            .map_err(|e| draw_error(&svg)(e.to_string()))?;
-    }
-    write_text(&svg, &text)?;
+    // The PNG and the SVG drawn in parallel (a figure's two halves can go
+    // to two threads when it is the last one drawn).
+    let (drawn_png, drawn_svg) =
+        rayon::join(|| write_png(figure, &png), || write_svg(figure, &svg));
+    drawn_png?;
+    drawn_svg?;
     write_text(
         &caption,
         &format!(
@@ -109,6 +94,35 @@ pub fn write_figure(figure: &Figure, dir: &Path) -> std::result::Result<Vec<Path
         ),
     )?;
     Ok(vec![png, svg, caption])
+}
+
+/// Writes `figure` as the PNG `png`: drawn at twice the size, averaged
+/// down.
+fn write_png(figure: &Figure, png: &Path) -> std::result::Result<(), PlotError> {
+    let (width, height) = figure.pixels();
+    let (w2, h2) = (width * SUPERSAMPLE, height * SUPERSAMPLE);
+    // Zeroed (fresh pages, no pass over them): the drawing fills it white.
+    let mut pixels = vec![0u8; w2 as usize * h2 as usize * 3];
+    {
+        let root = BitMapBackend::with_buffer(&mut pixels, (w2, h2)).into_drawing_area();
+        draw(&root, figure, Scale(SUPERSAMPLE as f64)).map_err(draw_error(png))?;
+        root.present().map_err(|e| draw_error(png)(e.to_string()))?;
+    }
+    let small = downsample(&pixels, (w2, h2), SUPERSAMPLE);
+    drop(pixels);
+    save_png(png, &small, (width, height))
+}
+
+/// Writes `figure` as the SVG `svg`, at the print size.
+fn write_svg(figure: &Figure, svg: &Path) -> std::result::Result<(), PlotError> {
+    let (width, height) = figure.pixels();
+    let mut text = String::new();
+    {
+        let root = SVGBackend::with_string(&mut text, (width, height)).into_drawing_area();
+        draw(&root, figure, Scale(1.0)).map_err(draw_error(svg))?;
+        root.present().map_err(|e| draw_error(svg)(e.to_string()))?;
+    }
+    write_text(svg, &text)
 }
 
 /// Writes `text` to `path`, atomically.

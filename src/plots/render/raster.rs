@@ -3,6 +3,8 @@
 
 use std::path::Path;
 
+use rayon::prelude::*;
+
 use super::super::{PlotError, draw_error};
 
 /// Pixels per metre at 300 dpi (the PNG pHYs chunk).
@@ -36,41 +38,39 @@ pub fn save_png(
 /// Averages `scale` × `scale` blocks of RGB `pixels` (rounded half up).
 pub fn downsample(pixels: &[u8], size: (u32, u32), scale: u32) -> Vec<u8> {
     match scale {
-        // The figures' supersampling: the block size known to the compiler.
-        2 => downsample_by::<2>(pixels, size),
+        // The figures' supersampling.
+        2 => downsample_by_two(pixels, size),
         _ => downsample_any(pixels, size, scale as usize),
     }
 }
 
-/// [`downsample`] by `S`: row by row into sums, so the inner loops are
-/// bounds-check free and vectorised; the same numbers as
-/// [`downsample_any`].
-fn downsample_by<const S: usize>(pixels: &[u8], (width, height): (u32, u32)) -> Vec<u8> {
-    let w = width as usize / S;
+/// [`downsample`] by 2: each pair of rows summed into u16 (contiguous,
+/// vectorised), then each pair of neighbouring pixels of the sums; the
+/// same numbers as [`downsample_any`].
+fn downsample_by_two(pixels: &[u8], (width, height): (u32, u32)) -> Vec<u8> {
+    let w = width as usize / 2;
     if w == 0 {
         return Vec::new();
     }
     let row = width as usize * 3;
-    let area = (S * S) as u32;
-    let mut out = vec![0u8; w * (height as usize / S) * 3];
-    let mut sums = vec![0u32; w * 3];
-    for (y, out_row) in out.chunks_exact_mut(w * 3).enumerate() {
-        sums.fill(0);
-        for dy in 0..S {
-            let start = (y * S + dy) * row;
-            let source = &pixels[start..start + w * S * 3];
-            for (sum, block) in sums.chunks_exact_mut(3).zip(source.chunks_exact(S * 3)) {
-                for dx in 0..S {
-                    sum[0] += u32::from(block[dx * 3]);
-                    sum[1] += u32::from(block[dx * 3 + 1]);
-                    sum[2] += u32::from(block[dx * 3 + 2]);
+    let mut out = vec![0u8; w * (height as usize / 2) * 3];
+    // Rows in parallel (on the rayon pool the figures are drawn on).
+    out.par_chunks_exact_mut(w * 3)
+        .zip(pixels.par_chunks_exact(2 * row))
+        .for_each_init(
+            || vec![0u16; w * 6],
+            |sums, (out_row, rows)| {
+                let (upper, lower) = rows.split_at(row);
+                for (sum, (a, b)) in sums.iter_mut().zip(upper.iter().zip(lower)) {
+                    *sum = u16::from(*a) + u16::from(*b);
                 }
-            }
-        }
-        for (o, sum) in out_row.iter_mut().zip(&sums) {
-            *o = ((sum + area / 2) / area) as u8;
-        }
-    }
+                for (o, pair) in out_row.chunks_exact_mut(3).zip(sums.chunks_exact(6)) {
+                    o[0] = ((pair[0] + pair[3] + 2) / 4) as u8;
+                    o[1] = ((pair[1] + pair[4] + 2) / 4) as u8;
+                    o[2] = ((pair[2] + pair[5] + 2) / 4) as u8;
+                }
+            },
+        );
     out
 }
 

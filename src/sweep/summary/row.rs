@@ -153,8 +153,8 @@ fn bootstrap_of(
 ) -> ([Option<f64>; 2], Option<i64>) {
     match Plan::new(standard_error, values.len()) {
         Plan::Run { resamples, noise } => {
-            let mut rng = stream_rng(master_seed, BOOTSTRAP_PURPOSE, stream);
-            match bootstrap::interval(values, LEVEL, resamples, &mut rng) {
+            let rng = stream_rng(master_seed, BOOTSTRAP_PURPOSE, stream);
+            match bootstrap::interval(values, LEVEL, resamples, &rng) {
                 Some((low, high)) => {
                     if noise > bootstrap::PRECISION {
                         notes.push(format!(
