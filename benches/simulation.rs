@@ -1,6 +1,7 @@
 //! criterion benchmarks of the one kernel at three levels: trials in lanes
 //! (L = 1, the single-experiment path, and this CPU's widest L, the sweep
-//! path), one fig3 learning session, and the fig3d sweep on all cores.
+//! path), one fig3 learning session, and the fig3d sweep on all cores:
+//! simulation alone, with its tables, and the whole run with figures.
 //! Throughputs are set so that criterion reports coupled samples/s and
 //! sessions/s next to the times.
 //!
@@ -92,6 +93,27 @@ fn sweep(c: &mut Criterion) {
     group.bench_function(
         format!("{} sessions, all cores (sessions/s)", specs.len()),
         |b| b.iter(|| run_specs(&specs, plan.seed, &runner).len()),
+    );
+    // The same sweep with its tables (parquet into a temporary folder, no
+    // plots): what the writer costs next to the line above.
+    let options = idmp::sweep::SweepOptions::default();
+    group.bench_function(
+        format!(
+            "{} sessions with tables, all cores (sessions/s)",
+            specs.len()
+        ),
+        |b| {
+            b.iter(|| {
+                let dir = tempfile::tempdir().expect("a temporary folder");
+                let mut sink = idmp::tables::ParquetSink::new(dir.path());
+                idmp::sweep::run_sweep_to(&plan, &mut sink, &options).expect("the sweep runs")
+            })
+        },
+    );
+    // The whole run, as `idmp run` does it (tables, summary, figures).
+    group.bench_function(
+        format!("{} sessions, the whole run (sessions/s)", specs.len()),
+        |b| b.iter(|| idmp::bench::whole_run_seconds(&plan, rayon::current_num_threads())),
     );
     group.finish();
 }

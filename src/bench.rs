@@ -2,7 +2,8 @@
 //! ns per coupled sample on one core (one lane and the widest lanes),
 //! floating-point operations per sample (counted in [`crate::sim::kernel`]),
 //! GFLOP/s against the CPU's peak, the 1 → all cores speed-up on the fig3d
-//! sweep, and peak memory. Medians of repeated runs.
+//! sweep, the whole run against its simulation, and peak memory. Medians
+//! of repeated runs.
 
 use std::time::Instant;
 

@@ -117,7 +117,8 @@ pub enum Command {
         out: Option<PathBuf>,
     },
     /// Measure ns per coupled sample, FLOP/s against the CPU's peak, the
-    /// 1 → all cores speed-up on the fig3d sweep and peak memory.
+    /// 1 → all cores speed-up on the fig3d sweep, the whole run against
+    /// its simulation, and peak memory.
     Bench {
         /// Single-experiment manifest for the per-sample figures (default:
         /// the built-in copy of experiments/fig3.json, 3D, two obstacles).

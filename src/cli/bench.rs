@@ -1,6 +1,7 @@
 //! `idmp bench`: ns per coupled sample at L = 1 and at the widest L,
 //! FLOP/s, the 1 → all cores speed-up of the simulation and of the sweep
-//! with its tables (the writer's share), and peak memory.
+//! with its tables (the writer's share), the whole run against its
+//! simulation alone, and peak memory.
 
 use anyhow::Result;
 
