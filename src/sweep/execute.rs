@@ -329,8 +329,8 @@ pub(super) fn pipelined(
 /// adaptive plan's once its cells have stopped. With `options.resume`,
 /// committed chunks are kept and not recomputed. `options.cancel` stops it
 /// after the chunks in flight are committed; `options.events` hears of
-/// progress. Memory: O(chunk · trials) rows plus the summary's
-/// O(sessions) numbers.
+/// progress. Memory: O(chunk · trials) rows plus the summary's histograms
+/// and moments per cell (O(cells · distinct counts), not per session).
 pub fn run_sweep(
     plan: &Plan,
     out_dir: &Path,
