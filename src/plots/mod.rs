@@ -216,7 +216,6 @@ impl Table {
                 path: path.to_path_buf(),
             })
         })
-        .map(|_| ())
     }
 
     /// Whether it has column `name`.

@@ -10,7 +10,7 @@ use serde_json::Value;
 
 use super::adaptive::{Adaptive, CellResults, CellState};
 use super::error::SweepError;
-use super::frames::cell_obstacles_frame;
+use super::frames::{cell_obstacles_frame, final_metadata};
 use super::geometry::FolderPlan;
 use super::options::Cancel;
 use super::plan::Plan;
@@ -94,6 +94,22 @@ fn polars_error(table: Table) -> impl Fn(PolarsError) -> TableError {
 }
 
 impl<'a> Assembly<'a> {
+    /// The tables of every chunk of a whole (unsharded) plan, in order,
+    /// with the final tables' `metadata` for all its sessions.
+    pub(super) fn of_every_chunk(
+        plan: &'a Plan,
+        folder: &'a FolderPlan,
+        metadata: &[(String, String)],
+    ) -> Self {
+        let chunks = (0..folder.chunks()).collect();
+        Self::new(
+            plan,
+            folder,
+            chunks,
+            &final_metadata(metadata, plan.sessions()),
+        )
+    }
+
     /// The sessions and trials tables of a sink, to hold `chunks` in that
     /// order (begun in the sink with the first rows).
     pub(super) fn new(

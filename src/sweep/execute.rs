@@ -368,14 +368,8 @@ pub fn run_sweep(
     let mut sink = ParquetSink::new(out_dir);
     // A fixed plan's tables are written as its chunks are committed (a
     // shard's by merge, an adaptive plan's once its cells have stopped).
-    let mut assembly = (plan.adaptive.is_none() && folder.shard.is_none()).then(|| {
-        Assembly::new(
-            plan,
-            &folder,
-            (0..folder.chunks()).collect(),
-            &final_metadata(&metadata, plan.sessions()),
-        )
-    });
+    let mut assembly = (plan.adaptive.is_none() && folder.shard.is_none())
+        .then(|| Assembly::of_every_chunk(plan, &folder, &metadata));
     pipelined(
         plan,
         &folder,

@@ -75,14 +75,10 @@ pub fn run_sweep_to(
         computed: 0,
     };
     let mut parts = MemorySink::new();
-    let mut assembly = plan.adaptive.is_none().then(|| {
-        Assembly::new(
-            plan,
-            &folder,
-            (0..folder.chunks()).collect(),
-            &final_metadata(&metadata, plan.sessions()),
-        )
-    });
+    let mut assembly = plan
+        .adaptive
+        .is_none()
+        .then(|| Assembly::of_every_chunk(plan, &folder, &metadata));
     pipelined(
         plan,
         &folder,

@@ -86,13 +86,13 @@ pub fn read_parquet_columns(path: &Path, names: &[&str]) -> Result<DataFrame, Ta
 /// Reads the columns `names` of a run folder's parquet file that it has,
 /// whole row groups at a time, at least `rows` rows a slice (but for the
 /// last), and hands each slice to `each` in order until it breaks: a large
-/// table read in bounded memory. Returns the number of rows read.
+/// table read in bounded memory.
 pub fn read_parquet_slices<E: From<TableError>>(
     path: &Path,
     names: &[&str],
     rows: usize,
     mut each: impl FnMut(DataFrame) -> Result<ControlFlow<()>, E>,
-) -> Result<usize, E> {
+) -> Result<(), E> {
     let io = |source| TableError::Io {
         path: path.display().to_string(),
         source,
@@ -120,7 +120,7 @@ pub fn read_parquet_slices<E: From<TableError>>(
             break;
         }
     }
-    Ok(start)
+    Ok(())
 }
 
 /// Decodes the columns `names` that the file of `reader` (at `path`) has,
