@@ -155,6 +155,8 @@ pub struct TrialSetup {
 }
 
 /// Per-lane constants of the sessions in the lanes.
+// Cache-line aligned: at L = 8 each lane array is one 64-byte line.
+#[repr(align(64))]
 struct Constants<const L: usize> {
     alpha: Lanes<L>,
     beta: Lanes<L>,
@@ -196,6 +198,8 @@ struct Constants<const L: usize> {
 
 /// The integrated state, per agent, coordinate and lane.
 #[derive(Clone, Copy)]
+// Cache-line aligned: at L = 8 each lane array is one 64-byte line.
+#[repr(align(64))]
 pub struct LaneState<const L: usize> {
     position: LaneVectors<L>,
     velocity: LaneVectors<L>,
@@ -406,6 +410,12 @@ fn step<const L: usize, const UNIT_MASS: bool, const POINTS: bool, O: LaneObserv
         }
         // 1 where some coordinate's D is nonzero this sample.
         let mut displaced = [0.0; L];
+        // 1 where some coordinate's ρ update is nonzero this sample, and
+        // the largest |Δ| of its coordinates: locals, folded into `sum`
+        // after the loop. A select on `sum` itself, stored one coordinate
+        // earlier, compiled to a masked load (docs/performance.md).
+        let mut changed = [0.0; L];
+        let mut largest = [0.0f64; L];
         for l in 0..L {
             sum.inhibited_samples[j][l] += 1.0 - eta[l];
         }
@@ -432,12 +442,8 @@ fn step<const L: usize, const UNIT_MASS: bool, const POINTS: bool, O: LaneObserv
                 s.interaction_weight[j][i][l] =
                     hebbian_update(weight, c.learning_rate[j][i][l], displacement, sensed);
                 // A select, not a conditional store, so the loop vectorises.
-                sum.weights_changed[j][l] = if change != 0.0 {
-                    1.0
-                } else {
-                    sum.weights_changed[j][l]
-                };
-                sum.max_abs_displacement[j][l] = sum.max_abs_displacement[j][l].max(raw.abs());
+                changed[l] = if change != 0.0 { 1.0 } else { changed[l] };
+                largest[l] = largest[l].max(raw.abs());
                 displaced[l] = if displacement != 0.0 {
                     1.0
                 } else {
@@ -472,6 +478,11 @@ fn step<const L: usize, const UNIT_MASS: bool, const POINTS: bool, O: LaneObserv
         }
         for l in 0..L {
             sum.displacement_samples[j][l] += displaced[l];
+            // |Δ| ≥ +0 and the extreme starts at +0: the same maximum as
+            // folding each coordinate into `sum` (NaN ignored alike).
+            sum.max_abs_displacement[j][l] = sum.max_abs_displacement[j][l].max(largest[l]);
+            let before = sum.weights_changed[j][l];
+            sum.weights_changed[j][l] = if changed[l] != 0.0 { 1.0 } else { before };
         }
         // A replayed agent (docs/model.md §10) is where its recording says
         // in the next sample, at rest on its planned (= recorded) path.

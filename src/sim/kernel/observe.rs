@@ -8,6 +8,8 @@ use super::*;
 /// What every lane sensed in one sample; filled only for an active
 /// observer.
 #[derive(Clone, Copy)]
+// Cache-line aligned: at L = 8 each lane array is one 64-byte line.
+#[repr(align(64))]
 pub struct LaneSignals<const L: usize> {
     /// F^S on P (Q's is its negative).
     pub(super) spring_force: [Lanes<L>; DIMENSIONS],
@@ -79,6 +81,8 @@ impl<const L: usize> LaneObserver<L> for () {
 
 /// Per-trial figures, per agent and lane; extremes kept squared.
 #[derive(Clone, Copy)]
+// Cache-line aligned: at L = 8 each lane array is one 64-byte line.
+#[repr(align(64))]
 pub struct LaneSummary<const L: usize> {
     pub(super) peak_force_squared: Lanes<L>,
     pub(super) touch_samples: PerAgent<Lanes<L>>,
