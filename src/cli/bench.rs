@@ -38,6 +38,15 @@ pub fn run(experiment: &Experiment, plan: &Plan, repeats: usize) -> Result<()> {
         fast,
         reference / fast
     );
+    // One register per lane array instead of two: on some cores (those
+    // that split a 256-bit operation in two) fewer lanes run faster.
+    if width > LaneWidth::Four {
+        let four = ns_per_sample(experiment, LaneWidth::Four, repeats);
+        println!(
+            "  4 lanes (L = 4):       {four:8.2} ns per coupled sample ({:.2}x the time at L = {lanes})",
+            four / fast
+        );
+    }
     let achieved = flops as f64 / fast;
     match cpu_ghz() {
         Some(ghz) => {
