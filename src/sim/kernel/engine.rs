@@ -8,8 +8,6 @@ use super::*;
 
 /// The lane engine: per-lane constants, state and per-sample tables of L
 /// sessions that share a trial length and an obstacle count.
-// Cache-line aligned: at L = 8 each lane array is one 64-byte line.
-#[repr(align(64))]
 pub struct Engine<const L: usize> {
     pub(super) constants: Constants<L>,
     pub(super) state: LaneState<L>,

@@ -155,7 +155,7 @@ pub struct TrialSetup {
 }
 
 /// Per-lane constants of the sessions in the lanes.
-// Cache-line aligned: at L = 8 each lane array is one 64-byte line.
+// Aligned to a 64-byte cache line, the size of one lane array at L = 8.
 #[repr(align(64))]
 struct Constants<const L: usize> {
     alpha: Lanes<L>,
@@ -198,7 +198,7 @@ struct Constants<const L: usize> {
 
 /// The integrated state, per agent, coordinate and lane.
 #[derive(Clone, Copy)]
-// Cache-line aligned: at L = 8 each lane array is one 64-byte line.
+// Cache-line aligned: at L = 8 each of its lane arrays is one 64-byte line.
 #[repr(align(64))]
 pub struct LaneState<const L: usize> {
     position: LaneVectors<L>,

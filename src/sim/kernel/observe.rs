@@ -8,7 +8,7 @@ use super::*;
 /// What every lane sensed in one sample; filled only for an active
 /// observer.
 #[derive(Clone, Copy)]
-// Cache-line aligned: at L = 8 each lane array is one 64-byte line.
+// Aligned to a 64-byte cache line, the size of one lane array at L = 8.
 #[repr(align(64))]
 pub struct LaneSignals<const L: usize> {
     /// F^S on P (Q's is its negative).
@@ -81,7 +81,7 @@ impl<const L: usize> LaneObserver<L> for () {
 
 /// Per-trial figures, per agent and lane; extremes kept squared.
 #[derive(Clone, Copy)]
-// Cache-line aligned: at L = 8 each lane array is one 64-byte line.
+// Aligned to a 64-byte cache line, the size of one lane array at L = 8.
 #[repr(align(64))]
 pub struct LaneSummary<const L: usize> {
     pub(super) peak_force_squared: Lanes<L>,
