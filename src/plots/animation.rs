@@ -156,6 +156,27 @@ impl Quantiser {
         self.cache.insert(c, i as u8);
         i as u8
     }
+
+    /// The palette indices of the RGB `pixels` of a frame drawn over the
+    /// RGB `base` whose indices are `base_indices`: a pixel the frame left
+    /// as the base has the base's index ([`Quantiser::index`] is a function
+    /// of the colour alone), so only the pixels the frame drew are looked up.
+    fn index_over(&mut self, pixels: &[u8], base: &[u8], base_indices: &[u8]) -> Vec<u8> {
+        // Whole pixels as arrays: compared inline (a slice's == calls memcmp).
+        let (pixels, base) = (pixels.as_chunks::<3>().0, base.as_chunks::<3>().0);
+        pixels
+            .iter()
+            .zip(base)
+            .zip(base_indices)
+            .map(|((p, b), &i)| {
+                if p == b {
+                    i
+                } else {
+                    self.index((p[0], p[1], p[2]))
+                }
+            })
+            .collect()
+    }
 }
 
 /// The map's chart.
@@ -212,10 +233,11 @@ pub fn write(
         .iter()
         .flat_map(|c| [c.0, c.1, c.2])
         .collect();
-    let mut previous: Vec<u8> = base
+    let base_indices: Vec<u8> = base
         .chunks(3)
         .map(|p| quantiser.index((p[0], p[1], p[2])))
         .collect();
+    let mut previous = base_indices.clone();
     let file = crate::folder::write_atomic(&path, |writer| {
         let io = |e: gif::EncodingError| std::io::Error::other(e.to_string());
         let mut encoder = gif::Encoder::new(writer, w as u16, h as u16, &flat).map_err(io)?;
@@ -245,10 +267,7 @@ pub fn write(
                 n,
             )
             .map_err(std::io::Error::other)?;
-            let indexed: Vec<u8> = pixels
-                .chunks(3)
-                .map(|p| quantiser.index((p[0], p[1], p[2])))
-                .collect();
+            let indexed = quantiser.index_over(&pixels, &base, &base_indices);
             let mut frame = changed(&indexed, &previous, (w, h));
             let end_of_trial = plan.steps.get(k + 1).is_none_or(|next| next.0 != t);
             frame.delay = if end_of_trial {
@@ -459,4 +478,48 @@ fn draw_frame(
     .map_err(e)?;
     root.present().map_err(e)?;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Regression: every pixel of every frame was looked up in the colour
+    /// cache (two thirds of a single run's CPU time); only the pixels a
+    /// frame drew over its background are now, with the same indices.
+    #[test]
+    fn regression_frame_indices_equal_looking_up_every_pixel() {
+        let (w, h) = (40usize, 30usize);
+        // A background of three of the palette's colours and shades
+        // between them, and a frame that draws over a third of it.
+        let palette = palette();
+        let base: Vec<u8> = (0..w * h)
+            .flat_map(|k| {
+                let c = palette[1 + k % (palette.len() - 1)];
+                let shade = (k % 7) as u8;
+                [c.0.saturating_sub(shade), c.1, c.2.saturating_add(shade)]
+            })
+            .collect();
+        let mut frame = base.clone();
+        for k in (0..w * h).filter(|k| k % 3 == 0) {
+            frame[3 * k..3 * k + 3].copy_from_slice(&[(k % 251) as u8, (k % 13) as u8 * 19, 200]);
+        }
+        let every = |pixels: &[u8]| -> Vec<u8> {
+            let mut q = Quantiser {
+                palette: palette.clone(),
+                cache: HashMap::new(),
+            };
+            pixels
+                .chunks(3)
+                .map(|p| q.index((p[0], p[1], p[2])))
+                .collect()
+        };
+        let mut q = Quantiser {
+            palette: palette.clone(),
+            cache: HashMap::new(),
+        };
+        let base_indices = every(&base);
+        assert_eq!(q.index_over(&frame, &base, &base_indices), every(&frame));
+        assert_eq!(q.index_over(&base, &base, &base_indices), base_indices);
+    }
 }
