@@ -14,7 +14,8 @@ use crate::run_folder::{
     FolderError, Provenance, RunKind, finish_folder, prepare_out_dir, resolve_out, write_intent,
     write_run_files,
 };
-use crate::sim::{SessionOutcome, run_session};
+use crate::runner::run_session;
+use crate::sim::SessionOutcome;
 use crate::tables::{
     ParquetSink, SessionRows, Table, TableError, TableSink, TraceRecorder, TrialRows,
     demonstration_frame, obstacle_frame, write_fit_tables,

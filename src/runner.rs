@@ -9,7 +9,9 @@ use std::sync::atomic::AtomicUsize;
 use rayon::prelude::*;
 
 use crate::sim::session::{SessionQueue, drive};
-use crate::sim::{SampleObserver, SessionOutcome, SessionSource};
+use crate::sim::{
+    ForcingTable, Repeated, SampleObserver, Scenario, SessionOutcome, SessionSource, TrialShift,
+};
 
 /// Lanes per kernel instance: 1 (the single-experiment path) or two SIMD
 /// registers' worth of f64 (4 with SSE2, 8 with AVX2, 16 with AVX-512F), so
@@ -168,6 +170,28 @@ impl Runner {
             .map(|o| o.expect("every session ran"))
             .collect()
     }
+}
+
+/// Runs one session of `scenario` on the single-experiment path (L = 1,
+/// with this CPU's FMA instructions where it has them), passing every
+/// sample to `observer`; its shifts trial by trial from `shift_for`.
+pub fn run_session(
+    scenario: &Scenario,
+    shift_for: impl FnMut(usize) -> TrialShift,
+    observer: &mut impl SampleObserver,
+) -> SessionOutcome {
+    let forcing = ForcingTable::new(&scenario.parameters, &scenario.kernels, &scenario.agents);
+    let shifts = std::cell::Cell::new(Some(shift_for));
+    let source = Repeated {
+        scenario,
+        forcing: &forcing,
+        count: 1,
+        shifts: |_| shifts.take().expect("one session"),
+    };
+    Runner::single()
+        .run_observed(&source, observer)
+        .pop()
+        .expect("one session")
 }
 
 /// Name of the environment variable that turns the hardware FMA paths off

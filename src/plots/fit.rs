@@ -153,5 +153,5 @@ pub fn plot_fit(
     if let Some(stem) = path.file_stem() {
         figure.name = stem.to_string_lossy().into_owned();
     }
-    super::render::write_figure(&figure, dir)
+    super::render::write_figure(&figure, dir, &super::render::Canvases::default())
 }

@@ -517,8 +517,12 @@ pub fn plot_run_with(
         return plot_sweep(run_dir, title);
     }
     let info = RunInfo::read(run_dir, title);
-    let mut written =
-        render::write_figure(&learning::learning_figure_of(run_dir, &info)?, run_dir)?;
+    let canvases = &render::Canvases::default();
+    let mut written = render::write_figure(
+        &learning::learning_figure_of(run_dir, &info)?,
+        run_dir,
+        canvases,
+    )?;
     if run_dir.join("traces.parquet").exists() {
         let traces = Traces::read(run_dir)?;
         let scene = trajectories::Scene::read(run_dir, &traces)?;
@@ -527,15 +531,19 @@ pub fn plot_run_with(
         type Job<'a> = Box<dyn Fn() -> Result<Vec<PathBuf>, PlotError> + Send + Sync + 'a>;
         let mut jobs: Vec<Job<'_>> = vec![
             Box::new(|| {
-                render::write_figure(&trajectories::figure(&traces, &scene, &info)?, run_dir)
+                let figure = trajectories::figure(&traces, &scene, &info)?;
+                render::write_figure(&figure, run_dir, canvases)
             }),
             Box::new(|| {
                 render::write_figure(
                     &signals::figure(&traces, &info, options.trials.as_ref())?,
                     run_dir,
+                    canvases,
                 )
             }),
-            Box::new(|| render::write_figure(&paper::figure(&traces, &scene, &info)?, run_dir)),
+            Box::new(|| {
+                render::write_figure(&paper::figure(&traces, &scene, &info)?, run_dir, canvases)
+            }),
         ];
         if info.animation && !options.no_animation {
             jobs.push(Box::new(|| {
@@ -559,20 +567,40 @@ fn in_parallel<T: Send>(jobs: &[Box<dyn Fn() -> T + Send + Sync + '_>]) -> Vec<T
 /// `trials.parquet`: `summary.*`, `distributions.*`, `survival.*`,
 /// `curves.*`. Returns every file written.
 pub fn plot_sweep(run_dir: &Path, title: &str) -> Result<Vec<PathBuf>, PlotError> {
+    use rayon::prelude::*;
     let info = RunInfo::read(run_dir, title);
-    let info = &info;
-    type Build<'a> = Box<dyn Fn() -> Result<Vec<PathBuf>, PlotError> + Send + Sync + 'a>;
-    let draw = |figure: Result<figure::Figure, PlotError>| render::write_figure(&figure?, run_dir);
-    // Four independent figures, drawn in parallel, listed in this order.
-    let jobs: Vec<Build<'_>> = vec![
-        Box::new(move || draw(summary::summary_figure_of(run_dir, info))),
-        Box::new(move || draw(distributions::distributions_figure_of(run_dir, info))),
-        Box::new(move || draw(survival::survival_figure_of(run_dir, info))),
-        Box::new(move || draw(curves::curves_figure_of(run_dir, info))),
+    // The tables read first, on this thread. Read inside the drawing
+    // tasks, polars ran each read on its own pool, and a rayon worker that
+    // waited for it there took the other figures' tasks: in half the runs
+    // all four were drawn one after another on one core.
+    let figures = [
+        summary::summary_figure_of(run_dir, &info),
+        distributions::distributions_figure_of(run_dir, &info),
+        survival::survival_figure_of(run_dir, &info),
+        curves::curves_figure_of(run_dir, &info),
     ];
+    // Four independent figures drawn in parallel, the largest first (the
+    // last one started sets when the phase ends), listed in this order.
+    let mut order: Vec<usize> = (0..figures.len()).collect();
+    order.sort_by_key(|&k| {
+        let (width, height) = figures[k].as_ref().map_or((0, 0), figure::Figure::pixels);
+        std::cmp::Reverse(u64::from(width) * u64::from(height))
+    });
+    let canvases = &render::Canvases::default();
+    let mut drawn: Vec<(usize, Result<Vec<PathBuf>, PlotError>)> = order
+        .into_par_iter()
+        .with_max_len(1)
+        .filter_map(|k| {
+            let figure = figures[k].as_ref().ok()?;
+            Some((k, render::write_figure(figure, run_dir, canvases)))
+        })
+        .collect();
+    drawn.sort_by_key(|(k, _)| *k);
+    let mut drawn = drawn.into_iter().map(|(_, files)| files);
     let mut written = Vec::new();
-    for files in in_parallel(&jobs) {
-        written.extend(files?);
+    for figure in figures {
+        figure?;
+        written.extend(drawn.next().expect("each figure built was drawn")?);
     }
     Ok(written)
 }

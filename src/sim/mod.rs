@@ -31,5 +31,5 @@ pub use params::{
 pub use session::{
     AgentStatus, AgentTrialSummary, ConvergenceTracker, Divergence, Repeated, SampleObserver,
     SessionOutcome, SessionProgress, SessionSource, StopReason, TrialRecord, TrialShift,
-    TrialShifts, run_session, sample_share, trial_setup,
+    TrialShifts, sample_share, trial_setup,
 };

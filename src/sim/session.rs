@@ -380,34 +380,6 @@ where
     }
 }
 
-/// Runs one session of `scenario` on the single-experiment path (L = 1),
-/// passing every sample to `observer`.
-pub fn run_session(
-    scenario: &Scenario,
-    shift_for: impl FnMut(usize) -> TrialShift,
-    observer: &mut impl SampleObserver,
-) -> SessionOutcome {
-    let forcing = ForcingTable::new(&scenario.parameters, &scenario.kernels, &scenario.agents);
-    let shifts = std::cell::Cell::new(Some(shift_for));
-    let source = Repeated {
-        scenario,
-        forcing: &forcing,
-        count: 1,
-        shifts: |_| shifts.take().expect("one session"),
-    };
-    let queue = SessionQueue {
-        source: &source,
-        indices: &[0],
-        next: &AtomicUsize::new(0),
-        samples: scenario.parameters.trial_samples,
-        obstacles: scenario.obstacles.len(),
-    };
-    let (_, outcome) = drive::<1, _, _>(queue, observer)
-        .pop()
-        .expect("one session");
-    outcome
-}
-
 /// Sessions of one trial length, handed out one at a time from a shared
 /// counter (several kernel instances may pull from one queue).
 pub struct SessionQueue<'a, Src> {

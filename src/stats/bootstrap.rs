@@ -110,10 +110,10 @@ pub fn interval(
     (low.is_finite() && high.is_finite()).then_some((low, high))
 }
 
-/// The index of one pick among `n` values: a 64-bit draw of `rng`
+/// The index of one pick among `n` values from a 64-bit draw `word`,
 /// scaled by multiply-shift.
-fn pick(rng: &mut ChaCha8Rng, n: usize) -> usize {
-    ((u128::from(rng.next_u64()) * n as u128) >> 64) as usize
+fn pick(word: u64, n: usize) -> usize {
+    ((u128::from(word) * n as u128) >> 64) as usize
 }
 
 /// t* = (m* − m)/(s*/√n) of each resample of `out`, in turn, of the
@@ -121,10 +121,16 @@ fn pick(rng: &mut ChaCha8Rng, n: usize) -> usize {
 /// [`WIDE`] resamples' picks are drawn, then summed side by side.
 fn resamples_t(centred: &[f64], rng: &mut ChaCha8Rng, out: &mut [f64]) {
     let n = centred.len();
+    let mut bytes = vec![0u8; WIDE * n * 8];
     let mut picks = vec![0usize; WIDE * n];
     for group in out.chunks_mut(WIDE) {
-        for p in &mut picks[..group.len() * n] {
-            *p = pick(rng, n);
+        let draws = group.len() * n;
+        // The stream's next draws in one copy: the 64-bit draws
+        // `next_u64` gives, little-endian (its two 32-bit words, the first
+        // low); the test against 0.3.0's loop checks it.
+        rng.fill_bytes(&mut bytes[..draws * 8]);
+        for (p, word) in picks.iter_mut().zip(bytes[..draws * 8].as_chunks::<8>().0) {
+            *p = pick(u64::from_le_bytes(*word), n);
         }
         // Lanes past the group's end sum stale picks, and are not kept.
         let (mut sum, mut squares) = ([0.0; WIDE], [0.0; WIDE]);

@@ -226,20 +226,31 @@ impl<'a> Assembly<'a> {
             self.read_next(parts, sink)?;
         }
         self.begin(sink)?;
-        for table in STREAMED {
-            sink.close(table)?;
-        }
         let (plan, metadata) = (self.plan, &self.metadata);
         let grid_columns = grid_columns(plan);
-        let mut frame = self
-            .summary
-            .to_frame(
-                &grid_columns,
-                &plan.cell_contexts(),
-                plan.deterministic(),
-                plan.seed,
-                plan.adaptive.as_ref(),
-            )
+        // The summary's bootstraps on the pool while this thread encodes
+        // the sessions' and trials' last row groups: they share nothing
+        // (the summary was accumulated as the chunks were appended).
+        let mut frame = None;
+        let contexts = plan.cell_contexts();
+        let closed = rayon::in_place_scope(|scope| {
+            let (summary, frame) = (&self.summary, &mut frame);
+            let grid_columns = &grid_columns;
+            let contexts = &contexts;
+            scope.spawn(move |_| {
+                *frame = Some(summary.to_frame(
+                    grid_columns,
+                    contexts,
+                    plan.deterministic(),
+                    plan.seed,
+                    plan.adaptive.as_ref(),
+                ));
+            });
+            STREAMED.into_iter().try_for_each(|table| sink.close(table))
+        });
+        closed?;
+        let mut frame = frame
+            .expect("the scope ran the summary")
             .map_err(polars_error(Table::Summary))?;
         let summary_metadata = summary_metadata(plan, &frame, metadata);
         sink.write(Table::Summary, &mut frame, &summary_metadata)?;

@@ -125,7 +125,7 @@ impl CellStability {
 pub fn probe_experiment(experiment: &Experiment) -> Probe {
     let mut scenario = experiment.scenario.clone();
     scenario.max_learning_trials = scenario.max_learning_trials.min(PROBE_TRIALS);
-    let outcome = crate::sim::run_session(&scenario, |_| Default::default(), &mut ());
+    let outcome = crate::runner::run_session(&scenario, |_| Default::default(), &mut ());
     if let crate::sim::StopReason::Diverged(d) = outcome.stop {
         return Probe::Diverged {
             trial: d.trial,

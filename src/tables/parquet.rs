@@ -336,7 +336,9 @@ pub(crate) fn parquet_writer<'a, W: std::io::Write>(
     names: impl IntoIterator<Item = &'a str>,
 ) -> ParquetWriter<W> {
     ParquetWriter::new(writer)
-        .with_compression(ParquetCompression::Zstd(None))
+        .with_compression(ParquetCompression::Zstd(
+            polars::polars_utils::compression::ZstdLevel::try_new(1).ok(),
+        ))
         .with_key_value_metadata(Some(KeyValueMetadata::from_static(with_units(
             metadata, names,
         ))))

@@ -387,7 +387,8 @@ fn a_manifest_with_a_demonstration_runs_end_to_end() {
 /// sample n it is at the file's row min(n, N − 1), translated to its start.
 #[test]
 fn a_replay_agent_replays_its_demonstration_file() {
-    use idmp::sim::{AgentSignals, CoupledState, SampleObserver, TrialShift, run_session};
+    use idmp::runner::run_session;
+    use idmp::sim::{AgentSignals, CoupledState, SampleObserver, TrialShift};
     let dir = tempfile::tempdir().unwrap();
     std::fs::create_dir(dir.path().join("demos")).unwrap();
     std::fs::copy(
@@ -480,7 +481,8 @@ fn shipped_fig5_demonstrations_match_their_generator() {
 /// not after, the peak force falls and both converge.
 #[test]
 fn fig5_the_pair_hits_the_obstacles_before_learning_and_not_after() {
-    use idmp::sim::{TrialShift, run_session};
+    use idmp::runner::run_session;
+    use idmp::sim::TrialShift;
     let fig5 = load_experiment(&repo("experiments/fig5_robot_robot.json")).unwrap();
     assert_eq!(fig5.fits.len(), 2);
     for agent in &fig5.scenario.agents {

@@ -285,7 +285,7 @@ fn a_sensing_range_whose_square_underflows_still_senses_a_touching_obstacle() {
     scenario.obstacles = vec![idmp::sim::Obstacle::point(scenario.agents[0].start)];
     scenario.max_learning_trials = 2;
     let mut samples = Samples::default();
-    let traced = idmp::sim::run_session(scenario, |_| Default::default(), &mut samples);
+    let traced = idmp::runner::run_session(scenario, |_| Default::default(), &mut samples);
     // Sample 0: δ = 0 < Θ_V, so A_V = 1 − 0/Θ_V = 1 and u^A = (1 − a)·Γ_V.
     let first = &samples.0[0];
     let a = scenario.parameters.filter;

@@ -5,6 +5,7 @@
 use std::path::PathBuf;
 
 use idmp::manifest::{Experiment, load_experiment};
+use idmp::runner::run_session;
 use idmp::sim::*;
 use idmp::stability::*;
 use nalgebra::Complex;

@@ -1334,7 +1334,7 @@ fn an_agent_without_a_learned_coordinate_is_not_learning() {
             .iter()
             .any(|m| *m > 0.0)
     );
-    let outcome = idmp::sim::run_session(&experiment.scenario, |_| Default::default(), &mut ());
+    let outcome = idmp::runner::run_session(&experiment.scenario, |_| Default::default(), &mut ());
     assert_eq!(outcome.status(1), idmp::sim::AgentStatus::NotLearning);
     assert_eq!(outcome.status(0), idmp::sim::AgentStatus::Converged);
 }

@@ -27,7 +27,7 @@ use panel::draw_panel;
 use text::wrap;
 
 pub use lines::line_pieces;
-pub use raster::{PIXELS_PER_METRE, downsample, save_png};
+pub use raster::{Canvases, PIXELS_PER_METRE, downsample, save_png};
 
 /// Supersampling of the PNG: drawn this many times larger, averaged down.
 const SUPERSAMPLE: u32 = 2;
@@ -73,15 +73,21 @@ impl Scale {
 
 /// Writes `figure` into `dir` as `<name>.png` (300 dpi), `<name>.svg` and
 /// `<name>.caption.txt`, atomically; returns the three paths.
-pub fn write_figure(figure: &Figure, dir: &Path) -> std::result::Result<Vec<PathBuf>, PlotError> {
+pub fn write_figure(
+    figure: &Figure,
+    dir: &Path,
+    canvases: &Canvases,
+) -> std::result::Result<Vec<PathBuf>, PlotError> {
     register_font()?;
     let png = dir.join(format!("{}.png", figure.name));
     let svg = dir.join(format!("{}.svg", figure.name));
     let caption = dir.join(format!("{}.caption.txt", figure.name));
     // The PNG and the SVG drawn in parallel (a figure's two halves can go
     // to two threads when it is the last one drawn).
-    let (drawn_png, drawn_svg) =
-        rayon::join(|| write_png(figure, &png), || write_svg(figure, &svg));
+    let (drawn_png, drawn_svg) = rayon::join(
+        || write_png(figure, &png, canvases),
+        || write_svg(figure, &svg),
+    );
     drawn_png?;
     drawn_svg?;
     write_text(
@@ -98,19 +104,25 @@ pub fn write_figure(figure: &Figure, dir: &Path) -> std::result::Result<Vec<Path
 
 /// Writes `figure` as the PNG `png`: drawn at twice the size, averaged
 /// down.
-fn write_png(figure: &Figure, png: &Path) -> std::result::Result<(), PlotError> {
+fn write_png(
+    figure: &Figure,
+    png: &Path,
+    canvases: &Canvases,
+) -> std::result::Result<(), PlotError> {
     let (width, height) = figure.pixels();
     let (w2, h2) = (width * SUPERSAMPLE, height * SUPERSAMPLE);
-    // Zeroed (fresh pages, no pass over them): the drawing fills it white.
-    let mut pixels = vec![0u8; w2 as usize * h2 as usize * 3];
+    // Of any contents: the drawing fills it white first.
+    let mut pixels = canvases.take(w2 as usize * h2 as usize * 3);
     {
         let root = BitMapBackend::with_buffer(&mut pixels, (w2, h2)).into_drawing_area();
         draw(&root, figure, Scale(SUPERSAMPLE as f64)).map_err(draw_error(png))?;
         root.present().map_err(|e| draw_error(png)(e.to_string()))?;
     }
-    let small = downsample(&pixels, (w2, h2), SUPERSAMPLE);
-    drop(pixels);
-    save_png(png, &small, (width, height))
+    let small = raster::downsample_into(&pixels, (w2, h2), SUPERSAMPLE, canvases);
+    canvases.give(pixels);
+    let saved = save_png(png, &small, (width, height));
+    canvases.give(small);
+    saved
 }
 
 /// Writes `figure` as the SVG `svg`, at the print size.
@@ -189,4 +201,55 @@ fn draw<DB: DrawingBackend>(
         }
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::plots::fit::fit_figure;
+
+    fn path(points: usize, scale: f64) -> Vec<[f64; 3]> {
+        (0..points)
+            .map(|n| {
+                let t = n as f64 / points as f64;
+                [scale * t, (6.0 * t).sin(), scale * t * t]
+            })
+            .collect()
+    }
+
+    /// A canvas handed on from another figure holds that figure's pixels:
+    /// the PNG drawn on it equals the PNG drawn on a fresh one.
+    #[test]
+    fn regression_a_reused_canvas_draws_the_png_of_a_fresh_one() {
+        let (first, second) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
+        let mut other = fit_figure("other", &path(40, 30.0), &path(40, 20.0));
+        other.name = "other".into();
+        let mut figure = fit_figure("figure", &path(60, -10.0), &path(60, 5.0));
+        figure.name = "figure".into();
+        let shared = Canvases::default();
+        write_figure(&other, first.path(), &shared).unwrap();
+        let pooled = shared.pooled();
+        write_figure(&figure, first.path(), &shared).unwrap();
+        write_figure(&figure, second.path(), &Canvases::default()).unwrap();
+        // The second figure took the first one's canvas and downsampled
+        // pixels back from the pool (none was added).
+        assert_eq!((pooled, shared.pooled()), (2, 2));
+        let png = |dir: &tempfile::TempDir| std::fs::read(dir.path().join("figure.png")).unwrap();
+        assert_eq!(png(&first), png(&second));
+    }
+
+    #[test]
+    fn canvases_hand_out_the_smallest_buffer_that_holds_the_length() {
+        let canvases = Canvases::default();
+        canvases.give(vec![1; 10]);
+        canvases.give(vec![2; 100]);
+        canvases.give(vec![3; 1000]);
+        let taken = canvases.take(50);
+        assert_eq!((taken.len(), taken[0]), (50, 2));
+        // None holds 5000: the largest, grown.
+        let grown = canvases.take(5000);
+        assert_eq!((grown.len(), grown[0], grown[4999]), (5000, 3, 0));
+        assert_eq!(canvases.take(5).len(), 5);
+        assert_eq!(canvases.take(7), vec![0; 7]);
+    }
 }

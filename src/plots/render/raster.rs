@@ -2,6 +2,7 @@
 //! written with their resolution (300 dpi in the pHYs chunk).
 
 use std::path::Path;
+use std::sync::{Mutex, PoisonError};
 
 use rayon::prelude::*;
 
@@ -35,11 +36,63 @@ pub fn save_png(
     .map_err(|e| draw_error(path)(format!("{e}; {}", crate::folder::advice(&e))))
 }
 
+/// Pixel buffers handed from figure to figure. A supersampled canvas is
+/// 26–51 MB, and fresh memory costs a page fault and the kernel's zeroing
+/// per 4 KiB page: 42,000 faults for a sweep's four figures when each
+/// canvas was new (docs/performance.md). The figures drawn together share
+/// this pool, so only as many canvases are fresh as are drawn at once.
+#[derive(Debug, Default)]
+pub struct Canvases(Mutex<Vec<Vec<u8>>>);
+
+impl Canvases {
+    /// A buffer of `len` bytes, its contents unspecified (every drawing
+    /// fills its whole canvas first, every downsampling writes each byte):
+    /// the smallest pooled buffer that holds `len`, else the largest grown,
+    /// else a fresh one.
+    pub fn take(&self, len: usize) -> Vec<u8> {
+        let mut pool = self.0.lock().unwrap_or_else(PoisonError::into_inner);
+        let fits = (0..pool.len())
+            .filter(|&i| pool[i].capacity() >= len)
+            .min_by_key(|&i| pool[i].capacity());
+        let chosen = fits.or_else(|| (0..pool.len()).max_by_key(|&i| pool[i].capacity()));
+        match chosen.map(|i| pool.swap_remove(i)) {
+            Some(mut buffer) => {
+                drop(pool);
+                buffer.resize(len, 0);
+                buffer
+            }
+            // Zeroed by calloc: fresh pages, no pass over them.
+            None => vec![0u8; len],
+        }
+    }
+
+    /// Buffers in the pool.
+    pub fn pooled(&self) -> usize {
+        self.0.lock().unwrap_or_else(PoisonError::into_inner).len()
+    }
+
+    /// Returns `buffer` to the pool.
+    pub fn give(&self, buffer: Vec<u8>) {
+        let mut pool = self.0.lock().unwrap_or_else(PoisonError::into_inner);
+        pool.push(buffer);
+    }
+}
+
 /// Averages `scale` × `scale` blocks of RGB `pixels` (rounded half up).
 pub fn downsample(pixels: &[u8], size: (u32, u32), scale: u32) -> Vec<u8> {
+    downsample_into(pixels, size, scale, &Canvases::default())
+}
+
+/// [`downsample`] into a buffer from `canvases`.
+pub fn downsample_into(
+    pixels: &[u8],
+    size: (u32, u32),
+    scale: u32,
+    canvases: &Canvases,
+) -> Vec<u8> {
     match scale {
         // The figures' supersampling.
-        2 => downsample_by_two(pixels, size),
+        2 => downsample_by_two(pixels, size, canvases),
         _ => downsample_any(pixels, size, scale as usize),
     }
 }
@@ -47,13 +100,14 @@ pub fn downsample(pixels: &[u8], size: (u32, u32), scale: u32) -> Vec<u8> {
 /// [`downsample`] by 2: each pair of rows summed into u16 (contiguous,
 /// vectorised), then each pair of neighbouring pixels of the sums; the
 /// same numbers as [`downsample_any`].
-fn downsample_by_two(pixels: &[u8], (width, height): (u32, u32)) -> Vec<u8> {
+fn downsample_by_two(pixels: &[u8], (width, height): (u32, u32), canvases: &Canvases) -> Vec<u8> {
     let w = width as usize / 2;
     if w == 0 {
         return Vec::new();
     }
     let row = width as usize * 3;
-    let mut out = vec![0u8; w * (height as usize / 2) * 3];
+    // Every byte is written below.
+    let mut out = canvases.take(w * (height as usize / 2) * 3);
     // Rows in parallel (on the rayon pool the figures are drawn on).
     out.par_chunks_exact_mut(w * 3)
         .zip(pixels.par_chunks_exact(2 * row))
