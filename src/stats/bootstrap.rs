@@ -6,7 +6,7 @@ use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 
-use super::quantile;
+use super::select_quantile;
 
 /// The Monte Carlo standard deviation, in trials, that each bound is
 /// computed to (the summary prints bounds to 0.1 trial; a test measures the
@@ -101,12 +101,11 @@ pub fn interval(
         rng.set_word_pos(start + (b * BLOCK) as u128 * words);
         resamples_t(&centred, &mut rng, block);
     });
-    t.sort_by(f64::total_cmp);
     let tail = (1.0 - level) / 2.0;
     let sd = (centred.iter().map(|v| v * v).sum::<f64>() / (nf - 1.0)).sqrt();
     let se = sd / nf.sqrt();
-    let low = mean - quantile(&t, 1.0 - tail) * se;
-    let high = mean - quantile(&t, tail) * se;
+    let low = mean - select_quantile(&mut t, 1.0 - tail) * se;
+    let high = mean - select_quantile(&mut t, tail) * se;
     (low.is_finite() && high.is_finite()).then_some((low, high))
 }
 
@@ -218,8 +217,8 @@ mod tests {
         let se = (centred.iter().map(|v| v * v).sum::<f64>() / (nf - 1.0)).sqrt() / nf.sqrt();
         let tail = (1.0 - level) / 2.0;
         (
-            mean - quantile(&t, 1.0 - tail) * se,
-            mean - quantile(&t, tail) * se,
+            mean - crate::stats::quantile(&t, 1.0 - tail) * se,
+            mean - crate::stats::quantile(&t, tail) * se,
         )
     }
 

@@ -458,9 +458,56 @@ pub fn quantile(sorted: &[f64], p: f64) -> f64 {
     sorted[low] + (sorted[high] - sorted[low]) * (position - low as f64)
 }
 
+/// [`quantile`] of `values` in any order, ordered by `f64::total_cmp`:
+/// the same number as sorting them first (an order statistic of
+/// `total_cmp` is one bit pattern), found by selection. Reorders `values`.
+/// Cost: O(n).
+pub fn select_quantile(values: &mut [f64], p: f64) -> f64 {
+    if values.is_empty() {
+        return f64::NAN;
+    }
+    let position = p.clamp(0.0, 1.0) * (values.len() - 1) as f64;
+    let low = position.floor() as usize;
+    let high = position.ceil() as usize;
+    let (_, &mut at_low, above) = values.select_nth_unstable_by(low, f64::total_cmp);
+    let at_high = if high > low {
+        // The smallest of those after the `low`-th.
+        above
+            .iter()
+            .copied()
+            .min_by(f64::total_cmp)
+            .unwrap_or(at_low)
+    } else {
+        at_low
+    };
+    at_low + (at_high - at_low) * (position - low as f64)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Selection gives the sorted quantile, ties, infinities and every
+    /// interpolation position included.
+    #[test]
+    fn selected_quantiles_equal_the_sorted_ones() {
+        for n in [1usize, 2, 3, 10, 101, 1000] {
+            let values: Vec<f64> = (0..n)
+                .map(|i| match (i * 7919) % 13 {
+                    0 => f64::INFINITY,
+                    1 => f64::NEG_INFINITY,
+                    k => ((i * 2_654_435_761) % 97) as f64 / 7.0 - k as f64,
+                })
+                .collect();
+            let mut sorted = values.clone();
+            sorted.sort_by(f64::total_cmp);
+            for p in [0.0, 0.025, 0.1, 0.5, 0.77, 0.975, 1.0] {
+                let mut scratch = values.clone();
+                let (a, b) = (select_quantile(&mut scratch, p), quantile(&sorted, p));
+                assert!(a == b || (a.is_nan() && b.is_nan()), "{n} {p}: {a} {b}");
+            }
+        }
+    }
 
     #[test]
     fn sample_needs_two_finite_values() {

@@ -141,6 +141,12 @@ impl<'a> Assembly<'a> {
         Ok(())
     }
 
+    /// True when `chunks` are the chunks these tables take next, in order
+    /// (so [`Assembly::append`] takes them without reading parts).
+    pub(super) fn takes_next(&self, chunks: &[u64]) -> bool {
+        !chunks.is_empty() && self.chunks[self.next..].starts_with(chunks)
+    }
+
     /// Appends chunk `k`'s rows, after the chunks before it (read from
     /// `parts`). A chunk the tables do not hold, or hold already, is
     /// ignored.
@@ -174,7 +180,7 @@ impl<'a> Assembly<'a> {
     }
 
     /// Appends the next chunk's rows.
-    fn append(
+    pub(super) fn append(
         &mut self,
         sessions: DataFrame,
         trials: DataFrame,

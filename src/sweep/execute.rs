@@ -442,7 +442,7 @@ fn commit_and_append(
         .iter()
         .map(|(k, sessions, _)| (*k, (sessions.height() / crate::sim::AGENTS) as u64))
         .collect();
-    let streamed = match assembly {
+    let mut streamed = match assembly {
         Some(_) => frames.clone(),
         None => Vec::new(),
     };
@@ -452,7 +452,29 @@ fn commit_and_append(
         committed: store.committed_chunks().len() as u64,
         chunks,
     };
-    match store.commit(frames, metadata) {
+    // When the final tables take these chunks next, they read none of the
+    // store's parts: their rows are encoded on this thread while another
+    // writes the parts and the ledger line (the last group's two halves of
+    // the writer's tail). A failed commit is the error either way.
+    let chunk_ids: Vec<u64> = streamed.iter().map(|(k, _, _)| *k).collect();
+    let beside = match assembly {
+        Some(assembly) if assembly.takes_next(&chunk_ids) => Some(assembly),
+        _ => None,
+    };
+    let (committed, appended) = match beside {
+        Some(assembly) => std::thread::scope(|scope| {
+            let commit = scope.spawn(|| store.commit(frames, metadata));
+            let appended = std::mem::take(&mut streamed)
+                .into_iter()
+                .try_for_each(|(_, sessions, trials)| assembly.append(sessions, trials, sink));
+            let committed = commit
+                .join()
+                .unwrap_or_else(|panic| std::panic::resume_unwind(panic));
+            (committed, Some(appended))
+        }),
+        None => (store.commit(frames, metadata), None),
+    };
+    match committed {
         Err(super::error::StoreError::Folder(crate::run_folder::FolderError::Lock(lock))) => {
             return Err(crate::run_folder::FolderError::Lock(lock).into());
         }
@@ -462,13 +484,17 @@ fn commit_and_append(
     for (k, n) in sizes {
         options.events.chunk_committed(k, n);
     }
-    if let Some(assembly) = assembly {
-        let mut parts = StoreParts::new(std::slice::from_ref(store), &[])?;
-        for (k, sessions, trials) in streamed {
-            assembly
-                .add(k, sessions, trials, &mut parts, sink)
-                .map_err(|e| failed(store, e))?;
+    match (appended, assembly) {
+        (Some(appended), _) => appended.map_err(|e| failed(store, e))?,
+        (None, Some(assembly)) => {
+            let mut parts = StoreParts::new(std::slice::from_ref(store), &[])?;
+            for (k, sessions, trials) in streamed {
+                assembly
+                    .add(k, sessions, trials, &mut parts, sink)
+                    .map_err(|e| failed(store, e))?;
+            }
         }
+        (None, None) => {}
     }
     Ok(())
 }
