@@ -74,8 +74,9 @@ pub(super) struct Assembly<'a> {
     summary: SummaryAccumulator,
     metadata: Vec<(String, String)>,
     /// The sessions and trials tables are begun in the sink (at the first
-    /// rows, so a folder holds no unfinished table before a chunk is
-    /// committed).
+    /// rows, which are encoded while their chunks are committed: a kill
+    /// before that commit leaves only the tool's own temporaries, which a
+    /// resume removes and nothing reads).
     begun: bool,
     /// Rows not yet appended (small parts of adaptive rounds are gathered
     /// into row groups of about a chunk's sessions), per table, with the

@@ -455,24 +455,40 @@ fn commit_and_append(
     // When the final tables take these chunks next, they read none of the
     // store's parts: their rows are encoded on this thread while another
     // writes the parts and the ledger line (the last group's two halves of
-    // the writer's tail). A failed commit is the error either way.
+    // the writer's tail), once the folder is checked to be still this
+    // process's. A failed commit is the error either way; where no thread
+    // can be started, the commit runs first, as without the tables.
     let chunk_ids: Vec<u64> = streamed.iter().map(|(k, _, _)| *k).collect();
     let beside = match assembly {
-        Some(assembly) if assembly.takes_next(&chunk_ids) => Some(assembly),
+        Some(assembly) if assembly.takes_next(&chunk_ids) && store.lock.check().is_ok() => {
+            Some(assembly)
+        }
         _ => None,
     };
-    let (committed, appended) = match beside {
-        Some(assembly) => std::thread::scope(|scope| {
-            let commit = scope.spawn(|| store.commit(frames, metadata));
+    let mut pending = Some(frames);
+    let mut outcome = None;
+    if let Some(assembly) = beside {
+        let (slot, commit_store) = (&mut pending, &mut *store);
+        outcome = std::thread::scope(|scope| {
+            let commit = std::thread::Builder::new()
+                .name("idmp-commit".into())
+                .spawn_scoped(scope, move || {
+                    commit_store.commit(slot.take().expect("the group's frames"), metadata)
+                })
+                .ok()?;
             let appended = std::mem::take(&mut streamed)
                 .into_iter()
                 .try_for_each(|(_, sessions, trials)| assembly.append(sessions, trials, sink));
             let committed = commit
                 .join()
                 .unwrap_or_else(|panic| std::panic::resume_unwind(panic));
-            (committed, Some(appended))
-        }),
-        None => (store.commit(frames, metadata), None),
+            Some((committed, Some(appended)))
+        });
+    }
+    let (committed, appended) = match (outcome, pending) {
+        (Some(outcome), _) => outcome,
+        (None, Some(frames)) => (store.commit(frames, metadata), None),
+        (None, None) => unreachable!("the frames are taken only by a commit that ran"),
     };
     match committed {
         Err(super::error::StoreError::Folder(crate::run_folder::FolderError::Lock(lock))) => {
