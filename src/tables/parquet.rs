@@ -328,8 +328,13 @@ pub(crate) fn part_writer<'a, W: std::io::Write>(
     parquet_writer(writer, metadata, names).with_compression(ParquetCompression::Lz4Raw)
 }
 
-/// The parquet writer of every table idmp writes: zstd, with `metadata`
-/// and the units of `names` ([`with_units`]).
+/// zstd level of the final tables: at 1 instead of the default 3 the
+/// trials table of a 5,000-session sweep came out smaller (9.01 against
+/// 9.05 MB) for a fifth less zstd time (docs/performance.md).
+const ZSTD_LEVEL: i32 = 1;
+
+/// The parquet writer of every table idmp writes: zstd at [`ZSTD_LEVEL`],
+/// with `metadata` and the units of `names` ([`with_units`]).
 pub(crate) fn parquet_writer<'a, W: std::io::Write>(
     writer: W,
     metadata: &[(String, String)],
@@ -337,7 +342,7 @@ pub(crate) fn parquet_writer<'a, W: std::io::Write>(
 ) -> ParquetWriter<W> {
     ParquetWriter::new(writer)
         .with_compression(ParquetCompression::Zstd(
-            polars::polars_utils::compression::ZstdLevel::try_new(1).ok(),
+            polars::polars_utils::compression::ZstdLevel::try_new(ZSTD_LEVEL).ok(),
         ))
         .with_key_value_metadata(Some(KeyValueMetadata::from_static(with_units(
             metadata, names,

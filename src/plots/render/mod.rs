@@ -27,7 +27,7 @@ use panel::draw_panel;
 use text::wrap;
 
 pub use lines::line_pieces;
-pub use raster::{Canvases, PIXELS_PER_METRE, downsample, save_png};
+pub use raster::{Canvases, PIXELS_PER_METRE, save_png};
 
 /// Supersampling of the PNG: drawn this many times larger, averaged down.
 const SUPERSAMPLE: u32 = 2;
@@ -118,7 +118,7 @@ fn write_png(
         draw(&root, figure, Scale(SUPERSAMPLE as f64)).map_err(draw_error(png))?;
         root.present().map_err(|e| draw_error(png)(e.to_string()))?;
     }
-    let small = raster::downsample_into(&pixels, (w2, h2), SUPERSAMPLE, canvases);
+    let small = raster::downsample(&pixels, (w2, h2), SUPERSAMPLE, canvases);
     canvases.give(pixels);
     let saved = save_png(png, &small, (width, height));
     canvases.give(small);

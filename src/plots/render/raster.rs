@@ -67,7 +67,8 @@ impl Canvases {
     }
 
     /// Buffers in the pool.
-    pub fn pooled(&self) -> usize {
+    #[cfg(test)]
+    pub(crate) fn pooled(&self) -> usize {
         self.0.lock().unwrap_or_else(PoisonError::into_inner).len()
     }
 
@@ -78,18 +79,9 @@ impl Canvases {
     }
 }
 
-/// Averages `scale` × `scale` blocks of RGB `pixels` (rounded half up).
-pub fn downsample(pixels: &[u8], size: (u32, u32), scale: u32) -> Vec<u8> {
-    downsample_into(pixels, size, scale, &Canvases::default())
-}
-
-/// [`downsample`] into a buffer from `canvases`.
-pub fn downsample_into(
-    pixels: &[u8],
-    size: (u32, u32),
-    scale: u32,
-    canvases: &Canvases,
-) -> Vec<u8> {
+/// Averages `scale` × `scale` blocks of RGB `pixels` (rounded half up),
+/// by 2 into a buffer from `canvases`.
+pub fn downsample(pixels: &[u8], size: (u32, u32), scale: u32, canvases: &Canvases) -> Vec<u8> {
     match scale {
         // The figures' supersampling.
         2 => downsample_by_two(pixels, size, canvases),
@@ -158,7 +150,10 @@ mod tests {
     #[test]
     fn downsampling_averages_blocks() {
         let pixels = [0u8, 0, 0, 255, 255, 255, 255, 255, 255, 0, 0, 0];
-        assert_eq!(downsample(&pixels, (2, 2), 2), vec![128, 128, 128]);
+        assert_eq!(
+            downsample(&pixels, (2, 2), 2, &Canvases::default()),
+            vec![128, 128, 128]
+        );
     }
 
     /// The block size known to the compiler gives the numbers of the
@@ -170,7 +165,7 @@ mod tests {
             .map(|i| (i.wrapping_mul(2_654_435_761) >> 13) as u8)
             .collect();
         assert_eq!(
-            downsample(&pixels, (width, height), 2),
+            downsample(&pixels, (width, height), 2, &Canvases::default()),
             downsample_any(&pixels, (width, height), 2)
         );
     }
