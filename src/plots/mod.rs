@@ -283,7 +283,20 @@ impl Table {
     /// A grid column's values as text (numbers shortened), whatever its type.
     pub fn texts(&self, name: &str) -> Result<Vec<String>, PlotError> {
         match self.floats(name) {
-            Ok(v) => Ok(v.iter().map(|f| figure::short_number(*f)).collect()),
+            // A grid column holds runs of one value: each run formatted once.
+            Ok(v) => {
+                let mut previous: Option<(u64, String)> = None;
+                Ok(v.iter()
+                    .map(|f| match &previous {
+                        Some((bits, text)) if *bits == f.to_bits() => text.clone(),
+                        _ => {
+                            let text = figure::short_number(*f);
+                            previous = Some((f.to_bits(), text.clone()));
+                            text
+                        }
+                    })
+                    .collect())
+            }
             Err(_) => self.strings(name),
         }
     }
@@ -569,16 +582,22 @@ fn in_parallel<T: Send>(jobs: &[Box<dyn Fn() -> T + Send + Sync + '_>]) -> Vec<T
 pub fn plot_sweep(run_dir: &Path, title: &str) -> Result<Vec<PathBuf>, PlotError> {
     use rayon::prelude::*;
     let info = RunInfo::read(run_dir, title);
-    // The tables read first, on this thread. Read inside the drawing
-    // tasks, polars ran each read on its own pool, and a rayon worker that
-    // waited for it there took the other figures' tasks: in half the runs
-    // all four were drawn one after another on one core.
-    let figures = [
-        summary::summary_figure_of(run_dir, &info),
-        distributions::distributions_figure_of(run_dir, &info),
-        survival::survival_figure_of(run_dir, &info),
-        curves::curves_figure_of(run_dir, &info),
-    ];
+    // The tables read first, before any drawing starts. Read inside the
+    // drawing tasks, polars ran each read on its own pool, and a rayon
+    // worker that waited for it there took the other figures' tasks: in
+    // half the runs all four were drawn one after another on one core. The
+    // curves' trials table is read beside the other figures' small tables.
+    let (curves, (summary, distributions, survival)) = rayon::join(
+        || curves::curves_figure_of(run_dir, &info),
+        || {
+            (
+                summary::summary_figure_of(run_dir, &info),
+                distributions::distributions_figure_of(run_dir, &info),
+                survival::survival_figure_of(run_dir, &info),
+            )
+        },
+    );
+    let figures = [summary, distributions, survival, curves];
     // Four independent figures drawn in parallel, the largest first (the
     // last one started sets when the phase ends), listed in this order.
     let mut order: Vec<usize> = (0..figures.len()).collect();

@@ -6,6 +6,7 @@
 //! so that no join is drawn beyond the data.
 
 mod chart;
+mod glyphs;
 mod heat;
 mod legend;
 mod lines;
@@ -114,7 +115,8 @@ fn write_png(
     // Of any contents: the drawing fills it white first.
     let mut pixels = canvases.take(w2 as usize * h2 as usize * 3);
     {
-        let root = BitMapBackend::with_buffer(&mut pixels, (w2, h2)).into_drawing_area();
+        let root = glyphs::GlyphCache::new(BitMapBackend::with_buffer(&mut pixels, (w2, h2)))
+            .into_drawing_area();
         draw(&root, figure, Scale(SUPERSAMPLE as f64)).map_err(draw_error(png))?;
         root.present().map_err(|e| draw_error(png)(e.to_string()))?;
     }
@@ -236,6 +238,30 @@ mod tests {
         assert_eq!((pooled, shared.pooled()), (2, 2));
         let png = |dir: &tempfile::TempDir| std::fs::read(dir.path().join("figure.png")).unwrap();
         assert_eq!(png(&first), png(&second));
+    }
+
+    /// A whole figure (titles, ticks, rotated axis labels, a legend) on
+    /// the glyph cache is, pixel for pixel, the figure plotters draws.
+    #[test]
+    fn a_figure_on_the_glyph_cache_is_the_figure_plotters_draws() {
+        register_font().unwrap();
+        let figure = fit_figure("a fit: AVA 0.05 μ", &path(60, -10.0), &path(60, 5.0));
+        let (width, height) = figure.pixels();
+        let size = (width * SUPERSAMPLE, height * SUPERSAMPLE);
+        let len = size.0 as usize * size.1 as usize * 3;
+        let (mut cached, mut plain) = (vec![0u8; len], vec![0u8; len]);
+        {
+            let root = glyphs::GlyphCache::new(BitMapBackend::with_buffer(&mut cached, size))
+                .into_drawing_area();
+            draw(&root, &figure, Scale(SUPERSAMPLE as f64)).unwrap();
+            root.present().unwrap();
+        }
+        {
+            let root = BitMapBackend::with_buffer(&mut plain, size).into_drawing_area();
+            draw(&root, &figure, Scale(SUPERSAMPLE as f64)).unwrap();
+            root.present().unwrap();
+        }
+        assert!(cached == plain, "the canvases differ");
     }
 
     #[test]
