@@ -1,6 +1,7 @@
 //! The PNG canvas's text with each glyph rasterised once per figure.
-//! plotters rasterises a glyph's outline every time the glyph is drawn (a
-//! sweep's four figures draw some 10,000 glyphs of a few dozen shapes);
+//! plotters rasterises a glyph's outline every time the glyph is drawn,
+//! and a figure draws the same few dozen characters at a few sizes over
+//! and over (ticks, legends, labels);
 //! [`GlyphCache`] wraps the bitmap backend and keeps each (face, size,
 //! character)'s coverage, drawn where and as plotters' own text drawing
 //! draws it: the same pixels (a test compares whole canvases with `==`).
@@ -244,8 +245,8 @@ impl DrawingBackend for GlyphCache<'_> {
 mod tests {
     use plotters::coord::Shift;
     use plotters::prelude::*;
-    use plotters::style::FontTransform;
     use plotters::style::text_anchor::{HPos, Pos, VPos};
+    use plotters::style::{FontDesc, FontTransform};
 
     use super::super::super::register_font;
     use super::*;
@@ -267,7 +268,12 @@ mod tests {
             FontTransform::Rotate180,
             FontTransform::Rotate270,
         ];
-        let colours = [BLACK.mix(1.0), RGBColor(0, 114, 178).mix(0.6)];
+        let colours = [
+            BLACK.mix(1.0),
+            RGBColor(0, 114, 178).mix(0.6),
+            RGBColor(213, 94, 0).mix(0.002),
+            BLACK.mix(0.0),
+        ];
         let mut k = 0;
         for family in [FAMILY, BOLD] {
             for size in [9.0, 14.5, 23.25] {
@@ -275,9 +281,22 @@ mod tests {
                     let anchor = anchors[k % anchors.len()];
                     let colour = colours[k % colours.len()];
                     let at = ((k * 37 % 340) as i32 - 20, (k * 53 % 240) as i32 - 20);
-                    let font = (family, size).into_font().transform(transform.clone());
+                    // Bold and italic styles are plotters' own (not cached).
+                    let style = [
+                        FontStyle::Normal,
+                        FontStyle::Normal,
+                        FontStyle::Bold,
+                        FontStyle::Italic,
+                    ][k % 4];
+                    let font = FontDesc::new(FontFamily::Name(family), size, style)
+                        .transform(transform.clone());
                     let style = font.color(&colour).pos(anchor);
-                    let text = ["AVAWAY To 0.05", "μ = 0.8 · −3.2e−4 …", "Fig. 3D (j) w"][k % 3];
+                    let text = [
+                        "AVAWAY To 0.05",
+                        "μ = 0.8 · −3.2e−4 …",
+                        "Fig. 3D (j) w",
+                        "ffi ☃ \u{10FFFF}\t%",
+                    ][k % 4];
                     root.draw(&Text::new(text, at, style)).unwrap();
                     k += 1;
                 }
@@ -330,6 +349,22 @@ mod tests {
             let style = (FAMILY, 17.3).into_font().color(&BLACK);
             root.draw(&Text::new("aaa 111", at, style)).unwrap();
         }
+    }
+
+    /// The cache holds each (face, size, character) once: a text drawn
+    /// three times rasterises its distinct characters, the space too (as
+    /// a glyph without outline), and nothing more.
+    #[test]
+    fn each_glyph_is_rasterised_once() {
+        register_font().unwrap();
+        let mut buffer = vec![0u8; 3 * SIZE.0 as usize * SIZE.1 as usize];
+        let mut cache = GlyphCache::new(BitMapBackend::with_buffer(&mut buffer, SIZE));
+        let style = TextStyle::from((FAMILY, 17.3).into_font()).color(&BLACK);
+        for at in [(10, 10), (11, 60), (250, 150)] {
+            cache.draw_text("aaa 111", &style, at).unwrap();
+        }
+        let outlined = cache.glyphs.values().filter(|g| g.is_some()).count();
+        assert_eq!((cache.glyphs.len(), outlined), (3, 2));
     }
 
     /// A glyph drawn again comes from the cache: the same text at three

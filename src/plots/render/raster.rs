@@ -92,8 +92,8 @@ pub fn downsample(pixels: &[u8], size: (u32, u32), scale: u32, canvases: &Canvas
 /// [`downsample`] by 2: each pair of rows summed into u16 (contiguous,
 /// vectorised), then each pair of neighbouring pixels of the sums, four
 /// output pixels at a time (a fixed-size block the compiler vectorises:
-/// two thirds of the time of one pixel at a time); the same numbers as
-/// [`downsample_any`].
+/// two thirds of the time of one pixel at a time, in a stand-alone loop);
+/// the same numbers as [`downsample_any`].
 fn downsample_by_two(pixels: &[u8], (width, height): (u32, u32), canvases: &Canvases) -> Vec<u8> {
     let w = width as usize / 2;
     if w == 0 {
