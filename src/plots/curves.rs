@@ -9,6 +9,7 @@ use std::path::Path;
 
 use super::figure::{Axis, Dash, Figure, Panel, Role, Row, Series, Shape, short_number};
 use super::style::{self, NEUTRAL, PrintWidth, axis_symbol, symbol, tint};
+use super::sweep_table::SweepTable;
 use super::{PlotError, RunInfo, Table};
 use crate::tables::columns;
 
@@ -60,8 +61,11 @@ pub fn learning_curve(sessions: &[Vec<(usize, f64)>], last: usize) -> Vec<(f64, 
 /// median (line) and interquartile band (fill) over its first
 /// [`SESSIONS_PER_CELL`] sessions of the pair's peak spring force after
 /// each trial; below, touch samples the same way when any session touches.
-pub(super) fn curves_figure_of(run_dir: &Path, info: &RunInfo) -> Result<Figure, PlotError> {
-    let summary = super::sweep_table::SweepTable::read(run_dir)?;
+pub(super) fn curves_figure_of(
+    summary: &SweepTable,
+    run_dir: &Path,
+    info: &RunInfo,
+) -> Result<Figure, PlotError> {
     let axes = summary.axes.clone();
     let Cells {
         order,
@@ -354,7 +358,11 @@ fn rows_of(force_panels: Vec<Panel>, touch_panels: Vec<Panel>) -> Vec<Row> {
 /// The figure `curves.*` shows of the folder `run_dir` (`title` names it when its manifest
 /// does not).
 pub fn curves_figure(run_dir: &Path, title: &str) -> Result<Figure, PlotError> {
-    curves_figure_of(run_dir, &RunInfo::read(run_dir, title))
+    curves_figure_of(
+        &SweepTable::read(run_dir)?,
+        run_dir,
+        &RunInfo::read(run_dir, title),
+    )
 }
 
 #[cfg(test)]

@@ -20,8 +20,10 @@ const MAX_BOX_CELLS: usize = 24;
 /// it, whiskers to min and max), and below, on the same x, the share of
 /// the cell's learning sessions that did not converge, so that a box over
 /// few survivors is seen as such. At most 24 cells side by side.
-pub(super) fn distributions_figure_of(run_dir: &Path, info: &RunInfo) -> Result<Figure, PlotError> {
-    let sweep = SweepTable::read(run_dir)?;
+pub(super) fn distributions_figure_of(
+    sweep: &SweepTable,
+    info: &RunInfo,
+) -> Result<Figure, PlotError> {
     let c = Columns::read(&sweep.table)?;
     let [min, q1, median, q3, max] = [
         columns::CONVERGED_MIN,
@@ -32,10 +34,10 @@ pub(super) fn distributions_figure_of(run_dir: &Path, info: &RunInfo) -> Result<
     ]
     .map(|name| sweep.table.floats(name));
     let quantiles = [min?, q1?, median?, q3?, max?];
-    let (cell, cell_labels) = cells_of(&sweep)?;
+    let (cell, cell_labels) = cells_of(sweep)?;
     let shown = cell_labels.len().min(MAX_BOX_CELLS);
-    let x_axis = || cell_axis(&sweep, &cell_labels, shown);
-    let (boxes, lost) = boxes(&sweep, &c, &quantiles, &cell, shown);
+    let x_axis = || cell_axis(sweep, &cell_labels, shown);
+    let (boxes, lost) = boxes(sweep, &c, &quantiles, &cell, shown);
     let y_values: Vec<f64> = boxes
         .iter()
         .flat_map(|s| s.values(1))
@@ -186,5 +188,5 @@ fn boxes(
 /// The figure `distributions.*` shows of the folder `run_dir` (`title` names it when its manifest
 /// does not).
 pub fn distributions_figure(run_dir: &Path, title: &str) -> Result<Figure, PlotError> {
-    distributions_figure_of(run_dir, &RunInfo::read(run_dir, title))
+    distributions_figure_of(&SweepTable::read(run_dir)?, &RunInfo::read(run_dir, title))
 }

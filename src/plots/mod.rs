@@ -23,6 +23,7 @@ mod signals;
 pub mod style;
 mod summary;
 mod survival;
+mod sweep;
 mod sweep_table;
 mod trajectories;
 
@@ -54,6 +55,7 @@ use polars::prelude::*;
 
 use crate::sim::{AGENT_NAMES, DIMENSIONS};
 use crate::tables::{columns, read_parquet};
+pub use sweep::{plot_sweep, plot_sweep_from_tables};
 
 /// DejaVu Sans (see `assets/DejaVuSans-LICENSE.txt`), embedded.
 const FONT: &[u8] = include_bytes!("../../assets/DejaVuSans.ttf");
@@ -141,7 +143,7 @@ pub fn is_figure_file(name: &str) -> bool {
 }
 
 /// Errors while drawing.
-#[derive(Debug, thiserror::Error)]
+#[derive(Clone, Debug, thiserror::Error)]
 pub enum PlotError {
     /// A table could not be read or lacks a column.
     #[error("{0}")]
@@ -191,6 +193,11 @@ pub struct Table {
 }
 
 impl Table {
+    /// The rows `frame`, as the table at `path` would be read.
+    pub(crate) fn of_frame(frame: DataFrame, path: PathBuf) -> Self {
+        Self { frame, path }
+    }
+
     /// Reads `path`.
     pub fn read(path: &Path) -> Result<Self, PlotError> {
         let frame = read_parquet(path)?;
@@ -574,54 +581,6 @@ pub fn plot_run_with(
 fn in_parallel<T: Send>(jobs: &[Box<dyn Fn() -> T + Send + Sync + '_>]) -> Vec<T> {
     use rayon::prelude::*;
     jobs.par_iter().map(|job| job()).collect()
-}
-
-/// A sweep's figures from `summary.parquet`, `survival.parquet` and
-/// `trials.parquet`: `summary.*`, `distributions.*`, `survival.*`,
-/// `curves.*`. Returns every file written.
-pub fn plot_sweep(run_dir: &Path, title: &str) -> Result<Vec<PathBuf>, PlotError> {
-    use rayon::prelude::*;
-    let info = RunInfo::read(run_dir, title);
-    // The tables read first, before any drawing starts. Read inside the
-    // drawing tasks, polars ran each read on its own pool, and a rayon
-    // worker that waited for it there took the other figures' tasks: in
-    // half the runs all four were drawn one after another on one core. The
-    // curves' trials table is read beside the other figures' small tables.
-    let (curves, (summary, distributions, survival)) = rayon::join(
-        || curves::curves_figure_of(run_dir, &info),
-        || {
-            (
-                summary::summary_figure_of(run_dir, &info),
-                distributions::distributions_figure_of(run_dir, &info),
-                survival::survival_figure_of(run_dir, &info),
-            )
-        },
-    );
-    let figures = [summary, distributions, survival, curves];
-    // Four independent figures drawn in parallel, the largest first (the
-    // last one started sets when the phase ends), listed in this order.
-    let mut order: Vec<usize> = (0..figures.len()).collect();
-    order.sort_by_key(|&k| {
-        let (width, height) = figures[k].as_ref().map_or((0, 0), figure::Figure::pixels);
-        std::cmp::Reverse(u64::from(width) * u64::from(height))
-    });
-    let canvases = &render::Canvases::default();
-    let mut drawn: Vec<(usize, Result<Vec<PathBuf>, PlotError>)> = order
-        .into_par_iter()
-        .with_max_len(1)
-        .filter_map(|k| {
-            let figure = figures[k].as_ref().ok()?;
-            Some((k, render::write_figure(figure, run_dir, canvases)))
-        })
-        .collect();
-    drawn.sort_by_key(|(k, _)| *k);
-    let mut drawn = drawn.into_iter().map(|(_, files)| files);
-    let mut written = Vec::new();
-    for figure in figures {
-        figure?;
-        written.extend(drawn.next().expect("each figure built was drawn")?);
-    }
-    Ok(written)
 }
 
 /// `traces.parquet` of a single run, indexed by agent and trial.

@@ -32,11 +32,10 @@ fn steps(points: &[(f64, f64)]) -> Vec<(f64, f64)> {
 /// [`MAX_CELLS`]), with, per learning agent, the Kaplan–Meier share of its
 /// sessions still learning after each trial (its colour), the pointwise
 /// 95 % band (a lighter fill) and a cross where sessions were censored.
-pub(super) fn survival_figure_of(run_dir: &Path, info: &RunInfo) -> Result<Figure, PlotError> {
-    let path = run_dir.join("survival.parquet");
-    let table = Table::read(&path)?;
-    let metadata =
-        crate::tables::read_parquet_metadata(&path).map_err(|e| PlotError::Table(e.to_string()))?;
+pub(super) fn survival_figure_of(
+    (table, metadata): (&Table, &[(String, String)]),
+    info: &RunInfo,
+) -> Result<Figure, PlotError> {
     let axes: Vec<String> = metadata
         .iter()
         .find(|(k, _)| k == "idmp.grid_axes")
@@ -234,5 +233,15 @@ pub(super) fn rows_of(panels: Vec<Panel>) -> Vec<Row> {
 /// The figure `survival.*` shows of the folder `run_dir` (`title` names it when its manifest
 /// does not).
 pub fn survival_figure(run_dir: &Path, title: &str) -> Result<Figure, PlotError> {
-    survival_figure_of(run_dir, &RunInfo::read(run_dir, title))
+    let (table, metadata) = read_survival(run_dir)?;
+    survival_figure_of((&table, &metadata), &RunInfo::read(run_dir, title))
+}
+
+/// `survival.parquet` of the folder `run_dir` and its key-value metadata.
+pub(super) fn read_survival(run_dir: &Path) -> Result<(Table, Vec<(String, String)>), PlotError> {
+    let path = run_dir.join("survival.parquet");
+    let table = Table::read(&path)?;
+    let metadata =
+        crate::tables::read_parquet_metadata(&path).map_err(|e| PlotError::Table(e.to_string()))?;
+    Ok((table, metadata))
 }

@@ -51,6 +51,12 @@ impl SweepTable {
         let table = Table::read(&summary_path)?;
         let metadata = crate::tables::read_parquet_metadata(&summary_path)
             .map_err(|e| PlotError::Table(e.to_string()))?;
+        Self::new(table, &metadata)
+    }
+
+    /// The summary's rows `table` with its key-value `metadata` (as the
+    /// file holds them: its units included).
+    pub(super) fn new(table: Table, metadata: &[(String, String)]) -> Result<Self, PlotError> {
         let meta = |key: &str| {
             metadata
                 .iter()

@@ -221,11 +221,22 @@ impl<'a> Assembly<'a> {
     /// tables, and writes them, the cells' obstacles and the fit tables.
     /// Returns the summary. `cancel` stops it between chunks.
     pub(super) fn finish(
-        mut self,
+        self,
         parts: &mut dyn Parts,
         sink: &mut dyn TableSink,
         cancel: &Cancel,
     ) -> Result<DataFrame, SweepError> {
+        self.close(parts, sink, cancel)?.write(sink)
+    }
+
+    /// [`Self::finish`] up to the summary and survival tables, computed
+    /// and not yet written.
+    fn close(
+        mut self,
+        parts: &mut dyn Parts,
+        sink: &mut dyn TableSink,
+        cancel: &Cancel,
+    ) -> Result<Statistics<'a>, SweepError> {
         while self.next < self.chunks.len() {
             if cancel.is_cancelled() {
                 return Err(SweepError::InterruptedAssembling);
@@ -256,16 +267,42 @@ impl<'a> Assembly<'a> {
             STREAMED.into_iter().try_for_each(|table| sink.close(table))
         });
         closed?;
-        let mut frame = frame
+        let summary = frame
             .expect("the scope ran the summary")
             .map_err(polars_error(Table::Summary))?;
-        let summary_metadata = summary_metadata(plan, &frame, metadata);
-        sink.write(Table::Summary, &mut frame, &summary_metadata)?;
-        let mut survival = self
+        let survival = self
             .summary
             .survival_frame(&grid_columns)
             .map_err(polars_error(Table::Survival))?;
-        sink.write(Table::Survival, &mut survival, &summary_metadata)?;
+        Ok(Statistics {
+            plan,
+            summary_metadata: summary_metadata(plan, &summary, metadata),
+            metadata: self.metadata,
+            summary,
+            survival,
+        })
+    }
+}
+
+/// A sweep's summary and survival tables, computed, to be written with the
+/// cells' obstacles and the fit tables ([`Statistics::write`]).
+struct Statistics<'a> {
+    plan: &'a Plan,
+    /// The final tables' metadata.
+    metadata: Vec<(String, String)>,
+    /// The summary's and survival table's (with the grid axes).
+    summary_metadata: Vec<(String, String)>,
+    summary: DataFrame,
+    survival: DataFrame,
+}
+
+impl Statistics<'_> {
+    /// Writes the summary, survival, obstacles and fit tables into `sink`;
+    /// returns the summary.
+    fn write(mut self, sink: &mut dyn TableSink) -> Result<DataFrame, SweepError> {
+        let (plan, metadata) = (self.plan, &self.metadata);
+        sink.write(Table::Summary, &mut self.summary, &self.summary_metadata)?;
+        sink.write(Table::Survival, &mut self.survival, &self.summary_metadata)?;
         let mut obstacles = cell_obstacles_frame(plan).map_err(polars_error(Table::Obstacles))?;
         sink.write(Table::Obstacles, &mut obstacles, metadata)?;
         crate::tables::write_fit_tables(
@@ -274,14 +311,18 @@ impl<'a> Assembly<'a> {
             &crate::run::fit_rows(&plan.base_experiment),
             metadata,
         )?;
-        Ok(frame)
+        Ok(self.summary)
     }
 }
 
 /// The final tables `assembly` began in `sink` (a [`ParquetSink`] of the
 /// folder), finished from `parts`, then the folder's run files (a run of
 /// `kind`) and plots; returns the files written and the summary. `cancel`
-/// stops it between chunks and before the plots.
+/// stops it between chunks and before the plots. The figures are drawn
+/// from the summary and survival tables in memory while this thread
+/// writes them, the other small tables and the run files (the record
+/// written at the start already names every figure, and a resume rebuilds
+/// whatever a kill left unwritten).
 pub(super) fn assemble_folder(
     plan: &Plan,
     assembly: Assembly,
@@ -290,23 +331,61 @@ pub(super) fn assemble_folder(
     kind: RunKind,
     cancel: &Cancel,
 ) -> Result<(Vec<PathBuf>, DataFrame), SweepError> {
-    let summary = assembly.finish(parts, sink, cancel)?;
-    let out_dir = sink.dir().to_path_buf();
-    let mut files = sink.files();
-    files.extend(write_run_files(
-        &out_dir,
-        &plan.file,
-        &plan.manifest_text,
-        &plan.name,
-        &plan.provenance(kind),
-        None,
-    )?);
+    let statistics = assembly.close(parts, sink, cancel)?;
     if cancel.is_cancelled() {
         return Err(SweepError::InterruptedAssembling);
     }
+    let out_dir = sink.dir().to_path_buf();
     #[cfg(feature = "plots")]
-    files.extend(crate::plots::plot_sweep(&out_dir, &plan.name)?);
-    Ok((files, summary))
+    let (summary, survival, metadata) = (
+        statistics.summary.clone(),
+        statistics.survival.clone(),
+        statistics.summary_metadata.clone(),
+    );
+    #[cfg(feature = "plots")]
+    let draw = || {
+        crate::plots::plot_sweep_from_tables(
+            &out_dir,
+            &plan.name,
+            (&summary, &metadata),
+            (&survival, &metadata),
+        )
+    };
+    let write = |sink: &mut ParquetSink| -> Result<(Vec<PathBuf>, DataFrame), SweepError> {
+        let summary = statistics.write(sink)?;
+        let mut files = sink.files();
+        files.extend(write_run_files(
+            &out_dir,
+            &plan.file,
+            &plan.manifest_text,
+            &plan.name,
+            &plan.provenance(kind),
+            None,
+        )?);
+        Ok((files, summary))
+    };
+    #[cfg(feature = "plots")]
+    {
+        let (written, drawn) = std::thread::scope(|scope| {
+            let drawing = std::thread::Builder::new()
+                .name("idmp-figures".into())
+                .spawn_scoped(scope, draw);
+            let written = write(sink);
+            let drawn = match drawing {
+                Ok(drawing) => drawing
+                    .join()
+                    .unwrap_or_else(|panic| std::panic::resume_unwind(panic)),
+                // No thread to be had: drawn after the writes.
+                Err(_) => draw(),
+            };
+            (written, drawn)
+        });
+        let (mut files, summary) = written?;
+        files.extend(drawn?);
+        Ok((files, summary))
+    }
+    #[cfg(not(feature = "plots"))]
+    write(sink)
 }
 
 /// The grid axes as summary columns: name, numeric, each cell's value.

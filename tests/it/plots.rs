@@ -1128,3 +1128,38 @@ fn list_valued_axes_are_shown_with_their_values() {
     let labels: Vec<String> = map.y_labels.iter().map(|l| l.replace(' ', "")).collect();
     assert_eq!(labels, written, "heat-map rows");
 }
+
+/// A sweep draws its figures from its summary and survival tables in
+/// memory, while it writes them: they are byte for byte the figures `idmp
+/// plot` draws from the files (for a grid of one axis, of two, and an
+/// adaptive one).
+#[test]
+fn a_sweeps_figures_are_the_ones_idmp_plot_draws_from_its_tables() {
+    let figures = ["summary", "distributions", "survival", "curves"]
+        .into_iter()
+        .flat_map(|name| ["png", "svg", "caption.txt"].map(|ext| format!("{name}.{ext}")));
+    let figures: Vec<String> = figures.collect();
+    for name in ["fig3d", "spring_x_mu", "fig3d_adaptive"] {
+        let dir = tempfile::tempdir().unwrap();
+        let copy = dir.path().join(name);
+        std::fs::create_dir(&copy).unwrap();
+        for entry in std::fs::read_dir(run_of(name)).unwrap() {
+            let entry = entry.unwrap();
+            if entry.file_type().unwrap().is_file() {
+                std::fs::copy(entry.path(), copy.join(entry.file_name())).unwrap();
+            }
+        }
+        for figure in &figures {
+            std::fs::remove_file(copy.join(figure)).unwrap();
+        }
+        idmp(&["plot", copy.to_str().unwrap()]);
+        for figure in &figures {
+            let drawn = std::fs::read(run_of(name).join(figure)).unwrap();
+            let redrawn = std::fs::read(copy.join(figure)).unwrap();
+            assert!(
+                drawn == redrawn,
+                "{name}: {figure} differs from idmp plot's"
+            );
+        }
+    }
+}

@@ -26,8 +26,7 @@ use lines::line_panels;
 /// F with adaptive replicates, the sessions each cell used. A panel whose
 /// every value is one number is left out and said in the caption. A
 /// two-axis grid: heat maps of the same quantities ([`heat_maps`]).
-pub(super) fn summary_figure_of(run_dir: &Path, info: &RunInfo) -> Result<Figure, PlotError> {
-    let sweep = SweepTable::read(run_dir)?;
+pub(super) fn summary_figure_of(sweep: &SweepTable, info: &RunInfo) -> Result<Figure, PlotError> {
     let c = Columns::read(&sweep.table)?;
     let tau = sweep
         .table
@@ -49,9 +48,9 @@ pub(super) fn summary_figure_of(run_dir: &Path, info: &RunInfo) -> Result<Figure
         caption.push_str(&format!(" Not learning, not drawn: {}.", idle.join(", ")));
     }
     let (rows, left_out) = if sweep.axes.len() == 2 {
-        heat_maps(&sweep, &c)?
+        heat_maps(sweep, &c)?
     } else {
-        line_panels(&sweep, &c)?
+        line_panels(sweep, &c)?
     };
     if !left_out.is_empty() {
         caption.push_str(&format!(" Left out as constant: {}.", left_out.join("; ")));
@@ -61,7 +60,7 @@ pub(super) fn summary_figure_of(run_dir: &Path, info: &RunInfo) -> Result<Figure
         title: format!(
             "{} · {} cells, {} sessions",
             info.name,
-            cells(&sweep),
+            cells(sweep),
             sessions(&c)
         ),
         caption,
@@ -84,5 +83,5 @@ fn cells(sweep: &SweepTable) -> usize {
 /// The figure `summary.*` shows of the folder `run_dir` (`title` names it when its manifest
 /// does not).
 pub fn summary_figure(run_dir: &Path, title: &str) -> Result<Figure, PlotError> {
-    summary_figure_of(run_dir, &RunInfo::read(run_dir, title))
+    summary_figure_of(&SweepTable::read(run_dir)?, &RunInfo::read(run_dir, title))
 }
