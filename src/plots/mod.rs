@@ -198,6 +198,16 @@ impl Table {
         Self { frame, path }
     }
 
+    /// Reads `path` and its key-value metadata.
+    pub(crate) fn read_with_metadata(
+        path: &Path,
+    ) -> Result<(Self, Vec<(String, String)>), PlotError> {
+        let table = Self::read(path)?;
+        let metadata = crate::tables::read_parquet_metadata(path)
+            .map_err(|e| PlotError::Table(e.to_string()))?;
+        Ok((table, metadata))
+    }
+
     /// Reads `path`.
     pub fn read(path: &Path) -> Result<Self, PlotError> {
         let frame = read_parquet(path)?;

@@ -239,9 +239,5 @@ pub fn survival_figure(run_dir: &Path, title: &str) -> Result<Figure, PlotError>
 
 /// `survival.parquet` of the folder `run_dir` and its key-value metadata.
 pub(super) fn read_survival(run_dir: &Path) -> Result<(Table, Vec<(String, String)>), PlotError> {
-    let path = run_dir.join("survival.parquet");
-    let table = Table::read(&path)?;
-    let metadata =
-        crate::tables::read_parquet_metadata(&path).map_err(|e| PlotError::Table(e.to_string()))?;
-    Ok((table, metadata))
+    Table::read_with_metadata(&run_dir.join("survival.parquet"))
 }

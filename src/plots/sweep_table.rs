@@ -47,10 +47,7 @@ pub(super) struct SweepTable {
 impl SweepTable {
     /// Reads `summary.parquet` of the folder `run_dir`.
     pub(super) fn read(run_dir: &Path) -> Result<Self, PlotError> {
-        let summary_path = run_dir.join("summary.parquet");
-        let table = Table::read(&summary_path)?;
-        let metadata = crate::tables::read_parquet_metadata(&summary_path)
-            .map_err(|e| PlotError::Table(e.to_string()))?;
+        let (table, metadata) = Table::read_with_metadata(&run_dir.join("summary.parquet"))?;
         Self::new(table, &metadata)
     }
 
