@@ -115,21 +115,47 @@ fn pick(word: u64, n: usize) -> usize {
     ((u128::from(word) * n as u128) >> 64) as usize
 }
 
+/// Whether [`resamples_t`] copies its draws from the stream in one
+/// `fill_bytes` ([`picks_in_one_copy`]) rather than one `next_u64` each
+/// ([`picks_one_by_one`]); the two give the same picks. The copy is the
+/// faster in a release build. With debug assertions on (the dev build of
+/// the README's commands) rand_core's copy runs the standard library's
+/// precondition checks on every 4 bytes and takes about 1.5× the time of
+/// one call per draw (docs/performance.md).
+const COPY_DRAWS: bool = !cfg!(debug_assertions);
+
+/// Fills `picks` with the indices among `n` values of the stream's next
+/// `picks.len()` 64-bit draws, copied in one `fill_bytes` through `bytes`
+/// (at least 8 bytes per pick): the draws `next_u64` gives, little-endian
+/// (its two 32-bit words, the first low).
+fn picks_in_one_copy(rng: &mut ChaCha8Rng, n: usize, picks: &mut [usize], bytes: &mut [u8]) {
+    let bytes = &mut bytes[..picks.len() * 8];
+    rng.fill_bytes(bytes);
+    for (p, word) in picks.iter_mut().zip(bytes.as_chunks::<8>().0) {
+        *p = pick(u64::from_le_bytes(*word), n);
+    }
+}
+
+/// [`picks_in_one_copy`]'s picks, one `next_u64` per pick.
+fn picks_one_by_one(rng: &mut ChaCha8Rng, n: usize, picks: &mut [usize]) {
+    for p in picks {
+        *p = pick(rng.next_u64(), n);
+    }
+}
+
 /// t* = (m* − m)/(s*/√n) of each resample of `out`, in turn, of the
 /// `centred` values (m = 0), their n picks each drawn from `rng` in order;
 /// [`WIDE`] resamples' picks are drawn, then summed side by side.
 fn resamples_t(centred: &[f64], rng: &mut ChaCha8Rng, out: &mut [f64]) {
     let n = centred.len();
-    let mut bytes = vec![0u8; WIDE * n * 8];
+    let mut bytes = vec![0u8; if COPY_DRAWS { WIDE * n * 8 } else { 0 }];
     let mut picks = vec![0usize; WIDE * n];
     for group in out.chunks_mut(WIDE) {
-        let draws = group.len() * n;
-        // The stream's next draws in one copy: the 64-bit draws
-        // `next_u64` gives, little-endian (its two 32-bit words, the first
-        // low); the test against 0.3.0's loop checks it.
-        rng.fill_bytes(&mut bytes[..draws * 8]);
-        for (p, word) in picks.iter_mut().zip(bytes[..draws * 8].as_chunks::<8>().0) {
-            *p = pick(u64::from_le_bytes(*word), n);
+        let draws = &mut picks[..group.len() * n];
+        if COPY_DRAWS {
+            picks_in_one_copy(rng, n, draws, &mut bytes);
+        } else {
+            picks_one_by_one(rng, n, draws);
         }
         // Lanes past the group's end sum stale picks, and are not kept.
         let (mut sum, mut squares) = ([0.0; WIDE], [0.0; WIDE]);
@@ -220,6 +246,27 @@ mod tests {
             mean - crate::stats::quantile(&t, 1.0 - tail) * se,
             mean - crate::stats::quantile(&t, tail) * se,
         )
+    }
+
+    #[test]
+    fn picks_copied_in_one_equal_picks_drawn_one_by_one() {
+        // Both ways of drawing, whichever the build uses: the same picks,
+        // and the stream left at the same word, from streams begun at odd
+        // words and across the generator's 64-word buffers.
+        for (n, count, skip) in [(10, 40, 0), (13, 52, 1), (100, 400, 3), (57, 228, 63)] {
+            let mut start = rand_chacha::ChaCha8Rng::seed_from_u64(n as u64);
+            for _ in 0..skip {
+                start.next_u32();
+            }
+            let (mut copied, mut drawn) = (start.clone(), start.clone());
+            let (mut by_copy, mut by_draw) = (vec![0; count], vec![0; count]);
+            picks_in_one_copy(&mut copied, n, &mut by_copy, &mut vec![0; 8 * count]);
+            picks_one_by_one(&mut drawn, n, &mut by_draw);
+            assert_eq!(by_copy, by_draw);
+            assert!(by_copy.iter().all(|&p| p < n));
+            assert_eq!(copied.get_word_pos(), drawn.get_word_pos());
+            assert_eq!(copied.next_u64(), drawn.next_u64());
+        }
     }
 
     #[test]
