@@ -99,7 +99,7 @@ pub fn interval(
     t.par_chunks_mut(BLOCK).enumerate().for_each(|(b, block)| {
         let mut rng = rng.clone();
         rng.set_word_pos(start + (b * BLOCK) as u128 * words);
-        resamples_t(&centred, &mut rng, block);
+        resamples_t(&centred, &mut rng, block, COPY_DRAWS);
     });
     let tail = (1.0 - level) / 2.0;
     let sd = (centred.iter().map(|v| v * v).sum::<f64>() / (nf - 1.0)).sqrt();
@@ -145,14 +145,15 @@ fn picks_one_by_one(rng: &mut ChaCha8Rng, n: usize, picks: &mut [usize]) {
 
 /// t* = (m* − m)/(s*/√n) of each resample of `out`, in turn, of the
 /// `centred` values (m = 0), their n picks each drawn from `rng` in order;
-/// [`WIDE`] resamples' picks are drawn, then summed side by side.
-fn resamples_t(centred: &[f64], rng: &mut ChaCha8Rng, out: &mut [f64]) {
+/// [`WIDE`] resamples' picks are drawn, then summed side by side; with
+/// `copy_draws` in one copy ([`COPY_DRAWS`] says which the build uses).
+fn resamples_t(centred: &[f64], rng: &mut ChaCha8Rng, out: &mut [f64], copy_draws: bool) {
     let n = centred.len();
-    let mut bytes = vec![0u8; if COPY_DRAWS { WIDE * n * 8 } else { 0 }];
+    let mut bytes = vec![0u8; if copy_draws { WIDE * n * 8 } else { 0 }];
     let mut picks = vec![0usize; WIDE * n];
     for group in out.chunks_mut(WIDE) {
         let draws = &mut picks[..group.len() * n];
-        if COPY_DRAWS {
+        if copy_draws {
             picks_in_one_copy(rng, n, draws, &mut bytes);
         } else {
             picks_one_by_one(rng, n, draws);
@@ -253,7 +254,17 @@ mod tests {
         // Both ways of drawing, whichever the build uses: the same picks,
         // and the stream left at the same word, from streams begun at odd
         // words and across the generator's 64-word buffers.
-        for (n, count, skip) in [(10, 40, 0), (13, 52, 1), (100, 400, 3), (57, 228, 63)] {
+        // Runs that end on a buffer's last word (11 × 32 picks = 64 words,
+        // from word 0; 31 picks from word 2) and no picks at all too.
+        for (n, count, skip) in [
+            (10, 40, 0),
+            (13, 52, 1),
+            (100, 400, 3),
+            (57, 228, 63),
+            (11, 32, 0),
+            (11, 31, 2),
+            (11, 0, 5),
+        ] {
             let mut start = rand_chacha::ChaCha8Rng::seed_from_u64(n as u64);
             for _ in 0..skip {
                 start.next_u32();
@@ -267,6 +278,25 @@ mod tests {
             assert_eq!(copied.get_word_pos(), drawn.get_word_pos());
             assert_eq!(copied.next_u64(), drawn.next_u64());
         }
+    }
+
+    #[test]
+    fn resamples_drawn_either_way_are_the_same_numbers() {
+        // The build's tests run one way only (COPY_DRAWS): here both, on
+        // groups of WIDE and a last, partial group, from an odd word.
+        let values: Vec<f64> = (0..23).map(|i| ((i * 7) % 11) as f64 - 0.5).collect();
+        let mut start = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        start.next_u32();
+        let (mut copied, mut drawn) = (start.clone(), start.clone());
+        let (mut by_copy, mut by_draw) = (vec![0.0; 4 * WIDE + 3], vec![0.0; 4 * WIDE + 3]);
+        resamples_t(&values, &mut copied, &mut by_copy, true);
+        resamples_t(&values, &mut drawn, &mut by_draw, false);
+        assert_eq!(by_copy, by_draw);
+        assert_eq!(copied.get_word_pos(), drawn.get_word_pos());
+        assert_eq!(
+            drawn.get_word_pos(),
+            start.get_word_pos() + 2 * 23 * by_draw.len() as u128
+        );
     }
 
     #[test]
